@@ -1,0 +1,17 @@
+"""skidder.analytic: the linear reference (numpy and scipy only).
+
+Parameters, the 3-DOF and 13-DOF ride models, terrain excitation, frequency
+response and spectra, ISO 2631-1 exposure. Units SI; PSDs one-sided per Hz.
+"""
+
+from ._params import Params as Params, ParameterError as ParameterError
+from ._params import load_params as load_params, shipped_sets as shipped_sets
+from ._models import LinearModel as LinearModel, model13 as model13, model3 as model3
+from ._models import COORDS13 as COORDS13, COORDS3 as COORDS3, rigid_equivalent as rigid_equivalent
+from ._response import Mode as Mode, modes as modes, ModalForm as ModalForm
+from ._response import modal_form as modal_form, frf as frf, frf_solve as frf_solve
+from ._response import output_psd as output_psd
+from ._terrain import TerrainPSD as TerrainPSD, TerrainError as TerrainError, terrain as terrain
+from ._terrain import TERRAIN_PRESETS as TERRAIN_PRESETS, ISO8608_CLASSES as ISO8608_CLASSES
+from ._terrain import cross_slope as cross_slope, wheel_input as wheel_input
+from ._terrain import WheelInput as WheelInput, TRACK_MODELS as TRACK_MODELS

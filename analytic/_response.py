@@ -1,0 +1,175 @@
+"""Modes and frequency response of the linear models (Eqs. 8-13).
+
+The response is evaluated through the state-space eigen-decomposition, once per
+model, instead of one linear solve per frequency:
+
+    H(jw) = U diag(1 / (jw - lam)) (P + jw Q),   P = W K_F,  Q = W C_F,
+
+with ``A = [[0, I], [-M^-1 K, -M^-1 C]] = V diag(lam) V^-1``, ``U = V[:n]`` and
+``W = V^-1[:, n:] M^-1``. This is exact for a non-defective A (distinct modes,
+as here) and turns the frequency sweep into a few array products
+(docs/model.md, 'Frequency response'). All functions broadcast over leading
+"design" axes of M, C, K, CF, KF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._models import LinearModel
+
+__all__ = ["Mode", "modes", "ModalForm", "modal_form", "frf", "frf_solve", "output_psd"]
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One damped mode: ``freq_hz`` undamped natural frequency |lam|/2pi, Hz;
+    ``damping_ratio`` -Re(lam)/|lam|; ``shape`` (n_q,) real displacement shape
+    scaled to unit largest entry; ``dominant`` the coordinate with the largest
+    share of modal kinetic energy; ``energy`` (n_q,) those shares (sum 1)."""
+
+    freq_hz: float
+    damping_ratio: float
+    shape: np.ndarray
+    dominant: str
+    energy: np.ndarray
+
+
+@dataclass(frozen=True)
+class ModalForm:
+    """Eigen-decomposition of the state matrix, ready for frequency sweeps.
+
+    lam (..., 2n) eigenvalues, rad/s; U (..., n, 2n); P, Q (..., 2n, 4).
+    """
+
+    lam: np.ndarray
+    U: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+
+
+def _state_matrix(M, C, K):
+    Minv = np.linalg.inv(M)
+    n = M.shape[-1]
+    batch = M.shape[:-2]
+    A = np.zeros(batch + (2 * n, 2 * n))
+    A[..., :n, n:] = np.eye(n)
+    A[..., n:, :n] = -Minv @ K
+    A[..., n:, n:] = -Minv @ C
+    return A, Minv
+
+
+def modal_form(M, C, K, CF, KF) -> ModalForm:
+    """Eigen-decomposition of ``M q'' + C q' + K q = CF z0' + KF z0``.
+
+    Parameters
+    ----------
+    M, C, K : (..., n, n) arrays
+    CF, KF : (..., n, 4) arrays
+
+    Returns
+    -------
+    ModalForm
+    """
+    M, C, K, CF, KF = (np.asarray(x, dtype=float) for x in (M, C, K, CF, KF))
+    A, Minv = _state_matrix(M, C, K)
+    n = M.shape[-1]
+    lam, V = np.linalg.eig(A)
+    Vinv = np.linalg.inv(V)
+    W = Vinv[..., :, n:] @ Minv
+    return ModalForm(lam=lam, U=V[..., :n, :], P=W @ KF, Q=W @ CF)
+
+
+def frf(model: LinearModel | ModalForm, freq_hz) -> np.ndarray:
+    """Displacement receptance H(jw) of every coordinate to each wheel input.
+
+    Parameters
+    ----------
+    model : LinearModel or ModalForm
+    freq_hz : (n_freq,) array, Hz
+
+    Returns
+    -------
+    (..., n_freq, n_q, 4) complex array, m/m or rad/m.
+    """
+    mf = _as_modal(model)
+    s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
+    # (..., f, 2n, 4): modal participation of each wheel input
+    g = (mf.P[..., None, :, :] + s[:, None, None] * mf.Q[..., None, :, :])
+    g = g / (s[:, None] - mf.lam[..., None, :])[..., None]
+    return np.einsum("...qk,...fkw->...fqw", mf.U, g)
+
+
+def frf_solve(model: LinearModel, freq_hz) -> np.ndarray:
+    """Reference H(jw) by one dense solve per frequency (for checks and benchmarks)."""
+    w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    out = np.empty((len(w), model.n, 4), dtype=complex)
+    for i, wi in enumerate(w):
+        D = model.K - wi**2 * model.M + 1j * wi * model.C
+        out[i] = np.linalg.solve(D, model.KF + 1j * wi * model.CF)
+    return out
+
+
+def _as_modal(model) -> ModalForm:
+    if isinstance(model, ModalForm):
+        return model
+    return modal_form(model.M, model.C, model.K, model.CF, model.KF)
+
+
+def modes(model: LinearModel) -> list[Mode]:
+    """Damped modes of a model, sorted by natural frequency.
+
+    Returns
+    -------
+    list of Mode, one per conjugate pair; each real eigenvalue (an overdamped
+    motion, e.g. the light links on their dampers) is listed on its own with
+    ``freq_hz`` = |lam|/2pi and damping ratio 1.
+    """
+    A, _ = _state_matrix(model.M, model.C, model.K)
+    lam, V = np.linalg.eig(A)
+    n = model.n
+    # one of each conjugate pair; a real eigenvalue is an overdamped (first-order) mode
+    keep = np.flatnonzero(lam.imag >= 0)
+    masses = np.diag(model.M)
+    out = []
+    for j in keep:
+        phi = V[:n, j]
+        # rotate so the largest entry is real, then take the real shape
+        big = phi[np.argmax(np.abs(phi))]
+        shape = (phi / big).real
+        energy = masses * np.abs(phi) ** 2
+        energy = energy / energy.sum()
+        out.append(Mode(
+            freq_hz=float(np.abs(lam[j]) / (2 * np.pi)),
+            damping_ratio=float(-lam[j].real / np.abs(lam[j])),
+            shape=shape, dominant=model.coords[int(np.argmax(energy))], energy=energy))
+    return sorted(out, key=lambda m: m.freq_hz)
+
+
+def output_psd(model: LinearModel | ModalForm, inputs, rows, *, derivative: int = 2) -> np.ndarray:
+    """Auto-PSDs of linear outputs y = rows · q under a factored wheel input (Eqs. 8, 12, 13).
+
+    Parameters
+    ----------
+    model : LinearModel or ModalForm (leading design axes broadcast)
+    inputs : WheelInput (freq_hz, L with S_i = L L^H)
+    rows : (n_out, n_q) array, the output map R (rows of ``model.R`` or unit rows)
+    derivative : 0 displacement, 1 velocity, 2 acceleration (multiplies by w^(2d))
+
+    Returns
+    -------
+    (..., n_freq, n_out) array, one-sided PSD per Hz: m²/Hz, (m/s²)²/Hz or
+    (rad/s²)²/Hz for derivative 2; rms² = ∫ PSD df.
+    """
+    mf = _as_modal(model)
+    f = inputs.freq_hz
+    s = 2j * np.pi * f
+    RU = np.asarray(rows, dtype=float) @ mf.U                       # (..., o, 2n)
+    PL = np.einsum("...kw,fwr->...fkr", mf.P, inputs.L)
+    QL = np.einsum("...kw,fwr->...fkr", mf.Q, inputs.L)
+    g = (PL + s[:, None, None] * QL) / (s[:, None] - mf.lam[..., None, :])[..., None]
+    Y = np.einsum("...ok,...fkr->...for", RU, g)
+    psd = np.sum(Y.real**2 + Y.imag**2, axis=-1)
+    return psd * ((2 * np.pi * f) ** (2 * derivative))[:, None]
