@@ -1,0 +1,1 @@
+"""skidder.bridge: the MuJoCo twin, the glue between analytic/ and viz/, and the CLI."""
