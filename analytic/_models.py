@@ -221,7 +221,7 @@ def rigid_equivalent(p: Params) -> dict[str, float]:
     Iyy = p.Iyy + sum(mi * ((xi - cx) ** 2 + (zi - cz) ** 2) for mi, xi, _, zi, _ in parts)
     return {
         "ms": m, "Ixx": Ixx, "Iyy": Iyy,
-        "WB1": p.WB1 + cx, "WB2": p.WB2 - cx,
+        "WB1": p.WB1 - cx, "WB2": p.WB2 + cx,
         "lx": p.lx - cx, "ly": p.ly - cy, "acc_front_x": p.acc_front_x - cx,
         "cab_floor_z": p.cab_floor_z - cz,
     }

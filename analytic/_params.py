@@ -170,7 +170,11 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
         if not isinstance(base, str):
             raise ParameterError(f"{where}: base = {base!r} must be a set name or a path")
         # a shipped name wins; otherwise a path relative to this file
-        base_path = _resolve(base if base in shipped_sets() else path.parent / base)
+        looks_like_path = base.endswith(".toml") or "/" in base
+        try:
+            base_path = _resolve(path.parent / base if looks_like_path else base)
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: base {base!r}: {exc}") from None
         values, notes, sources = _read(base_path, chain + (path.resolve(),))
     table = doc.get("values", {})
     if not isinstance(table, dict):

@@ -20,7 +20,8 @@ import numpy as np
 
 from ._models import LinearModel
 
-__all__ = ["Mode", "modes", "ModalForm", "modal_form", "frf", "frf_solve", "output_psd"]
+__all__ = ["Mode", "modes", "ModalForm", "modal_form", "frf", "frf_solve", "output_psd",
+           "element_force_psd", "static_tire_loads", "tensile_fraction"]
 
 
 @dataclass(frozen=True)
@@ -173,3 +174,54 @@ def output_psd(model: LinearModel | ModalForm, inputs, rows, *, derivative: int 
     Y = np.einsum("...ok,...fkr->...for", RU, g)
     psd = np.sum(Y.real**2 + Y.imag**2, axis=-1)
     return psd * ((2 * np.pi * f) ** (2 * derivative))[:, None]
+
+
+G = 9.81  # m/s², standard gravity
+
+
+def element_force_psd(model: LinearModel, inputs, elements) -> np.ndarray:
+    """PSDs of the dynamic forces of elastic elements, F = k delta + c delta'.
+
+    delta = a q - b z0 includes the terrain input directly (the tire deflection).
+
+    Returns
+    -------
+    (n_freq, n_el) array, N²/Hz (one-sided).
+    """
+    idx = [model.elements.index(e) for e in elements]
+    f = inputs.freq_hz
+    s = 2j * np.pi * f
+    H = frf(model, f)                                           # (f, q, 4)
+    D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
+    Z = (model.k[idx][None, :] + s[:, None] * model.c[idx][None, :])[..., None] * D
+    Y = Z @ inputs.L                                            # (f, e, r)
+    return np.sum(Y.real**2 + Y.imag**2, axis=-1)
+
+
+def static_tire_loads(model: LinearModel) -> np.ndarray:
+    """Static vertical load on each tire (wheels 1-4), N, from the weights and WB1, WB2."""
+    p = model.params
+    front = p.ms * G * p.WB2 / (p.WB1 + p.WB2) / 2
+    rear = p.ms * G * p.WB1 / (p.WB1 + p.WB2) / 2
+    if model.n == 13:
+        rear += (p.mur + p.m3 + p.m4) * G / 2
+    return np.array([front, front, rear, rear])
+
+
+def tensile_fraction(model: LinearModel, inputs, *, band_hz=None) -> np.ndarray:
+    """Fraction of time each linear tire force would be tensile (wheels 1-4).
+
+    The linear response to Gaussian terrain is Gaussian: P(F_dyn < -F_static)
+    = Phi(-F_static / sigma_F), sigma_F² = ∫ PSD of the dynamic tire force over
+    the frequencies of ``inputs`` (or ``band_hz``).
+    """
+    from scipy.stats import norm
+    from scipy.integrate import trapezoid
+
+    psd = element_force_psd(model, inputs, [f"tire{i}" for i in range(1, 5)])
+    f = inputs.freq_hz
+    if band_hz is not None:
+        sel = (f >= band_hz[0]) & (f <= band_hz[1])
+        f, psd = f[sel], psd[sel]
+    sigma = np.sqrt(trapezoid(psd, f, axis=0))
+    return norm.cdf(-static_tire_loads(model) / sigma)
