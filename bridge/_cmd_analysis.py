@@ -1,0 +1,116 @@
+"""Analytic subcommands: ``skidder modes`` and ``skidder response``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+import analytic
+from ._common import (add_params_args, add_terrain_args, band_from_args, load_vehicle,
+                      speed_from_args, terrain_from_args, to_json)
+
+FREQ_STEP_HZ = 0.01
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "modes", help="natural frequencies, damping ratios and mode shapes",
+        description="Modes of the linear model: undamped natural frequency |lambda|/2pi "
+        "(Hz), damping ratio -Re(lambda)/|lambda|, and the coordinate holding the largest "
+        "share of modal kinetic energy. Coordinates in m (translations) and rad (rotations).")
+    add_params_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="also write a mode-shape figure (PNG or SVG by suffix)")
+    p.set_defaults(func=run_modes)
+
+    p = sub.add_parser(
+        "response", help="seat/cab acceleration spectra and rms under a random terrain",
+        description="Frequency response of the linear model over a random terrain at "
+        "constant speed (Eqs. 8-13): acceleration PSDs at the seat (z, m/s^2) and of the "
+        "cab (pitch theta, roll phi, rad/s^2), their unweighted rms and ISO 2631-1 "
+        "weighted rms (Wk for z, We for theta and phi) over the band, and the fraction of "
+        "time the linear tire forces would be tensile (linear validity).")
+    add_params_args(p)
+    add_terrain_args(p)
+    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
+                   help="rms band, Hz (default 0.5 20)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="DIR", default=None,
+                   help="also write figures (spectra, terrain PSDs) into DIR")
+    p.set_defaults(func=run_response)
+
+
+def run_modes(args) -> int:
+    params, model = load_vehicle(args)
+    ms = analytic.modes(model)
+    if args.plot:
+        from ._figures import modes_figure
+        modes_figure(model, ms, args.plot)
+    if args.json:
+        print(to_json({
+            "params": params.name, "model": args.model, "coords": list(model.coords),
+            "modes": [{"freq_hz": m.freq_hz, "damping_ratio": m.damping_ratio,
+                       "dominant": m.dominant, "shape": m.shape, "energy": m.energy}
+                      for m in ms]}))
+        return 0
+    print(f"{args.model} modes, parameters {params.name}")
+    print(f"{'#':>3} {'f (Hz)':>8} {'zeta':>7}  dominant (energy share)")
+    for i, m in enumerate(ms, 1):
+        print(f"{i:>3} {m.freq_hz:8.3f} {m.damping_ratio:7.3f}  {m.dominant} "
+              f"({m.energy.max():.0%})")
+    return 0
+
+
+def response_summary(params, model, psd, speed, band, seed, track_model) -> dict:
+    """The analytic response: spectra, rms and validity figures, as a JSON-ready dict."""
+    lo, hi = band
+    f = np.arange(min(lo, 0.1), max(hi, 30.0) + FREQ_STEP_HZ / 2, FREQ_STEP_HZ)
+    inputs = analytic.wheel_input(f, psd, speed, wheelbase_m=params.WB,
+                                  half_track_m=params.T, track_model=track_model, seed=seed)
+    rms = analytic.ride_rms(model, inputs, band_hz=band)
+    tensile = analytic.tensile_fraction(model, inputs)
+    return {
+        "params": params.name, "params_source": params.source,
+        "model": "13dof" if model.n == 13 else "3dof",
+        "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
+        "speed_kmh": speed * 3.6, "seed": seed, "track_model": track_model,
+        "band_hz": list(band), "freq_step_hz": FREQ_STEP_HZ,
+        "rms": rms,
+        "tensile_fraction_linear": {w: float(x) for w, x in zip(
+            ("front_right", "front_left", "rear_right", "rear_left"), tensile)},
+        "_inputs": inputs,
+    }
+
+
+def run_response(args) -> int:
+    params, model = load_vehicle(args)
+    psd = terrain_from_args(args)
+    speed = speed_from_args(args)
+    band = band_from_args(args)
+    out = response_summary(params, model, psd, speed, band, args.seed, args.track_model)
+    inputs = out.pop("_inputs")
+    if args.plot:
+        from ._figures import response_figures
+        out["figures"] = response_figures(params, model, inputs, args.plot)
+    if args.json:
+        print(to_json(out))
+        return 0
+    rms = out["rms"]
+    print(f"{out['model']} response, parameters {params.name}; terrain {psd.name} "
+          f"(alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at {speed * 3.6:g} km/h; "
+          f"track model {args.track_model}, seed {args.seed}; band {band[0]:g}-{band[1]:g} Hz")
+    print(f"{'':10}{'z (m/s2)':>10}{'theta':>10}{'phi':>10}   (theta, phi in rad/s2)")
+    for kind in ("unweighted", "weighted"):
+        r = rms[kind]
+        print(f"{kind:10}{r['z']:10.3f}{r['theta']:10.3f}{r['phi']:10.3f}")
+    tens = out["tensile_fraction_linear"]
+    worst = max(tens.values())
+    print("linear tire forces tensile: " + ", ".join(f"{k} {v:.1%}" for k, v in tens.items()))
+    if worst > 0.01:
+        print(f"note: the linear model assumes bonded tires; real tires would leave the "
+              f"ground up to {worst:.1%} of the time here (see `skidder rollout --tires contact`)",
+              file=sys.stderr)
+    return 0
