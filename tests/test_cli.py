@@ -1,0 +1,103 @@
+"""The command line: outputs, JSON shapes and one-line errors with exit code 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bridge.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_modes_json_shape(capsys):
+    code, out, _ = run(capsys, "modes", "--json")
+    assert code == 0
+    modes = json.loads(out)["modes"]
+    assert len(modes) >= 13 and {"freq_hz", "damping_ratio", "dominant"} <= set(modes[0])
+    bounce = max((m for m in modes if m["dominant"] == "z_s"), key=lambda m: m["energy"][0])
+    assert bounce["freq_hz"] == pytest.approx(1.94, abs=0.01)
+
+
+def test_modes_3dof_table(capsys):
+    code, out, _ = run(capsys, "modes", "--model", "3dof")
+    assert code == 0 and "theta_s" in out and "phi_s" in out
+
+
+def test_response_json_has_the_six_rms_values(capsys):
+    code, out, _ = run(capsys, "response", "--json", "--track-model", "paper-mean")
+    assert code == 0
+    d = json.loads(out)
+    for kind in ("unweighted", "weighted"):
+        assert set(d["rms"][kind]) == {"z", "theta", "phi"}
+        assert all(v > 0 for v in d["rms"][kind].values())
+    # weighting only removes energy here: |Wk|, |We| <= ~1.04 over the band
+    for ch in ("z", "theta", "phi"):
+        assert d["rms"]["weighted"][ch] < 1.05 * d["rms"]["unweighted"][ch]
+    assert d["seed"] == 0 and d["terrain"]["name"] == "forestry"
+
+
+def test_response_alpha_beta_and_seed_recorded(capsys):
+    code, out, _ = run(capsys, "response", "--json", "--alpha", "2e-4", "--beta", "2",
+                       "--seed", "5", "--speed-kmh", "8")
+    d = json.loads(out)
+    assert code == 0 and d["seed"] == 5 and d["terrain"]["alpha"] == 2e-4
+    assert d["speed_kmh"] == pytest.approx(8.0)
+
+
+def test_response_rms_scales_with_sqrt_alpha(capsys):
+    """Linear model: rms ∝ sqrt(alpha) exactly."""
+    _, a, _ = run(capsys, "response", "--json", "--alpha", "1e-4", "--beta", "1.7528")
+    _, b, _ = run(capsys, "response", "--json", "--alpha", "4e-4", "--beta", "1.7528")
+    za, zb = json.loads(a)["rms"]["unweighted"]["z"], json.loads(b)["rms"]["unweighted"]["z"]
+    assert zb / za == pytest.approx(2.0, rel=1e-12)
+
+
+ERRORS = [
+    (["response", "--params", "nope"], "'nope' is neither a file nor a shipped set"),
+    (["response", "--speed-kmh", "-3"], "--speed-kmh: -3.0 must be finite and > 0 km/h"),
+    (["response", "--speed-kmh", "nan"], "--speed-kmh: nan must be finite"),
+    (["response", "--band-hz", "5", "1"], "--band-hz: 5.0 1.0 must satisfy 0 < LO < HI"),
+    (["response", "--alpha", "1e-4"], "--beta: missing"),
+    (["response", "--terrain", "mud"], "unknown name 'mud'"),
+    (["response", "--terrain", "pasture", "--alpha", "1e-4", "--beta", "2"], "one or the other"),
+    (["response", "--alpha=-1e-4", "--beta", "2"], "alpha = -0.0001 must be finite and > 0"),
+    (["response", "--speed-kmh", "fast"], "argument --speed-kmh: invalid float value: 'fast'"),
+    (["modes", "--model", "5dof"], "argument --model: invalid choice: '5dof'"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+]
+
+
+@pytest.mark.parametrize("argv, match", ERRORS, ids=[" ".join(a) for a, _ in ERRORS])
+def test_errors_are_one_line_exit_2(capsys, argv, match):
+    try:
+        code = main(argv)
+    except SystemExit as exc:          # argparse's own errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert match in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert out == ""
+
+
+def test_params_file_error_from_a_subprocess(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "table3"\n[values]\nkz = -1\n')
+    r = subprocess.run([sys.executable, "-m", "bridge.cli", "modes", "--params", str(bad)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "skidder modes: error: bad.toml: kz = -1 must be > 0 (N/m)"
+    assert r.stdout == ""
+
+
+def test_reproduce_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "repro.md"
+    code, _, _ = run(capsys, "reproduce", "--out", str(out))
+    text = out.read_text()
+    assert code == 0 and "Table 4" in text and "| printed |" in text
