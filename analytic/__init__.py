@@ -18,3 +18,9 @@ from ._terrain import WheelInput as WheelInput, TRACK_MODELS as TRACK_MODELS
 from ._response import element_force_psd as element_force_psd, static_tire_loads as static_tire_loads
 from ._response import tensile_fraction as tensile_fraction
 from ._ride import RIDE_CHANNELS as RIDE_CHANNELS, ride_psd as ride_psd, ride_rms as ride_rms
+from ._iso2631 import ISOError as ISOError, WEIGHTINGS as WEIGHTINGS, weighting as weighting
+from ._iso2631 import weighting_zpk as weighting_zpk, weighting_sos as weighting_sos
+from ._iso2631 import weight_signal as weight_signal, band_rms as band_rms, rms as rms
+from ._iso2631 import vdv as vdv, mtvv as mtvv, crest_factor as crest_factor, a_v as a_v
+from ._iso2631 import a8_eq19 as a8_eq19, a8_eu as a8_eu, vdv_exposure as vdv_exposure
+from ._iso2631 import eu_class as eu_class

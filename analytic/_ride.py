@@ -7,9 +7,11 @@ paper's Tables 4-6. rms over a band (default 0.5-20 Hz) from one-sided PSDs.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-from ._iso2631 import band_rms
+from ._iso2631 import band_rms, weighting
 from ._models import LinearModel
 from ._response import ModalForm, output_psd
 from ._terrain import WheelInput
@@ -36,8 +38,16 @@ def ride_rms(model: LinearModel, inputs: WheelInput, *, band_hz=(0.5, 20.0),
     """
     psd = ride_psd(model, inputs, modal=modal)
     f = inputs.freq_hz
-    out = {"unweighted": {}, "weighted": {}}
-    for j, (ch, (_, w)) in enumerate(RIDE_CHANNELS.items()):
-        out["unweighted"][ch] = float(band_rms(f, psd[:, j], band_hz=band_hz))
-        out["weighted"][ch] = float(band_rms(f, psd[:, j], band_hz=band_hz, weighting=w))
-    return out
+    w2 = np.stack([_weight2(w, f.tobytes()) for _, w in RIDE_CHANNELS.values()], axis=-1)
+    rms = band_rms(f, np.concatenate([psd, psd * w2], axis=-1), band_hz=band_hz)
+    n = len(RIDE_CHANNELS)
+    return {"unweighted": {ch: float(rms[j]) for j, ch in enumerate(RIDE_CHANNELS)},
+            "weighted": {ch: float(rms[n + j]) for j, ch in enumerate(RIDE_CHANNELS)}}
+
+
+@lru_cache(maxsize=32)
+def _weight2(name: str, freq_bytes: bytes) -> np.ndarray:
+    """|W(f)|² on a frequency grid; cached, since sweeps reuse one grid."""
+    w2 = np.abs(weighting(name, np.frombuffer(freq_bytes, dtype=float))) ** 2
+    w2.setflags(write=False)
+    return w2
