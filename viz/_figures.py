@@ -1,0 +1,428 @@
+"""Figures of the paper's kind from plain arrays (matplotlib, Agg; PNG and SVG).
+
+Every function returns a `matplotlib.figure.Figure` (created without pyplot, so
+no global state and no GUI backend) and, given ``path``, also saves it there
+atomically; the format follows the suffix (``.png`` or ``.svg``). PSDs are
+one-sided per Hz, terrain PSDs per cycles/m, as everywhere in skidder.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ._util import VizError, as_array, atomic_write
+
+__all__ = [
+    "save_figure",
+    "plot_psd_comparison",
+    "plot_spectra",
+    "plot_terrain_psds",
+    "plot_modes",
+    "plot_pareto",
+    "plot_identification",
+]
+
+_FORMATS = {".png": "png", ".svg": "svg"}
+_BAND_LABEL = "95 % confidence band"
+
+
+def save_figure(fig: Figure, path, *, dpi: float = 150) -> Path:
+    """Save ``fig`` to ``path`` (``.png`` or ``.svg``) atomically; return the path."""
+    path = Path(path)
+    fmt = _FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise VizError(f"path: expected a .png or .svg file name, got {str(path)!r}")
+    # SVG: keep text as text and drop the creation date, so files diff cleanly.
+    meta = {"Date": None} if fmt == "svg" else None
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta))
+
+
+def _finish(fig: Figure, path):
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def _psd_unit(unit: str) -> str:
+    return f"({unit})²/Hz" if unit else "1/Hz"
+
+
+def _by_channel(name: str, value, n_freq: int, channels) -> dict:
+    """``value`` as {channel: (n_freq,) array}.
+
+    Accepts a mapping channel -> (n_freq,), a (n_freq,) array (one channel,
+    ``channels`` a name or None) or a (n_freq, n_channel) array with ``channels``
+    a sequence of names.
+    """
+    if isinstance(value, Mapping):
+        out = {str(k): as_array(f"{name}[{k!r}]", v, shape=(n_freq,), finite=False) for k, v in value.items()}
+        if not out:
+            raise VizError(f"{name}: expected at least one channel, got an empty mapping")
+        return out
+    arr = as_array(name, value, finite=False)
+    if arr.ndim == 1:
+        if arr.shape != (n_freq,):
+            raise VizError(f"{name}: expected shape ({n_freq},) like freq_hz, got {arr.shape}")
+        if channels is not None and not isinstance(channels, str):
+            raise VizError(f"channel: expected one name for a 1-D {name}, got {channels!r}")
+        return {channels or "": arr}
+    if arr.ndim == 2:
+        if arr.shape[0] != n_freq:
+            raise VizError(f"{name}: expected shape ({n_freq}, n_channel), got {arr.shape}")
+        if isinstance(channels, str) or channels is None or len(channels) != arr.shape[1]:
+            raise VizError(f"channel: expected {arr.shape[1]} names for {name} of shape {arr.shape}, got {channels!r}")
+        return {str(c): arr[:, i] for i, c in enumerate(channels)}
+    raise VizError(f"{name}: expected a 1-D or 2-D array or a mapping channel -> array, got shape {arr.shape}")
+
+
+def _unit_for(unit, channel: str) -> str:
+    if isinstance(unit, Mapping):
+        if channel not in unit:
+            raise VizError(f"unit: no unit for channel {channel!r}; got units for {sorted(unit)}")
+        return str(unit[channel])
+    return str(unit)
+
+
+def _freq(freq_hz) -> np.ndarray:
+    f = as_array("freq_hz", freq_hz, ndim=1)
+    if f.size < 2:
+        raise VizError(f"freq_hz: expected at least 2 frequencies (Hz), got {f.size}")
+    return f
+
+
+def _log_limits(ax, f):
+    pos = f[f > 0]
+    if pos.size:
+        ax.set_xlim(pos.min(), pos.max())
+
+
+def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, channel=None,
+                        unit="m/s²", psd_contact=None, title: str | None = None, path=None,
+                        labels: Mapping | None = None) -> Figure:
+    """Engine against analytic acceleration PSD with the confidence band (cf. the paper's Fig. 9).
+
+    Parameters
+    ----------
+    freq_hz : (n_freq,) array, Hz
+    psd_analytic, psd_engine, band_lo, band_hi : (n_freq,) or (n_freq, n_channel) array, or mapping
+        One-sided PSDs per Hz ((m/s²)²/Hz, (rad/s²)²/Hz): the analytic PSD (as a
+        Welch estimate sees it), the engine's Welch estimate, and the band the
+        estimate should lie in. A mapping channel -> (n_freq,) gives one panel
+        per channel (keys of ``psd_analytic`` in order).
+    channel : str or sequence of str
+        Channel name(s) for array input; ignored for mappings.
+    unit : str or mapping channel -> str
+        Unit of the acceleration, e.g. ``"m/s²"`` or ``"rad/s²"``; the PSD axis
+        reads ``(unit)²/Hz``.
+    psd_contact : like psd_engine, optional
+        A second engine estimate, e.g. with one-sided contact.
+    title : str, optional
+    path : str or Path, optional
+        Save as ``.png`` or ``.svg``.
+    labels : mapping, optional
+        Legend labels for ``"analytic"``, ``"engine"``, ``"contact"``, ``"band"``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per channel, log-log.
+    """
+    f = _freq(freq_hz)
+    a = _by_channel("psd_analytic", psd_analytic, f.size, channel)
+    names = list(a)
+
+    def match(name, value):
+        # Arrays take the channel names of psd_analytic; mappings carry their own.
+        d = _by_channel(name, value, f.size, names if len(names) > 1 else names[0])
+        if set(d) != set(names):
+            raise VizError(f"{name}: expected channels {names}, got {list(d)}")
+        return d
+
+    e, lo, hi = match("psd_engine", psd_engine), match("band_lo", band_lo), match("band_hi", band_hi)
+    c = None if psd_contact is None else match("psd_contact", psd_contact)
+    lab = {"analytic": "analytic (linear model)", "engine": "engine (MuJoCo)",
+           "contact": "engine, one-sided contact", "band": _BAND_LABEL}
+    if labels:
+        unknown = set(labels) - set(lab)
+        if unknown:
+            raise VizError(f"labels: unknown keys {sorted(unknown)}; expected some of {sorted(lab)}")
+        lab.update(labels)
+
+    fig = Figure(figsize=(7.0, 0.6 + 2.6 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, name in zip(axes, names):
+        ax.fill_between(f, lo[name], hi[name], color="tab:blue", alpha=0.2, linewidth=0, label=lab["band"])
+        ax.plot(f, a[name], color="tab:blue", lw=1.5, label=lab["analytic"])
+        ax.plot(f, e[name], color="tab:orange", lw=1.0, label=lab["engine"])
+        if c is not None:
+            ax.plot(f, c[name], color="tab:red", lw=1.0, ls="--", label=lab["contact"])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylabel(f"PSD {name} ({_psd_unit(_unit_for(unit, name))})" if name
+                      else f"PSD ({_psd_unit(_unit_for(unit, name))})")
+        ax.grid(True, which="both", alpha=0.3)
+        _log_limits(ax, f)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("frequency (Hz)")
+    if title:
+        fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", title: str | None = None,
+                 xscale: str = "log", yscale: str = "log", path=None) -> Figure:
+    """Several spectra per channel, e.g. suspended vs unsuspended (cf. the paper's Fig. 8).
+
+    Parameters
+    ----------
+    freq_hz : (n_freq,) array, Hz
+    spectra : mapping label -> PSD
+        Each PSD one-sided per Hz: a (n_freq,) array, a (n_freq, n_channel)
+        array (then ``channels`` names the columns) or a mapping channel ->
+        (n_freq,). All labels must have the same channels.
+    channels : str or sequence of str, optional
+    unit : str or mapping channel -> str
+        Unit of the quantity, e.g. ``"m/s²"``; the axis reads ``(unit)²/Hz``.
+    xscale, yscale : {"log", "linear"}
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per channel.
+    """
+    f = _freq(freq_hz)
+    if not isinstance(spectra, Mapping) or not spectra:
+        raise VizError(f"spectra: expected a non-empty mapping label -> PSD, got {type(spectra).__name__}")
+    for nm, sc in (("xscale", xscale), ("yscale", yscale)):
+        if sc not in ("log", "linear"):
+            raise VizError(f"{nm}: expected 'log' or 'linear', got {sc!r}")
+    data = {str(k): _by_channel(f"spectra[{k!r}]", v, f.size, channels) for k, v in spectra.items()}
+    names = list(next(iter(data.values())))
+    for k, d in data.items():
+        if list(d) != names:
+            raise VizError(f"spectra[{k!r}]: expected channels {names}, got {list(d)}")
+    ncol = 1 if len(names) < 4 else 2
+    nrow = math.ceil(len(names) / ncol)
+    fig = Figure(figsize=(6.5 * ncol, 0.6 + 2.5 * nrow), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, name in zip(axes, names):
+        for label, d in data.items():
+            ax.plot(f, d[name], lw=1.2, label=label)
+        ax.set_xscale(xscale)
+        ax.set_yscale(yscale)
+        unit_s = _psd_unit(_unit_for(unit, name))
+        ax.set_ylabel(f"PSD {name} ({unit_s})" if name else f"PSD ({unit_s})")
+        ax.set_xlabel("frequency (Hz)")
+        ax.grid(True, which="both", alpha=0.3)
+        if xscale == "log":
+            _log_limits(ax, f)
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=None) -> Figure:
+    """Terrain spatial PSDs, log-log (cf. the paper's Fig. 7).
+
+    Parameters
+    ----------
+    n_cpm : (n,) array
+        Spatial frequency, cycles/m.
+    curves : mapping label -> G
+        ``G`` a (n,) array in m³ (per cycles/m, one-sided) on ``n_cpm``, or a
+        pair ``(n_i, G_i)`` on its own frequencies.
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    n = as_array("n_cpm", n_cpm, ndim=1)
+    if not isinstance(curves, Mapping) or not curves:
+        raise VizError(f"curves: expected a non-empty mapping label -> G (m³), got {type(curves).__name__}")
+    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for label, g in curves.items():
+        if isinstance(g, tuple) and len(g) == 2:
+            ni = as_array(f"curves[{label!r}][0]", g[0], ndim=1)
+            gi = as_array(f"curves[{label!r}][1]", g[1], shape=(ni.size,), finite=False)
+        else:
+            ni, gi = n, as_array(f"curves[{label!r}]", g, shape=(n.size,), finite=False)
+        ax.plot(ni, gi, lw=1.5, label=str(label))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("terrain PSD G(n) (m³)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return _finish(fig, path)
+
+
+def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, ncols: int = 3,
+               title: str | None = None, path=None) -> Figure:
+    """Mode shapes: one panel per mode, a bar per coordinate.
+
+    Parameters
+    ----------
+    freq_hz : (n_modes,) array
+        Natural (damped or undamped, as the caller states) frequencies, Hz.
+    damping_ratio : (n_modes,) array
+        Damping ratios ζ, dimensionless.
+    shapes : (n_modes, n_coords) array, real
+        Mode shape per row in the generalised coordinates (m and rad mixed, as
+        in ``q``); each row is drawn scaled to its largest |component|. Pass
+        real, phase-aligned shapes (e.g. the real part after rotating the
+        largest component to the real axis).
+    coord_names : sequence of str, length n_coords
+    ncols : int
+        Panels per row.
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if np.iscomplexobj(np.asarray(shapes)):
+        raise VizError("shapes: expected real (phase-aligned) mode shapes, got a complex array")
+    s = as_array("shapes", shapes, ndim=2)
+    fr = as_array("freq_hz", freq_hz, shape=(s.shape[0],))
+    zeta = as_array("damping_ratio", damping_ratio, shape=(s.shape[0],))
+    names = [str(c) for c in coord_names]
+    if len(names) != s.shape[1]:
+        raise VizError(f"coord_names: expected {s.shape[1]} names (columns of shapes), got {len(names)}")
+    if not isinstance(ncols, int) or ncols < 1:
+        raise VizError(f"ncols: expected a positive integer, got {ncols!r}")
+    n_modes = s.shape[0]
+    ncol = min(ncols, n_modes)
+    nrow = math.ceil(n_modes / ncol)
+    fig = Figure(figsize=(0.45 * len(names) * ncol + 1.0, 2.6 * nrow + 0.4), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    xs = np.arange(len(names))
+    for i in range(n_modes):
+        ax = axes[i]
+        row = s[i]
+        peak = np.max(np.abs(row))
+        row = row / peak if peak > 0 else row
+        colors = np.where(row >= 0, "tab:blue", "tab:red")
+        ax.bar(xs, row, color=colors)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylim(-1.1, 1.1)
+        ax.set_xticks(xs, names, rotation=90, fontsize="small")
+        ax.set_title(f"mode {i + 1}: {fr[i]:.3g} Hz, ζ = {zeta[i]:.3g}", fontsize="medium")
+        if i % ncol == 0:
+            ax.set_ylabel("scaled amplitude (−)")
+    for ax in axes[n_modes:]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None, title: str | None = None,
+                path=None) -> Figure:
+    """Pairwise scatter of Pareto-optimal objective values (cf. the paper's Fig. 10).
+
+    Parameters
+    ----------
+    objectives : (n_points, n_obj) array
+        One row per solution, e.g. weighted rms accelerations.
+    names : sequence of str, length n_obj
+        Axis labels with units, e.g. ``"a_wz (m/s²)"``.
+    highlight : int or sequence of int, optional
+        Rows to mark (e.g. the chosen compromise).
+    pairs : sequence of (i, j), optional
+        Objective index pairs (x, y) to plot; default all ``i < j``.
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per pair.
+    """
+    obj = as_array("objectives", objectives, ndim=2)
+    if obj.shape[1] < 2:
+        raise VizError(f"objectives: expected at least 2 columns (objectives), got shape {obj.shape}")
+    labels = [str(n) for n in names]
+    if len(labels) != obj.shape[1]:
+        raise VizError(f"names: expected {obj.shape[1]} names (columns of objectives), got {len(labels)}")
+    pairs = list(itertools.combinations(range(obj.shape[1]), 2)) if pairs is None else [tuple(p) for p in pairs]
+    for p in pairs:
+        if len(p) != 2 or not all(isinstance(i, (int, np.integer)) and 0 <= i < obj.shape[1] for i in p):
+            raise VizError(f"pairs: expected index pairs within 0..{obj.shape[1] - 1}, got {p!r}")
+    hi = [] if highlight is None else np.atleast_1d(np.asarray(highlight)).tolist()
+    for h in hi:
+        if not isinstance(h, int) or not -obj.shape[0] <= h < obj.shape[0]:
+            raise VizError(f"highlight: expected row indices within 0..{obj.shape[0] - 1}, got {highlight!r}")
+    fig = Figure(figsize=(4.0 * len(pairs), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(pairs), squeeze=False)[0]
+    for k, (ax, (i, j)) in enumerate(zip(axes, pairs)):
+        ax.scatter(obj[:, i], obj[:, j], s=14, color="tab:blue", alpha=0.7, label="Pareto solutions")
+        if hi:
+            ax.scatter(obj[hi, i], obj[hi, j], s=90, marker="*", color="tab:red", zorder=3, label="selected")
+        ax.set_xlabel(labels[i])
+        ax.set_ylabel(labels[j])
+        ax.set_title(f"({chr(ord('a') + k)}) {labels[j].split(' (')[0]} vs {labels[i].split(' (')[0]}",
+                     fontsize="medium")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return _finish(fig, path)
+
+
+def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *, title: str | None = None,
+                        path=None) -> Figure:
+    """Identified terrain PSD points and the fitted ``G = α n^-β`` (cf. the paper's Fig. 6).
+
+    Parameters
+    ----------
+    n_cpm : (n,) array
+        Spatial frequencies of the identified points, cycles/m.
+    G_points : (n,) array
+        Identified spatial PSD, m³ (one-sided, per cycles/m).
+    alpha : float
+        Fitted roughness coefficient α: G at n = 1 cycle/m, m³.
+    beta : float
+        Fitted waviness exponent β, dimensionless.
+    r2 : float
+        Coefficient of determination of the fit (of log G on log n).
+    path : str or Path, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    n = as_array("n_cpm", n_cpm, ndim=1)
+    g = as_array("G_points", G_points, shape=(n.size,))
+    if np.any(n <= 0):
+        raise VizError(f"n_cpm: expected spatial frequencies > 0 (cycles/m), got min {n.min():g}")
+    for nm, v in (("alpha", alpha), ("beta", beta), ("r2", r2)):
+        if not math.isfinite(float(v)):
+            raise VizError(f"{nm}: expected a finite number, got {v!r}")
+    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ax.scatter(n, g, s=14, color="tab:blue", alpha=0.7, label="identified points")
+    nn = np.geomspace(n.min(), n.max(), 200)
+    ax.plot(nn, alpha * nn ** (-beta), color="tab:red", lw=1.8,
+            label=f"fit G(n) = α n$^{{-β}}$: α = {alpha:.3g} m³, β = {beta:.3g}, r² = {r2:.4g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("terrain PSD G(n) (m³)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return _finish(fig, path)
