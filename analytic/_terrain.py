@@ -103,7 +103,7 @@ class WheelInput:
     """Factored four-wheel elevation spectrum, S_i = L L^H (m²/Hz, one-sided).
 
     freq_hz (n_freq,); L (n_freq, 4, r) complex; chi_m (n_freq,) cross-slope
-    draws (paper model) or None; seed; description of the model.
+    draws (paper model) or None; seed; track_model; speed_mps; terrain (the PSD).
     """
 
     freq_hz: np.ndarray
@@ -112,6 +112,7 @@ class WheelInput:
     seed: int | None
     track_model: str
     speed_mps: float
+    terrain: TerrainPSD | None = None
 
     def matrix(self) -> np.ndarray:
         """The full (n_freq, 4, 4) cross-spectral matrix of Eq. (9)."""
@@ -171,7 +172,7 @@ def wheel_input(freq_hz, psd: TerrainPSD, speed_mps: float, *, wheelbase_m: floa
         left = np.exp(-1j * w * chi_m / speed_mps)
         L = np.stack([np.ones_like(rear), left, rear, left * rear], axis=-1)[..., None]
         L = amp[:, None, None] * L
-        return WheelInput(f, L, chi_m, seed, track_model, float(speed_mps))
+        return WheelInput(f, L, chi_m, seed, track_model, float(speed_mps), psd)
     n = f / speed_mps
     if track_model == "paper-mean":
         gamma = np.sinc(2 * n * half_track_m)
@@ -183,4 +184,4 @@ def wheel_input(freq_hz, psd: TerrainPSD, speed_mps: float, *, wheelbase_m: floa
     L2[:, 1, 0] = gamma
     L2[:, 1, 1] = np.sqrt(np.clip(1 - gamma**2, 0.0, None))
     L = np.concatenate([L2, rear[:, None, None] * L2], axis=1)
-    return WheelInput(f, amp[:, None, None] * L, None, None, track_model, float(speed_mps))
+    return WheelInput(f, amp[:, None, None] * L, None, None, track_model, float(speed_mps), psd)

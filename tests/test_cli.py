@@ -101,3 +101,12 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     code, _, _ = run(capsys, "reproduce", "--out", str(out))
     text = out.read_text()
     assert code == 0 and "Table 4" in text and "| printed |" in text
+
+
+def test_plots_are_written(tmp_path, capsys):
+    code, _, _ = run(capsys, "response", "--plot", str(tmp_path))
+    assert code == 0
+    for name in ("spectra.png", "terrain_psd.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, _, _ = run(capsys, "modes", "--plot", str(tmp_path / "modes.svg"))
+    assert code == 0 and b"<svg" in (tmp_path / "modes.svg").read_bytes()[:400]
