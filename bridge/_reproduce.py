@@ -22,7 +22,11 @@ N_SEEDS = 20
 
 
 def _rms(p: analytic.Params, track_model="paper-mean", seed=0) -> dict:
-    wi = analytic.wheel_input(FREQ, analytic.terrain("forestry"), SPEED, wheelbase_m=p.WB,
+    psd = analytic.terrain("forestry")
+    if track_model.endswith(":rad"):      # G per rad/m -> per cycles/m: G_n = 2 pi G_Omega(2 pi n)
+        track_model = track_model[:-4]
+        psd = analytic.TerrainPSD(psd.alpha * (2 * np.pi) ** (1 - psd.beta), psd.beta, "forestry/rad")
+    wi = analytic.wheel_input(FREQ, psd, SPEED, wheelbase_m=p.WB,
                               half_track_m=p.T, track_model=track_model, seed=seed)
     return analytic.ride_rms(analytic.model13(p), wi)
 
@@ -32,11 +36,14 @@ def sprung_modes(p: analytic.Params) -> dict[str, float]:
     ms = analytic.modes(analytic.model13(p))
     out = {}
     for label, coord in (("bounce (z_s)", "z_s"), ("pitch (theta_s)", "theta_s"),
-                         ("roll (phi_s)", "phi_s")):
+                         ("roll (phi_s)", "phi_s"), ("sway (y_s)", "y_s")):
         j = analytic.COORDS13.index(coord)
         best = max(ms, key=lambda m: m.energy[j])
         out[label] = best.freq_hz
     return out
+
+
+SWAY = "sway (y_s)"
 
 
 def _flat(r: dict) -> np.ndarray:
@@ -66,6 +73,8 @@ def variants(base: analytic.Params) -> list[tuple[str, str, analytic.Params, str
         ("seat behind cg", "l_x = -0.291 m: the other sign of Eq. (16)", behind, "paper-mean"),
         ("T full track", "T = 0.905 m as the moment arm (1.81 m as the full track)",
          base.replace(T=base.T / 2), "paper-mean"),
+        ("terrain per rad/m", "G(Omega) of Eq. (17) read per rad/m: alpha x (2 pi)^(1 - beta) per "
+         "cycles/m", base, "paper-mean:rad"),
         ("m_s total", "m_s = 8016 kg as the whole vehicle: sprung 6430.8 kg",
          base.replace(ms=base.ms - base.mur - base.m3 - base.m4), "paper-mean"),
         ("links 0.35 kg m2", "I_3 = I_4 = 3500 kg cm^2 = 0.35 kg m^2",
@@ -78,6 +87,39 @@ def variants(base: analytic.Params) -> list[tuple[str, str, analytic.Params, str
 
 def _pct(ours, paper):
     return 100.0 * (ours / paper - 1.0)
+
+
+def _findings(v: dict, paper: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[str]:
+    """What the table shows, with its numbers (z, theta, phi unweighted first)."""
+    d = {k: _pct(x, paper) for k, x in v.items()}
+    pr, rad, cal = d["printed"], d["terrain per rad/m"], d["calibrated"]
+    spread = 100 * (hi - lo) / (hi + lo)
+    return [
+        "", "## Findings", "",
+        f"1. **Frequencies agree; the roll does not exist as printed.** Bounce and pitch are "
+        f"within a few per cent of 2 and 1.1 Hz. No sprung roll mode lies near 0.9 Hz: the "
+        f"roll-dominated mode is at 3.1 Hz, and the lowest roll-carrying mode is the sway.",
+        f"2. **Roll rms is right, vertical and pitch are about twice too high** with the printed "
+        f"data: z {pr[0]:+.0f} %, theta {pr[1]:+.0f} %, phi {pr[2]:+.0f} % (unweighted).",
+        f"3. **The input level cannot be the cause.** The model is linear, so every rms scales "
+        f"with sqrt(alpha): any terrain normalisation (one- vs two-sided, per rad/m instead of "
+        f"per cycles/m) moves all six values together. Read per rad/m, z and theta come within "
+        f"{rad[0]:+.0f} % and {rad[1]:+.0f} %, but roll falls to {rad[2]:+.0f} %. The "
+        f"cross-slope model (Eq. 10 draws, their expectation, an isotropic surface) changes "
+        f"nothing beyond the seed scatter of the draws, about +/-{spread[:3].max():.0f} %.",
+        "4. **No reading of an open value fixes both z and theta.** The seat position (the sign "
+        "of l_x in Eq. 16) changes z only; T, m_s and the link inertia change roll or move z "
+        "and theta the wrong way (rows above).",
+        f"5. **The vertical response needs more damping than Table 3 prints.** The sprung "
+        f"bounce and pitch modes (zeta ~ 0.035 and 0.06 with C_T = 1935 N s/m) carry most of "
+        f"the response. With the seat behind the cg and C_T fitted ({cal[0]:+.0f} %, "
+        f"{cal[1]:+.0f} %, {cal[2]:+.0f} % unweighted; {cal[3]:+.0f} %, {cal[4]:+.0f} %, "
+        f"{cal[5]:+.0f} % weighted), four of six values fall within 10 %; pitch stays high. "
+        "This is a calibration, not the printed data, and is labelled so. Conclusion: the "
+        "printed Table 3 cannot give Table 4's vertical and pitch values under any reading "
+        "tried here; the paper's model must have had substantially more tire (or "
+        "bounce/pitch) damping than printed.",
+    ]
 
 
 def build_report(base_name="table3") -> tuple[str, dict]:
@@ -99,15 +141,16 @@ def build_report(base_name="table3") -> tuple[str, dict]:
           "sprung mass (We). Deviation = ours / paper - 1. Readings and their physics:",
           "docs/model.md.", "",
           "## Sprung-mass natural frequencies (Hz)", "",
-          "| variant | " + " | ".join(PAPER_FREQ) + " |",
-          "|---|" + "---|" * len(PAPER_FREQ),
-          "| paper (Sec. 5.1) | " + " | ".join(f"{v:.2f}" for v in PAPER_FREQ.values()) + " |"]
+          "| variant | " + " | ".join(PAPER_FREQ) + f" | {SWAY} |",
+          "|---|" + "---|" * (len(PAPER_FREQ) + 1),
+          "| paper (Sec. 5.1) | " + " | ".join(f"{v:.2f}" for v in PAPER_FREQ.values()) + " | - |"]
     for r in rows:
         md.append(f"| {r['label']} | " + " | ".join(
             f"{r['modes_hz'][k]:.2f} ({_pct(r['modes_hz'][k], v):+.0f} %)"
-            for k, v in PAPER_FREQ.items()) + " |")
-    md += ["", "The roll column is the mode with the largest roll energy share; with Table 3 the",
-           "lowest roll-carrying mode is a coupled sway (y_s with phi_s) near 1.1 Hz.", "",
+            for k, v in PAPER_FREQ.items()) + f" | {r['modes_hz'][SWAY]:.2f} |")
+    md += ["", "Each column is the mode with the largest energy share of that coordinate. The",
+           "paper's 0.9 Hz roll is nearest to the coupled sway mode (lateral y_s with some roll),",
+           "not to the sprung roll mode proper.", "",
            "## Table 4: rms accelerations (m/s², rad/s²)", "",
            "| variant | z | theta | phi | z_w | theta_w | phi_w | within 10 % |",
            "|---|---|---|---|---|---|---|---|"]
@@ -122,6 +165,7 @@ def build_report(base_name="table3") -> tuple[str, dict]:
             f" | {int(np.sum(np.abs(dev) <= 10))}/6 |")
     md.append(f"| printed, Eq. (10) draws, {N_SEEDS} seeds (min-max) | " + " | ".join(
         f"{a:.2f}-{b:.2f}" for a, b in zip(lo, hi)) + " | |")
+    md += _findings({r["label"].split(" C_T")[0]: _flat(r["rms"]) for r in rows}, paper, lo, hi)
     md += ["", "## Variants", ""]
     for r in rows:
         ch = ", ".join(f"{k} = {v:.6g}" for k, v in r["changes"].items()) or "none"
