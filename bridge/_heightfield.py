@@ -4,15 +4,82 @@ Grid convention (shared by the MJCF builder, the synthesis and the viewer):
 world x is the direction of travel, y to the left, z up. ``z_m[iy, ix]`` is the
 elevation at ``x = x0_m + ix * dx_m``, ``y = y0_m + iy * dy_m`` (row 0 the -y
 edge, as MuJoCo's hfield rows). Right wheels run at y = -T, left at y = +T.
+
+Two-track synthesis (`synthesize`, derivation in docs/twin.md, 'Terrain'):
+each track is a sum of cosines at the spatial frequencies ``n_k = k / P`` of
+one period P of the grid,
+
+    z_R(x) = sum_k A_k cos(2 pi n_k x + psi_k),   A_k = sqrt(2 G(n_k) dn),  dn = 1/P
+    z_L(x) = sum_k A_k cos(2 pi n_k (x - chi_k) + psi_k)      (Eq. 10, paper model)
+
+with deterministic amplitudes, phases psi_k uniform from ``default_rng([seed, 1])``
+and the cross-slope delays chi_k = ``analytic.cross_slope(n_components, T, seed)``,
+i.e. exactly the draws ``analytic.wheel_input(freq_hz, ..., seed=seed)`` makes on the
+frequency grid ``f_k = n_k V`` (`TrackComponents.freq_hz`). Rear wheels follow the
+front ones on the same tracks, so the wheelbase delay WB/V comes from the geometry.
+
+MuJoCo interpolates the grid linearly between vertices (cells split along the
+(ix, iy)-(ix+1, iy+1) diagonal). Along a line of constant y inside a cell that is
+flat in y, that is linear interpolation in x, which passes a cosine of spatial
+frequency n with amplitude ``sinc²(n dx)`` (plus images at m/dx ± n). The grid
+values are therefore synthesised with amplitudes ``A_k / sinc²(n_k dx)``, so the
+surface the wheels roll on carries exactly ``A_k`` at ``n_k``. The sphere's
+enveloping is not linear; `wheel_path` gives the exact elevation the sphere centre
+follows, for the same-realisation comparison.
+
+Each track lies in the middle of a cell row that is flat across y (rows at
+y = -1.5T, -0.5T, 0.5T, 1.5T: right track constant on rows 0-1, left on rows 2-3,
+the middle cell row a linear blend), so a wheel sphere samples the track line
+only, meets one cell row (cheap collisions), and sees no lateral slope.
 """
 
 from __future__ import annotations
 
+import io
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+from scipy import fft as sfft
 
-__all__ = ["Heightfield"]
+import analytic
+
+__all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
+           "synthesize", "track_components", "wheel_phasors", "default_dx",
+           "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S"]
+
+# Lead-in (docs/twin.md, 'Lead-in'): the vehicle starts at rest on a flat stretch,
+# the roughness fades in over LEAD_RAMP_S seconds of travel (raised cosine, slow
+# against the ~1 s body periods, so the ramp transient is small), and the analysis
+# starts LEAD_SETTLE_S later, when the rear wheels have been on the full profile
+# for >= 2.5 time constants 1/(zeta w) of the slowest lightly damped mode.
+LEAD_RAMP_S = 10.0
+LEAD_SETTLE_S = 10.0
+FLAT_MARGIN_M = 2.0     # flat ground ahead of the front wheels and behind the rear at t=0
+END_MARGIN_M = 2.0      # grid left over ahead of the front wheels at the end of a run
+SYNTH_BAND_HZ = (0.1, 25.0)  # component band at the design speed (covers 0.5-20 Hz with
+                             # the Hann window's +-0.25 Hz main lobe to spare)
+
+
+class HeightfieldError(ValueError):
+    """Bad heightfield input or a file that is not a heightfield; names the argument."""
+
+
+@dataclass(frozen=True)
+class HFieldArgs:
+    """What ``MjSpec.add_hfield`` and the hfield geom need for a `Heightfield`.
+
+    nrow, ncol; size [rx, ry, elevation_z, base_z], m; pos (3,) of the geom centre,
+    m (z = the lowest elevation); data (nrow, ncol) float32 normalised to [0, 1].
+    World elevation = pos[2] + data * size[2].
+    """
+
+    nrow: int
+    ncol: int
+    size: tuple[float, float, float, float]
+    pos: tuple[float, float, float]
+    data: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -26,6 +93,18 @@ class Heightfield:
     z_m: np.ndarray
     meta: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        z = np.asarray(self.z_m, dtype=float)
+        if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
+            raise HeightfieldError(f"z_m: shape {z.shape} must be (ny >= 2, nx >= 2)")
+        if not np.all(np.isfinite(z)):
+            raise HeightfieldError("z_m: contains non-finite elevations")
+        for k in ("dx_m", "dy_m"):
+            v = getattr(self, k)
+            if not (np.isfinite(v) and v > 0):
+                raise HeightfieldError(f"{k}: {v!r} must be finite and > 0 m")
+        object.__setattr__(self, "z_m", z)
+
     @property
     def x_m(self) -> np.ndarray:
         """(nx,) grid x coordinates, m."""
@@ -35,3 +114,341 @@ class Heightfield:
     def y_m(self) -> np.ndarray:
         """(ny,) grid y coordinates, m."""
         return self.y0_m + self.dy_m * np.arange(self.z_m.shape[0])
+
+    @property
+    def x_end_m(self) -> float:
+        """Last grid x, m."""
+        return self.x0_m + self.dx_m * (self.z_m.shape[1] - 1)
+
+    # ------------------------------------------------------------------ MuJoCo
+    def mujoco_hfield(self, *, base_m: float = 0.5) -> HFieldArgs:
+        """The hfield asset and geom placement that realise this grid in MuJoCo.
+
+        base_m is the depth of the hfield box below its lowest point (MuJoCo's
+        size[3]); it only matters for objects below the surface.
+        """
+        z = self.z_m
+        zmin, zmax = float(z.min()), float(z.max())
+        span = max(zmax - zmin, 1e-9)   # MuJoCo needs elevation_z > 0
+        ny, nx = z.shape
+        rx = 0.5 * self.dx_m * (nx - 1)
+        ry = 0.5 * self.dy_m * (ny - 1)
+        data = ((z - zmin) / span).astype(np.float32)
+        return HFieldArgs(ny, nx, (rx, ry, span, float(base_m)),
+                          (self.x0_m + rx, self.y0_m + ry, zmin), data)
+
+    def quantised(self) -> np.ndarray:
+        """The elevations exactly as MuJoCo stores them (float32 normalised), m."""
+        a = self.mujoco_hfield()
+        return a.pos[2] + a.data.astype(float) * a.size[2]
+
+    def elevation(self, x_m, y_m) -> np.ndarray:
+        """Surface elevation with MuJoCo's triangle interpolation, m.
+
+        Cell (ix, iy) is split along the diagonal from vertex (ix, iy) to (ix+1, iy+1)
+        (mjc_ConvexHField). x_m, y_m broadcast; points outside the grid raise.
+        """
+        x, y = np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float))
+        z = self.quantised()
+        ny, nx = z.shape
+        u = (x - self.x0_m) / self.dx_m
+        v = (y - self.y0_m) / self.dy_m
+        if np.any((u < 0) | (u > nx - 1) | (v < 0) | (v > ny - 1)):
+            raise HeightfieldError("elevation: point outside the grid "
+                                   f"x [{self.x0_m}, {self.x_end_m}], y [{self.y0_m}, {self.y_m[-1]}]")
+        c = np.minimum(np.floor(u).astype(int), nx - 2)
+        r = np.minimum(np.floor(v).astype(int), ny - 2)
+        fu, fv = u - c, v - r
+        z00, z10 = z[r, c], z[r, c + 1]
+        z01, z11 = z[r + 1, c], z[r + 1, c + 1]
+        upper = fv >= fu   # triangle (c,r), (c,r+1), (c+1,r+1)
+        return np.where(upper, z00 + (z11 - z01) * fu + (z01 - z00) * fv,
+                        z00 + (z10 - z00) * fu + (z11 - z10) * fv)
+
+    def wheel_path(self, x_m, track: str, radius_m: float) -> np.ndarray:
+        """Elevation the bottom of a wheel sphere follows along a track, m.
+
+        The centre of a sphere of radius r resting on the surface at x is at
+        h(x) = max over the grid's segments and vertices within r of the height at
+        which the sphere touches them (the surface is flat across y on the track
+        ribbons, so this is a disk on the polyline); the result is h - r, which on
+        flat ground is the ground elevation. This is the profile the engine's
+        wheels actually traverse: the interpolation and the sphere's enveloping
+        (bridging of valleys narrower than the sphere, the r z'^2/2 rise on slopes).
+
+        x_m : (...) sphere-centre x, m; track : "right" or "left"; radius_m > 0.
+        """
+        if track not in ("right", "left"):
+            raise HeightfieldError(f"track: {track!r}; expected 'right' or 'left'")
+        r = float(radius_m)
+        if not (np.isfinite(r) and r > 0):
+            raise HeightfieldError(f"radius_m: {radius_m!r} must be finite and > 0")
+        zq = self.quantised()
+        row = self._track_row(track)
+        prof = zq[row]
+        x = np.asarray(x_m, dtype=float)
+        u = (x - self.x0_m) / self.dx_m
+        m = int(np.ceil(r / self.dx_m)) + 1
+        if np.any(u - m < 0) or np.any(u + m > prof.size - 1):
+            raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
+                                   f"{self.x_end_m - m * self.dx_m}] m")
+        i0 = np.floor(u).astype(int)
+        best = np.full(x.shape, -np.inf)
+        dx = self.dx_m
+        for j in range(-m, m + 1):
+            i = i0 + j
+            xi = self.x0_m + i * dx
+            d = xi - x
+            # vertex candidates
+            ok = np.abs(d) <= r
+            hv = prof[i] + np.sqrt(np.clip(r * r - d * d, 0.0, None))
+            best = np.where(ok & (hv > best), hv, best)
+            # segment (i, i+1) candidates: tangent point inside the segment
+            s = (prof[i + 1] - prof[i]) / dx
+            root = np.sqrt(1.0 + s * s)
+            xt = x + r * s / root
+            inside = (xt >= xi) & (xt <= xi + dx)
+            hs = prof[i] + s * (x - xi) + r * root
+            best = np.where(inside & (hs > best), hs, best)
+        return best - r
+
+    def _track_row(self, track: str) -> int:
+        rows = self.meta.get("track_rows")
+        if rows is None:
+            raise HeightfieldError("wheel_path: this heightfield has no two-track layout "
+                                   "(meta['track_rows'] missing)")
+        return int(rows[0] if track == "right" else rows[1])
+
+    # --------------------------------------------------------------------- I/O
+    def save(self, path: str | Path) -> Path:
+        """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
+        from ._common import write_atomic
+
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+        buf = io.BytesIO()
+        np.savez_compressed(buf, z_m=self.z_m,
+                            grid=np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m]),
+                            meta=np.array(json.dumps(self.meta, default=_json_default)))
+        write_atomic(path, buf.getvalue())
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Heightfield":
+        """Read a heightfield written by `save`."""
+        path = Path(path)
+        if not path.is_file():
+            raise HeightfieldError(f"heightfield: file {str(path)!r} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                z, grid, meta = f["z_m"], f["grid"], json.loads(str(f["meta"]))
+        except (KeyError, ValueError, OSError) as exc:
+            raise HeightfieldError(f"heightfield: {str(path)!r} is not a skidder heightfield "
+                                   f"(.npz with z_m, grid, meta): {exc}") from None
+        x0, dx, y0, dy = (float(v) for v in grid)
+        return cls(x0, dx, y0, dy, z, meta)
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+# ------------------------------------------------------------------ synthesis
+@dataclass(frozen=True)
+class TrackComponents:
+    """The cosines of a two-track terrain, as the wheels see them after interpolation.
+
+    n_cpm (n_k,) spatial frequencies, cycles/m; amp_m (n_k,) cosine amplitudes A_k on
+    the right track, m; phase_rad (n_k,) psi_k; left: (n_k, 2) complex coefficients
+    (c1, c2) with z_L component = Re[A_k (c1 e^{j psi_k} + c2 e^{j psi2_k}) e^{j 2 pi n x}];
+    psi2_rad the second (independent) phases of the coherence models; chi_m (n_k,) the
+    cross-slope draws (paper model) or None; dn_cpm the grid step 1/P.
+    """
+
+    n_cpm: np.ndarray
+    amp_m: np.ndarray
+    phase_rad: np.ndarray
+    psi2_rad: np.ndarray
+    left: np.ndarray
+    chi_m: np.ndarray | None
+    dn_cpm: float
+
+    def freq_hz(self, speed_mps: float) -> np.ndarray:
+        """Temporal frequencies f_k = n_k V, Hz."""
+        return self.n_cpm * speed_mps
+
+
+def interpolation_gain(n_cpm, dx_m: float) -> np.ndarray:
+    """Amplitude gain of linear interpolation between samples dx apart: sinc²(n dx)."""
+    return np.sinc(np.asarray(n_cpm, float) * dx_m) ** 2
+
+
+def default_dx(speed_mps: float, *, f_top_hz: float = 20.0) -> float:
+    """Grid step: 10 mm, or finer so that n dx <= 0.15 at the top of the band.
+
+    At n dx = 0.15 linear interpolation keeps sinc² = 0.93 of the amplitude (the
+    synthesis divides it out) and the first image, at 1/dx - n, carries < 3 %.
+    """
+    return float(min(0.01, 0.15 * speed_mps / f_top_hz))
+
+
+def _components(meta: dict) -> TrackComponents:
+    P = meta["period_m"]
+    k = np.arange(meta["k_lo"], meta["k_hi"] + 1)
+    n = k / P
+    dn = 1.0 / P
+    psd = analytic.TerrainPSD(meta["alpha"], meta["beta"], meta.get("terrain", "custom"))
+    amp = np.sqrt(2.0 * psd.spatial(n) * dn)
+    rng = np.random.default_rng([int(meta["seed"]), 1])
+    psi = rng.uniform(0.0, 2 * np.pi, n.size)
+    psi2 = rng.uniform(0.0, 2 * np.pi, n.size)
+    T = meta["half_track_m"]
+    model = meta["track_model"]
+    left = np.zeros((n.size, 2), dtype=complex)
+    chi = None
+    if model == "paper":
+        chi = analytic.cross_slope(n.size, T, int(meta["seed"]))
+        left[:, 0] = np.exp(-2j * np.pi * n * chi)
+    else:
+        if model == "paper-mean":
+            g = np.sinc(2 * n * T)
+        else:
+            g = analytic._terrain.isotropic_coherence(n, meta["beta"], 2 * T)
+        left[:, 0] = g
+        left[:, 1] = np.sqrt(np.clip(1 - g**2, 0.0, None))
+    return TrackComponents(n, amp, psi, psi2, left, chi, dn)
+
+
+def track_components(hf: Heightfield) -> TrackComponents:
+    """The cosines of a synthesised heightfield (recomputed from its meta and seed)."""
+    if hf.meta.get("kind") != "two-track":
+        raise HeightfieldError("heightfield: not a synthesised two-track terrain "
+                               "(meta['kind'] != 'two-track')")
+    return _components(hf.meta)
+
+
+def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
+                  front_x_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Complex amplitudes of each wheel's elevation cosine, wheels 1-4.
+
+    A wheel at x_w(t) = x_w0 + V t sees ``Re[U_kw exp(j 2 pi f_k t)]`` of the terrain's
+    component k (after interpolation, before enveloping).
+
+    Returns
+    -------
+    freq_hz (n_k,), Hz; U (n_k, 4) complex, m. Order front right, front left,
+    rear right, rear left; front axle at front_x_m at t = 0, rear WB behind it.
+    """
+    c = track_components(hf)
+    f = c.freq_hz(speed_mps)
+    base = c.amp_m * np.exp(1j * (c.phase_rad + 2 * np.pi * c.n_cpm * front_x_m))
+    base2 = c.amp_m * np.exp(1j * (c.psi2_rad + 2 * np.pi * c.n_cpm * front_x_m))
+    right = base
+    left = c.left[:, 0] * base + c.left[:, 1] * base2
+    rear = np.exp(-2j * np.pi * c.n_cpm * wheelbase_m)
+    return f, np.stack([right, left, right * rear, left * rear], axis=-1)
+
+
+def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: float,
+               duration_s: float, seed: int = 0, track_model: str = "paper",
+               dx_m: float | None = None, band_hz: tuple[float, float] = SYNTH_BAND_HZ,
+               x_start_m: float = 0.0, compensate: bool = True,
+               lead_in: bool = True) -> Heightfield:
+    """A two-track heightfield for a run of ``duration_s`` analysed seconds at ``speed_mps``.
+
+    Parameters
+    ----------
+    psd : terrain PSD G(n) (Eq. 14), m³
+    params : the vehicle (T: track half-spacing, WB1/WB2: axle positions)
+    speed_mps : design speed, m/s; sets the component band (band_hz / V in cycles/m),
+        the default grid step and the length
+    duration_s : analysed time after the lead-in (LEAD_RAMP_S + LEAD_SETTLE_S), s
+    seed : seed of the cross-slope draws (analytic.cross_slope) and of the phases
+    track_model : "paper" (Eq. 10 draws), "paper-mean" or "isotropic" (coherence)
+    dx_m : grid step along x, m (default `default_dx`)
+    band_hz : (lo, hi) component band at speed_mps, Hz
+    x_start_m : cg x of the vehicle at t = 0, m (front axle at + WB1, rear at - WB2)
+    compensate : divide the amplitudes by the interpolation gain sinc²(n dx)
+    lead_in : flat start and raised-cosine ramp (False: the bare periodic profile,
+        exactly one period long plus the closing vertex; for checks)
+
+    Returns
+    -------
+    Heightfield, 4 rows (y = -1.5T, -0.5T, 0.5T, 1.5T), meta with every parameter.
+    """
+    for name, v in (("speed_mps", speed_mps), ("duration_s", duration_s)):
+        if not (np.isfinite(v) and v > 0):
+            raise HeightfieldError(f"{name}: {v!r} must be finite and > 0")
+    if track_model not in analytic.TRACK_MODELS:
+        raise HeightfieldError(f"track_model: {track_model!r}; expected one of "
+                               f"{', '.join(analytic.TRACK_MODELS)}")
+    lo, hi = band_hz
+    if not (0 < lo < hi):
+        raise HeightfieldError(f"band_hz: {band_hz!r} must satisfy 0 < lo < hi")
+    dx = default_dx(speed_mps) if dx_m is None else float(dx_m)
+    if not (np.isfinite(dx) and dx > 0):
+        raise HeightfieldError(f"dx_m: {dx_m!r} must be finite and > 0")
+    if hi / speed_mps * dx >= 0.5:
+        raise HeightfieldError(f"dx_m: {dx} m is too coarse for {hi} Hz at {speed_mps} m/s "
+                               f"(n dx = {hi / speed_mps * dx:.2f}, must be < 0.5)")
+    T = params.T
+    x_front0 = x_start_m + params.WB1
+    x_rear0 = x_start_m - params.WB2
+    x0 = x_rear0 - FLAT_MARGIN_M
+    flat_end = x_front0 + FLAT_MARGIN_M
+    ramp_end = flat_end + LEAD_RAMP_S * speed_mps
+    total_s = (ramp_end - x_rear0) / speed_mps + LEAD_SETTLE_S + duration_s
+    x_need = x_front0 + speed_mps * total_s + END_MARGIN_M
+    N = sfft.next_fast_len(int(np.ceil((x_need - x0) / dx)) + 1)
+    P = N * dx
+    k_lo = max(1, int(np.ceil(lo / speed_mps * P)))
+    k_hi = int(np.floor(hi / speed_mps * P))
+    if k_hi >= N // 2:
+        raise HeightfieldError(f"dx_m: {dx} m cannot carry {hi} Hz at {speed_mps} m/s")
+    meta = {
+        "kind": "two-track", "terrain": psd.name, "alpha": psd.alpha, "beta": psd.beta,
+        "seed": int(seed), "phase_rng": "numpy default_rng([seed, 1]).uniform(0, 2pi) x2",
+        "cross_slope": "analytic.cross_slope(n_components, half_track_m, seed)",
+        "track_model": track_model, "half_track_m": T, "speed_mps": float(speed_mps),
+        "duration_s": float(duration_s), "band_hz": [float(lo), float(hi)],
+        "period_m": P, "k_lo": k_lo, "k_hi": k_hi, "n_components": k_hi - k_lo + 1,
+        "dx_m": dx, "interpolation": "MuJoCo piecewise-planar; along a track linear in x",
+        "compensated": bool(compensate), "lead_in": bool(lead_in), "x_start_m": float(x_start_m),
+        "wb1_m": params.WB1, "wb2_m": params.WB2,
+        "flat_end_m": flat_end, "ramp_end_m": ramp_end, "lead_ramp_s": LEAD_RAMP_S,
+        "lead_settle_s": LEAD_SETTLE_S, "track_rows": [0, 3],
+        "rows_y_m": [-1.5 * T, -0.5 * T, 0.5 * T, 1.5 * T], "params": params.name,
+    }
+    comp = _components(meta)
+    gain = interpolation_gain(comp.n_cpm, dx) if compensate else np.ones_like(comp.n_cpm)
+    x = x0 + dx * np.arange(N + 1)
+
+    def track(coef):
+        # z(x_i) = Re sum_k coef_k exp(j 2 pi k (x0 + i dx) / P), i = 0..N (periodic)
+        spec = np.zeros(N, dtype=complex)
+        spec[k_lo:k_hi + 1] = coef * np.exp(2j * np.pi * comp.n_cpm * x0)
+        z = np.real(sfft.ifft(spec)) * N
+        return np.append(z, z[0])
+
+    amp = comp.amp_m / gain
+    z_r = track(amp * np.exp(1j * comp.phase_rad))
+    z_l = track(amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
+                       + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)))
+    if lead_in:
+        w = np.clip((x - flat_end) / (ramp_end - flat_end), 0.0, 1.0)
+        w = 0.5 - 0.5 * np.cos(np.pi * w)
+        z_r, z_l = w * z_r, w * z_l
+    z = np.stack([z_r, z_r, z_l, z_l])
+    # rows -1.5T, -0.5T (right, flat across y), 0.5T, 1.5T (left): the middle cell
+    # row blends linearly between the tracks
+    return Heightfield(float(x0), dx, -1.5 * T, T, z, meta)
+
+
+def analysis_start_s(hf: Heightfield, x_rear0_m: float, speed_mps: float) -> float:
+    """Time from which the rear wheels are LEAD_SETTLE_S past the ramp, s."""
+    return (hf.meta["ramp_end_m"] - x_rear0_m) / speed_mps + hf.meta["lead_settle_s"]

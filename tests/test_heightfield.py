@@ -1,0 +1,212 @@
+"""Two-track heightfield synthesis: spectrum, left/right relation, interpolation, I/O."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import analytic
+from bridge._heightfield import (Heightfield, HeightfieldError, default_dx, interpolation_gain,
+                                 synthesize, track_components, wheel_phasors)
+
+V = 5 / 3.6
+PSD = analytic.terrain("forestry")
+
+
+@pytest.fixture(scope="module")
+def params():
+    return analytic.load_params("table3")
+
+
+@pytest.fixture(scope="module")
+def bare(params):
+    """One exact period, no lead-in: the synthesis's own periodic profile."""
+    return synthesize(PSD, params, speed_mps=V, duration_s=40.0, seed=7, lead_in=False)
+
+
+def _coefficients(hf, row):
+    """Complex cosine amplitudes c_k (z = Re sum c_k e^{j 2 pi k (x - x0) / P}) of the
+    piecewise-linear track, from a DFT of the interpolated surface sampled at dx/16."""
+    P = hf.meta["period_m"]
+    N = hf.z_m.shape[1] - 1
+    sub = 16
+    x = hf.x0_m + np.arange(N * sub) * (P / (N * sub))
+    y = hf.y_m[row] + 0.5 * hf.dy_m * (1 if row == 0 else -1)   # mid-cell: the track line
+    z = hf.elevation(x, y)
+    return 2 * np.fft.fft(z)[: N // 2] / z.size
+
+
+def test_amplitudes_after_interpolation_are_the_analytic_ones(bare):
+    # The grid carries A_k / sinc²(n dx); MuJoCo's linear interpolation multiplies the
+    # cosine at n_k by sinc²(n dx) exactly, plus images at m/dx +- n_k, which a dx/16
+    # resampling folds back onto n_k with weight sinc²(16 -+ n dx) ~ sin²(pi n dx) /
+    # (16 pi)² <= 1.2e-4 each (n dx <= 0.18): rtol 1e-3.
+    c = track_components(bare)
+    k = np.arange(bare.meta["k_lo"], bare.meta["k_hi"] + 1)
+    coef = _coefficients(bare, 0)
+    phase_ref = np.exp(2j * np.pi * c.n_cpm * bare.x0_m)
+    np.testing.assert_allclose(np.abs(coef[k]), c.amp_m, rtol=1e-3)
+    np.testing.assert_allclose(coef[k] / (c.amp_m * np.exp(1j * c.phase_rad) * phase_ref), 1.0,
+                               atol=2e-3)
+    # nothing outside the component band but the (tiny) folded images
+    outside = np.ones(coef.size, bool)
+    outside[k] = False
+    outside[0] = False
+    assert np.sqrt(np.sum(np.abs(coef[outside]) ** 2) / np.sum(c.amp_m**2)) < 1e-3
+
+
+def test_parseval_rms_matches_the_terrain_psd(bare):
+    # rms² of the interpolated track over one period = sum A_k²/2 = ∫ G dn over the
+    # component band to the rectangle rule's accuracy (dn = 1/P, G smooth): rtol 2e-3.
+    c = track_components(bare)
+    x = np.linspace(bare.x0_m, bare.x0_m + bare.meta["period_m"], 8 * c.n_cpm.size * 4,
+                    endpoint=False)
+    z = bare.elevation(x, -bare.meta["half_track_m"])
+    np.testing.assert_allclose(np.mean(z**2), np.sum(c.amp_m**2) / 2, rtol=2e-3)
+    lo, hi = c.n_cpm[0] - c.dn_cpm / 2, c.n_cpm[-1] + c.dn_cpm / 2
+    b = PSD.beta
+    integral = PSD.alpha * (hi ** (1 - b) - lo ** (1 - b)) / (1 - b)
+    np.testing.assert_allclose(np.sum(c.amp_m**2) / 2, integral, rtol=2e-3)
+
+
+def test_left_track_is_the_right_one_delayed_by_the_same_draws(bare, params):
+    # Eq. (10): the left wheel sees component k later by chi_k / V, chi_k from
+    # analytic.cross_slope with the recorded seed; the ratio of the left and right
+    # coefficients is exp(-j 2 pi n_k chi_k) (interpolation gains cancel: same n).
+    c = track_components(bare)
+    k = np.arange(bare.meta["k_lo"], bare.meta["k_hi"] + 1)
+    chi = analytic.cross_slope(k.size, params.T, 7)
+    np.testing.assert_array_equal(c.chi_m, chi)
+    ratio = _coefficients(bare, 3)[k] / _coefficients(bare, 0)[k]
+    np.testing.assert_allclose(ratio, np.exp(-2j * np.pi * c.n_cpm * chi), atol=3e-3)
+
+
+def test_wheel_phasors_are_the_analytic_factored_spectrum(bare, params):
+    # Each cosine's wheel phasors are sqrt(2 df) L_k e^{j psi}: the same spectrum, the
+    # same draws, with one common random phase per frequency (exact arithmetic).
+    f, U = wheel_phasors(bare, V, wheelbase_m=params.WB)
+    inp = analytic.wheel_input(f, PSD, V, wheelbase_m=params.WB, half_track_m=params.T,
+                               seed=bare.meta["seed"])
+    df = f[1] - f[0]
+    ratio = U / (np.sqrt(2 * df) * inp.L[:, :, 0])
+    np.testing.assert_allclose(np.abs(ratio), 1.0, rtol=1e-9)
+    np.testing.assert_allclose(ratio / ratio[:, :1], 1.0, atol=1e-9)
+    # mean squares: |U|²/2 = PSD df per wheel
+    np.testing.assert_allclose(np.abs(U[:, 0]) ** 2 / 2, PSD.temporal(f, V) * df, rtol=1e-9)
+
+
+def test_lead_in_is_flat_then_ramps(params):
+    hf = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=1)
+    x = hf.x_m
+    flat = x <= hf.meta["flat_end_m"]
+    assert np.all(hf.z_m[:, flat] == 0)
+    full = x >= hf.meta["ramp_end_m"]
+    bare = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=1, lead_in=False)
+    np.testing.assert_allclose(hf.z_m[:, full], bare.z_m[:, full], atol=1e-12)
+    # the rows: right track flat across rows 0-1, left across rows 2-3
+    np.testing.assert_array_equal(hf.z_m[0], hf.z_m[1])
+    np.testing.assert_array_equal(hf.z_m[2], hf.z_m[3])
+
+
+@pytest.mark.parametrize("track_model", ["paper-mean", "isotropic"])
+def test_coherence_models_have_the_terrain_psd_on_both_tracks(params, track_model):
+    hf = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=2, track_model=track_model,
+                    lead_in=False)
+    f, U = wheel_phasors(hf, V, wheelbase_m=params.WB)
+    c = track_components(hf)
+    # left coefficients are gamma, sqrt(1 - gamma²): unit power split over two phases
+    np.testing.assert_allclose(np.sum(np.abs(c.left) ** 2, axis=1), 1.0, rtol=1e-12)
+    assert np.isclose(np.sum(np.abs(U[:, 0]) ** 2), np.sum(c.amp_m**2))
+
+
+def test_interpolation_gain_and_default_step():
+    assert interpolation_gain([0.0], 0.01)[0] == 1.0
+    np.testing.assert_allclose(interpolation_gain([25.0], 0.01), np.sinc(0.25) ** 2)
+    assert default_dx(V) == 0.01
+    assert default_dx(0.5) == pytest.approx(0.15 * 0.5 / 20)
+
+
+def test_wheel_path_on_flat_and_on_a_slope():
+    # flat: the sphere bottom follows the ground; uniform slope s: the sphere centre
+    # sits r sqrt(1 + s²) above the line, so the path is z + r (sqrt(1 + s²) - 1)
+    r, dx, s = 0.02, 0.01, 0.3
+    x = np.arange(400) * dx
+    z = np.vstack([s * x] * 2 + [np.zeros_like(x)] * 2)
+    hf = Heightfield(0.0, dx, -1.5, 1.0, z, {"track_rows": [0, 3]})
+    xc = np.linspace(1.0, 3.0, 101)
+    np.testing.assert_allclose(hf.wheel_path(xc, "left", r), 0.0, atol=1e-12)
+    np.testing.assert_allclose(hf.wheel_path(xc, "right", r),
+                               s * xc + r * (np.sqrt(1 + s * s) - 1), atol=1e-7)
+
+
+def test_wheel_path_bridges_a_narrow_valley():
+    r, dx = 0.02, 0.005
+    x = np.arange(200) * dx
+    z = np.zeros_like(x)
+    z[100] = -0.05                                   # a 1 cm wide, 5 cm deep notch
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    path = hf.wheel_path(np.array([100 * dx]), "right", r)[0]
+    # the sphere rests on the two vertices beside the notch, dx either side of it:
+    # it sinks r - sqrt(r² - dx²) = 0.64 mm, not 50 mm
+    assert path == pytest.approx(-(r - np.sqrt(r * r - dx * dx)), abs=1e-12)
+
+
+@pytest.mark.engine
+def test_elevation_is_mujocos_triangle_interpolation():
+    # cast rays down onto a random hfield: MuJoCo's surface equals elevation()
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.0, 0.2, (5, 7))
+    hf = Heightfield(-1.0, 0.3, -0.5, 0.25, z)
+    a = hf.mujoco_hfield()
+    spec = mujoco.MjSpec()
+    spec.add_hfield(name="h", nrow=a.nrow, ncol=a.ncol, size=list(a.size),
+                    userdata=a.data.ravel().tolist())
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="h", pos=list(a.pos))
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    pts = np.column_stack([rng.uniform(hf.x0_m + 0.01, hf.x_end_m - 0.01, 200),
+                           rng.uniform(hf.y0_m + 0.01, hf.y_m[-1] - 0.01, 200)])
+    gid = np.zeros(1, np.int32)
+    hit = []
+    for x, y in pts:
+        dist = mujoco.mj_ray(m, d, np.array([x, y, 5.0]), np.array([0, 0, -1.0]), None, 1, -1, gid)
+        hit.append(5.0 - dist)
+    # float32 data and the ray solver: agreement to 1e-6 m
+    np.testing.assert_allclose(hit, hf.elevation(pts[:, 0], pts[:, 1]), atol=1e-6)
+
+
+def test_save_load_round_trip(tmp_path, params):
+    hf = synthesize(PSD, params, speed_mps=V, duration_s=5.0, seed=11)
+    path = hf.save(tmp_path / "terrain")
+    assert path.suffix == ".npz" and path.is_file()
+    assert not list(tmp_path.glob(".*.tmp"))         # atomic: no temporary left behind
+    back = Heightfield.load(path)
+    np.testing.assert_array_equal(back.z_m, hf.z_m)
+    assert (back.x0_m, back.dx_m, back.y0_m, back.dy_m) == (hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m)
+    assert back.meta == hf.meta
+    assert back.meta["seed"] == 11
+    c1, c2 = track_components(hf), track_components(back)
+    np.testing.assert_array_equal(c1.phase_rad, c2.phase_rad)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(speed_mps=0.0, duration_s=10.0), "speed_mps"),
+    (dict(speed_mps=V, duration_s=-1.0), "duration_s"),
+    (dict(speed_mps=V, duration_s=10.0, track_model="flat"), "track_model"),
+    (dict(speed_mps=V, duration_s=10.0, dx_m=0.05), "dx_m"),
+    (dict(speed_mps=V, duration_s=10.0, band_hz=(5.0, 1.0)), "band_hz"),
+], ids=["speed", "duration", "track-model", "coarse-dx", "band"])
+def test_bad_synthesis_input(params, kwargs, match):
+    with pytest.raises(HeightfieldError, match=match):
+        synthesize(PSD, params, **kwargs)
+
+
+def test_load_rejects_other_files(tmp_path):
+    with pytest.raises(HeightfieldError, match="does not exist"):
+        Heightfield.load(tmp_path / "none.npz")
+    p = tmp_path / "other.npz"
+    np.savez(p, a=np.zeros(3))
+    with pytest.raises(HeightfieldError, match="not a skidder heightfield"):
+        Heightfield.load(p)
