@@ -223,7 +223,7 @@ class RideBatch:
             if (kind == "pos" and np.any(X[:, j] <= 0)) or (kind == "nonneg" and np.any(X[:, j] < 0)):
                 bad = X[(X[:, j] <= 0) if kind == "pos" else (X[:, j] < 0), j][0]
                 sign = "> 0" if kind == "pos" else ">= 0"
-                raise BatchError(f"X: {n} = {bad!r} must be {sign} ({FIELDS[n]['unit']})")
+                raise BatchError(f"X: {n} = {float(bad)!r} must be {sign} ({FIELDS[n]['unit']})")
         return X
 
     def matrices(self, X):

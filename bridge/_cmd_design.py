@@ -1,0 +1,307 @@
+"""Design subcommands: ``skidder sensitivity`` (Table 5, Sobol) and ``skidder optimize``
+(NSGA-II Pareto set, Eq. 20 compromise, Table 6)."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import analytic
+from analytic._batch import RMS_CHANNELS, RMS_KINDS, design_inputs
+from analytic._params import FIELDS
+from analytic._sensitivity import OAT_NAMES, PAPER_TABLE5, compare_table5, one_at_a_time, sobol
+
+from ._common import (CLIError, add_params_args, band_from_args, speed_from_args,
+                      terrain_from_args, to_json, write_atomic)
+
+DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/design.md
+
+
+def _add_input_args(p: argparse.ArgumentParser) -> None:
+    """Vehicle, terrain and band options shared by both commands."""
+    add_params_args(p, model=False)
+    names = list(analytic.TERRAIN_PRESETS) + [f"iso-{c}" for c in analytic.ISO8608_CLASSES]
+    p.add_argument("--terrain", default=None, metavar="NAME",
+                   help="terrain PSD preset: " + ", ".join(names) + " (default forestry, Eq. 17)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="roughness coefficient alpha of G(n) = alpha n^-beta, m^3 (n in cycles/m)")
+    p.add_argument("--beta", type=float, default=None, help="waviness beta of G(n) = alpha n^-beta")
+    p.add_argument("--speed-kmh", type=float, default=5.0, help="forward speed, km/h (default 5)")
+    p.add_argument("--track-model", choices=analytic.TRACK_MODELS, default=DEFAULT_TRACK_MODEL,
+                   help="left/right track relation (default paper-mean: the expectation of "
+                   "Eq. 10's random cross-slope; 'paper' uses one seeded draw per frequency)")
+    p.add_argument("--terrain-seed", type=int, default=0,
+                   help="seed of the cross-slope draws with --track-model paper (default 0)")
+    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
+                   help="rms band, Hz (default 0.5 20)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sensitivity", help="rms accelerations under parameter variations (Table 5, Sobol)",
+        description="One-at-a-time sensitivity of the six ride rms values (unweighted and "
+        "ISO 2631-1 weighted z at the seat in m/s^2, theta and phi of the cab in rad/s^2) to "
+        "the suspension parameters, each at nominal*(1 -/+ step), beside the paper's Table 5 "
+        "with the agreement of each trend's sign. With --global: first-order and total Sobol "
+        "indices over the paper's bounds of X = {k_y, k_z, k_t, c_z} (Sec. 6.1).")
+    _add_input_args(p)
+    p.add_argument("--step", type=float, default=0.5,
+                   help="relative step of the one-at-a-time variations (default 0.5 = +-50 %%)")
+    p.add_argument("--vary", nargs="+", default=list(OAT_NAMES), metavar="NAME",
+                   help="parameters to vary (default " + " ".join(OAT_NAMES) + "); any field "
+                   "of the parameter set")
+    p.add_argument("--global", dest="global_", action="store_true",
+                   help="also compute Sobol indices over the paper's bounds")
+    p.add_argument("--n", type=int, default=512,
+                   help="Sobol base sample size, a power of 2; n*(d+2) designs (default 512)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Sobol' sequence (default 0)")
+    p.add_argument("--bootstrap", type=int, default=200,
+                   help="bootstrap resamples for 95 %% intervals of the indices (default 200; 0 none)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run_sensitivity)
+
+    p = sub.add_parser(
+        "optimize", help="NSGA-II Pareto optimisation of k_y, k_z, k_t, c_z (Eq. 20, Table 6)",
+        description="Pareto set of the three weighted (or unweighted) rms accelerations over "
+        "the paper's bounds of X = {k_y, k_z, k_t, c_z} by NSGA-II, the compromise of Eq. (20) "
+        "with weights K1..K3 on objectives normalised by the nominal's, its confirmation by a "
+        "local refinement (L-BFGS-B), and the rms rear suspension deflection of nominal and "
+        "optimum. JSON in SI units (N/m, N.m/rad, N.s/m; m/s^2, rad/s^2; m).")
+    _add_input_args(p)
+    p.add_argument("--objective", choices=("weighted", "unweighted"), default="weighted",
+                   help="weighted (ISO 2631-1 Wk, We) or unweighted rms (default weighted)")
+    p.add_argument("--pop", type=int, default=100, help="population size (default 100)")
+    p.add_argument("--gen", type=int, default=100,
+                   help="number of generations in all, resumed ones included (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="NSGA-II seed (default 0)")
+    p.add_argument("--weights", nargs=3, type=float, default=(0.6, 0.3, 0.1),
+                   metavar=("K1", "K2", "K3"),
+                   help="Eq. (20) weights of z, theta, phi, >= 0, sum 1 (default 0.6 0.3 0.1)")
+    p.add_argument("--checkpoint", default=None, metavar="FILE",
+                   help="write the run's state and every evaluated design to FILE after each "
+                   "generation (a pickle: resume only your own files)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --checkpoint FILE")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
+    p.add_argument("--plot", action="store_true",
+                   help="write the Pareto front figure (like Fig. 10) into --out DIR")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write optimize.json (and with --plot pareto_front.png) into DIR")
+    p.set_defaults(func=run_optimize)
+
+
+# ----------------------------------------------------------------------------- checks
+def _int_at_least(args, name: str, low: int) -> int:
+    v = getattr(args, name.lstrip("-").replace("-", "_"))
+    if v < low:
+        raise CLIError(f"{name}: {v!r} must be an integer >= {low}")
+    return v
+
+
+def _inputs(args):
+    params = analytic.load_params(args.params or "table3")
+    psd = terrain_from_args(args)
+    speed = speed_from_args(args)
+    band = band_from_args(args)
+    if args.terrain_seed < 0:
+        raise CLIError(f"--terrain-seed: {args.terrain_seed!r} must be an integer >= 0")
+    inputs = design_inputs(params, psd, speed, track_model=args.track_model,
+                           seed=args.terrain_seed, band_hz=band)
+    settings = {"params": params.name, "params_source": params.source,
+                "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
+                "speed_kmh": speed * 3.6, "track_model": args.track_model,
+                "terrain_seed": args.terrain_seed, "band_hz": list(band),
+                "freq_grid": {"n_freq": int(inputs.freq_hz.size),
+                              "rule": "design_grid: step 2 % of f, at most 0.15 Hz"}}
+    return params, inputs, band, settings
+
+
+# ----------------------------------------------------------------------------- sensitivity
+def run_sensitivity(args) -> int:
+    step = args.step
+    if not (math.isfinite(step) and 0 < step < 1):
+        raise CLIError(f"--step: {step!r} must be in (0, 1) (relative change)")
+    for name in args.vary:
+        if name not in FIELDS:
+            raise CLIError(f"--vary: {name!r} is not a parameter (e.g. {', '.join(OAT_NAMES)})")
+    if len(set(args.vary)) != len(args.vary):
+        raise CLIError(f"--vary: {' '.join(args.vary)} repeats a parameter")
+    if args.global_:
+        if args.n < 4 or args.n & (args.n - 1):
+            raise CLIError(f"--n: {args.n!r} must be a power of 2, >= 4")
+        _int_at_least(args, "--seed", 0)
+        _int_at_least(args, "--bootstrap", 0)
+    params, inputs, band, settings = _inputs(args)
+    table = one_at_a_time(params, inputs, names=args.vary, step=step, band_hz=band)
+    agreement = compare_table5(table) if step == 0.5 else None
+    glob = None
+    if args.global_:
+        glob = sobol(params, inputs, n=args.n, seed=args.seed, band_hz=band,
+                     bootstrap=args.bootstrap)
+    if args.json:
+        out = {**settings, "one_at_a_time": table.as_dict(), "paper_table5": PAPER_TABLE5,
+               "trend_agreement": agreement}
+        if glob is not None:
+            out["sobol"] = glob.as_dict()
+        print(to_json(out))
+        return 0
+    _print_table(table, settings, agreement)
+    if glob is not None:
+        _print_sobol(glob)
+    return 0
+
+
+def _six(a) -> str:
+    return "".join(f"{v:8.3f}" for v in np.ravel(a))
+
+
+def _print_table(table, settings, agreement) -> None:
+    print(f"one-at-a-time +-{table.step:.0%}, parameters {settings['params']}; terrain "
+          f"{settings['terrain']['name']} at {settings['speed_kmh']:g} km/h, track model "
+          f"{settings['track_model']}; band {settings['band_hz'][0]:g}-{settings['band_hz'][1]:g} Hz")
+    print("rms: z m/s^2 (seat; weighted Wk), theta and phi rad/s^2 (weighted We); "
+          "[paper's Table 5 in brackets]")
+    print(f"{'':12}{'unweighted':>24}{'weighted':>24}")
+    print(f"{'':12}" + "".join(f"{c:>8}" for c in RMS_CHANNELS * 2))
+    paper = PAPER_TABLE5 if table.step == 0.5 else {}
+    print(f"{'nominal':12}{_six(table.nominal)}"
+          + (f"   [{' '.join(f'{v:.2f}' for v in paper['nominal'])}]" if paper else ""))
+    for i, n in enumerate(table.names):
+        for j, sign in enumerate("-+"):
+            vals = table.minus[i] if sign == "-" else table.plus[i]
+            ref = (f"   [{' '.join(f'{v:.2f}' for v in paper[n][j])}]"
+                   if n in paper else "")
+            print(f"{n + ' ' + sign + f'{table.step:.0%}':12}{_six(vals)}{ref}")
+    if agreement:
+        print(f"trend signs agree with Table 5 in {agreement['agree']} of {agreement['total']} "
+              f"cells; {agreement['agree_nonzero']} of {agreement['total_nonzero']} where the "
+              "paper shows a trend")
+        for n, d in agreement["parameters"].items():
+            marks = " ".join(f"{'+' if o > 0 else '-' if o < 0 else '0'}"
+                             f"{'' if ok else '!'}" for o, ok in zip(d["ours"], d["agree"]))
+            print(f"  {n:4} ours {marks}   paper " + " ".join(
+                '+' if s > 0 else '-' if s < 0 else '0' for s in d["paper"]))
+
+
+def _print_sobol(glob) -> None:
+    print(f"Sobol indices (n = {glob.n}, {glob.n_evaluations} designs, seed {glob.seed}) over "
+          + ", ".join(f"{n} {lo / 1e3:g}-{hi / 1e3:g} k" for n, (lo, hi) in zip(glob.names, glob.bounds)))
+    cols = [f"{k[0]}{c}" for k in RMS_KINDS for c in RMS_CHANNELS]
+    print(f"{'':8}" + "".join(f"{c:>15}" for c in cols) + "   (S1 / ST)")
+    for i, n in enumerate(glob.names):
+        print(f"{n:8}" + "".join(f"{glob.first[i].ravel()[j]:7.3f}/{glob.total[i].ravel()[j]:<7.3f}"
+                                 for j in range(6)))
+
+
+# ----------------------------------------------------------------------------- optimize
+def run_optimize(args) -> int:
+    from ._optimize import OptimizeError, check_weights, optimize
+
+    pop = _int_at_least(args, "--pop", 4)
+    gen = _int_at_least(args, "--gen", 1)
+    seed = _int_at_least(args, "--seed", 0)
+    try:
+        weights = check_weights(args.weights)
+    except OptimizeError as exc:
+        raise CLIError("--" + str(exc)) from None
+    checkpoint = Path(args.checkpoint) if args.checkpoint else None
+    if args.resume and checkpoint is None:
+        raise CLIError("--resume: needs --checkpoint FILE")
+    if checkpoint is not None:
+        if checkpoint.is_dir():
+            raise CLIError(f"--checkpoint: {str(checkpoint)!r} is a directory; expected a file")
+        if args.resume and not checkpoint.is_file():
+            raise CLIError(f"--checkpoint: {str(checkpoint)!r} does not exist (nothing to resume)")
+        if not args.resume and checkpoint.exists():
+            raise CLIError(f"--checkpoint: {str(checkpoint)!r} exists; add --resume to continue "
+                           "it, or remove it")
+    out_dir = Path(args.out) if args.out else None
+    if args.plot and out_dir is None:
+        raise CLIError("--plot: needs --out DIR for the figure")
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        raise CLIError(f"--out: {str(out_dir)!r} exists and is not a directory")
+    params, inputs, band, settings = _inputs(args)
+
+    progress = None
+    if sys.stderr.isatty():
+        def progress(done, total, ev):
+            if done % 10 == 0 or done == total:
+                print(f"\rgeneration {done}/{total}, {len(ev.cache)} designs", end="",
+                      file=sys.stderr, flush=True)
+    try:
+        res = optimize(params, inputs, objective=args.objective, pop=pop, gen=gen, seed=seed,
+                       weights=weights, band_hz=band, checkpoint=checkpoint,
+                       resume=args.resume, progress=progress)
+    except OptimizeError as exc:
+        msg = str(exc)
+        for opt in ("checkpoint", "gen", "pop", "seed", "weights", "objective"):
+            if msg.startswith(opt + ":"):
+                raise CLIError("--" + msg) from None
+        raise
+    finally:
+        if progress is not None:
+            print(file=sys.stderr)
+    out = {**res.as_dict(), **settings}
+    if out_dir is not None:
+        write_atomic(out_dir / "optimize.json", to_json(out) + "\n")
+        if args.plot:
+            path = out_dir / "pareto_front.png"
+            pareto_figure(res, path)
+            out["figure"] = str(path)
+    if args.json:
+        print(to_json(out))
+        return 0
+    _print_optimum(res, settings)
+    return 0
+
+
+def _print_optimum(res, settings) -> None:
+    units = {"ky": 1e3, "kz": 1e3, "kt": 1e3, "cz": 1e3}
+    print(f"NSGA-II {res.pop} x {res.gen} (seed {res.seed}), {len(res.archive_X)} designs; "
+          f"{res.objective} rms; parameters {settings['params']}, track model "
+          f"{settings['track_model']}; front of {len(res.front_X)}")
+    print("design (kN/m, kN.m/rad, kN.s/m): " + ", ".join(
+        f"{n} {x / units.get(n, 1):.1f}" for n, x in zip(res.names, res.compromise_X))
+          + f"   [nominal " + ", ".join(f"{x / units.get(n, 1):.1f}"
+                                         for n, x in zip(res.names, res.nominal_X)) + "]")
+    print(f"Eq. (20) weights {res.weights}, objectives normalised by the nominal's: "
+          f"F = {res.compromise_J:.4f} (nominal 1)")
+    print(f"{'':10}{'nominal':>10}{'optimum':>10}{'change':>9}")
+    for c, a, b in zip(RMS_CHANNELS, res.nominal_F, res.compromise_F):
+        print(f"{c:10}{a:10.3f}{b:10.3f}{(b / a - 1):9.1%}")
+    print(f"local refinement (L-BFGS-B): F = {res.refined_J:.4f}; NSGA-II point within "
+          f"{res.confirm_rel:.2%} ({'confirmed' if res.confirmed else 'NOT confirmed'} at 1 %)")
+    print(f"rms rear suspension deflection: nominal {res.deflection_nominal_m * 100:.2f} cm, "
+          f"optimum {res.deflection_optimum_m * 100:.2f} cm (paper: 4.0 and 4.8 cm)")
+
+
+def pareto_figure(res, path) -> None:
+    """Pairwise views of the Pareto front (like Fig. 10), nominal and optimum marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    unit = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
+    label = {"z": "z", "theta": "θ", "phi": "φ"}
+    w = "weighted " if res.objective == "weighted" else ""
+    pairs = (("z", "phi"), ("z", "theta"), ("phi", "theta"))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    for ax, (cx, cy), tag in zip(axes, pairs, "abc"):
+        ix, iy = RMS_CHANNELS.index(cx), RMS_CHANNELS.index(cy)
+        ax.scatter(res.front_F[:, ix], res.front_F[:, iy], s=12, label="Pareto set")
+        ax.plot(res.nominal_F[ix], res.nominal_F[iy], "kx", ms=9, label="nominal")
+        ax.plot(res.compromise_F[ix], res.compromise_F[iy], "r*", ms=13, label="Eq. (20) optimum")
+        ax.set_xlabel(f"{w}rms {label[cx]}, {unit[cx]}")
+        ax.set_ylabel(f"{w}rms {label[cy]}, {unit[cy]}")
+        ax.set_title(f"({tag}) {label[cy]} vs {label[cx]}")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
+
