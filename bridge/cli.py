@@ -13,6 +13,7 @@ import sys
 
 COMMAND_MODULES = (
     "bridge._cmd_analysis",
+    "bridge._cmd_design",
     "bridge._reproduce",
 )
 
