@@ -197,12 +197,15 @@ def _run_nsga2(batch, evaluator, *, pop, gen, seed, bounds, checkpoint, resume,
     else:
         algorithm.problem = problem
         algorithm.termination = MaximumGenerationTermination(gen)
-    state = _dump_algorithm(algorithm) if algorithm.n_gen is not None else b""
-    done = algorithm.n_gen or 0
+    def generations_done():            # pymoo's n_gen is the *next* generation's number
+        return algorithm.n_gen - 1 if algorithm.is_initialized else 0
+
+    state = _dump_algorithm(algorithm) if algorithm.is_initialized else b""
+    done = generations_done()
     try:
         while algorithm.has_next():
             algorithm.next()
-            done = algorithm.n_gen
+            done = generations_done()
             if checkpoint is not None:
                 state = _dump_algorithm(algorithm)
                 _write_checkpoint(checkpoint, fingerprint, state, done, evaluator)
@@ -245,7 +248,7 @@ def refine(batch: RideBatch, kind: int, x0, weights, reference, bounds, *,
 
     u0 = np.clip((np.asarray(x0, dtype=float) - lo) / span, 0.0, 1.0)
     res = sopt.minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
-                        options={"ftol": 1e-12, "gtol": 1e-9, "maxiter": 200})
+                        options={"ftol": 1e-10, "gtol": 1e-7, "maxiter": 200})
     x = lo + span * res.x
     F = batch.rms(x)[0, kind, :]
     return x, F, float(scalarise(F, w, reference)), res
