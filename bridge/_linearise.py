@@ -1,0 +1,219 @@
+"""The engine model linearised at its design pose and mapped to the analytic q.
+
+Level 1 (structure) and level 2 (modes) of the cross-check (docs/engine.md):
+
+* `linearise`: M from ``mj_fullM``; the elastic stiffness and damping by central
+  differences of ``qfrc_spring`` / ``qfrc_damper`` (exactly linear elements, so the
+  differences are exact to rounding); gravity's geometric stiffness by differences
+  of ``qfrc_bias`` at rest. Mapped to q with T = qmap⁻¹ on the vehicle joints and
+  the tire bodies held (they ride the ground in the analytic model).
+* `engine_transition` / `predicted_transition`: the one-step map of the engine
+  (centred differences of ``mj_step``) and the same map predicted from the *analytic* model
+  (its a, b, k, c rows) plus the documented additions: the tire bodies on
+  MuJoCo's soft contact and gravity's geometric stiffness, integrated as
+  implicitfast does (damping implicit, stiffness and constraint explicit).
+  Eigenvalues are compared through z = exp(lam dt) (STYLE.md item 9).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+import analytic
+
+from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tendon_matrix, _tire_dofs,
+                    _vehicle_dofs)
+
+__all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",
+           "contact_gains", "discrete_modes"]
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """Engine matrices at the design pose.
+
+    M, K, C, K_geo : (n_q, n_q) mapped to the analytic q (kg, N/m ..., N·s/m ...);
+        K, C the elastic elements only, K_geo gravity's geometric stiffness.
+    T : (nv, n_q) joint displacements per unit q (tire bodies and carriage held)
+    M_full, K_full, C_full, K_grav_full : (nv, nv) in the engine's joint space
+    """
+
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    K_geo: np.ndarray
+    T: np.ndarray
+    M_full: np.ndarray
+    K_full: np.ndarray
+    C_full: np.ndarray
+    K_grav_full: np.ndarray
+
+
+def _data_at(em: EngineModel, *, moving: bool = False) -> mujoco.MjData:
+    d = mujoco.MjData(em.model)
+    d.qpos[:] = em.qpos_design
+    d.qvel[:] = em.qvel_design if moving else 0.0
+    mujoco.mj_forward(em.model, d)
+    return d
+
+
+def linearise(em: EngineModel, *, eps: float = 1e-6) -> Linearisation:
+    """Linearise the engine at the design pose (at rest) and map it to q.
+
+    Parameters
+    ----------
+    em : EngineModel
+    eps : finite-difference step, m or rad (the elements are linear, so any small
+        step gives the same result to rounding)
+
+    Returns
+    -------
+    Linearisation
+    """
+    m = em.model
+    d = _data_at(em)
+    Mf = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, Mf)
+    Kf = np.zeros((m.nv, m.nv))
+    Cf = np.zeros((m.nv, m.nv))
+    Kg = np.zeros((m.nv, m.nv))
+    dofs = np.concatenate([_vehicle_dofs(m), _tire_dofs(m)])
+    for j in dofs:          # all joints are 1-dof: qpos index = dof index
+        out = []
+        for s in (+eps, -eps):
+            d.qpos[:] = em.qpos_design
+            d.qpos[j] += s
+            d.qvel[:] = 0.0
+            mujoco.mj_forward(m, d)
+            out.append((d.qfrc_spring.copy(), d.qfrc_bias.copy()))
+        Kf[:, j] = -(out[0][0] - out[1][0]) / (2 * eps)
+        Kg[:, j] = (out[0][1] - out[1][1]) / (2 * eps)
+        out = []
+        for s in (+eps, -eps):
+            d.qpos[:] = em.qpos_design
+            d.qvel[:] = 0.0
+            d.qvel[j] = s
+            mujoco.mj_forward(m, d)
+            out.append(d.qfrc_damper.copy())
+        Cf[:, j] = -(out[0] - out[1]) / (2 * eps)
+    veh = _vehicle_dofs(m)
+    T = np.zeros((m.nv, len(em.coords)))
+    T[veh] = np.linalg.inv(em.qmap[:, veh])
+    mp = lambda A: T.T @ A @ T
+    return Linearisation(M=mp(Mf), K=mp(Kf), C=mp(Cf), K_geo=mp(Kg), T=T,
+                         M_full=Mf, K_full=Kf, C_full=Cf, K_grav_full=Kg)
+
+
+def engine_transition(em: EngineModel, *, eps: float = 1e-7, moving: bool = True) -> np.ndarray:
+    """The engine's one-step map at the design state, carriage removed.
+
+    Centred differences of full ``mj_step`` calls on the state (qpos, qvel) (all
+    joints are 1-dof, so qpos is its own tangent space). ``mjd_transitionFD`` is
+    not used: in mujoco 4.0.1 its velocity columns of the contact-held tire rows
+    disagree with mj_step (dv'/dv = -26.4 against mj_step's 0.0199 on this model,
+    an unstable-looking z = -26.7 that a simulation does not show); docs/engine.md.
+    The carriage's rows and columns are deleted (its armature of 1e10 decouples it).
+
+    Returns
+    -------
+    (2 (nv - 1), 2 (nv - 1)) array
+    """
+    m = em.model
+    nv = m.nv
+    d = _data_at(em, moving=moving)
+    warm = d.qacc.copy()
+    x0 = np.concatenate([em.qpos_design, d.qvel])
+    def step(x):
+        d.time = 0.0
+        d.qpos[:] = x[:nv]
+        d.qvel[:] = x[nv:]
+        d.qacc_warmstart[:] = warm
+        mujoco.mj_step(m, d)
+        return np.concatenate([d.qpos, d.qvel])
+    A = np.zeros((2 * nv, 2 * nv))
+    for i in range(2 * nv):
+        e = np.zeros(2 * nv)
+        e[i] = eps
+        A[:, i] = (step(x0 + e) - step(x0 - e)) / (2 * eps)
+    c = m.joint("carriage_x").dofadr[0]
+    keep = np.array([i for i in range(2 * nv) if i not in (c, nv + c)])
+    return A[np.ix_(keep, keep)]
+
+
+def contact_gains(em: EngineModel) -> tuple[float, float, float]:
+    """MuJoCo's soft contact on a tire body, from solref/solimp and the model.
+
+    A tire body on its vertical slide is decoupled in M (mass m_t); with constant
+    impedance d the constraint force is f = (aref - a0) / (1/m_t + R),
+    R = (1-d)/d · w (w the body's ``body_invweight0``), aref = -b v - k r,
+    b = 2/(d_max tau), k = d/(d_max² tau² zeta²). Returns (kappa, b, k) with
+    kappa = (1/m_t) / (1/m_t + R): the tire row then reads
+    m_t a = (1 - kappa) f_smooth - kappa m_t (b v + k r).
+    """
+    m = em.model
+    geom = m.geom(f"{TIRE_BODIES[0]}_sphere")
+    tau, zeta = geom.solref
+    dimp = SOLIMP_D
+    body = m.body(TIRE_BODIES[0])
+    mt = float(body.mass[0])
+    w = float(m.body_invweight0[body.id, 0])
+    R = (1 - dimp) / dimp * w
+    kappa = (1 / mt) / (1 / mt + R)
+    b = 2 / (dimp * tau)
+    k = dimp / (dimp**2 * tau**2 * zeta**2)
+    return kappa, b, k
+
+
+def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
+                         contact: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The one-step map predicted from the analytic model and the documented additions.
+
+    Coordinates X = [q, z_t] (z_t the four tire-body heights): the analytic
+    elements' rows with the wheel input z0 replaced by z_t, the tire masses, the
+    soft contact of `contact_gains`, and optionally K_geo (n_q, n_q). Integrated as
+    implicitfast: v' = v + h (M + h C)⁻¹ F(x, v), x' = x + h v'.
+
+    Returns
+    -------
+    Phi : (2 (n_q + 4), 2 (n_q + 4)) one-step map
+    M_aug, K_aug, C_aug : continuous-time matrices of the same system
+        (the contact entered as its equivalent: M, K, C of
+        M a = -K x - C v with the tire rows divided by (1 - kappa))
+    """
+    p = em.params
+    lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
+    n = lin.n
+    N = n + 4
+    A = np.hstack([lin.a, -lin.b])                    # delta = a q - b z_t
+    K = A.T @ (lin.k[:, None] * A)
+    C = A.T @ (lin.c[:, None] * A)
+    if K_geo is not None:
+        K[:n, :n] += K_geo
+    mt = float(em.model.body(TIRE_BODIES[0]).mass[0])
+    M = np.zeros((N, N))
+    M[:n, :n] = lin.M
+    M[n:, n:] = mt * np.eye(4)
+    h = float(em.model.opt.timestep)
+    Kp, Cp = K.copy(), C.copy()
+    if contact:
+        kappa, b, k = contact_gains(em)
+        t = np.arange(n, N)
+        Kp[t] *= (1 - kappa)
+        Cp[t] *= (1 - kappa)
+        Kp[t, t] += kappa * mt * k
+        Cp[t, t] += kappa * mt * b
+    B = np.linalg.inv(M + h * C)
+    I = np.eye(N)
+    Phi = np.block([[I - h * h * B @ Kp, h * (I - h * B @ Cp)],
+                    [-h * B @ Kp, I - h * B @ Cp]])
+    # continuous equivalent: the tire rows of M a = -Kp x - Cp v (mass unchanged)
+    return Phi, M, Kp, Cp
+
+
+def discrete_modes(Phi: np.ndarray, dt: float) -> np.ndarray:
+    """Continuous-time equivalents lam = log(z)/dt of a one-step map's eigenvalues, rad/s."""
+    z = np.linalg.eigvals(Phi)
+    return np.log(z.astype(complex)) / dt
