@@ -573,15 +573,6 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
         speed_mps=float(speed_mps), params=p)
 
 
-def _mean_inertia(m) -> float:
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    Mf = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, Mf)
-    keep = np.concatenate([_vehicle_dofs(m), _tire_dofs(m)])
-    return float(np.mean(np.diag(Mf)[keep]))
-
-
 def _preload(spec, m):
     """Spring rest values so that the design pose is the equilibrium under gravity.
 
