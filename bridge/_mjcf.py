@@ -558,7 +558,12 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
         F = np.zeros(4)
     _add_sensors(spec, vehicle)
     m = spec.compile()
-    qpos_design, tire_static, defl = _preload(spec, m)
+    if hfield is None:
+        qpos_design, tire_static, defl = _preload(spec, m)
+    else:
+        qpos_design, tire_static, defl = _preload_from_flat(
+            spec, m, hfield, p, vehicle=vehicle, tires=tires, speed_mps=speed_mps,
+            timestep_s=timestep_s, holddown_n=F)
     qvel_design = np.zeros(m.nv)
     qvel_design[m.joint("carriage_x").dofadr[0]] = _r6(speed_mps)
     spec.add_key(name="design", qpos=qpos_design.tolist(), qvel=qvel_design.tolist())
@@ -625,6 +630,35 @@ def _preload(spec, m):
         spec.tendon(m.tendon(t).name).springlength = [L, L]
     defl = Jt[tire_t] @ qpos[:m.nv] if m.nq == m.nv else None
     return qpos, tire_static, np.array(_v6(defl))
+
+
+def _preload_from_flat(spec, m, hf, p, **kw):
+    """Rest values from the flat-ground model; tire bodies at the terrain under them.
+
+    The design pose (vehicle joints) is the flat-ground equilibrium; each tire
+    body starts at its flat sinkage plus the grid's bilinear height at its (x, y).
+    The vehicle is exactly at equilibrium where the terrain under the wheels at
+    x = 0 is level at z = 0 (a lead-in); otherwise it starts with that offset.
+    """
+    flat = build(p, hfield=None, **kw)
+    for j in range(flat.model.njnt):
+        name = flat.model.joint(j).name
+        spec.joint(name).springref = float(flat.model.qpos_spring[flat.model.jnt_qposadr[j]])
+    for t in range(flat.model.ntendon):
+        name = flat.model.tendon(t).name
+        L = float(flat.model.tendon_lengthspring[t, 0])
+        spec.tendon(name).springlength = [L, L]
+    qpos = flat.qpos_design.copy()
+    z = np.asarray(hf.z_m, dtype=float)
+    from scipy.interpolate import RegularGridInterpolator
+    interp = RegularGridInterpolator((hf.y_m, hf.x_m), z, bounds_error=False, fill_value=None)
+    d = mujoco.MjData(flat.model)
+    d.qpos[:] = flat.qpos_design
+    mujoco.mj_kinematics(flat.model, d)
+    for i, name in enumerate(TIRE_BODIES):
+        x, y = d.xpos[flat.model.body(name).id][:2]
+        qpos[m.joint(f"{name}_z").qposadr[0]] += float(interp([[y, x]])[0])
+    return qpos, flat.tire_static_n, flat.tire_defl_design
 
 
 def _set_tires(m, d, tir, tire_t, tendon_rest, s):
