@@ -194,7 +194,7 @@ def _check_fs(fs, where):
 
 def _check_unit(unit, where):
     if unit not in UNITS:
-        raise RecordError(f"{where}: unit {unit!r} is not known; expected one of "
+        raise RecordError(f"{where} = {unit!r}: not a known unit; expected one of "
                           f"{', '.join(UNITS)}")
 
 
@@ -349,7 +349,7 @@ def record_from_array(acc, *, fs_hz: float, source: str = "array", t0_s: float =
         i, j = (int(v) for v in np.argwhere(bad)[0])
         n_bad = int(bad[:, j].sum())
         raise RecordError(f"{source}: column {CHANNELS[j]}, {_row_label(_lines, i)}: "
-                          f"{a[i, j]!r} is not a finite number ({n_bad} such sample(s) in "
+                          f"{float(a[i, j])} is not a finite number ({n_bad} such sample(s) in "
                           "the column); nothing is dropped: repair or cut the record")
     removed = None
     if remove_mean:
@@ -395,7 +395,7 @@ def _time_to_fs(t: np.ndarray, where: str, lines) -> tuple[float, float]:
     bad = ~np.isfinite(t)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise RecordError(f"{where}: {_row_label(lines, i)}: time {t[i]!r} is not finite")
+        raise RecordError(f"{where}: {_row_label(lines, i)}: time {float(t[i])} is not finite")
     dt = np.diff(t)
     back = np.flatnonzero(dt <= 0)
     if back.size:

@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "bridge._cmd_analysis",
     "bridge._cmd_design",
     "bridge._reproduce",
+    "bridge._cmd_records",
     "bridge._cmd_engine_models",
 )
 

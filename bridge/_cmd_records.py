@@ -1,0 +1,232 @@
+"""Measured-record subcommands: ``skidder exposure``, ``skidder identify`` (docs/records.md).
+
+Records are the six cab accelerometers of the paper's Fig. 5 (CSV or .npz, m/s²,
+gravity removed). Everything is computed before anything is written; files are
+written atomically, so a failed analysis leaves no partial output behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from analytic import _identify as ident
+from analytic import _records as rec
+from analytic import load_params, model3
+from ._common import KMH, CLIError, to_json, write_atomic
+
+PLOT_FMIN_HZ = 0.25
+
+
+def _add_record_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--map", metavar="TOML", default=None,
+                   help="column map: other column names, units, a time column or a sample "
+                   "rate, columns to ignore (docs/records.md)")
+    p.add_argument("--fs-hz", type=float, default=None,
+                   help="sample rate, Hz, for a record without a time column (or checked "
+                   "against it)")
+    p.add_argument("--units", choices=tuple(rec.UNITS), default=None,
+                   help="unit of every accelerometer column (default m/s^2)")
+    p.add_argument("--remove-mean", action="store_true",
+                   help="subtract each channel's mean (e.g. gravity left in); the means are "
+                   "reported")
+    p.add_argument("--resolution-hz", type=float, default=0.125,
+                   help="Welch frequency resolution, Hz (default 0.125: 8 s segments)")
+    p.add_argument("--overlap", type=float, default=0.75,
+                   help="Welch segment overlap, fraction (default 0.75)")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="also write the JSON result to FILE (atomically)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "exposure", help="ISO 2631-1 exposure of one or two accelerometer records (Table 2)",
+        description="Seat and cab vibration of a cab-accelerometer record (Fig. 5): "
+        "Eq. (6) pitch and roll, Eq. (7) seat fore-aft and lateral, z at the seat base; "
+        "Welch PSDs; unweighted and ISO 2631-1 weighted rms over the band (Wd x, y; "
+        "Wk z; We pitch, roll), VDV, MTVV, crest factor, a_v (Eq. 18), A(8) by Eq. (19) "
+        "and by the EU directive, and the EU class. Two files: side by side with the "
+        "change in percent (B against A). m/s^2, rad/s^2.")
+    p.add_argument("files", nargs="+", metavar="FILE", help="one or two records (.csv, .npz)")
+    geo = p.add_mutually_exclusive_group()
+    geo.add_argument("--geometry", metavar="TOML", default=None,
+                     help="instrument geometry file: B, L, seat_height, lx, ly in m")
+    geo.add_argument("--params", metavar="P", default=None,
+                     help="take the geometry from a parameter set (default table3)")
+    _add_record_args(p)
+    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
+                   help="rms band, Hz (default 0.5 20)")
+    p.add_argument("--exposure-h", type=float, default=4.0,
+                   help="daily exposure duration T_e, hours (default 4, as the paper)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="DIR", default=None,
+                   help="also write the PSD figure DIR/exposure_psd.png")
+    p.set_defaults(func=run_exposure)
+
+    p = sub.add_parser(
+        "identify", help="terrain roughness G(n) = alpha n^-beta from an unsuspended record",
+        description="Terrain identification of the paper's Sec. 4.1: the record's Eq. (16) "
+        "vertical at the cg and Eq. (6) pitch and roll PSDs against the 3-DOF model's, "
+        "G(n_k) per frequency by Eq. (15) at N frequencies over the band, then the power "
+        "regression of Eq. (17). alpha in m^3 (G at 1 cycle/m), n in cycles/m.")
+    p.add_argument("file", metavar="FILE", help="record of the unsuspended vehicle (.csv, .npz)")
+    p.add_argument("--params", metavar="P", default="table3-unsuspended",
+                   help="3-DOF parameter set with the instrument geometry (default "
+                   "table3-unsuspended)")
+    _add_record_args(p)
+    p.add_argument("--speed-kmh", type=float, default=5.0,
+                   help="forward speed of the record, km/h (default 5)")
+    p.add_argument("--n-freq", type=int, default=150, help="number of frequencies (default 150)")
+    p.add_argument("--band-hz", nargs=2, type=float, default=(0.375, 25.0),
+                   metavar=("LO", "HI"), help="identification band, Hz (default 0.375 25)")
+    p.add_argument("--track-model", choices=ident.ID_TRACK_MODELS, default="paper-mean",
+                   help="left/right relation of the model input (default paper-mean, the "
+                   "expectation of Eq. 10's draws)")
+    p.add_argument("--pointwise", action="store_true",
+                   help="compare the model PSD pointwise, not as the Welch estimate sees it")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="also write the Fig. 6-like figure (PNG or SVG by suffix)")
+    p.set_defaults(func=run_identify)
+
+
+def _column_map(args):
+    cmap = rec.load_column_map(args.map) if args.map else None
+    return cmap
+
+
+def _read(path, args) -> rec.Record:
+    return rec.read_record(path, column_map=_column_map(args), fs_hz=args.fs_hz,
+                           units=args.units, remove_mean=args.remove_mean)
+
+
+def _geometry(args) -> rec.Geometry:
+    if args.geometry:
+        return rec.load_geometry(args.geometry)
+    return rec.geometry_from_params(load_params(args.params or "table3"))
+
+
+def _positive(value, option):
+    if not (np.isfinite(value) and value > 0):
+        raise CLIError(f"{option}: {value!r} must be finite and > 0")
+    return float(value)
+
+
+def run_exposure(args) -> int:
+    if len(args.files) > 2:
+        raise CLIError(f"FILE: {len(args.files)} files given; expected one or two")
+    _positive(args.exposure_h, "--exposure-h")
+    geometry = _geometry(args)
+    results = [rec.exposure(_read(f, args), geometry, band_hz=tuple(args.band_hz),
+                            resolution_hz=args.resolution_hz, overlap=args.overlap,
+                            exposure_h=args.exposure_h) for f in args.files]
+    if len(results) == 1:
+        out = results[0].as_dict()
+    else:
+        out = {"records": [r.as_dict() for r in results],
+               "change_percent": rec.compare_exposures(*results),
+               "change_note": "100 (B - A) / A, B the second file"}
+    if args.plot:
+        out["figure"] = str(_exposure_plot(results, args.files, args.plot))
+    text = to_json(out)
+    if args.out:
+        write_atomic(args.out, text + "\n")
+    if args.json:
+        print(text)
+    else:
+        print(_exposure_table(results, args.files))
+    return 0
+
+
+def _exposure_plot(results, files, outdir) -> Path:
+    import viz
+    n = min(r.welch.freq_hz.size for r in results)
+    f = results[0].welch.freq_hz[:n]
+    # the PSDs above the band are of no interest here; cut at 1.5x its upper edge
+    sel = (f >= PLOT_FMIN_HZ) & (f <= 1.5 * results[0].band_hz[1])
+    labels = [Path(x).name for x in files]
+    if len(set(labels)) < len(labels):
+        labels = [f"{c}: {x}" for c, x in zip("AB", files)]
+    spectra = {lab: {ax: r.welch.psd[:n][sel, rec.MOTIONS.index(ax)] for ax in rec.AXES}
+               for lab, r in zip(labels, results)}
+    Path(outdir).mkdir(parents=True, exist_ok=True)
+    path = Path(outdir) / "exposure_psd.png"
+    viz.plot_spectra(f[sel], spectra, unit={ax: rec.AXIS_UNIT[ax].replace("^2", "²")
+                                            for ax in rec.AXES},
+                     title="seat (x, y, z) and cab (pitch, roll) acceleration PSDs", path=path)
+    return path
+
+
+def _exposure_table(results, files) -> str:
+    lo, hi = results[0].band_hz
+    lines = []
+    for c, (r, f) in enumerate(zip(results, files)):
+        tag = "AB"[c] + ": " if len(results) > 1 else ""
+        lines.append(f"{tag}{f}: {r.duration_s:.1f} s at {r.fs_hz:g} Hz, Welch "
+                     f"{r.welch.resolution_hz:g} Hz, {r.welch.n_segments} segments (dof "
+                     f"{r.welch.dof:.0f})" + (f"; means removed" if r.mean_removed else ""))
+    lines.append(f"band {lo:g}-{hi:g} Hz; x, y, z at the seat (m/s2), pitch, roll of the cab "
+                 f"(rad/s2); weighted: Wd x, y, Wk z, We pitch, roll")
+    if len(results) == 1:
+        r = results[0]
+        lines.append(f"{'axis':<6}{'rms':>9}{'w. rms':>9}{'VDV':>9}{'MTVV':>9}{'crest':>8}")
+        for ax in rec.AXES:
+            a = r.axes[ax]
+            lines.append(f"{ax:<6}{a.rms:9.3f}{a.rms_weighted:9.3f}{a.vdv:9.3f}{a.mtvv:9.3f}"
+                         f"{a.crest_factor:8.2f}")
+        lines.append(f"a_v {r.a_v:.3f} m/s2; A(8) Eq. 19 {r.A8_eq19:.3f}, EU {r.A8_eu:.3f} "
+                     f"m/s2 (T_e {r.exposure_h:g} h): {r.eu_class}; daily VDV "
+                     f"{r.vdv_day:.2f} m/s1.75: {r.eu_class_vdv}")
+        return "\n".join(lines)
+    a, b = results
+    ch = rec.compare_exposures(a, b)
+
+    def pc(v):
+        return "     n/a" if v is None else f"{v:+7.0f}%"
+    lines.append(f"{'axis':<6}{'rms A':>9}{'rms B':>9}{'change':>9}{'w.rms A':>10}"
+                 f"{'w.rms B':>9}{'change':>9}")
+    for ax in rec.AXES:
+        x, y, c = a.axes[ax], b.axes[ax], ch["axes"][ax]
+        lines.append(f"{ax:<6}{x.rms:9.3f}{y.rms:9.3f}{pc(c['rms']):>9}{x.rms_weighted:10.3f}"
+                     f"{y.rms_weighted:9.3f}{pc(c['rms_weighted']):>9}")
+    for key, label in (("a_v", "a_v"), ("A8_eq19", "A(8) Eq. 19"), ("A8_eu", "A(8) EU")):
+        lines.append(f"{label:<12}{'':18}{getattr(a, key):10.3f}{getattr(b, key):9.3f}"
+                     f"{pc(ch[key]):>9}")
+    lines.append(f"EU class: A {a.eu_class}; B {b.eu_class}")
+    return "\n".join(lines)
+
+
+def run_identify(args) -> int:
+    speed = _positive(args.speed_kmh, "--speed-kmh") * KMH
+    if args.n_freq < 3:
+        raise CLIError(f"--n-freq: {args.n_freq} must be >= 3")
+    params = load_params(args.params)
+    model = model3(params)
+    record = _read(args.file, args)
+    res = ident.identify_terrain(record, model, speed_mps=speed, n_freq=args.n_freq,
+                                 band_hz=tuple(args.band_hz), resolution_hz=args.resolution_hz,
+                                 overlap=args.overlap, track_model=args.track_model,
+                                 smear=not args.pointwise)
+    out = res.as_dict()
+    if args.plot:
+        import viz
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        viz.plot_identification(res.n_cpm, res.G, res.alpha, res.beta, res.r2,
+                                title=f"terrain identified from {Path(args.file).name}",
+                                path=args.plot)
+        out["figure"] = str(args.plot)
+    text = to_json(out)
+    if args.out:
+        write_atomic(args.out, text + "\n")
+    if args.json:
+        print(text)
+        return 0
+    print(f"{args.file}: {record.duration_s:.1f} s at {record.fs_hz:g} Hz; model {params.name} "
+          f"(3-DOF) at {speed / KMH:g} km/h, track model {args.track_model}; {res.freq_hz.size} "
+          f"frequencies {res.freq_hz[0]:g}-{res.freq_hz[-1]:g} Hz (Welch dof {res.dof:.0f})")
+    print(f"G(n) = {res.alpha:.4g} n^-{res.beta:.4f}  (r2 {res.r2:.4f}; se: beta "
+          f"{res.beta_se:.3g}, log10 alpha {res.log10_alpha_se:.3g}, OLS)")
+    print(f"median Eq. (15) error {np.median(res.eps):.3f}; alpha in m^3, n in cycles/m")
+    return 0
