@@ -28,7 +28,6 @@ at most 5e-6 relative in any number (tests/test_engine_structure.py bounds it).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,11 +36,11 @@ import numpy as np
 
 import analytic
 from analytic._models import _points
-from analytic._response import G, element_force_psd, static_tire_loads
+from analytic._response import G, element_force_psd
 
 from ._heightfield import Heightfield
 
-__all__ = ["EngineModel", "EngineError", "build", "write_mjcf", "engine_params",
+__all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
            "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "HOLDDOWN_SIGMA"]
 
 TIRE_MASS_KG = 20.0          # DESIGN.md: 20 kg tire bodies were best (5 and 50 kg worse)
@@ -135,24 +134,6 @@ def _r6(x: float) -> float:
 def _v6(xs) -> list[float]:
     return [_r6(x) for x in xs]
 
-
-def engine_params(params_name: str) -> analytic.Params:
-    """Load a shipped set; ``table3-unsuspended`` falls back to table3 + rigid_equivalent.
-
-    Until ``analytic/params/table3-unsuspended.toml`` exists, the 3-DOF vehicle is
-    built from ``table3`` with the overrides of `analytic.rigid_equivalent`.
-    """
-    if params_name in analytic.shipped_sets() or Path(params_name).suffix == ".toml":
-        return analytic.load_params(params_name)
-    if params_name == "table3-unsuspended":
-        p = analytic.load_params("table3")
-        return dataclasses.replace(p.replace(**analytic.rigid_equivalent(p)),
-                                   name="table3-unsuspended",
-                                   source=p.source + " + rigid_equivalent")
-    return analytic.load_params(params_name)   # raises ParameterError with the choices
-
-
-# --------------------------------------------------------------------------- geometry
 
 def _geometry(p: analytic.Params, vehicle: str) -> dict:
     """Positions (MuJoCo frame: x forward, y left, z up) relative to the sprung cg."""
@@ -718,7 +699,7 @@ def write_mjcf(params_name: str, out_dir: str | Path) -> list[Path]:
     list of Path, the files written.
     """
     from ._common import write_atomic
-    p = engine_params(params_name)
+    p = analytic.load_params(params_name)
     vehicle = "3dof" if "unsuspended" in params_name else "13dof"
     out_dir = Path(out_dir)
     written = []

@@ -28,7 +28,7 @@ def fro(a, b):
 def built():
     out = {}
     for name, veh, tires in CASES:
-        p = _mjcf.engine_params(name)
+        p = analytic.load_params(name)
         em = _mjcf.build(p, vehicle=veh, tires=tires)
         lin = analytic.model13(p) if veh == "13dof" else analytic.model3(p)
         out[(veh, tires)] = (em, lin, lz.linearise(em))
@@ -176,7 +176,7 @@ def test_mjcf_files_in_sync_and_load(tmp_path, name):
         assert path.read_text() == shipped.read_text(), f"{shipped.name} out of date: run `skidder mjcf`"
         m = mujoco.MjModel.from_xml_path(str(shipped))
         tires = "contact" if path.stem.endswith("-contact") else "bonded"
-        em = _mjcf.build(_mjcf.engine_params(name),
+        em = _mjcf.build(analytic.load_params(name),
                          vehicle="3dof" if "unsuspended" in name else "13dof", tires=tires)
         # MJCF keeps 6 significant digits: every number within 5e-6 relative
         for field in ("body_mass", "body_inertia", "jnt_stiffness", "dof_damping",
