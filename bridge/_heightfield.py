@@ -7,7 +7,9 @@ edge, as MuJoCo's hfield rows). Right wheels run at y = -T, left at y = +T.
 
 Two-track synthesis (`synthesize`, derivation in docs/twin.md, 'Terrain'):
 each track is a sum of cosines at the spatial frequencies ``n_k = k / P`` of
-one period P of the grid,
+one period P = V D of the profile (D the analysed duration, so that the cosines are
+orthogonal over the analysis window and one realisation's band power is its
+expectation),
 
     z_R(x) = sum_k A_k cos(2 pi n_k x + psi_k),   A_k = sqrt(2 G(n_k) dn),  dn = 1/P
     z_L(x) = sum_k A_k cos(2 pi n_k (x - chi_k) + psi_k)      (Eq. 10, paper model)
@@ -129,12 +131,12 @@ class Heightfield:
         """
         z = self.z_m
         zmin, zmax = float(z.min()), float(z.max())
-        span = max(zmax - zmin, 1e-9)   # MuJoCo needs elevation_z > 0
+        span = max(zmax - zmin, 1e-6)   # MuJoCo needs elevation_z > 0 (as bridge._mjcf)
         ny, nx = z.shape
         rx = 0.5 * self.dx_m * (nx - 1)
         ry = 0.5 * self.dy_m * (ny - 1)
         data = ((z - zmin) / span).astype(np.float32)
-        return HFieldArgs(ny, nx, (rx, ry, span, float(base_m)),
+        return HFieldArgs(ny, nx, (rx, ry, span, max(float(base_m), span)),
                           (self.x0_m + rx, self.y0_m + ry, zmin), data)
 
     def quantised(self) -> np.ndarray:
@@ -377,6 +379,10 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     lead_in : flat start and raised-cosine ramp (False: the bare periodic profile,
         exactly one period long plus the closing vertex; for checks)
 
+    The profile's period is ``speed_mps * duration_s``: over the analysed window the
+    cosines (spacing 1/duration_s in time) are orthogonal. The grid step is the
+    largest <= dx_m that fits the period an integer (FFT-friendly) number of times.
+
     Returns
     -------
     Heightfield, 4 rows (y = -1.5T, -0.5T, 0.5T, 1.5T), meta with every parameter.
@@ -404,8 +410,13 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     ramp_end = flat_end + LEAD_RAMP_S * speed_mps
     total_s = (ramp_end - x_rear0) / speed_mps + LEAD_SETTLE_S + duration_s
     x_need = x_front0 + speed_mps * total_s + END_MARGIN_M
-    N = sfft.next_fast_len(int(np.ceil((x_need - x0) / dx)) + 1)
-    P = N * dx
+    # one period of the profile = the analysed duration at the design speed: the
+    # cosines are then orthogonal over the analysis window, so a realisation's band
+    # power equals its expectation (no cross terms), up to Welch's segmentation
+    P = speed_mps * duration_s
+    N = sfft.next_fast_len(int(np.ceil(P / dx)))
+    dx = P / N
+    M = N if not lead_in else int(np.ceil((x_need - x0) / dx))
     k_lo = max(1, int(np.ceil(lo / speed_mps * P)))
     k_hi = int(np.floor(hi / speed_mps * P))
     if k_hi >= N // 2:
@@ -426,14 +437,15 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     }
     comp = _components(meta)
     gain = interpolation_gain(comp.n_cpm, dx) if compensate else np.ones_like(comp.n_cpm)
-    x = x0 + dx * np.arange(N + 1)
+    x = x0 + dx * np.arange(M + 1)
 
     def track(coef):
-        # z(x_i) = Re sum_k coef_k exp(j 2 pi k (x0 + i dx) / P), i = 0..N (periodic)
+        # z(x_i) = Re sum_k coef_k exp(j 2 pi k (x0 + i dx) / P): one period by an
+        # inverse FFT, repeated over the grid (i = 0..M)
         spec = np.zeros(N, dtype=complex)
         spec[k_lo:k_hi + 1] = coef * np.exp(2j * np.pi * comp.n_cpm * x0)
         z = np.real(sfft.ifft(spec)) * N
-        return np.append(z, z[0])
+        return z[np.arange(M + 1) % N]
 
     amp = comp.amp_m / gain
     z_r = track(amp * np.exp(1j * comp.phase_rad))

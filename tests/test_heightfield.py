@@ -22,7 +22,7 @@ def params():
 @pytest.fixture(scope="module")
 def bare(params):
     """One exact period, no lead-in: the synthesis's own periodic profile."""
-    return synthesize(PSD, params, speed_mps=V, duration_s=40.0, seed=7, lead_in=False)
+    return synthesize(PSD, params, speed_mps=V, duration_s=100.0, seed=7, lead_in=False)
 
 
 def _coefficients(hf, row):
@@ -57,8 +57,10 @@ def test_amplitudes_after_interpolation_are_the_analytic_ones(bare):
 
 
 def test_parseval_rms_matches_the_terrain_psd(bare):
-    # rms² of the interpolated track over one period = sum A_k²/2 = ∫ G dn over the
-    # component band to the rectangle rule's accuracy (dn = 1/P, G smooth): rtol 2e-3.
+    # rms² of the interpolated track over one period = sum A_k²/2 (Parseval, images
+    # < 1e-4), = ∫ G dn over the component band to the midpoint rule's accuracy:
+    # relative error ~ (dn / n_lo)² beta (beta + 1) / 24 = 1.3e-3 at the first cosine
+    # (dn = 1/P = 0.0072, n_lo = 0.072 cycles/m), less on the sum: rtol 2e-3.
     c = track_components(bare)
     x = np.linspace(bare.x0_m, bare.x0_m + bare.meta["period_m"], 8 * c.n_cpm.size * 4,
                     endpoint=False)
@@ -101,9 +103,12 @@ def test_lead_in_is_flat_then_ramps(params):
     x = hf.x_m
     flat = x <= hf.meta["flat_end_m"]
     assert np.all(hf.z_m[:, flat] == 0)
-    full = x >= hf.meta["ramp_end_m"]
+    full = np.flatnonzero(x >= hf.meta["ramp_end_m"])
+    # past the ramp: the bare periodic profile (period V x duration), repeated
     bare = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=1, lead_in=False)
-    np.testing.assert_allclose(hf.z_m[:, full], bare.z_m[:, full], atol=1e-12)
+    N = bare.z_m.shape[1] - 1
+    assert bare.dx_m == hf.dx_m and bare.x0_m == hf.x0_m
+    np.testing.assert_allclose(hf.z_m[:, full], bare.z_m[:, full % N], atol=1e-12)
     # the rows: right track flat across rows 0-1, left across rows 2-3
     np.testing.assert_array_equal(hf.z_m[0], hf.z_m[1])
     np.testing.assert_array_equal(hf.z_m[2], hf.z_m[3])
