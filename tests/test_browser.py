@@ -48,7 +48,8 @@ WIDTH, HEIGHT = 1024, 700
 
 
 def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+    # Any value counts: the skip is only for machines where CI is not set at all.
+    return bool(os.environ.get("CI", "").strip())
 
 
 def _chromium() -> str:
@@ -181,10 +182,8 @@ def _scene_region(img: np.ndarray) -> np.ndarray:
     return img[int(0.2 * img.shape[0]):].astype(int)
 
 
-def test_playback_renders_and_plays_offline(browser, tmp_path):
-    playback = viz.demo_playback(30.0, speed_m_s=2.0, vertical_exaggeration=3.0, seed=1)
-    html_path = viz.write_playback_html(playback, tmp_path / "playback.html")
-    b = browser
+def _open(b: _DevTools, url: str) -> float:
+    """Attach to the browser's page, load ``url``; return the load time, s."""
     target = next((t for t in b.call("Target.getTargets")["targetInfos"] if t["type"] == "page"), None)
     target_id = target["targetId"] if target else b.call("Target.createTarget", {"url": "about:blank"})["targetId"]
     b.session = b.call("Target.attachToTarget", {"targetId": target_id, "flatten": True})["sessionId"]
@@ -193,9 +192,26 @@ def test_playback_renders_and_plays_offline(browser, tmp_path):
     b.call("Emulation.setDeviceMetricsOverride",
            {"width": WIDTH, "height": HEIGHT, "deviceScaleFactor": 1, "mobile": False})
     t_load = time.monotonic()
-    b.call("Page.navigate", {"url": html_path.resolve().as_uri()})
+    b.call("Page.navigate", {"url": url})
     b.wait_event("Page.loadEventFired", timeout_s=60)
-    load_s = time.monotonic() - t_load
+    return time.monotonic() - t_load
+
+
+def _assert_rendered(shot: np.ndarray):
+    # meshcat's background is a blue gradient (blue > red everywhere); the
+    # terrain's earth colours and the yellow frame have red > blue.
+    region = _scene_region(shot)
+    scene_px = np.mean(region[..., 0] > region[..., 2] + 10)
+    colours = len(np.unique(region.reshape(-1, 3), axis=0))
+    assert scene_px > 0.05, f"only {scene_px:.1%} of the view shows terrain/vehicle"
+    assert colours > 1000, f"only {colours} distinct colours: blank or flat render"
+
+
+def test_playback_renders_and_plays_offline(browser, tmp_path):
+    playback = viz.demo_playback(12.0, speed_m_s=2.0, vertical_exaggeration=3.0, seed=1)
+    html_path = viz.write_playback_html(playback, tmp_path / "playback.html")
+    b = browser
+    load_s = _open(b, html_path.resolve().as_uri())
 
     assert b.evaluate("!!document.createElement('canvas').getContext('webgl2')"), "no WebGL in this Chromium"
     b.pump(1.0)
@@ -218,14 +234,8 @@ def test_playback_renders_and_plays_offline(browser, tmp_path):
     assert errors == [], f"script errors in the page: {errors}"
     assert "\u00d73" in label
 
-    # Rendered: meshcat's background is a blue gradient (blue > red everywhere);
-    # the terrain's earth colours and the yellow frame have red > blue.
-    for shot in (shot_a, shot_b):
-        region = _scene_region(shot)
-        scene_px = np.mean(region[..., 0] > region[..., 2] + 10)
-        colours = len(np.unique(region.reshape(-1, 3), axis=0))
-        assert scene_px > 0.05, f"only {scene_px:.1%} of the view shows terrain/vehicle"
-        assert colours > 1000, f"only {colours} distinct colours: blank or flat render"
+    _assert_rendered(shot_a)
+    _assert_rendered(shot_b)
 
     # Plays: the frames differ (the terrain scrolls under the vehicle) and the
     # animation clock runs at real-time speed. The clock is three.js's
@@ -235,3 +245,24 @@ def test_playback_renders_and_plays_offline(browser, tmp_path):
     assert changed > 0.05, f"only {changed:.1%} of pixels changed between screenshots"
     rate = (anim_b - anim_a) / (wall_b - wall_a)
     assert 0.7 < rate < 1.3, f"animation ran at {rate:.2f}x real time"
+
+
+def test_live_viewer_renders(browser, tmp_path):
+    """The live page gets its scene over the websocket and plays it."""
+    with viz.LiveViewer(port=0) as viewer:
+        viewer.show(viz.demo_playback(6.0, seed=2))
+        b = browser
+        _open(b, viewer.url)
+        b.pump(1.5)
+        shot = b.screenshot()
+        (tmp_path / "live.png").write_bytes(b.last_png)
+        n_actions = b.evaluate("viewer.animator.actions.length")
+        t_anim = b.evaluate("viewer.animator.actions[0].time")
+    errors = [ev["params"] for ev in b.events if ev.get("method") == "Runtime.exceptionThrown"]
+    assert errors == [], f"script errors in the page: {errors}"
+    assert n_actions == 11                     # 10 bodies and the follow frame
+    assert t_anim > 0.5
+    _assert_rendered(shot)
+    # After the viewer stops, the page says so instead of freezing silently.
+    b.pump(0.5)
+    assert b.evaluate("document.getElementById('skidder-time').textContent") == "viewer stopped"

@@ -244,6 +244,12 @@ def test_html_scene_commands_and_animation(tmp_path):
     assert "box &lt;test&gt; &amp; co" in text and "<test>" not in text
 
 
+def test_html_without_terrain():
+    pb = Playback(**_pb_args(terrain=None))
+    cmds = _html_commands(viz.playback_html(pb))
+    assert [c["path"] for c in cmds if c["type"] == "set_object"] == ["/meshcat/skidder/bodies/a"]
+
+
 def test_html_true_scale_label():
     assert ">true scale<" in viz.playback_html(_box_playback(k=1.0))
 
@@ -299,12 +305,10 @@ def test_viz_imports_nothing_of_engine_or_analytic():
             "viz.playback_html(viz.demo_playback(1.0))\n"
             "viz.plot_spectra(np.arange(1.0, 5), {'a': np.ones(4)})\n"
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'mujoco', 'bridge', 'analytic'}))\n"
-            "print(matplotlib.get_backend())")
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
-                         env={**os.environ, "MPLBACKEND": ""})
+            "print('matplotlib.pyplot' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    lines = out.stdout.split("\n")
-    assert lines[0] == "[]"
+    assert out.stdout.split("\n")[:2] == ["[]", "False"]        # and no pyplot global state
 
 
 # --- live viewer ----------------------------------------------------------------
@@ -409,17 +413,51 @@ def test_viewer_rejects_bad_port(port):
         viz.LiveViewer(port=port)
 
 
+def _server_sockets(port):
+    """TCP states of sockets whose local port is ``port`` (from /proc/net/tcp)."""
+    states = []
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        if int(local.split(":")[1], 16) == port:
+            states.append(state)
+    return states
+
+
 def test_viewer_close_leaves_nothing():
+    import asyncio
+
+    import tornado.websocket
+
+    viz.LiveViewer(port=0).close()                   # imports (meshcat's zmq contexts) hold fds of their own
     before = set(threading.enumerate())
+    fds_before = len(os.listdir("/proc/self/fd"))
     v = viz.LiveViewer(port=0)
     v.show(_box_playback())
     port = v.port
     urllib.request.urlopen(v.url, timeout=5).read()
-    t0 = time.monotonic()
-    v.close()
-    assert time.monotonic() - t0 < 2.0
+
+    async def close_with_page_open():
+        ws = await tornado.websocket.websocket_connect(f"ws://127.0.0.1:{port}/ws")
+        await asyncio.wait_for(ws.read_message(), 5)
+        t0 = time.monotonic()
+        await asyncio.get_running_loop().run_in_executor(None, v.close)
+        close_s = time.monotonic() - t0
+        while await asyncio.wait_for(ws.read_message(), 5) is not None:
+            pass                                      # drain to the close frame
+        return close_s, ws.close_code
+
+    close_s, code = asyncio.run(close_with_page_open())
+    # This client reads nothing while the viewer closes, so the close
+    # handshake waits out its 1 s grace before the connection is dropped.
+    assert close_s < 2.0
+    assert code == 1001                               # "going away": the page is told
+    # No server socket left open: none listening (0A), established (01) or
+    # half-closed by the peer and forgotten (08 CLOSE_WAIT). TIME_WAIT is the
+    # kernel's, not a file descriptor.
+    assert not set(_server_sockets(port)) & {"0A", "01", "08"}
     v.close()                                         # idempotent
     assert set(threading.enumerate()) <= before
+    assert len(os.listdir("/proc/self/fd")) == fds_before
     assert _listening(port) == []
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", port), timeout=1).close()

@@ -580,6 +580,7 @@ function skidderBytes(s) {
 function skidderClock(t0) {
   var el = document.getElementById("skidder-time");
   setInterval(function () {
+    if (window.skidderStopped) { el.textContent = "viewer stopped"; return; }
     var acts = viewer.animator ? viewer.animator.actions : [];
     if (acts.length) el.textContent = "t = " + (t0 + acts[0].time).toFixed(1) + " s";
   }, 100);

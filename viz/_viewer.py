@@ -39,9 +39,7 @@ _CLIENT_JS = """
       viewer.handle_command_bytearray(new Uint8Array(ev.data));
     }
   };
-  ws.onclose = function () {
-    document.getElementById("skidder-time").textContent = "viewer stopped";
-  };
+  ws.onclose = function () { window.skidderStopped = true; };
 })();
 """
 
@@ -131,8 +129,20 @@ class LiveViewer:
 
     async def _stop(self):
         self._server.stop()                   # closes the listening socket
+        # Close handshake with each page (it then shows "viewer stopped"); a
+        # page that does not answer in 1 s has its connection dropped, so no
+        # socket outlives close().
+        conns = {ws: ws.ws_connection for ws in self._clients}   # close() forgets it
+        for ws in conns:
+            ws.close(1001, "viewer stopped")
+        deadline = self._loop.time() + 1.0
+        while self._clients and self._loop.time() < deadline:
+            await asyncio.sleep(0.01)
         for ws in list(self._clients):
-            ws.close()
+            conn = conns.get(ws)
+            if conn is not None and conn.stream is not None:
+                conn.stream.close()
+        self._clients.clear()
         try:
             await asyncio.wait_for(self._server.close_all_connections(), _CLOSE_TIMEOUT_S)
         except asyncio.TimeoutError:
@@ -236,6 +246,10 @@ def _make_app(viewer: LiveViewer):
         def on_close(self):
             viewer._clients.discard(self)
 
+    class NoIcon(tornado.web.RequestHandler):
+        def get(self):
+            self.set_status(204)
+
     def log_request(handler):
         # Quiet by default (a viewer is not a web service); refusals are worth a line.
         if handler.get_status() >= 400:
@@ -246,6 +260,7 @@ def _make_app(viewer: LiveViewer):
         (r"/", PageHandler),
         (r"/main\.min\.js", ScriptHandler),
         (r"/ws", SceneSocket),
+        (r"/favicon\.ico", NoIcon),
     ], log_function=log_request)
 
 
