@@ -172,7 +172,7 @@ def identify_from_psd(freq_hz, measured_psd, model: LinearModel, *, speed_mps: f
     bad = ~(np.isfinite(S) & (S > 0))
     if bad.any():
         k, i = (int(v) for v in np.argwhere(bad)[0])
-        raise IdentifyError(f"measured PSD of {ID_CHANNELS[i]} is {S[k, i]!r} at {f[k]:g} Hz; "
+        raise IdentifyError(f"measured PSD of {ID_CHANNELS[i]} is {float(S[k, i])} at {f[k]:g} Hz; "
                             "Eq. (15) divides by it: expected finite values > 0")
     p = model.params
     mf = modal_form(model.M, model.C, model.K, model.CF, model.KF)
