@@ -483,7 +483,10 @@ def test_serve_stops_cleanly_on_signal(sig):
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        line = proc.stdout.readline()
+        # Bounded wait for the address line (imports take ~1 s, more on a busy machine).
+        import select
+        ready, _, _ = select.select([proc.stdout], [], [], 30)
+        line = proc.stdout.readline() if ready else ""
         m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
         assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
         port = int(m.group(1))

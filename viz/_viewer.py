@@ -20,7 +20,7 @@ import sys
 import threading
 import webbrowser
 
-from ._scene import Playback, _page, _viewer_js, build_scene
+from ._scene import Playback, _page, _Scene, _viewer_js, build_scene
 from ._util import ViewerError, VizError
 
 __all__ = ["LiveViewer", "serve", "HOST"]
@@ -122,7 +122,6 @@ class LiveViewer:
 
     async def _start(self):
         import tornado.httpserver
-        import tornado.web
 
         self._server = tornado.httpserver.HTTPServer(_make_app(self))
         self._server.add_sockets(self._sockets)
@@ -165,11 +164,10 @@ class LiveViewer:
             scene = build_scene(playback, fps=self._fps)
         else:
             raise VizError(f"playback: expected a Playback, got {type(playback).__name__}")
-        commands = [] if scene is None else scene.commands
         if scene is None:
-            from ._scene import _Scene
             scene = _Scene(commands=[], title="skidder viewer", label="no playback loaded", t0_s=0.0,
                            duration_s=0.0)
+        commands = scene.commands
         page = _page(scene, body_script=_CLIENT_JS, viewer_js_tag='<script src="/main.min.js"></script>')
         with self._lock:
             self._commands, self._page = commands, page
