@@ -432,9 +432,10 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
         col = cmap.columns[ch]
         if col not in seen:
             hint = "" if col == ch else f" (channel {ch})"
+            expected = ([cmap.time_column] if cmap.time_column else []) + wanted
             raise RecordError(f"{where}: missing column {col!r}{hint}; got {', '.join(names)}; "
-                              f"expected {', '.join(([cmap.time_column] if cmap.time_column else []) + wanted)}"
-                              " (other names: a mapping file, --map)")
+                              f"expected {', '.join(expected)} (other names: a mapping file, "
+                              "--map)")
     if cmap.time_column is not None and cmap.time_column not in seen:
         if cmap.fs_hz is not None:  # a stated rate stands in for the time column
             cmap = _replace_map(cmap, time_column=None)
@@ -457,12 +458,11 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
             raise RecordError(f"{where}: the time column gives {fs_t:.6g} Hz but the stated "
                               f"sample rate is {fs:.6g} Hz")
         fs = fs_t if fs is None else fs
-    # name the file's column in messages
-    rec_where = where
     try:
-        rec = record_from_array(acc, fs_hz=fs, source=rec_where, t0_s=t0,
+        rec = record_from_array(acc, fs_hz=fs, source=where, t0_s=t0,
                                 remove_mean=remove_mean, meta=meta, _lines=lines)
     except RecordError as exc:
+        # name the file's own column where a map renamed it
         msg = str(exc)
         for ch in CHANNELS:
             col = cmap.columns[ch]

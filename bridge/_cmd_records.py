@@ -166,7 +166,7 @@ def _exposure_table(results, files) -> str:
         tag = "AB"[c] + ": " if len(results) > 1 else ""
         lines.append(f"{tag}{f}: {r.duration_s:.1f} s at {r.fs_hz:g} Hz, Welch "
                      f"{r.welch.resolution_hz:g} Hz, {r.welch.n_segments} segments (dof "
-                     f"{r.welch.dof:.0f})" + (f"; means removed" if r.mean_removed else ""))
+                     f"{r.welch.dof:.0f})" + ("; means removed" if r.mean_removed else ""))
     lines.append(f"band {lo:g}-{hi:g} Hz; x, y, z at the seat (m/s2), pitch, roll of the cab "
                  f"(rad/s2); weighted: Wd x, y, Wk z, We pitch, roll")
     if len(results) == 1:
