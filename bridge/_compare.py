@@ -1,0 +1,368 @@
+"""Engine against analytic: spectra, same-realisation time series, linear validity.
+
+Derivations in docs/twin.md ('Welch as the reference sees it', 'Confidence band',
+'Same realisation', 'Error budget'). Conventions: PSDs one-sided per Hz
+((m/s²)²/Hz, (rad/s²)²/Hz), rms² = ∫ PSD df; the channels are the paper's
+z (seat vertical acceleration, m/s²), theta and phi (sprung-mass pitch and roll
+accelerations, rad/s²).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import fft as sfft, signal, stats
+
+import analytic
+
+from ._heightfield import Heightfield, track_components, wheel_phasors
+from ._rollout import EngineError, RolloutResult
+
+__all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "RHO_HANN_75", "BAND_HZ", "CHANNELS",
+           "welch_psd", "welch_dof", "confidence_band", "hann_kernel", "analytic_welch",
+           "component_response", "channel_rows", "LinearFilter", "linear_response", "bandpass", "nrms_error",
+           "ChannelComparison", "Comparison", "compare", "engine_channels",
+           "tensile_fraction_components", "linear_tire_forces"]
+
+WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
+WELCH_OVERLAP = 0.75
+# correlation of Hann-windowed periodograms 1, 2, 3 segments apart at 75 % overlap
+RHO_HANN_75 = (0.659, 0.167, 0.0075)
+BAND_HZ = (0.5, 20.0)
+CHANNELS = ("z", "theta", "phi")
+TAPER_S = 10.0              # LinearFilter: input back to zero after the record
+BANDPASS_ORDER = 4          # Butterworth, applied forward and backward (zero phase)
+
+
+# -------------------------------------------------------------------- Welch
+def _nperseg(dt_s: float, seg_s: float) -> int:
+    return int(round(seg_s / dt_s))
+
+
+def welch_psd(x, dt_s: float, *, seg_s: float = WELCH_SEG_S) -> tuple[np.ndarray, np.ndarray]:
+    """Welch PSD: Hann, ``seg_s`` segments, 75 % overlap, 'density' scaling.
+
+    x : (n_t,) or (n_t, n_ch) samples at dt_s. Returns freq_hz (n_f,), Pxx (n_f, ...)
+    one-sided per Hz (units² / Hz), rms² = ∫ Pxx df.
+    """
+    n = _nperseg(dt_s, seg_s)
+    x = np.asarray(x, float)
+    if x.shape[0] < n:
+        raise EngineError(f"welch: {x.shape[0] * dt_s:.1f} s of data is shorter than one "
+                          f"{seg_s} s segment")
+    f, P = signal.welch(x, fs=1.0 / dt_s, window="hann", nperseg=n,
+                        noverlap=int(round(WELCH_OVERLAP * n)), axis=0, scaling="density")
+    return f, P
+
+
+def welch_dof(n_samples: int, nperseg: int, noverlap: int,
+              rho=RHO_HANN_75) -> tuple[int, float]:
+    """Segments K and effective degrees of freedom nu = 2K / (1 + 2 sum_j (1 - j/K) rho_j²)."""
+    K = (n_samples - noverlap) // (nperseg - noverlap)
+    s = sum((1 - j / K) * r * r for j, r in enumerate(rho, 1) if j < K)
+    return int(K), 2 * K / (1 + 2 * s)
+
+
+def confidence_band(nu: float, level: float = 0.95) -> tuple[float, float]:
+    """Factors (lo, hi): P_est / P_true ~ chi²_nu / nu, so the band is [lo P, hi P]."""
+    a = (1 - level) / 2
+    return float(stats.chi2.ppf(a, nu) / nu), float(stats.chi2.ppf(1 - a, nu) / nu)
+
+
+def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
+    """|W(nu)|² / (fs sum w²): the spectral kernel of scipy's periodic Hann, per Hz.
+
+    A cosine of amplitude a at f_k gives the Welch 'density' expectation
+    (a²/2) [K(f - f_k) + K(f + f_k)]; ∫ K dnu = 1 over one period fs.
+    """
+    N = nperseg
+    th = 2 * np.pi * np.asarray(nu_hz, float) / fs_hz
+
+    def dirichlet(t):   # sin(N t/2) / sin(t/2), signed, limit N at t = 0
+        s = np.sin(t / 2)
+        small = np.abs(s) < 1e-12
+        lim = N * np.cos(N * t / 2) / np.cos(t / 2)     # l'Hopital
+        return np.where(small, lim, np.sin(N * t / 2) / np.where(small, 1.0, s))
+
+    d = 2 * np.pi / N
+    W = (0.5 * dirichlet(th) + 0.25 * np.exp(-1j * np.pi / N) * dirichlet(th - d)
+         + 0.25 * np.exp(1j * np.pi / N) * dirichlet(th + d))
+    sumw2 = 0.375 * N      # sum of the periodic Hann window squared
+    return np.abs(W) ** 2 / (fs_hz * sumw2)
+
+
+def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,
+                   *, reach_hz: float = 4.0, chunk: int = 64) -> np.ndarray:
+    """The Welch expectation of a sum of cosines: sum_k P_k [K(f - f_k) + K(f + f_k)].
+
+    freq_hz (n_f,) Welch bins; comp_freq_hz (n_k,) ascending; power (n_k, ...) mean
+    squares a_k²/2 of each cosine. Returns (n_f, ...) per Hz. Cross terms between
+    cosines average to zero over the random phases; they are the scatter the band
+    covers. Only cosines within reach_hz of a bin are summed: the Hann kernel
+    there is below 1e-10 of its peak (it falls as nu^-6), far under any ratio
+    between the spectrum's peaks and valleys. comp_freq_hz must be ascending.
+    """
+    f = np.asarray(freq_hz, float)
+    fk = np.asarray(comp_freq_hz, float)
+    P = np.asarray(power, float)
+    out = np.zeros((f.size,) + P.shape[1:])
+    for i in range(0, f.size, chunk):
+        fb = f[i:i + chunk, None]
+        a = np.searchsorted(fk, fb[0, 0] - reach_hz)
+        b = np.searchsorted(fk, fb[-1, 0] + reach_hz)
+        lo_ = np.searchsorted(fk, reach_hz - fb[-1, 0]) if fb[0, 0] < reach_hz else fk.size
+        Kk = hann_kernel(fb - fk[None, a:b], fs_hz, nperseg)
+        out[i:i + chunk] = np.tensordot(Kk, P[a:b], axes=(1, 0))
+        if lo_ < fk.size:   # the negative-frequency image near 0 Hz
+            c = np.searchsorted(fk, reach_hz + 0.0)
+            Ki = hann_kernel(fb + fk[None, :c], fs_hz, nperseg)
+            out[i:i + chunk] += np.tensordot(Ki, P[:c], axes=(1, 0))
+    return out
+
+
+# -------------------------------------------------------------- linear model
+def channel_rows(model: analytic.LinearModel) -> np.ndarray:
+    """(3, n_q) displacement rows of z (seat), theta, phi (analytic.RIDE_CHANNELS)."""
+    return np.array([model.output_row(r) for r, _ in analytic.RIDE_CHANNELS.values()])
+
+
+def component_response(model, freq_hz, U, rows, *, derivative: int = 2) -> np.ndarray:
+    """Complex amplitudes (n_k, n_out) of outputs rows·q^(derivative) to wheel phasors U (n_k, 4)."""
+    H = analytic.frf(model, freq_hz)                               # (n_k, n_q, 4)
+    Y = np.einsum("oq,kqw,kw->ko", np.asarray(rows, float), H, U)
+    return Y * ((2j * np.pi * np.asarray(freq_hz))[:, None] ** derivative)
+
+
+def _tire_transfer(model, freq_hz) -> np.ndarray:
+    """(n_f, 4, 4): dynamic tire force F_i (tension positive, N) per unit wheel input w."""
+    idx = [model.elements.index(f"tire{i}") for i in range(1, 5)]
+    s = 2j * np.pi * np.asarray(freq_hz, float)
+    H = analytic.frf(model, freq_hz)
+    D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
+    return (model.k[idx][None, :] + s[:, None] * model.c[idx][None, :])[..., None] * D
+
+
+def tensile_fraction_components(model, hf: Heightfield, speed_mps: float) -> np.ndarray:
+    """(4,) Gaussian estimate Phi(-W_i / sigma_i) of the time the linear tire forces pull.
+
+    sigma_i² = sum_k |F_ik|² / 2 over the heightfield's cosines (the spectrum the
+    engine is driven with, not a wider band); W_i = analytic.static_tire_loads.
+    """
+    f, U = wheel_phasors(hf, speed_mps, wheelbase_m=model.params.WB)
+    F = np.einsum("kiw,kw->ki", _tire_transfer(model, f), U)
+    sigma = np.sqrt(np.sum(np.abs(F) ** 2, axis=0) / 2)
+    return stats.norm.cdf(-analytic.static_tire_loads(model) / sigma)
+
+
+class LinearFilter:
+    """The linear model as a filter on wheel-path records of one length (cached FFT grid).
+
+    Response from rest to given elevations under wheels 1-4: the exact frequency
+    response of the sampled (band-limited) input, with pad_s of padding in which the
+    input returns to zero over TAPER_S (raised cosine: an abrupt step would put a
+    band-limited impulse of ground velocity, through the tire dampers, into the last
+    samples) and the response decays (slowest time constant ~ 4 s), so that the
+    periodic wrap-around of the FFT is negligible.
+    """
+
+    def __init__(self, model, n_samples: int, dt_s: float, rows, *, derivative: int = 2,
+                 pad_s: float = 60.0, chunk: int = 32768):
+        self.n = int(n_samples)
+        self.dt = float(dt_s)
+        self.npad = sfft.next_fast_len(int(self.n + round(pad_s / dt_s)), real=True)
+        f = np.fft.rfftfreq(self.npad, dt_s)
+        rows = np.asarray(rows, float)
+        self.G = np.zeros((f.size, rows.shape[0], 4), dtype=complex)
+        self.T = np.zeros((f.size, 4, 4), dtype=complex)
+        for i in range(1, f.size, chunk):     # f = 0 stays 0: inputs start from rest
+            fi = f[i:i + chunk]
+            H = analytic.frf(model, fi)
+            self.G[i:i + chunk] = (np.einsum("oq,fqw->fow", rows, H)
+                                   * ((2j * np.pi * fi)[:, None, None] ** derivative))
+            idx = [model.elements.index(f"tire{j}") for j in range(1, 5)]
+            D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
+            self.T[i:i + chunk] = (model.k[idx][None, :] + 2j * np.pi * fi[:, None]
+                                   * model.c[idx][None, :])[..., None] * D
+
+    def _spectrum(self, z0):
+        z0 = np.asarray(z0, float)
+        if z0.shape != (self.n, 4):
+            raise EngineError(f"z0: shape {z0.shape}, expected ({self.n}, 4)")
+        nt = int(round(TAPER_S / self.dt))
+        taper = 0.5 + 0.5 * np.cos(np.pi * np.arange(1, nt + 1) / nt)
+        ext = np.zeros((self.npad, 4))
+        ext[:self.n] = z0
+        ext[self.n:self.n + nt] = z0[-1] * taper[:, None]
+        return np.fft.rfft(ext, axis=0)
+
+    def outputs(self, z0) -> np.ndarray:
+        """(n, n_out) outputs (rows, derivative) for wheel paths z0 (n, 4), m."""
+        Y = np.einsum("fow,fw->fo", self.G, self._spectrum(z0))
+        return np.fft.irfft(Y, n=self.npad, axis=0)[:self.n]
+
+    def tire_forces(self, z0) -> np.ndarray:
+        """(n, 4) dynamic tire forces k delta + c delta_dot (tension positive), N."""
+        Y = np.einsum("fiw,fw->fi", self.T, self._spectrum(z0))
+        return np.fft.irfft(Y, n=self.npad, axis=0)[:self.n]
+
+
+def linear_response(model, z0, dt_s: float, rows, *, derivative: int = 2,
+                    pad_s: float = 60.0) -> np.ndarray:
+    """Response (n_t, n_out) of the linear model, from rest, to wheel paths z0 (n_t, 4), m.
+
+    rows (n_out, n_q): outputs rows · q^(derivative). See `LinearFilter`.
+    """
+    z0 = np.asarray(z0, float)
+    return LinearFilter(model, z0.shape[0], dt_s, rows, derivative=derivative,
+                        pad_s=pad_s).outputs(z0)
+
+
+def linear_tire_forces(model, z0, dt_s: float) -> np.ndarray:
+    """(n_t, 4) dynamic linear tire forces (tension positive), N, for wheel paths z0."""
+    z0 = np.asarray(z0, float)
+    return LinearFilter(model, z0.shape[0], dt_s, np.zeros((1, model.n))).tire_forces(z0)
+
+
+def bandpass(x, dt_s: float, band_hz=BAND_HZ) -> np.ndarray:
+    """Zero-phase Butterworth band-pass (order BANDPASS_ORDER each way) along axis 0."""
+    sos = signal.butter(BANDPASS_ORDER, band_hz, btype="bandpass", fs=1.0 / dt_s, output="sos")
+    return signal.sosfiltfilt(sos, np.asarray(x, float), axis=0)
+
+
+def nrms_error(y_engine, y_ref) -> np.ndarray:
+    """rms(y_engine - y_ref) / rms(y_ref) along axis 0."""
+    e = np.asarray(y_engine) - np.asarray(y_ref)
+    return np.sqrt(np.mean(e**2, axis=0) / np.mean(np.asarray(y_ref) ** 2, axis=0))
+
+
+# ---------------------------------------------------------------- engine side
+def engine_channels(result: RolloutResult, model: analytic.LinearModel) -> np.ndarray:
+    """(n_t, 3) engine z, theta, phi: seat accelerometer (gravity removed), and the
+    engine's own step accelerations of theta_s and phi_s (vmap-mapped qacc)."""
+    if "seat_z" not in result.sensors:
+        raise EngineError("engine: no 'seat_z' sensor in the model")
+    z = result.sensors["seat_z"]
+    z = z if z.ndim == 1 else z[:, 0]
+    th = result.qacc[:, model.index("theta_s")]
+    ph = result.qacc[:, model.index("phi_s")]
+    return np.column_stack([z, th, ph])
+
+
+# ------------------------------------------------------------------ compare
+@dataclass(frozen=True)
+class ChannelComparison:
+    """One channel. freq_hz (n_f,) Welch bins; psd_engine, psd_analytic (n_f,) per Hz
+    (analytic: as Welch estimates it); band_lo, band_hi (n_f,) the 95 % band;
+    rms_* over BAND_HZ (units of the channel); in_band_fraction of the bins in BAND_HZ;
+    nrms_error: same-realisation error (level 3) against the traversed path;
+    budget: the same error against other inputs / predicted terms."""
+
+    name: str
+    freq_hz: np.ndarray
+    psd_engine: np.ndarray
+    psd_analytic: np.ndarray
+    band_lo: np.ndarray
+    band_hi: np.ndarray
+    rms_engine: float
+    rms_analytic: float
+    in_band_fraction: float
+    nrms_error: float
+    budget: dict = field(default_factory=dict)
+
+    @property
+    def ratio(self) -> float:
+        """rms_engine / rms_analytic."""
+        return self.rms_engine / self.rms_analytic
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Everything one rollout says against the analytic model."""
+
+    channels: dict
+    nu: float
+    segments: int
+    band_factors: tuple
+    contact_loss_fraction: np.ndarray
+    tensile_fraction_linear: np.ndarray
+    tensile_fraction_linear_timeseries: np.ndarray
+    steps_per_s: float
+    tires: str
+    vehicle: str
+    speed_mps: float
+
+
+def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield, *,
+            band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S, budget: bool = True) -> Comparison:
+    """Levels 3 and 4 for one rollout (docs/twin.md).
+
+    Level 4: Welch PSDs of the engine's z, theta, phi over the analysed window
+    against the analytic PSD as Welch estimates it (the heightfield's cosines, the
+    same cross-slope draws, through the linear model; the Hann kernel), the 95 %
+    band from the effective degrees of freedom, band rms of both.
+    Level 3: the normalised rms error of the band-passed engine signals against the
+    linear model driven by the wheel paths the engine traversed (`wheel_path_m`);
+    with ``budget`` also against the surface without enveloping and against the
+    spheres' own motion (which removes contact compliance and tire-body inertia),
+    and the integrator's predicted share.
+    """
+    dt = result.dt_s
+    fs = 1.0 / dt
+    w = result.window
+    rows = channel_rows(model)
+    y_eng = engine_channels(result, model)
+    f_b, P_e = welch_psd(y_eng[w], dt, seg_s=seg_s)
+    nper = _nperseg(dt, seg_s)
+    nover = int(round(WELCH_OVERLAP * nper))
+    K, nu = welch_dof(y_eng[w].shape[0], nper, nover)
+    lo_f, hi_f = confidence_band(nu)
+    V = result.speed_mps
+    comp = track_components(hf)
+    fk = comp.freq_hz(V)
+    if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
+        raise EngineError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
+                          f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
+                          "synthesize it for this speed")
+    _, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
+    Y = component_response(model, fk, U, rows)
+    S_a = analytic_welch(f_b, fk, np.abs(Y) ** 2 / 2, fs, nper)
+    sel = (f_b >= band_hz[0] - 1e-9) & (f_b <= band_hz[1] + 1e-9)
+    df = f_b[1] - f_b[0]
+    rms_e = np.sqrt(np.sum(P_e[sel], axis=0) * df)
+    rms_a = np.sqrt(np.sum(S_a[sel], axis=0) * df)
+    inside = (P_e >= lo_f * S_a) & (P_e <= hi_f * S_a)
+    frac = inside[sel].mean(axis=0)
+
+    # level 3: same realisation
+    bp_e = bandpass(y_eng, dt, band_hz)[w]
+    lf = LinearFilter(model, result.time_s.size, dt, rows)
+    y_lin = lf.outputs(result.wheel_path_m)
+    err = nrms_error(bp_e, bandpass(y_lin, dt, band_hz)[w])
+    budgets = [{} for _ in CHANNELS]
+    if budget:
+        plain = hf.elevation(result.wheel_x_m, result.wheel_y_m)
+        e_plain = nrms_error(bp_e, bandpass(lf.outputs(plain), dt, band_hz)[w])
+        e_tire = nrms_error(bp_e, bandpass(lf.outputs(result.tire_z_m), dt, band_hz)[w])
+        # implicitfast shifts a mode by ~ -zeta w dt/2, which near a lightly damped
+        # peak changes the response by ~ w dt / 2 relative: power-weighted over the band
+        pw = np.abs(Y) ** 2
+        inb = (fk >= band_hz[0]) & (fk <= band_hz[1])
+        e_int = np.sqrt(np.sum(pw[inb] * ((np.pi * fk[inb] * dt) ** 2)[:, None], axis=0)
+                        / np.sum(pw[inb], axis=0))
+        for j in range(len(CHANNELS)):
+            budgets[j] = {"vs_traversed_path": float(err[j]),
+                          "vs_surface_without_enveloping": float(e_plain[j]),
+                          "vs_sphere_motion": float(e_tire[j]),
+                          "integrator_predicted": float(e_int[j])}
+    chans = {}
+    for j, name in enumerate(CHANNELS):
+        chans[name] = ChannelComparison(
+            name, f_b, P_e[:, j], S_a[:, j], lo_f * S_a[:, j], hi_f * S_a[:, j],
+            float(rms_e[j]), float(rms_a[j]), float(frac[j]), float(err[j]), budgets[j])
+    # linear validity
+    tens = tensile_fraction_components(model, hf, V)
+    F_lin = lf.tire_forces(result.wheel_path_m)[w]
+    tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
+    return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
+                      tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V)

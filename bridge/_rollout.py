@@ -1,0 +1,501 @@
+"""Native MuJoCo rollouts of the engine twin over a heightfield (docs/twin.md, 'Rollouts').
+
+One run = one `EngineModel` (bridge._mjcf.build) driven from its design pose at
+constant speed for the lead-in plus the analysed duration. The time loop is
+MuJoCo's own (``mujoco.rollout.Rollout``, implicitfast), in chunks so that a
+progress bar can move and a divergence stops the run early. Runs whose models
+share a size signature go through one native thread pool (one model per run,
+e.g. several seeds); other groups (bonded and contact) run side by side in
+Python threads, which the native rollout releases.
+
+Time alignment: the sample n of every output belongs to the state before step n
+(t_n = n dt): MuJoCo evaluates the sensors at that state and the step's
+acceleration is qacc_n = (qvel_{n+1} - qvel_n) / dt exactly (implicitfast updates
+the velocity by dt qacc).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ._heightfield import Heightfield, analysis_start_s
+from ._mjcf import EngineError
+
+__all__ = ["EngineError", "RolloutResult", "RunSpec", "simulate", "initial_state",
+           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "POSE_STRIDE_S"]
+
+DEFAULT_DT_S = 1e-3        # implicitfast mode errors ~ -zeta w dt / 2 (DESIGN.md)
+DEFAULT_DURATION_S = 300.0  # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
+POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 ms
+CHUNK_S = 5.0               # simulated seconds per native call (progress, early stop)
+PROGRESS_MIN_STEPS = 50_000  # no bar for runs shorter than ~1 s of wall time
+
+# divergence limits on the mapped coordinates: far beyond any ride motion
+# (the terrain's elevations are centimetres, the body angles milliradians)
+Q_LIMIT = 0.5
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: an engine model over its heightfield at constant speed.
+
+    engine : bridge._mjcf.EngineModel built with ``hfield=hfield``
+    hfield : the Heightfield the model was built over (for the traversed path)
+    speed_mps : carriage speed, m/s (sets the initial velocity)
+    label : free text carried into the result (e.g. "bonded seed 3")
+    """
+
+    engine: object
+    hfield: Heightfield
+    speed_mps: float
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Time-major outputs of one run (n_t samples at t_n = n dt, from t = 0).
+
+    time_s (n_t,); dt_s; analysis_start_s: first time of the analysed window, s.
+    q (n_t, n_q): analytic coordinates, qmap @ (qpos - qpos_design), m / rad;
+    qdot, qacc (n_t, n_q): their rates, m/s / rad/s, m/s² / rad/s² (qacc is the
+    engine's own step acceleration mapped by vmap).
+    sensors: name -> (n_t,) or (n_t, dim) sensor data; accelerometers with gravity
+    removed (the gravity vector expressed in the site frame subtracted), m/s².
+    tire_force_n (n_t, 4): tire force sensors of wheels 1-4, N (0 when lost).
+    contact_lost (n_t, 4) bool: tire force <= 0 (the tire left the ground).
+    wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m.
+    wheel_path_m (n_t, 4): elevation traversed under each sphere, m (Heightfield.wheel_path).
+    tire_z_m (n_t, 4): sphere-bottom elevation (sphere centre z - r), m (includes the
+    contact penetration).
+    pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
+    (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S.
+    """
+
+    time_s: np.ndarray
+    dt_s: float
+    analysis_start_s: float
+    q: np.ndarray
+    qdot: np.ndarray
+    qacc: np.ndarray
+    sensors: dict
+    tire_force_n: np.ndarray
+    contact_lost: np.ndarray
+    wheel_x_m: np.ndarray
+    wheel_y_m: np.ndarray
+    wheel_path_m: np.ndarray
+    tire_z_m: np.ndarray
+    pose_time_s: np.ndarray
+    body_names: tuple
+    body_pos: np.ndarray
+    body_quat: np.ndarray
+    vehicle: str
+    tires: str
+    speed_mps: float
+    sphere_radius_m: float
+    steps_per_s: float
+    label: str = ""
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def window(self) -> slice:
+        """Samples of the analysed window."""
+        return slice(int(round(self.analysis_start_s / self.dt_s)), self.time_s.size)
+
+    def contact_loss_fraction(self) -> np.ndarray:
+        """(4,) fraction of analysed samples each tire is off the ground."""
+        return self.contact_lost[self.window].mean(axis=0)
+
+
+# ---------------------------------------------------------------- model facts
+def _sphere_geoms(model: mujoco.MjModel, tire_bodies) -> tuple[list[int], float]:
+    ids, radii = [], []
+    for name in tire_bodies:
+        b = model.body(name).id
+        gs = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b
+              and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and model.geom_contype[g]
+              | model.geom_conaffinity[g]]
+        if not gs:
+            raise EngineError(f"engine: tire body {name!r} carries no colliding sphere geom")
+        ids.append(gs[0])
+        radii.append(float(model.geom_size[gs[0], 0]))
+    if max(radii) - min(radii) > 1e-12:
+        raise EngineError(f"engine: tire spheres differ in radius {radii}")
+    return ids, radii[0]
+
+
+def _tire_force_sensors(em) -> list[str]:
+    """The contact normal force sensors of wheels 1-4 (bridge._mjcf: ``tire{i}_touch``)."""
+    names = [f"tire{i}_touch" for i in range(1, 5)]
+    missing = [n for n in names if n not in em.sensors]
+    if missing:
+        raise EngineError(f"engine: no tire contact force sensor {missing[0]!r}")
+    return names
+
+
+def _carriage_dof(model: mujoco.MjModel) -> int:
+    for j in range(model.njnt):
+        if (model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE and model.jnt_bodyid[j] != 0
+                and "carriage" in (model.joint(j).name + model.body(model.jnt_bodyid[j]).name)):
+            return int(model.jnt_dofadr[j])
+    raise EngineError("engine: no carriage slide joint (a slide joint named '*carriage*')")
+
+
+def initial_state(em, speed_mps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Full-physics initial state and the constant control of a run.
+
+    The design pose (qpos_design, qvel_design) with the carriage moving at
+    speed_mps; the control is the default one (zero: bonded hold-down forces are
+    actuator biases), constant through the run.
+    """
+    m = em.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
+    d.qpos[:] = em.qpos_design
+    qv = getattr(em, "qvel_design", None)
+    if qv is not None:
+        d.qvel[:] = qv
+    d.qvel[_carriage_dof(m)] = speed_mps
+    d.time = 0.0
+    state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    return state, d.ctrl.copy()
+
+
+def _layout(m: mujoco.MjModel) -> tuple[int, int, int]:
+    """Offsets of qpos and qvel inside a FULLPHYSICS state row."""
+    # FULLPHYSICS = time, qpos, qvel, act, history, plugin, plastic (in that order)
+    return 1, 1 + m.nq, 1 + m.nq + m.nv
+
+
+# ------------------------------------------------------------------ the run
+class _Run:
+    """Buffers and per-chunk processing of one run."""
+
+    def __init__(self, spec: RunSpec, duration_s: float):
+        em = spec.engine
+        self.spec, self.em, self.m = spec, em, em.model
+        m = self.m
+        if m.opt.integrator != mujoco.mjtIntegrator.mjINT_IMPLICITFAST:
+            raise EngineError("engine: integrator must be implicitfast (DESIGN.md: 'discrete' "
+                              "damps, RK4 is ~3x slower)")
+        self.dt = float(m.opt.timestep)
+        self.V = float(spec.speed_mps)
+        self.state0, self.ctrl = initial_state(em, self.V)
+        self.sphere, self.r = _sphere_geoms(m, em.tire_bodies)
+        self.force_names = _tire_force_sensors(em)
+        hf = spec.hfield
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, self.state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)       # for the Jacobians below
+        wx = d.geom_xpos[self.sphere, 0].copy()
+        wy = d.geom_xpos[self.sphere, 1].copy()
+        self._check_start(hf, wx, wy)
+        x_rear0 = float(min(wx[2], wx[3]))
+        self.t_start = analysis_start_s(hf, x_rear0, self.V)
+        self.total_s = self.t_start + duration_s
+        self.nstep = int(round(self.total_s / self.dt))
+        x_need = float(max(wx)) + self.V * self.total_s + self.r
+        x_have = hf.x_end_m - (np.ceil(self.r / hf.dx_m) + 1) * hf.dx_m
+        if x_need > x_have:
+            raise EngineError(
+                f"terrain: too short for {duration_s:g} s analysed at {self.V:g} m/s: the front "
+                f"wheels reach x = {x_need:.2f} m, the grid ends at {hf.x_end_m:.2f} m; "
+                f"synthesize it with duration_s >= {duration_s + (x_need - x_have) / self.V:.1f}")
+        # Jacobians at the design pose: the sphere-centre height is linear in qpos to
+        # first order (second-order error ~ angle² x lever, < 0.1 mm)
+        self.z0 = d.geom_xpos[self.sphere, 2].copy()
+        self.Jz = np.zeros((4, m.nv))
+        jp = np.zeros((3, m.nv))
+        for i, g in enumerate(self.sphere):
+            mujoco.mj_jacGeom(m, d, jp, None, g)
+            self.Jz[i] = jp[2]
+        self.qpos_design = np.asarray(em.qpos_design, float)
+        self.qmap = np.asarray(em.qmap, float)
+        self.vmap = np.asarray(em.vmap, float)
+        # accelerometer components: (name, sensor id, component, site id)
+        self.sensor_items = []
+        for name, (adr, dim) in em.sensors.items():
+            sid = int(np.searchsorted(m.sensor_adr, adr, side="right") - 1)
+            comp = adr - int(m.sensor_adr[sid])
+            grav = (m.sensor_type[sid] == mujoco.mjtSensor.mjSENS_ACCELEROMETER)
+            site = int(m.sensor_objid[sid]) if grav else -1
+            self.sensor_items.append((name, adr, dim, comp, site))
+        self.sites = sorted({s for *_, s in self.sensor_items if s >= 0})
+        self.data = mujoco.MjData(m)
+        self.stride = max(1, int(round(POSE_STRIDE_S / self.dt)))
+        n = self.nstep
+        nq = self.qmap.shape[0]
+        self.q = np.empty((n, nq))
+        self.qdot = np.empty((n, nq))
+        self.qacc = np.empty((n, nq))
+        self.sens = np.empty((n, m.nsensordata))
+        self.tz = np.empty((n, 4))
+        self.kin_idx = np.arange(0, n + 1, self.stride)
+        if self.kin_idx[-1] != n:
+            self.kin_idx = np.append(self.kin_idx, n)
+        nb = m.nbody - 1
+        nk = self.kin_idx.size
+        self.bpos = np.empty((nk, nb, 3))
+        self.bquat = np.empty((nk, nb, 4))
+        self.wxy = np.empty((nk, 4, 2))
+        self.szk = np.empty((nk, 4))
+        self.smat = np.empty((nk, len(self.sites), 3, 3))
+        self.done = 0
+        self.prev = self.state0.copy()
+        self.wall = 0.0
+        self._kin_next = 0
+        self.ymax = 0.5 * hf.dy_m - self.r
+
+    def _check_start(self, hf, wx, wy):
+        T = hf.meta.get("half_track_m")
+        flat = hf.meta.get("flat_end_m")
+        if flat is None or T is None:
+            raise EngineError("terrain: not a synthesised two-track heightfield (no lead-in meta)")
+        if np.any(wx - self.r < hf.x0_m + hf.dx_m) or np.any(wx + self.r > flat):
+            raise EngineError(f"terrain: the wheels start at x = {np.round(wx, 2).tolist()} m, "
+                              f"not on the flat lead-in [{hf.x0_m:.2f}, {flat:.2f}] m "
+                              "(synthesize with the vehicle's x_start_m)")
+        want = np.array([-T, T, -T, T])
+        if np.any(np.abs(wy - want) > 1e-6):
+            raise EngineError(f"terrain: the wheels start at y = {np.round(wy, 4).tolist()} m, "
+                              f"not on the tracks y = -T, +T = {-T}, {T} m")
+
+    def chunk(self, rollout, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
+        """Store the outputs of one native call (state, sens: (nstep, ...))."""
+        m = self.m
+        _, iq, iv = _layout(m)
+        i0 = self.done
+        i1 = i0 + nstep
+        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(sens))):
+            bad = int(np.argmax(~np.isfinite(state).all(axis=1)))
+            raise EngineError(f"engine: diverged (NaN) near t = {(i0 + bad) * self.dt:.3f} s")
+        t = state[:, 0]
+        expect = (i0 + 1 + np.arange(nstep)) * self.dt
+        if np.any(np.abs(t - expect) > 0.5 * self.dt):
+            bad = int(np.argmax(np.abs(t - expect) > 0.5 * self.dt))
+            raise EngineError(f"engine: diverged near t = {(i0 + bad) * self.dt:.3f} s "
+                              "(MuJoCo stopped the rollout: bad accelerations)")
+        pre = np.vstack([self.prev[None], state[:-1]])        # states before each step
+        qpos = pre[:, 1:iq]
+        qv_pre = pre[:, iq:iv]
+        qv_post = state[:, iq:iv]
+        dq = qpos - self.qpos_design
+        self.q[i0:i1] = dq @ self.qmap.T
+        self.qdot[i0:i1] = qv_pre @ self.vmap.T
+        self.qacc[i0:i1] = ((qv_post - qv_pre) / self.dt) @ self.vmap.T
+        self.sens[i0:i1] = sens
+        self.tz[i0:i1] = self.z0 + ((dq[:, :m.nv] if m.nq == m.nv else self._dqv(qpos))
+                                    @ self.Jz.T) - self.r
+        # kinematics at the pose samples that fall in [i0, i1]
+        d = self.data
+        while self._kin_next < self.kin_idx.size and self.kin_idx[self._kin_next] <= i1:
+            k = self.kin_idx[self._kin_next]
+            row = self.prev if k == i0 else (state[k - i0 - 1])
+            mujoco.mj_setState(m, d, row, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            mujoco.mj_kinematics(m, d)
+            self.bpos[self._kin_next] = d.xpos[1:]
+            self.bquat[self._kin_next] = d.xquat[1:]
+            self.wxy[self._kin_next] = d.geom_xpos[self.sphere, :2]
+            self.szk[self._kin_next] = d.geom_xpos[self.sphere, 2] - self.r
+            if self.sites:
+                self.smat[self._kin_next] = d.site_xmat[self.sites].reshape(-1, 3, 3)
+            self._kin_next += 1
+        self._check_motion(i0, i1)
+        self.prev = state[-1].copy()
+        self.done = i1
+
+    def _dqv(self, qpos):
+        # models with free/ball joints: qpos differences through mj_differentiatePos
+        out = np.empty((qpos.shape[0], self.m.nv))
+        for i, row in enumerate(qpos):
+            mujoco.mj_differentiatePos(self.m, out[i], 1.0, self.qpos_design, row)
+        return out
+
+    def _check_motion(self, i0, i1):
+        q = self.q[i0:i1]
+        big = np.abs(q).max(axis=0)
+        if np.any(big > Q_LIMIT):
+            j = int(np.argmax(big))
+            raise EngineError(f"engine: diverged near t = {i1 * self.dt:.1f} s (analytic "
+                              f"coordinate {j} reached {big[j]:.3g}, beyond {Q_LIMIT} m or rad)")
+        k1 = self._kin_next
+        if k1:
+            wy = self.wxy[:k1, :, 1]
+            T = self.spec.hfield.meta["half_track_m"]
+            off = np.abs(wy - np.array([-T, T, -T, T])).max()
+            if off > self.ymax:
+                raise EngineError(f"engine: a wheel left its track ribbon near t = "
+                                  f"{i1 * self.dt:.1f} s (lateral offset {off:.3f} m, "
+                                  f"ribbon half-width {self.ymax:.3f} m): the vehicle left the terrain")
+
+    def result(self) -> RolloutResult:
+        m, em, hf = self.m, self.em, self.spec.hfield
+        n = self.nstep
+        t = np.arange(n) * self.dt
+        tk = self.kin_idx * self.dt
+        wxy = CubicSpline(tk, self.wxy.reshape(tk.size, -1), axis=0)(t).reshape(n, 4, 2)
+        wx, wy = wxy[..., 0], wxy[..., 1]
+        # sphere bottoms: Jacobian-linear between the pose samples, exact at them
+        # (the spline carries the second-order difference, which is slow)
+        inner = self.kin_idx < n
+        corr = CubicSpline(tk[inner], self.szk[inner] - self.tz[self.kin_idx[inner]], axis=0)(t)
+        tz = self.tz + corr
+        path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
+                                              self.r) for i in range(4)])
+        sensors = {}
+        if self.sites:
+            # gravity (as an accelerometer reads it, -g) in each site frame
+            g = -np.asarray(m.opt.gravity, float)
+            gs = np.einsum("ksji,j->ksi", self.smat, g)          # R^T g per site
+            gs = CubicSpline(tk, gs.reshape(tk.size, -1), axis=0)(t).reshape(n, len(self.sites), 3)
+        for name, adr, dim, comp, site in self.sensor_items:
+            v = self.sens[:, adr:adr + dim].copy()
+            if site >= 0:
+                v -= gs[:, self.sites.index(site), comp:comp + dim]
+            sensors[name] = v[:, 0] if dim == 1 else v
+        F = np.column_stack([sensors[nm] if sensors[nm].ndim == 1 else sensors[nm][:, 0]
+                             for nm in self.force_names])
+        names = tuple(m.body(i).name for i in range(1, m.nbody))
+        return RolloutResult(
+            time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
+            qacc=self.qacc, sensors=sensors, tire_force_n=F, contact_lost=F <= 0.0,
+            wheel_x_m=wx, wheel_y_m=wy, wheel_path_m=path, tire_z_m=tz,
+            pose_time_s=tk, body_names=names, body_pos=self.bpos, body_quat=self.bquat,
+            vehicle=em.vehicle, tires=em.tires, speed_mps=self.V, sphere_radius_m=self.r,
+            steps_per_s=n / self.wall if self.wall > 0 else float("nan"), label=self.spec.label,
+            meta={"nstep": n, "wall_s": self.wall, "tire_force_sensors": self.force_names,
+                  "hfield": dict(hf.meta)})
+
+
+def _signature(m: mujoco.MjModel) -> tuple:
+    return (m.nq, m.nv, m.nu, m.na, m.nsensordata,
+            mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+
+
+def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> None:
+    """Advance runs that share a size signature through one native thread pool.
+
+    Pipelined: while MuJoCo computes chunk i+1 (the native call releases the GIL),
+    Python maps and checks chunk i, so the bookkeeping costs little wall time.
+    """
+    models = [r.m for r in runs]
+    nthread = max(0, min(nthread, len(runs)))
+    datas = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
+    nstate = runs[0].state0.size
+    nsd = models[0].nsensordata
+    nu = models[0].nu
+    nstep = runs[0].nstep
+    if any(r.nstep != nstep for r in runs):
+        raise EngineError("runs: a group of same-size models must have the same number of steps")
+    ctrl = (np.stack([np.broadcast_to(r.ctrl, (1, nu)) for r in runs]) if nu else None)
+    bufs = [(np.empty((len(runs), chunk_steps, nstate)), np.empty((len(runs), chunk_steps, nsd)))
+            for _ in range(2)]
+    with mujoco.rollout.Rollout(nthread=nthread if len(runs) > 1 else 0) as ro, \
+            ThreadPoolExecutor(max_workers=1) as native:
+
+        def launch(init, k, buf):
+            st, sd = buf[0][:, :k], buf[1][:, :k]
+            def call():
+                t0 = time.perf_counter()
+                ro.rollout(models, datas, init, ctrl, nstep=k, state=st, sensordata=sd)
+                return time.perf_counter() - t0
+            return native.submit(call), st, sd
+
+        done, which = 0, 0
+        k = min(chunk_steps, nstep)
+        job = launch(np.stack([r.prev for r in runs]), k, bufs[which])
+        while True:
+            fut, st, sd = job
+            wall = fut.result()
+            nxt = done + k
+            if nxt < nstep:                       # start the next chunk at once
+                k2 = min(chunk_steps, nstep - nxt)
+                which ^= 1
+                job = launch(np.ascontiguousarray(st[:, -1]), k2, bufs[which])
+            for i, r in enumerate(runs):
+                r.wall += wall
+                r.chunk(ro, k, st[i], sd[i])
+            if bar is not None:
+                with lock:
+                    bar.update(k * len(runs))
+            done = nxt
+            if done >= nstep:
+                break
+            k = k2
+
+
+def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
+             nthread: int | None = None, chunk_s: float = CHUNK_S,
+             progress: bool | None = None) -> RolloutResult | list[RolloutResult]:
+    """Roll out one or several runs natively, in parallel threads.
+
+    Parameters
+    ----------
+    runs : RunSpec or sequence of them (e.g. several seeds, or bonded and contact)
+    duration_s : analysed duration after the lead-in, s (the run is longer by the
+        lead-in, `RolloutResult.analysis_start_s`)
+    nthread : native threads per group of same-size models (default: one per run,
+        at most os.cpu_count()); groups of different sizes run concurrently
+    chunk_s : simulated seconds per native call
+    progress : tqdm bar on stderr; default when the runs total > PROGRESS_MIN_STEPS steps
+
+    Returns
+    -------
+    RolloutResult (one run) or a list of them, in the order given.
+
+    Raises
+    ------
+    EngineError
+        NaN or divergence, a wheel leaving its track, a terrain too short for the
+        duration, wheels not starting on the flat lead-in.
+    """
+    import os
+
+    single = isinstance(runs, RunSpec)
+    specs = [runs] if single else list(runs)
+    if not specs:
+        raise EngineError("runs: empty; give at least one RunSpec")
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise EngineError(f"duration_s: {duration_s!r} must be finite and > 0 s")
+    objs = [_Run(s, duration_s) for s in specs]
+    groups: dict[tuple, list[_Run]] = {}
+    for r in objs:
+        groups.setdefault(_signature(r.m), []).append(r)
+    cpu = os.cpu_count() or 1
+    nthr = min(cpu, len(objs)) if nthread is None else int(nthread)
+    total = sum(r.nstep for r in objs)
+    show = total > PROGRESS_MIN_STEPS if progress is None else progress
+    bar = None
+    if show:
+        from tqdm import tqdm
+        bar = tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr,
+                   desc=f"rollout x{len(objs)}", leave=False)
+    lock = threading.Lock()
+    dt = objs[0].dt
+    try:
+        glist = list(groups.values())
+        per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
+        if len(glist) == 1:
+            _run_group(glist[0], per[0], int(round(chunk_s / dt)), bar, lock)
+        else:
+            with ThreadPoolExecutor(max_workers=len(glist)) as ex:
+                futs = [ex.submit(_run_group, g, n, int(round(chunk_s / dt)), bar, lock)
+                        for g, n in zip(glist, per)]
+                for f in futs:
+                    f.result()
+    finally:
+        if bar is not None:
+            bar.close()
+    out = [r.result() for r in objs]
+    return out[0] if single else out
