@@ -482,3 +482,14 @@ def test_cli_error_is_one_line_and_writes_nothing(files, tmp_path, capsys):
     assert rc == 2 and cap.out == ""
     assert cap.err.count("\n") == 1 and "column acc3_z, row 5 (line 6)" in cap.err
     assert not out.exists() and not (tmp_path / "fig").exists()
+
+
+def test_mapped_column_named_in_errors(tmp_path):
+    names = ["ax", "ay", "z3", "seat", "fl", "fr"]
+    header = "time_s," + ",".join(names)
+    rows = _mutate("z3", 4, "nan")(header, _rows(_small(n=200)))[1]
+    path = _write(tmp_path, "m.csv", header, rows)
+    (tmp_path / "map.toml").write_text(
+        "[columns]\n" + "\n".join(f'{c} = "{n}"' for c, n in zip(R.CHANNELS, names)) + "\n")
+    with pytest.raises(RecordError, match=r"m.csv: column 'z3' \(acc3_z\), row 5 \(line 6\)"):
+        R.read_record(path, column_map=R.load_column_map(tmp_path / "map.toml"))
