@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "bridge._reproduce",
     "bridge._cmd_records",
     "bridge._cmd_engine_models",
+    "bridge._cmd_rollout",
 )
 
 DESCRIPTION = """\

@@ -1,0 +1,181 @@
+"""``skidder rollout``: the engine twin over a generated terrain, against the analytic model."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import analytic
+
+from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
+                      terrain_from_args, to_json, write_atomic)
+from ._compare import BAND_HZ, CHANNELS, compare
+from ._heightfield import synthesize
+from ._rollout import DEFAULT_DT_S, DEFAULT_DURATION_S, RunSpec, simulate
+
+UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "rollout", help="drive the MuJoCo twin over a generated terrain and compare with the linear model",
+        description="Synthesise a two-track heightfield with the terrain PSD and the paper's "
+        "left/right relation (the same seeded cross-slope draws as the analytic input), roll "
+        "the engine model over it at constant speed (native MuJoCo rollouts, implicitfast), "
+        "and compare Welch PSDs (0.125 Hz, 75 % overlap, Hann) of the seat vertical (z, "
+        "m/s^2), pitch and roll (theta, phi, rad/s^2) accelerations with the analytic PSD as "
+        "Welch estimates it, inside the 95 % band, over 0.5-20 Hz. --tires bonded holds the "
+        "contact closed (the linear model's assumption); contact is honest one-sided contact, "
+        "where lift-off is measured.")
+    add_params_args(p)
+    add_terrain_args(p)
+    p.add_argument("--duration-s", type=float, default=DEFAULT_DURATION_S,
+                   help=f"analysed duration after the lead-in, s (default {DEFAULT_DURATION_S:g})")
+    p.add_argument("--dt-s", type=float, default=DEFAULT_DT_S,
+                   help=f"integrator time step, s (default {DEFAULT_DT_S:g})")
+    p.add_argument("--tires", choices=("bonded", "contact", "both"), default="both",
+                   help="bonded (contact held closed), contact (one-sided) or both, run in "
+                   "parallel threads (default both)")
+    p.add_argument("--out", default="skidder-out", metavar="DIR",
+                   help="output folder for spectra.csv, summary.json, terrain.npz (default ./skidder-out)")
+    p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
+    p.set_defaults(func=run_rollout)
+
+
+def _check(args) -> None:
+    if not (np.isfinite(args.duration_s) and args.duration_s >= 2 * 8.0):
+        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= 16 s (two 8 s Welch segments)")
+    if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= 0.005):
+        raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, 0.005] s")
+
+
+def run_rollout(args) -> int:
+    from ._mjcf import build
+
+    _check(args)
+    params, lin = load_vehicle(args)
+    psd = terrain_from_args(args)
+    V = speed_from_args(args)
+    modes = ("bonded", "contact") if args.tires == "both" else (args.tires,)
+    hf = synthesize(psd, params, speed_mps=V, duration_s=args.duration_s, seed=args.seed,
+                    track_model=args.track_model)
+    specs = [RunSpec(build(params, vehicle=args.model, tires=t, hfield=hf, speed_mps=V,
+                           timestep_s=args.dt_s), hf, V, label=t) for t in modes]
+    results = simulate(specs, duration_s=args.duration_s)
+    comps = {t: compare(r, lin, hf) for t, r in zip(modes, results)}
+    out = Path(args.out)
+    summary = _summary(args, params, psd, V, hf, comps)
+    write_atomic(out / "spectra.csv", _spectra_csv(comps))
+    write_atomic(out / "summary.json", to_json(summary) + "\n")
+    hf.save(out / "terrain.npz")
+    extra_outputs(dict(zip(modes, results)), out)
+    if args.json:
+        print(to_json(summary))
+    else:
+        _print_table(summary, comps, out)
+    return 0
+
+
+def _summary(args, params, psd, V, hf, comps) -> dict:
+    bonded = comps.get("bonded")
+    contact = comps.get("contact")
+    chans = {}
+    for ch in CHANNELS:
+        ref = (bonded or contact).channels[ch]
+        d = {"rms_analytic": ref.rms_analytic}
+        if bonded:
+            b = bonded.channels[ch]
+            d.update(rms_engine=b.rms_engine, ratio=b.ratio, in_band_fraction=b.in_band_fraction,
+                     nrms_error_same_realisation=b.nrms_error, error_budget=b.budget)
+        if contact:
+            c = contact.channels[ch]
+            d.update(rms_engine_contact=c.rms_engine, ratio_contact=c.ratio,
+                     in_band_fraction_contact=c.in_band_fraction)
+        chans[ch] = d
+    any_c = bonded or contact
+    tens = any_c.tensile_fraction_linear
+    loss = contact.contact_loss_fraction if contact else None
+    valid = bool(np.all(tens < 1e-3)) and (loss is None or bool(np.all(loss < 1e-3)))
+    return {
+        "channels": chans,
+        "contact_loss_fraction": float(np.mean(loss)) if loss is not None else None,
+        "contact_loss_fraction_per_tire": loss,
+        "contact_loss_fraction_bonded_per_tire": bonded.contact_loss_fraction if bonded else None,
+        "tensile_fraction_linear": float(np.max(tens)),
+        "tensile_fraction_linear_per_tire": tens,
+        "tensile_fraction_linear_method": "Gaussian, from the linear tire-force spectrum over "
+        "the heightfield's cosines: Phi(-W_static / sigma_F) per tire",
+        "tensile_fraction_linear_timeseries_per_tire": any_c.tensile_fraction_linear_timeseries,
+        "linear_model_valid": valid,
+        "steps_per_s": float(np.mean([c.steps_per_s for c in comps.values()])),
+        "seed": args.seed,
+        "params": params.name, "params_source": params.source, "model": args.model,
+        "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
+        "track_model": args.track_model, "speed_kmh": V * 3.6, "duration_s": args.duration_s,
+        "dt_s": args.dt_s, "tires": list(comps), "band_hz": list(BAND_HZ),
+        "welch": {"segment_s": 8.0, "overlap": 0.75, "window": "hann",
+                  "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
+        "heightfield": {k: v for k, v in hf.meta.items()},
+        "parameters": params.as_dict(),
+    }
+
+
+def _spectra_csv(comps) -> str:
+    first = next(iter(comps.values()))
+    f = first.channels["z"].freq_hz
+    cols = ["freq_hz"]
+    data = [f]
+    for ch in CHANNELS:
+        c0 = first.channels[ch]
+        cols += [f"{ch}_analytic", f"{ch}_band_lo", f"{ch}_band_hi"]
+        data += [c0.psd_analytic, c0.band_lo, c0.band_hi]
+        for mode, c in comps.items():
+            cols.append(f"{ch}_engine_{mode}")
+            data.append(c.channels[ch].psd_engine)
+    head = ("# one-sided PSDs per Hz: z (m/s^2)^2/Hz, theta and phi (rad/s^2)^2/Hz; analytic "
+            "= as Welch estimates it; band = 95 % confidence band\n")
+    lines = [",".join(cols)] + [",".join(f"{v:.6e}" for v in row) for row in np.column_stack(data)]
+    return head + "\n".join(lines) + "\n"
+
+
+def _print_table(s, comps, out) -> None:
+    print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
+          f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
+          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, seed {s['seed']}")
+    w = s["welch"]
+    print(f"Welch: {w['segments']} segments of 8 s, nu = {w['nu']:.0f}, 95 % band "
+          f"[{w['band_factors'][0]:.2f}, {w['band_factors'][1]:.2f}] x analytic; band "
+          f"{BAND_HZ[0]}-{BAND_HZ[1]} Hz")
+    print(f"{'channel':8} {'analytic':>10} {'bonded':>10} {'ratio':>6} {'in band':>8} "
+          f"{'contact':>10} {'ratio':>6} {'in band':>8} {'L3 err':>7}")
+    for ch, d in s["channels"].items():
+        def g(k, fmt):
+            v = d.get(k)
+            return format(v, fmt) if v is not None else "-"
+        print(f"{ch:8} {d['rms_analytic']:10.4g} {g('rms_engine', '10.4g')} {g('ratio', '6.3f')} "
+              f"{g('in_band_fraction', '8.1%')} {g('rms_engine_contact', '10.4g')} "
+              f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
+              f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
+    tens = np.asarray(s["tensile_fraction_linear_per_tire"])
+    print("linear tire forces tensile (Gaussian, per tire 1-4): "
+          + ", ".join(f"{v:.1%}" for v in tens))
+    if s["contact_loss_fraction_per_tire"] is not None:
+        print("engine contact mode, tire off the ground (per tire 1-4): "
+              + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
+    if not s["linear_model_valid"]:
+        print("NOTE: the linear model is outside its validity here: its tire forces would pull "
+              "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "
+              "bonded run and the analytic spectra assume the tires never leave the ground.")
+    print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/spectra.csv, summary.json, terrain.npz")
+
+
+def extra_outputs(results: dict, out_dir: Path) -> None:
+    """Hook for the viewer: figures and playback.html from the rollout results.
+
+    results : {"bonded" | "contact": RolloutResult} (poses in body_pos/body_quat at
+    pose_time_s, body_names); out_dir : the --out folder. The viz package's entry
+    points are wired here by the lead; until then nothing is written.
+    """
+    return None
