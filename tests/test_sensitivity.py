@@ -83,9 +83,10 @@ def test_design_grid_against_the_0p01_hz_grid(params, batch):
     """The 222-point grid resolves the lightly damped peaks (docs/design.md).
 
     Trapezoid error on a resonance of half-width zeta*f with step r*f falls like
-    exp(-2 pi zeta/r): zeta >= 0.035, r = 0.02 gives ~1e-5; the band edges add
-    O(h^2). Measured over 57 designs of the box: <= 5e-5 against a 0.001 Hz grid.
-    The corners include the lightest damping (c_z = 3 kN.s/m).
+    2 exp(-2 pi zeta/r): the box's lightest mode (zeta = 0.026, a corner) with
+    r = 0.02 bounds it by ~6e-4 were that peak the whole variance; the band edges
+    add O(h^2). Measured over 57 designs of the box: <= 5e-5 against a 0.001 Hz
+    grid; the designs below include the corners with the lightest damping.
     """
     f = design_grid()
     assert f[0] == 0.5 and f[-1] == 20.0 and f.size == 222
