@@ -15,9 +15,13 @@ import numpy as np
 from analytic import _identify as ident
 from analytic import _records as rec
 from analytic import load_params, model3
-from ._common import KMH, CLIError, to_json, write_atomic
+from ._common import (KMH, CLIError, add_terrain_args, speed_from_args, terrain_from_args,
+                      to_json, write_atomic)
 
 PLOT_FMIN_HZ = 0.25
+# terrain components of an engine record up to 27 Hz at the design speed: the
+# identification band ends at 25 Hz and the Welch kernel reaches 1 Hz beyond a bin
+RECORD_TERRAIN_BAND_HZ = (0.1, 27.0)
 
 
 def _add_record_args(p: argparse.ArgumentParser) -> None:
@@ -90,6 +94,27 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="also write the Fig. 6-like figure (PNG or SVG by suffix)")
     p.set_defaults(func=run_identify)
+
+    p = sub.add_parser(
+        "record", help="write an accelerometer record from an engine rollout (a stand-in "
+        "for the field)",
+        description="Roll the MuJoCo twin over a synthesised heightfield at constant speed "
+        "and write the six cab accelerometers of Fig. 5 (gravity removed, m/s^2) of the "
+        "analysed window as a record for `skidder exposure` and `skidder identify`.")
+    p.add_argument("--vehicle", choices=("3dof", "13dof"), default="3dof",
+                   help="unsuspended (3dof) or suspended (13dof) vehicle (default 3dof)")
+    p.add_argument("--params", metavar="P", default=None,
+                   help="parameter set (default table3-unsuspended for 3dof, table3 for 13dof)")
+    p.add_argument("--tires", choices=("contact", "bonded"), default="contact",
+                   help="one-sided contact as in the field (default) or bonded (held closed, "
+                   "the linear model's assumption)")
+    add_terrain_args(p)
+    p.add_argument("--duration-s", type=float, default=300.0,
+                   help="analysed duration, s (default 300), after the engine's lead-in")
+    out = p.add_mutually_exclusive_group(required=True)
+    out.add_argument("--csv", metavar="FILE", default=None, help="write the record as CSV")
+    out.add_argument("--npz", metavar="FILE", default=None, help="write the record as .npz")
+    p.set_defaults(func=run_record)
 
 
 def _column_map(args):
@@ -229,4 +254,51 @@ def run_identify(args) -> int:
     print(f"G(n) = {res.alpha:.4g} n^-{res.beta:.4f}  (r2 {res.r2:.4f}; se: beta "
           f"{res.beta_se:.3g}, log10 alpha {res.log10_alpha_se:.3g}, OLS)")
     print(f"median Eq. (15) error {np.median(res.eps):.3f}; alpha in m^3, n in cycles/m")
+    return 0
+
+
+def engine_record(params, *, vehicle: str, tires: str, psd, speed_mps: float, seed: int,
+                  track_model: str, duration_s: float, progress: bool = False) -> rec.Record:
+    """Roll the engine twin out and return the analysed window as a `Record` (m/s²)."""
+    from . import _heightfield, _mjcf, _rollout
+
+    hf = _heightfield.synthesize(psd, params, speed_mps=speed_mps, duration_s=duration_s,
+                                 seed=seed, track_model=track_model,
+                                 band_hz=RECORD_TERRAIN_BAND_HZ)
+    em = _mjcf.build(params, vehicle=vehicle, tires=tires, hfield=hf, speed_mps=speed_mps)
+    res = _rollout.simulate(_rollout.RunSpec(em, hf, speed_mps, label=f"record {tires}"),
+                            duration_s=duration_s, progress=progress)
+    w = res.window
+    acc = np.column_stack([np.asarray(res.sensors[c]).reshape(res.time_s.size, -1)[w, 0]
+                           for c in rec.CHANNELS])
+    lost = res.contact_loss_fraction()
+    meta = {"kind": "engine rollout", "vehicle": vehicle, "tires": tires,
+            "params": params.name, "alpha": psd.alpha, "beta": psd.beta,
+            "terrain": psd.name, "speed_mps": speed_mps, "seed": seed,
+            "track_model": track_model, "duration_s": duration_s, "dt_s": res.dt_s,
+            "terrain_band_hz": list(RECORD_TERRAIN_BAND_HZ),
+            "contact_loss_fraction": [float(x) for x in lost]}
+    return rec.record_from_array(acc, fs_hz=1.0 / res.dt_s, source="engine", meta=meta)
+
+
+def run_record(args) -> int:
+    speed = speed_from_args(args)
+    psd = terrain_from_args(args)
+    duration = _positive(args.duration_s, "--duration-s")
+    name = args.params or ("table3-unsuspended" if args.vehicle == "3dof" else "table3")
+    params = load_params(name)
+    record = engine_record(params, vehicle=args.vehicle, tires=args.tires, psd=psd,
+                           speed_mps=speed, seed=args.seed, track_model=args.track_model,
+                           duration_s=duration, progress=None)
+    if args.csv:
+        write_atomic(args.csv, rec.record_to_csv(record))
+        path = args.csv
+    else:
+        write_atomic(args.npz, rec.record_to_npz(record))
+        path = args.npz
+    lost = record.meta["contact_loss_fraction"]
+    print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.vehicle} {name}, "
+          f"tires {args.tires}, terrain {psd.name} (alpha {psd.alpha:.3g}, beta "
+          f"{psd.beta:.4g}) at {speed / KMH:g} km/h, seed {args.seed}; tires off the ground "
+          + ", ".join(f"{x:.1%}" for x in lost))
     return 0

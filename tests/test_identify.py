@@ -210,3 +210,37 @@ def test_cli_identify_error_one_line(tmp_path, capsys):
     cap = capsys.readouterr()
     assert cap.out == "" and cap.err.count("\n") == 1 and "Welch grid" in cap.err
     assert not (tmp_path / "o.json").exists()
+
+
+# ---------------------------------------------------------------------------
+# engine records (the MuJoCo twin stands in for the field)
+# ---------------------------------------------------------------------------
+
+@pytest.mark.engine
+def test_engine_bonded_round_trip():
+    """Unsuspended engine run, bonded tires, over a terrain of known alpha, beta."""
+    pytest.importorskip("mujoco")
+    from bridge._cmd_records import engine_record
+    rec = engine_record(P3, vehicle="3dof", tires="bonded", psd=TRUE, speed_mps=V, seed=3,
+                        track_model="paper", duration_s=DURATION_S)
+    res = I.identify_terrain(rec, M3, speed_mps=V)
+    # the heightfield's cosines have fixed amplitudes (paper draws): the Welch-derived
+    # tolerances of the synthetic test hold (measured: beta +0.027, log10 alpha +0.009;
+    # the beta offset is the sphere-on-prisms contact low-passing the profile above
+    # ~10 Hz, G/G_true 0.97 at 10-20 Hz and 0.91 at 20-25 Hz, docs/records.md)
+    _, _, tol_b, tol_a = _tolerances(res, res.dof, int(rec.fs_hz / 0.125))
+    assert abs(res.beta - TRUE.beta) <= tol_b, (res.beta, tol_b)
+    assert abs(math.log10(res.alpha / TRUE.alpha)) <= tol_a, (res.alpha, tol_a)
+    assert max(rec.meta["contact_loss_fraction"]) < 1e-3   # bonded: held closed
+
+
+@pytest.mark.engine
+def test_cli_record_writes_a_readable_record(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    out = tmp_path / "eng.csv"
+    assert main(["record", "--duration-s", "20", "--tires", "bonded", "--seed", "2",
+                 "--csv", str(out)]) == 0
+    assert "tires off the ground" in capsys.readouterr().out
+    rec = R.read_record(out)
+    assert rec.fs_hz == pytest.approx(1000.0, rel=1e-9) and rec.duration_s == pytest.approx(20.0)
+    assert rec.meta["tires"] == "bonded" and rec.meta["seed"] == 2
