@@ -24,3 +24,11 @@ from ._iso2631 import weight_signal as weight_signal, band_rms as band_rms, rms 
 from ._iso2631 import vdv as vdv, mtvv as mtvv, crest_factor as crest_factor, a_v as a_v
 from ._iso2631 import a8_eq19 as a8_eq19, a8_eu as a8_eu, vdv_exposure as vdv_exposure
 from ._iso2631 import eu_class as eu_class
+from ._records import RecordError as RecordError, Record as Record, read_record as read_record
+from ._records import Geometry as Geometry, geometry_from_params as geometry_from_params
+from ._records import motions as motions, welch_psd as welch_psd, welch_band as welch_band
+from ._records import welch_expectation as welch_expectation, exposure as exposure
+from ._records import compare_exposures as compare_exposures, synthesize_record as synthesize_record
+from ._identify import identify_terrain as identify_terrain, Identification as Identification
+from ._batch import RideBatch as RideBatch, design_grid as design_grid, PAPER_BOUNDS as PAPER_BOUNDS
+from ._sensitivity import one_at_a_time as one_at_a_time, sobol as sobol
