@@ -91,6 +91,11 @@ def register(sub) -> None:
                    help="write the Pareto front figure (like Fig. 10) into --out DIR")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write optimize.json (and with --plot pareto_front.png) into DIR")
+    p.add_argument("--confirm-engine", action="store_true",
+                   help="rerun nominal and optimum through the MuJoCo twin (bonded tires, "
+                   "one seeded heightfield) and compare the rms changes with the analytic ones")
+    p.add_argument("--engine-duration-s", type=float, default=300.0,
+                   help="analysed seconds of each engine run (default 300; >= 16)")
     p.set_defaults(func=run_optimize)
 
 
@@ -224,6 +229,10 @@ def run_optimize(args) -> int:
         raise CLIError("--plot: needs --out DIR for the figure")
     if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
         raise CLIError(f"--out: {str(out_dir)!r} exists and is not a directory")
+    if args.confirm_engine and not (math.isfinite(args.engine_duration_s)
+                                    and args.engine_duration_s >= 16):
+        raise CLIError(f"--engine-duration-s: {args.engine_duration_s!r} must be >= 16 s "
+                       "(two 8 s Welch segments)")
     params, inputs, band, settings = _inputs(args)
 
     progress = None
@@ -246,6 +255,11 @@ def run_optimize(args) -> int:
         if progress is not None:
             print(file=sys.stderr)
     out = {**res.as_dict(), **settings}
+    if args.confirm_engine:
+        from ._optimize import confirm_engine
+        out["engine"] = confirm_engine(params, res, terrain_from_args(args), speed_from_args(args),
+                                       duration_s=args.engine_duration_s, seed=args.terrain_seed,
+                                       track_model=args.track_model, band_hz=band)
     if out_dir is not None:
         write_atomic(out_dir / "optimize.json", to_json(out) + "\n")
         if args.plot:
@@ -256,6 +270,14 @@ def run_optimize(args) -> int:
         print(to_json(out))
         return 0
     _print_optimum(res, settings)
+    if "engine" in out:
+        e = out["engine"]
+        print(f"engine twin (bonded tires, {e['duration_s']:g} s, seed {e['seed']}): "
+              f"change nominal -> optimum, engine vs analytic (same heightfield)")
+        for kind in RMS_KINDS:
+            print(f"  {kind:10} " + "   ".join(
+                f"{c} {e['change'][kind][c]['engine']:+.1%} vs {e['change'][kind][c]['analytic']:+.1%}"
+                for c in RMS_CHANNELS))
     return 0
 
 

@@ -409,3 +409,61 @@ def optimize(params: Params, inputs: WheelInput, *, objective: str = "weighted",
         other_kind_nominal=r_nom[1 - kind], other_kind_compromise=r_c[1 - kind],
         deflection_nominal_m=float(defl[0]), deflection_optimum_m=float(defl[1]),
         archive_X=X_all, archive_F=F_all)
+
+
+# ----------------------------------------------------------------------------- engine check
+def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, *,
+                   duration_s: float = 300.0, seed: int = 0, track_model: str = "paper-mean",
+                   band_hz=(0.5, 20.0)) -> dict:
+    """Rerun the nominal and the optimum through the MuJoCo twin (bonded tires).
+
+    Both designs drive over the *same* synthesised heightfield (seeded), so the
+    change from nominal to optimum is compared like for like: engine Welch PSDs
+    against the analytic PSD as Welch estimates it over that heightfield
+    (`bridge._compare.compare`), both integrated by `band_rms` unweighted and
+    with Wk (z) / We (theta, phi). Returns, per kind and channel, the rms of both
+    designs from the engine and from the analytic reference and their relative
+    changes.
+    """
+    from analytic._iso2631 import band_rms
+    from analytic._ride import RIDE_CHANNELS
+
+    from ._compare import compare
+    from ._heightfield import synthesize
+    from ._mjcf import build
+    from ._rollout import RunSpec, simulate
+
+    designs = {"nominal": result.nominal_X, "optimum": result.compromise_X}
+    variants = {k: params.replace(**dict(zip(result.names, x))) for k, x in designs.items()}
+    hf = synthesize(psd, params, speed_mps=speed_mps, duration_s=duration_s, seed=seed,
+                    track_model=track_model)
+    specs = [RunSpec(build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=speed_mps),
+                     hf, speed_mps, label=k) for k, p in variants.items()]
+    # one call per design: designs differ only in joint stiffness/damping, and a
+    # joint call of the two models diverged in trials (the engine side's grouping)
+    runs = [simulate(spec, duration_s=duration_s) for spec in specs]
+    out = {"duration_s": duration_s, "seed": seed, "track_model": track_model,
+           "tires": "bonded", "band_hz": list(band_hz)}
+    rms = {}
+    for (k, p), run in zip(variants.items(), runs):
+        comp = compare(run, analytic_model13(p), hf, budget=False)
+        rms[k] = {}
+        for kind in RMS_KINDS:
+            rms[k][kind] = {}
+            for ch, (_, wname) in RIDE_CHANNELS.items():
+                c = comp.channels[ch]
+                w = wname if kind == "weighted" else None
+                rms[k][kind][ch] = {
+                    src: float(band_rms(c.freq_hz, getattr(c, f"psd_{src}"), band_hz=band_hz,
+                                        weighting=w)) for src in ("engine", "analytic")}
+    out["rms"] = rms
+    out["change"] = {kind: {ch: {src: rms["optimum"][kind][ch][src] / rms["nominal"][kind][ch][src] - 1
+                                 for src in ("engine", "analytic")}
+                            for ch in RMS_CHANNELS} for kind in RMS_KINDS}
+    return out
+
+
+def analytic_model13(p: Params):
+    """`analytic.model13` (named here so confirm_engine reads as a recipe)."""
+    from analytic import model13
+    return model13(p)

@@ -187,6 +187,7 @@ def existing(tmp_path):
     (["sensitivity", "--vary", "kz", "kz"], "--vary: .* repeats"),
     (["sensitivity", "--global", "--n", "100"], "--n: 100 must be a power of 2"),
     (["sensitivity", "--global", "--bootstrap", "-1"], "--bootstrap: -1"),
+    (["optimize", "--confirm-engine", "--engine-duration-s", "5"], "--engine-duration-s: 5.0"),
     (["optimize", "--objective", "comfort"], "invalid choice"),
     (["optimize", "--pop", "ten"], "invalid int value"),
 ], ids=lambda v: "-".join(v) if isinstance(v, list) else None)
@@ -240,3 +241,25 @@ def test_cli_sensitivity_table_runs(capsys):
 def test_paper_bounds_are_the_papers():
     assert PAPER_BOUNDS == {"ky": (30e3, 300e3), "kz": (70e3, 300e3),
                             "kt": (50e3, 250e3), "cz": (3e3, 9e3)}
+
+
+@pytest.mark.engine
+def test_confirm_engine_sees_the_predicted_changes(params, inputs):
+    """The optimum's rms changes appear in the engine's spectra too.
+
+    Both designs drive the same heightfield with bonded tires, and both sides are
+    band rms of Welch estimates over it, so the realisation's scatter cancels in
+    the change; what remains is the engine's contact compliance and integrator
+    error (about 1-2 % on a band rms, DESIGN.md) differing between the designs.
+    Measured at 32 s: <= 1.8 percentage points (weighted roll), 0.7 at 120 s.
+    """
+    pytest.importorskip("mujoco")
+    from bridge._optimize import confirm_engine
+
+    res = optimize(params, inputs, pop=12, gen=3, seed=0)
+    e = confirm_engine(params, res, analytic.terrain("forestry"), SPEED, duration_s=32.0)
+    for kind in ("unweighted", "weighted"):
+        for ch in ("z", "theta", "phi"):
+            c = e["change"][kind][ch]
+            assert abs(c["engine"] - c["analytic"]) < 0.03, (kind, ch, c)
+        assert e["change"][kind]["theta"]["engine"] < -0.03     # pitch falls, as predicted
