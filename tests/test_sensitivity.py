@@ -192,10 +192,10 @@ def sob(params, inputs):
 
 
 def test_sobol_reproducible_with_seed(params, inputs, sob):
-    again = sobol(params, inputs, n=256, seed=4)
-    np.testing.assert_array_equal(sob.first, again.first)   # same draws, same arithmetic
-    other = sobol(params, inputs, n=256, seed=5)
-    assert not np.array_equal(sob.first, other.first)
+    a, b = (sobol(params, inputs, n=32, seed=4) for _ in range(2))
+    np.testing.assert_array_equal(a.first, b.first)         # same draws, same arithmetic
+    np.testing.assert_array_equal(a.total, b.total)
+    assert not np.array_equal(a.first, sobol(params, inputs, n=32, seed=5).first)
     assert sob.n_evaluations == 256 * (4 + 2)
 
 
