@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "bridge._cmd_records",
     "bridge._cmd_engine_models",
     "bridge._cmd_rollout",
+    "bridge._cmd_view",
 )
 
 DESCRIPTION = """\

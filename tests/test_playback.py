@@ -1,0 +1,322 @@
+"""Engine rollout -> viewer: solids in real dimensions, playback.html, scene.npz,
+the PSD figure, and ``skidder view`` (port taken, missing scene, clean Ctrl-C)."""
+
+from __future__ import annotations
+
+import re
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import analytic
+import viz
+from bridge import _playback as pbm
+from bridge._compare import compare
+from bridge._heightfield import synthesize
+from bridge._mjcf import build
+from bridge._rollout import RunSpec, simulate
+
+pytestmark = pytest.mark.engine
+
+REPO = Path(__file__).resolve().parents[1]
+V = 5 / 3.6
+# One 8 s Welch segment after the lead-in (~24 s at 5 km/h): ~32 s simulated per
+# tire mode, about 3 s of wall time for both.
+DURATION_S = 8.0
+MODES = ("bonded", "contact")
+
+
+@pytest.fixture(scope="module")
+def run():
+    params = analytic.load_params("table3")
+    hf = synthesize(analytic.terrain("forestry"), params, speed_mps=V, duration_s=DURATION_S, seed=3)
+    engines = {t: build(params, vehicle="13dof", tires=t, hfield=hf, speed_mps=V) for t in MODES}
+    results = dict(zip(MODES, simulate([RunSpec(engines[t], hf, V, label=t) for t in MODES],
+                                       duration_s=DURATION_S, progress=False)))
+    comps = {t: compare(results[t], analytic.model13(params), hf, budget=False) for t in MODES}
+    return params, hf, engines, results, comps
+
+
+@pytest.fixture(scope="module")
+def out_dir(run, tmp_path_factory):
+    _, hf, engines, results, _ = run
+    d = tmp_path_factory.mktemp("rollout")
+    pbm.save_rollout_scene(results["contact"], engines["contact"], hf, d)
+    return d
+
+
+# --- solids ---------------------------------------------------------------------
+
+def _by_name(parts):
+    return {p.name: p for p in parts}
+
+
+def test_parts_have_the_models_dimensions(run):
+    p, _, engines, _, _ = run
+    parts = _by_name(pbm.body_parts(engines["contact"]))
+    for w in ("tire1", "tire2", "tire3", "tire4"):
+        assert parts[w].kind == "cylinder" and parts[w].size[0] == p.R      # wheel radius R
+    assert parts["axle"].kind == "cylinder" and parts["axle"].size == (0.1, 2 * p.T)
+    for link in ("link_right", "link_left"):
+        assert parts[link].size[1] == pytest.approx(p.L0)                   # 160 mm links
+    assert parts["cab"].opacity < 1
+    # the suspension's parts are told apart by colour: sprung, unsprung, links, wheels
+    colours = {parts[n].color for n in ("sprung_box0", "axle", "link_right", "tire1")}
+    assert len(colours) == 4
+    assert parts["hanger_right"].color == parts["sprung_box0"].color
+    assert parts["bracket_right"].color == parts["axle"].color
+
+
+def test_3dof_model_has_no_links():
+    em = build(analytic.load_params("table3-unsuspended"), vehicle="3dof", tires="bonded")
+    names = {p.name for p in pbm.body_parts(em)}
+    assert not any(n.startswith(("link", "hanger", "bracket")) for n in names)
+    assert {"tire1", "tire4", "cab", "seat"} <= names
+
+
+def test_part_poses_match_mujocos_geom_frames(run):
+    """Composed part poses against MuJoCo's own visual-geom frames at a tilted pose."""
+    _, _, engines, _, _ = run
+    em = engines["contact"]
+    m = em.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = em.qpos_design
+    for j, val in (("sprung_pitch", 0.05), ("sprung_roll", -0.04), ("bush3s_t", 0.03)):
+        d.qpos[m.joint(j).qposadr[0]] += val
+    mujoco.mj_kinematics(m, d)
+    names = tuple(m.body(i).name for i in range(1, m.nbody))
+    pos = np.repeat(d.xpos[None, 1:], 2, axis=0)
+    quat = np.repeat(d.xquat[None, 1:], 2, axis=0)
+    parts = pbm.body_parts(em)
+    scene = pbm.RolloutScene(np.array([0.0, 0.01]), names, pos, quat, parts, terrain=None)
+    _, poses = scene.part_poses()
+    checked = 0
+    for g in range(m.ngeom):
+        if m.geom_group[g] != 1:
+            continue
+        body = m.body(m.geom_bodyid[g]).name
+        k = [i for i in range(m.ngeom) if m.geom_group[i] == 1 and m.geom_bodyid[i] == m.geom_bodyid[g]].index(g)
+        items = em.body_shapes[body]
+        name = body if len(items) == 1 else f"{body}_{items[k][0]}{k}"
+        pose = poses[name]
+        # same arithmetic up to rounding: 1e-12 m
+        np.testing.assert_allclose(pose[0, :3], d.geom_xpos[g], atol=1e-12)
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, pose[0, 3:])
+        R = R.reshape(3, 3)
+        G = d.geom_xmat[g].reshape(3, 3)
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            # viz draws a cylinder along its local y; MuJoCo along the geom's z
+            assert abs(R[:, 1] @ G[:, 2]) == pytest.approx(1.0, abs=1e-12)
+        else:
+            np.testing.assert_allclose(np.abs(R.T @ G), np.eye(3), atol=1e-12)
+        checked += 1
+    assert checked == sum(len(v) for v in em.body_shapes.values())
+
+
+def test_wheels_sit_on_the_contact_spheres(run):
+    """Wheel bottoms are the engine's sphere bottoms (tire_z_m) at every pose sample."""
+    p, hf, engines, results, _ = run
+    r = results["contact"]
+    scene = pbm.rollout_scene(r, engines["contact"], hf)
+    t, poses = scene.part_poses(max_duration_s=None)
+    idx = np.round(t / r.dt_s).astype(int)
+    inside = idx < r.time_s.size
+    for i, w in enumerate(("tire1", "tire2", "tire3", "tire4")):
+        bottom = poses[w][inside, 2] - p.R
+        # float32 storage of z ~ 1 m: 1e-7 m; the rest is identical arithmetic
+        np.testing.assert_allclose(bottom, r.tire_z_m[idx[inside], i], atol=1e-6)
+    # At t = 0 on the flat lead-in the wheels touch the ground at z = 0 (less the
+    # contact penetration, 0.2 mm measured under the static load).
+    assert max(abs(poses[w][0, 2] - p.R) for w in ("tire1", "tire4")) < 1e-3
+
+
+# --- playback.html --------------------------------------------------------------
+
+def test_playback_html_is_self_contained(run, tmp_path):
+    _, hf, engines, results, _ = run
+    path = pbm.write_playback(results["contact"], engines["contact"], hf, tmp_path, exaggeration=3.0)
+    assert path == tmp_path / "playback.html"
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["playback.html"]    # no temp file left
+    text = path.read_text(encoding="utf-8")
+    assert not re.search(r"""<(script|link|img)[^>]+(src|href)\s*=""", text)   # nothing loaded
+    assert "exaggerated \u00d73" in text
+    assert "13dof table3, contact tires" in text
+
+
+def test_playback_size_for_60_s_under_10_mb(run):
+    """Size grows linearly with the shown time (the terrain mesh is capped): measure the
+    cost per second on two windows of this run and extrapolate to a 60 s rollout,
+    which shows lead-in + 60 s."""
+    _, hf, engines, results, _ = run
+    r = results["contact"]
+    scene = pbm.rollout_scene(r, engines["contact"], hf)
+    windows = (10.0, 20.0)
+    sizes = [len(viz.playback_html(scene.playback(max_duration_s=w)).encode()) for w in windows]
+    per_s = (sizes[1] - sizes[0]) / (windows[1] - windows[0])
+    shown_60 = min(r.analysis_start_s + 60.0, pbm.MAX_PLAYBACK_S)
+    est = sizes[1] + per_s * (shown_60 - windows[1])
+    print(f"playback.html: {per_s / 1e3:.1f} kB/s of record, {est / 1e6:.2f} MB for a 60 s rollout "
+          f"({shown_60:.1f} s shown, {len(scene.parts)} solids at 30 fps)")
+    assert per_s > 0
+    assert est < 10e6
+    # the default window bounds any run: the default 300 s rollout shows 120 s
+    assert sizes[1] + per_s * (pbm.MAX_PLAYBACK_S - windows[1]) < 10e6
+
+
+def test_playback_window_and_checks(run):
+    _, hf, engines, results, _ = run
+    scene = pbm.rollout_scene(results["bonded"], engines["bonded"], hf)
+    pb = scene.playback(max_duration_s=5.0)
+    assert pb.duration_s == pytest.approx(5.0, abs=0.011)                  # 10 ms pose stride
+    assert "first 5 s of" in pb.title
+    assert scene.playback(max_duration_s=None).duration_s == pytest.approx(scene.duration_s)
+    with pytest.raises(pbm.SceneError, match="exaggeration"):
+        scene.playback(exaggeration=0.0)
+    with pytest.raises(pbm.SceneError, match="max_duration_s"):
+        scene.playback(max_duration_s=-1.0)
+    with pytest.raises(pbm.SceneError, match="engine_model"):
+        pbm.rollout_scene(results["bonded"], object(), hf)
+
+
+# --- scene.npz ------------------------------------------------------------------
+
+def test_scene_round_trip(run, out_dir):
+    _, hf, engines, results, _ = run
+    fresh = pbm.rollout_scene(results["contact"], engines["contact"], hf)
+    back = pbm.load_rollout_scene(out_dir)
+    assert back.parts == fresh.parts
+    assert back.body_names == fresh.body_names
+    assert back.title == fresh.title
+    assert back.meta["tires"] == "contact" and back.meta["hfield"]["seed"] == 3
+    np.testing.assert_array_equal(back.times_s, fresh.times_s)
+    np.testing.assert_array_equal(back.body_pos, fresh.body_pos)         # float32 both sides
+    np.testing.assert_array_equal(back.body_quat, fresh.body_quat)
+    for a, b in zip(back.terrain, fresh.terrain):
+        np.testing.assert_array_equal(a, b)
+    # the same viewer input, hence the same page
+    assert viz.playback_html(back.playback()) == viz.playback_html(fresh.playback())
+    assert not [q for q in out_dir.iterdir() if q.name.startswith(".")]   # atomic: no temp left
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda d: d / "missing", "is not a directory"),
+    (lambda d: d, r"holds no rollout scene \(scene.npz\)"),
+    (lambda d: (d / "scene.npz").write_bytes(b"not a zip") and d, "not a skidder rollout scene"),
+    (lambda d: np.savez(d / "scene.npz", format=np.array("other/9")) or d, "format 'other/9'"),
+], ids=["no-dir", "no-scene", "garbage", "other-format"])
+def test_load_scene_errors(tmp_path, make, match):
+    with pytest.raises(pbm.SceneError, match=match):
+        pbm.load_rollout_scene(make(tmp_path))
+
+
+# --- figures --------------------------------------------------------------------
+
+def test_psd_figure_png_and_svg(run, tmp_path):
+    _, _, _, results, comps = run
+    paths = pbm.figures(results, comps, tmp_path)
+    assert [p.name for p in paths] == ["psd_comparison.png", "psd_comparison.svg"]
+    assert paths[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    svg = paths[1].read_text(encoding="utf-8")
+    for text in ("seat z", "pitch", "roll", "95 % confidence band", "one-sided contact", "(m/s²)²/Hz"):
+        assert text in svg, text
+    # a single comparison draws one engine curve
+    pbm.figures(results["bonded"], comps["bonded"], tmp_path / "one")
+    assert "one-sided contact" not in (tmp_path / "one" / "psd_comparison.svg").read_text(encoding="utf-8")
+
+
+# --- skidder view ---------------------------------------------------------------
+
+def _skidder(*args):
+    return [sys.executable, "-m", "bridge.cli", *map(str, args)]
+
+
+def _listening(port):
+    for fam in ("tcp", "tcp6"):
+        for line in Path(f"/proc/net/{fam}").read_text().splitlines()[1:]:
+            f = line.split()
+            if int(f[1].split(":")[1], 16) == port and f[3] == "0A":
+                return True
+    return False
+
+
+def _children(pid):
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def test_view_port_taken_is_one_line_exit_2(out_dir):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = subprocess.run(_skidder("view", out_dir, "--port", port), cwd=REPO, capture_output=True,
+                           text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1
+    assert f"--port: {port} on 127.0.0.1 is already in use" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_view_without_scene_is_one_line_exit_2(tmp_path):
+    r = subprocess.run(_skidder("view", tmp_path), cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "holds no rollout scene" in r.stderr
+
+
+def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
+    proc = subprocess.Popen(_skidder("view", out_dir, "--port", 0, "--exaggeration", 4), cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # bounded wait for the address line (imports and the scene take ~2-3 s)
+        ready, _, _ = select.select([proc.stdout], [], [], 60)
+        line = proc.stdout.readline() if ready else ""
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
+        port = int(m.group(1))
+        page = urllib.request.urlopen(m.group(0), timeout=10).read().decode()
+        assert "exaggerated \u00d74" in page
+        assert _children(proc.pid) == []               # the viewer is a thread, not a process
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=10)
+        stop_s = time.monotonic() - t0
+        out, err = proc.stdout.read(), proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert rc == 0, err
+    assert stop_s < 5
+    assert "Traceback" not in err
+    assert "stopped" in out
+    assert not _listening(port)
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--port", "70000"], "--port: 70000"),
+    (["--exaggeration", "nan"], "--exaggeration"),
+    (["--max-duration-s", "0"], "--max-duration-s"),
+], ids=["port", "exaggeration", "duration"])
+def test_view_option_errors(out_dir, capsys, args, match):
+    from bridge.cli import main
+
+    assert main(["view", str(out_dir), *args]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
