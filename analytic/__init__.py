@@ -31,4 +31,5 @@ from ._records import welch_expectation as welch_expectation, exposure as exposu
 from ._records import compare_exposures as compare_exposures, synthesize_record as synthesize_record
 from ._identify import identify_terrain as identify_terrain, Identification as Identification
 from ._batch import RideBatch as RideBatch, design_grid as design_grid, PAPER_BOUNDS as PAPER_BOUNDS
+from ._batch import design_inputs as design_inputs
 from ._sensitivity import one_at_a_time as one_at_a_time, sobol as sobol

@@ -122,11 +122,37 @@ def _findings(v: dict, paper: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> lis
     ]
 
 
+def _table5_section(sets: dict) -> list[str]:
+    """Table 5's trend signs, ours against the paper's (issue 6), for each parameter set."""
+    from analytic._sensitivity import compare_table5
+
+    sign = {-1: "-", 0: "0", 1: "+"}
+    md = ["", "## Table 5: trend signs of the one-at-a-time +/-50 % variations", "",
+          "Sign of (value at +50 %) - (value at -50 %) per column; 0 where the change is "
+          "below the paper's print resolution (0.01). Paper / ours.", ""]
+    for label, p in sets.items():
+        inputs = analytic.design_inputs(p, analytic.terrain("forestry"), SPEED)
+        cmp = compare_table5(analytic.one_at_a_time(p, inputs))
+        md += [f"**{label}**: {cmp['agree']}/{cmp['total']} cells agree; "
+               f"{cmp['agree_nonzero']}/{cmp['total_nonzero']} of those where the paper shows "
+               "a trend.", "",
+               "| parameter | " + " | ".join(cmp["columns"]) + " |",
+               "|---|" + "---|" * len(cmp["columns"])]
+        for name, d in cmp["parameters"].items():
+            md.append(f"| {name} | " + " | ".join(
+                f"{sign[a]} / {sign[b]}{'' if ok else ' **x**'}"
+                for a, b, ok in zip(d["paper"], d["ours"], d["agree"])) + " |")
+        md.append("")
+    return md
+
+
 def build_report(base_name="table3") -> tuple[str, dict]:
     """The markdown report and the same numbers as a dict."""
     base = analytic.load_params(base_name)
     rows = []
+    variants_by_label = {}
     for label, what, p, tm in variants(base):
+        variants_by_label[label.split(" C_T")[0]] = p
         rows.append({"label": label, "what": what, "track_model": tm,
                      "rms": _rms(p, tm), "modes_hz": sprung_modes(p),
                      "changes": {k: v for k, v in p.as_dict().items() if v != getattr(base, k)}})
@@ -166,6 +192,7 @@ def build_report(base_name="table3") -> tuple[str, dict]:
     md.append(f"| printed, Eq. (10) draws, {N_SEEDS} seeds (min-max) | " + " | ".join(
         f"{a:.2f}-{b:.2f}" for a, b in zip(lo, hi)) + " | |")
     md += _findings({r["label"].split(" C_T")[0]: _flat(r["rms"]) for r in rows}, paper, lo, hi)
+    md += _table5_section({"printed": base, "calibrated": variants_by_label["calibrated"]})
     md += ["", "## Variants", ""]
     for r in rows:
         ch = ", ".join(f"{k} = {v:.6g}" for k, v in r["changes"].items()) or "none"
