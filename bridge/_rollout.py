@@ -405,19 +405,20 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
             ThreadPoolExecutor(max_workers=1) as native:
 
         def launch(init, k, buf):
-            st, sd = buf[0][:, :k], buf[1][:, :k]
+            if k != chunk_steps:     # a shorter last chunk: fresh contiguous outputs
+                buf = (np.empty((len(runs), k, nstate)), np.empty((len(runs), k, nsd)))
             def call():
                 t0 = time.perf_counter()
-                ro.rollout(models, datas, init, ctrl, nstep=k, state=st, sensordata=sd)
-                return time.perf_counter() - t0
-            return native.submit(call), st, sd
+                st, sd = ro.rollout(models, datas, init, ctrl, nstep=k, state=buf[0],
+                                    sensordata=buf[1])
+                return time.perf_counter() - t0, st, sd
+            return native.submit(call)
 
         done, which = 0, 0
         k = min(chunk_steps, nstep)
         job = launch(np.stack([r.prev for r in runs]), k, bufs[which])
         while True:
-            fut, st, sd = job
-            wall = fut.result()
+            wall, st, sd = job.result()
             nxt = done + k
             if nxt < nstep:                       # start the next chunk at once
                 k2 = min(chunk_steps, nstep - nxt)
@@ -471,7 +472,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     objs = [_Run(s, duration_s) for s in specs]
     groups: dict[tuple, list[_Run]] = {}
     for r in objs:
-        groups.setdefault(_signature(r.m), []).append(r)
+        groups.setdefault(_signature(r.m) + (r.nstep,), []).append(r)
     cpu = os.cpu_count() or 1
     nthr = min(cpu, len(objs)) if nthread is None else int(nthread)
     total = sum(r.nstep for r in objs)

@@ -1,0 +1,172 @@
+"""Levels 3 and 4 of the cross-check: the engine twin over a heightfield vs the linear model.
+
+Tolerances (docs/twin.md, 'Error budget' and 'Confidence band'):
+- Level 3 (same realisation): normalised rms error of the 0.5-20 Hz band-passed
+  engine signals against the linear model driven by the wheel paths the engine
+  traversed <= 10 % (issue 3). Budget, measured here at 1-3 %: integrator
+  (implicitfast, ~ w dt / 2 near each lightly damped peak: < 1.5 %), contact
+  compliance and the 20 kg tire bodies (the difference between driving the linear
+  model with the traversed path and with the spheres' own motion: ~1 %), the
+  sphere's enveloping (in the traversed path by construction; ignoring it costs
+  4-7 %), the first-order joint -> q map (second order in mrad angles).
+- Level 4 (spectra): 300 s of 8 s Hann segments at 75 % overlap, K = 147, nu = 153,
+  95 % band [0.79, 1.24] x the analytic PSD as Welch estimates it; >= 90 % of the
+  bins in 0.5-20 Hz inside, band rms within 5 %. The profile's period equals the
+  analysed duration, so the cosines are orthogonal over the window and one
+  realisation's band power is its expectation up to Welch's segmentation (~1 %).
+"""
+
+import numpy as np
+import pytest
+
+import analytic
+from bridge import cli
+from bridge._compare import compare
+from bridge._heightfield import synthesize
+from bridge._mjcf import build
+from bridge._rollout import EngineError, RunSpec, simulate
+
+pytestmark = pytest.mark.engine
+
+KMH = 1 / 3.6
+DURATION_S = 300.0
+L3_MAX = 0.10
+L4_IN_BAND_MIN = 0.90
+L4_RMS_TOL = 0.05
+FORESTRY = analytic.terrain("forestry")
+
+
+def _vehicle(name, **changes):
+    p = analytic.load_params("table3" if name == "13dof" else "table3-unsuspended")
+    if changes:
+        p = p.replace(**changes)
+    return p, (analytic.model13(p) if name == "13dof" else analytic.model3(p))
+
+
+def _cases(cases, *, duration_s=DURATION_S, psd=FORESTRY):
+    """Run (vehicle, tires, speed, changes) cases in parallel; return comparisons."""
+    specs, lins, hfs = [], [], []
+    for vehicle, tires, speed, changes in cases:
+        p, lin = _vehicle(vehicle, **changes)
+        hf = synthesize(psd, p, speed_mps=speed, duration_s=duration_s, seed=3)
+        specs.append(RunSpec(build(p, vehicle=vehicle, tires=tires, hfield=hf, speed_mps=speed),
+                             hf, speed))
+        lins.append(lin)
+        hfs.append(hf)
+    results = simulate(specs, duration_s=duration_s, progress=False)
+    return [compare(r, lin, hf) for r, lin, hf in zip(results, lins, hfs)]
+
+
+CASES = {
+    "3dof-5kmh": ("3dof", "bonded", 5 * KMH, {}),
+    "13dof-5kmh": ("13dof", "bonded", 5 * KMH, {}),
+    "3dof-10kmh": ("3dof", "bonded", 10 * KMH, {}),
+    "13dof-10kmh": ("13dof", "bonded", 10 * KMH, {}),
+    "3dof-loaded": ("3dof", "bonded", 5 * KMH, {"ms": 12000.0}),
+    "13dof-loaded": ("13dof", "bonded", 5 * KMH, {"ms": 11000.0}),
+}
+
+
+@pytest.fixture(scope="module")
+def bonded():
+    names = list(CASES)
+    return dict(zip(names, _cases([CASES[n] for n in names])))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(CASES))
+def test_level3_same_realisation(bonded, case):
+    c = bonded[case]
+    for name, ch in c.channels.items():
+        assert ch.nrms_error <= L3_MAX, (case, name, ch.budget)
+        b = ch.budget
+        # the integrator's predicted share is small, and the traversed path (with the
+        # enveloping) explains the engine better than the bare surface does
+        assert b["integrator_predicted"] < 0.03, (case, name, b)
+        assert b["vs_traversed_path"] <= b["vs_surface_without_enveloping"], (case, name, b)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(CASES))
+def test_level4_spectra(bonded, case):
+    c = bonded[case]
+    assert c.segments == 147 and c.band_factors[0] == pytest.approx(0.789, abs=2e-3)
+    for name, ch in c.channels.items():
+        assert ch.in_band_fraction >= L4_IN_BAND_MIN, (case, name, ch.in_band_fraction)
+        assert abs(ch.ratio - 1) <= L4_RMS_TOL, (case, name, ch.ratio)
+    # bonded mode keeps the tires down but not always: the sphere-on-prisms contact
+    # chatters (1-3 contacts per sphere as it crosses the grid's vertices and
+    # diagonals), a few 1e-5 of the time at 5 km/h, up to ~5 % at 10 km/h (docs/twin.md);
+    # it is reported, and the levels above hold regardless
+    assert np.all(c.contact_loss_fraction < 0.1)
+
+
+@pytest.mark.slow
+def test_contact_agrees_with_bonded_where_the_linear_tires_never_pull():
+    # forestry / 100 in PSD: sigma_F is 10x smaller, W/sigma ~ 20: P(tensile) ~ 1e-87
+    smooth = analytic.TerrainPSD(FORESTRY.alpha / 100, FORESTRY.beta, "smooth")
+    cb, cc = _cases([("3dof", "bonded", 5 * KMH, {}), ("3dof", "contact", 5 * KMH, {})],
+                    psd=smooth)
+    assert np.all(cc.tensile_fraction_linear < 1e-12)
+    # the one-sided sphere-on-prisms contact still chatters off the ground ~4 % of the
+    # time at the vertex rate (139 Hz; docs/twin.md, 'Open findings'): reported, and
+    # far above the body modes, so the ride channels agree to the bonded tolerances
+    assert np.all(cc.contact_loss_fraction < 0.1)
+    for name in cb.channels:
+        b, c = cb.channels[name], cc.channels[name]
+        assert c.nrms_error <= L3_MAX and c.in_band_fraction >= L4_IN_BAND_MIN, name
+        assert abs(c.ratio - 1) <= L4_RMS_TOL, (name, c.ratio)
+        assert abs(c.rms_engine / b.rms_engine - 1) <= L4_RMS_TOL, name
+
+
+def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
+    # the paper's terrain at 5 km/h: the unsuspended vehicle's linear tire forces go
+    # tensile a few per cent of the time, and the one-sided engine loses contact
+    rc = cli.main(["rollout", "--model", "3dof", "--tires", "contact", "--duration-s", "24",
+                   "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    import json
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["contact_loss_fraction"] > 0.01
+    assert 0.005 < s["tensile_fraction_linear"] < 0.2
+    assert s["linear_model_valid"] is False
+    for ch in ("z", "theta", "phi"):
+        assert {"rms_analytic", "rms_engine_contact", "ratio_contact"} <= set(s["channels"][ch])
+    assert {"steps_per_s", "seed", "parameters"} <= set(s)
+    assert (tmp_path / "spectra.csv").is_file() and (tmp_path / "terrain.npz").is_file()
+
+
+def test_terrain_too_short_is_an_error():
+    p, _ = _vehicle("3dof")
+    hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=20.0, seed=0)
+    em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
+    with pytest.raises(EngineError, match="terrain: too short"):
+        simulate(RunSpec(em, hf, 5 * KMH), duration_s=60.0)
+
+
+def test_wheels_off_the_tracks_is_an_error():
+    p, _ = _vehicle("3dof")
+    hf = synthesize(FORESTRY, p.replace(T=1.2), speed_mps=5 * KMH, duration_s=20.0, seed=0)
+    em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
+    with pytest.raises(EngineError, match="not on the tracks"):
+        simulate(RunSpec(em, hf, 5 * KMH), duration_s=20.0)
+
+
+def test_nan_and_stalled_rollouts_are_errors():
+    from bridge._rollout import _Run
+    p, _ = _vehicle("3dof")
+    hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=20.0, seed=0)
+    em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
+    run = _Run(RunSpec(em, hf, 5 * KMH), 20.0)
+    n = 10
+    state = np.tile(run.state0, (n, 1))
+    state[:, 0] = (1 + np.arange(n)) * run.dt
+    sens = np.zeros((n, em.model.nsensordata))
+    bad = state.copy()
+    bad[4, 3] = np.nan
+    with pytest.raises(EngineError, match="diverged \\(NaN\\)"):
+        run.chunk(None, n, bad, sens)
+    stalled = state.copy()
+    stalled[6:, 0] = stalled[5, 0]          # MuJoCo stops a diverged rollout: time freezes
+    with pytest.raises(EngineError, match="MuJoCo stopped the rollout"):
+        run.chunk(None, n, stalled, sens)
