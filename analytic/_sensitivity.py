@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from ._batch import (PAPER_BOUNDS, PAPER_DESIGN_NAMES, RMS_CHANNELS, RMS_KINDS, BatchError,
+from ._batch import (PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, BatchError,
                      RideBatch)
 from ._params import FIELDS, Params
 from ._terrain import WheelInput

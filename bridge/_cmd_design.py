@@ -288,7 +288,7 @@ def _print_optimum(res, settings) -> None:
           f"{settings['track_model']}; front of {len(res.front_X)}")
     print("design (kN/m, kN.m/rad, kN.s/m): " + ", ".join(
         f"{n} {x / units.get(n, 1):.1f}" for n, x in zip(res.names, res.compromise_X))
-          + f"   [nominal " + ", ".join(f"{x / units.get(n, 1):.1f}"
+          + "   [nominal " + ", ".join(f"{x / units.get(n, 1):.1f}"
                                          for n, x in zip(res.names, res.nominal_X)) + "]")
     print(f"Eq. (20) weights {res.weights}, objectives normalised by the nominal's: "
           f"F = {res.compromise_J:.4f} (nominal 1)")

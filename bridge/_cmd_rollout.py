@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import sys
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-import analytic
 
 from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
                       terrain_from_args, to_json, write_atomic)
@@ -39,7 +40,8 @@ def register(sub) -> None:
                    help="bonded (contact held closed), contact (one-sided) or both, run in "
                    "parallel threads (default both)")
     p.add_argument("--out", default="skidder-out", metavar="DIR",
-                   help="output folder for spectra.csv, summary.json, terrain.npz (default ./skidder-out)")
+                   help="output folder for spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
+                   "playback.html and scene.npz (for `skidder view`) (default ./skidder-out)")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
 
@@ -67,10 +69,20 @@ def run_rollout(args) -> int:
     comps = {t: compare(r, lin, hf) for t, r in zip(modes, results)}
     out = Path(args.out)
     summary = _summary(args, params, psd, V, hf, comps)
-    write_atomic(out / "spectra.csv", _spectra_csv(comps))
-    write_atomic(out / "summary.json", to_json(summary) + "\n")
-    hf.save(out / "terrain.npz")
-    extra_outputs(dict(zip(modes, results)), out)
+    # everything is written into a staging folder first, then moved in: a failure
+    # part-way leaves the previous contents of --out, never a half-written set
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    try:
+        write_atomic(stage / "spectra.csv", _spectra_csv(comps))
+        write_atomic(stage / "summary.json", to_json(summary) + "\n")
+        hf.save(stage / "terrain.npz")
+        extra_outputs(dict(zip(modes, results)), stage,
+                      engines={s.label: s.engine for s in specs}, hfield=hf, comparisons=comps)
+        for f in sorted(stage.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     if args.json:
         print(to_json(summary))
     else:
@@ -168,14 +180,19 @@ def _print_table(s, comps, out) -> None:
         print("NOTE: the linear model is outside its validity here: its tire forces would pull "
               "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "
               "bonded run and the analytic spectra assume the tires never leave the ground.")
-    print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/spectra.csv, summary.json, terrain.npz")
+    print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
+          "terrain.npz, psd_comparison.png/svg, playback.html, scene.npz")
 
 
-def extra_outputs(results: dict, out_dir: Path) -> None:
-    """Hook for the viewer: figures and playback.html from the rollout results.
+def extra_outputs(results: dict, out_dir: Path, *, engines: dict, hfield, comparisons: dict) -> None:
+    """Figures and the 3-D playback of a rollout (the viewer's part of --out).
 
-    results : {"bonded" | "contact": RolloutResult} (poses in body_pos/body_quat at
-    pose_time_s, body_names); out_dir : the --out folder. The viz package's entry
-    points are wired here by the lead; until then nothing is written.
+    Writes playback.html and scene.npz (the one-sided-contact run when there is one,
+    otherwise bonded; `skidder view DIR` replays scene.npz) and psd_comparison.png/svg.
     """
-    return None
+    from ._playback import figures, save_rollout_scene, write_playback
+
+    mode = "contact" if "contact" in results else "bonded"
+    write_playback(results[mode], engines[mode], hfield, out_dir)
+    save_rollout_scene(results[mode], engines[mode], hfield, out_dir)
+    figures(results, comparisons, out_dir)

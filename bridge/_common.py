@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 import analytic
+from viz._util import atomic_write
 
 KMH = 1 / 3.6
 
@@ -83,14 +82,8 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write a file so that it is either complete or absent (temp file + rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    payload = data.encode() if isinstance(data, str) else data
+    atomic_write(path, lambda tmp: tmp.write_bytes(payload))
 
 
 def to_json(obj) -> str:

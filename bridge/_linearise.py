@@ -24,7 +24,7 @@ import numpy as np
 
 import analytic
 
-from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tendon_matrix, _tire_dofs,
+from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tire_dofs,
                     _vehicle_dofs)
 
 __all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",

@@ -89,16 +89,19 @@ def _pct(ours, paper):
     return 100.0 * (ours / paper - 1.0)
 
 
-def _findings(v: dict, paper: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[str]:
+def _findings(v: dict, paper: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+              modes_hz: dict) -> list[str]:
     """What the table shows, with its numbers (z, theta, phi unweighted first)."""
     d = {k: _pct(x, paper) for k, x in v.items()}
     pr, rad, cal = d["printed"], d["terrain per rad/m"], d["calibrated"]
     spread = 100 * (hi - lo) / (hi + lo)
     return [
         "", "## Findings", "",
-        f"1. **Frequencies agree; the roll does not exist as printed.** Bounce and pitch are "
-        f"within a few per cent of 2 and 1.1 Hz. No sprung roll mode lies near 0.9 Hz: the "
-        f"roll-dominated mode is at 3.1 Hz, and the lowest roll-carrying mode is the sway.",
+        f"1. **Frequencies agree; the roll does not exist as printed.** Bounce "
+        f"({modes_hz['bounce (z_s)']:.2f} Hz) and pitch ({modes_hz['pitch (theta_s)']:.2f} Hz) "
+        f"are within a few per cent of 2 and 1.1 Hz. No sprung roll mode lies near 0.9 Hz: the "
+        f"roll-dominated mode is at {modes_hz['roll (phi_s)']:.2f} Hz, and the lowest "
+        f"roll-carrying mode is the sway ({modes_hz[SWAY]:.2f} Hz).",
         f"2. **Roll rms is right, vertical and pitch are about twice too high** with the printed "
         f"data: z {pr[0]:+.0f} %, theta {pr[1]:+.0f} %, phi {pr[2]:+.0f} % (unweighted).",
         f"3. **The input level cannot be the cause.** The model is linear, so every rms scales "
@@ -191,7 +194,8 @@ def build_report(base_name="table3") -> tuple[str, dict]:
             f" | {int(np.sum(np.abs(dev) <= 10))}/6 |")
     md.append(f"| printed, Eq. (10) draws, {N_SEEDS} seeds (min-max) | " + " | ".join(
         f"{a:.2f}-{b:.2f}" for a, b in zip(lo, hi)) + " | |")
-    md += _findings({r["label"].split(" C_T")[0]: _flat(r["rms"]) for r in rows}, paper, lo, hi)
+    md += _findings({r["label"].split(" C_T")[0]: _flat(r["rms"]) for r in rows}, paper, lo, hi,
+                    rows[0]["modes_hz"])
     md += _table5_section({"printed": base, "calibrated": variants_by_label["calibrated"]})
     md += ["", "## Variants", ""]
     for r in rows:

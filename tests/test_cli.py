@@ -110,3 +110,12 @@ def test_plots_are_written(tmp_path, capsys):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     code, _, _ = run(capsys, "modes", "--plot", str(tmp_path / "modes.svg"))
     assert code == 0 and b"<svg" in (tmp_path / "modes.svg").read_bytes()[:400]
+
+
+def test_docs_reproduction_is_in_sync(tmp_path, capsys):
+    """docs/reproduction.md is what `skidder reproduce` writes (regenerate it when this fails)."""
+    from pathlib import Path
+    out = tmp_path / "r.md"
+    run(capsys, "reproduce", "--out", str(out))
+    doc = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
+    assert out.read_text() == doc.read_text()
