@@ -166,8 +166,8 @@ def _print_table(s, comps, out) -> None:
         def g(k, fmt):
             v = d.get(k)
             return format(v, fmt) if v is not None else "-"
-        print(f"{ch:8} {d['rms_analytic']:10.4g} {g('rms_engine', '10.4g')} {g('ratio', '6.3f')} "
-              f"{g('in_band_fraction', '8.1%')} {g('rms_engine_contact', '10.4g')} "
+        print(f"{ch:8} {d['rms_analytic']:10.3f} {g('rms_engine', '10.3f')} {g('ratio', '6.3f')} "
+              f"{g('in_band_fraction', '8.1%')} {g('rms_engine_contact', '10.3f')} "
               f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
               f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
     tens = np.asarray(s["tensile_fraction_linear_per_tire"])
