@@ -16,7 +16,7 @@ from analytic._batch import RMS_CHANNELS, RMS_KINDS, design_inputs
 from analytic._params import FIELDS
 from analytic._sensitivity import OAT_NAMES, PAPER_TABLE5, compare_table5, one_at_a_time, sobol
 
-from ._common import (CLIError, add_params_args, band_from_args, speed_from_args,
+from ._common import (CLIError, add_params_args, add_terrain_args, band_from_args, speed_from_args,
                       terrain_from_args, to_json, write_atomic)
 
 DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/design.md
@@ -25,18 +25,7 @@ DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/
 def _add_input_args(p: argparse.ArgumentParser) -> None:
     """Vehicle, terrain and band options shared by both commands."""
     add_params_args(p, model=False)
-    names = list(analytic.TERRAIN_PRESETS) + [f"iso-{c}" for c in analytic.ISO8608_CLASSES]
-    p.add_argument("--terrain", default=None, metavar="NAME",
-                   help="terrain PSD preset: " + ", ".join(names) + " (default forestry, Eq. 17)")
-    p.add_argument("--alpha", type=float, default=None,
-                   help="roughness coefficient alpha of G(n) = alpha n^-beta, m^3 (n in cycles/m)")
-    p.add_argument("--beta", type=float, default=None, help="waviness beta of G(n) = alpha n^-beta")
-    p.add_argument("--speed-kmh", type=float, default=5.0, help="forward speed, km/h (default 5)")
-    p.add_argument("--track-model", choices=analytic.TRACK_MODELS, default=DEFAULT_TRACK_MODEL,
-                   help="left/right track relation (default paper-mean: the expectation of "
-                   "Eq. 10's random cross-slope; 'paper' uses one seeded draw per frequency)")
-    p.add_argument("--terrain-seed", type=int, default=0,
-                   help="seed of the cross-slope draws with --track-model paper (default 0)")
+    add_terrain_args(p, seed_flag="--terrain-seed", track_default=DEFAULT_TRACK_MODEL)
     p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
                    help="rms band, Hz (default 0.5 20)")
 

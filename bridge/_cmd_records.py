@@ -101,7 +101,7 @@ def register(sub) -> None:
         description="Roll the MuJoCo twin over a synthesised heightfield at constant speed "
         "and write the six cab accelerometers of Fig. 5 (gravity removed, m/s^2) of the "
         "analysed window as a record for `skidder exposure` and `skidder identify`.")
-    p.add_argument("--vehicle", choices=("3dof", "13dof"), default="3dof",
+    p.add_argument("--model", choices=("3dof", "13dof"), default="3dof",
                    help="unsuspended (3dof) or suspended (13dof) vehicle (default 3dof)")
     p.add_argument("--params", metavar="P", default=None,
                    help="parameter set (default table3-unsuspended for 3dof, table3 for 13dof)")
@@ -285,9 +285,9 @@ def run_record(args) -> int:
     speed = speed_from_args(args)
     psd = terrain_from_args(args)
     duration = _positive(args.duration_s, "--duration-s")
-    name = args.params or ("table3-unsuspended" if args.vehicle == "3dof" else "table3")
+    name = args.params or ("table3-unsuspended" if args.model == "3dof" else "table3")
     params = load_params(name)
-    record = engine_record(params, vehicle=args.vehicle, tires=args.tires, psd=psd,
+    record = engine_record(params, vehicle=args.model, tires=args.tires, psd=psd,
                            speed_mps=speed, seed=args.seed, track_model=args.track_model,
                            duration_s=duration, progress=None)
     if args.csv:
@@ -297,7 +297,7 @@ def run_record(args) -> int:
         write_atomic(args.npz, rec.record_to_npz(record))
         path = args.npz
     lost = record.meta["contact_loss_fraction"]
-    print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.vehicle} {name}, "
+    print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.model} {name}, "
           f"tires {args.tires}, terrain {psd.name} (alpha {psd.alpha:.3g}, beta "
           f"{psd.beta:.4g}) at {speed / KMH:g} km/h, seed {args.seed}; tires off the ground "
           + ", ".join(f"{x:.1%}" for x in lost))

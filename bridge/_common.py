@@ -28,8 +28,14 @@ def add_params_args(p: argparse.ArgumentParser, *, model: bool = True) -> None:
                        help="13-DOF suspended or 3-DOF unsuspended vehicle (default 13dof)")
 
 
-def add_terrain_args(p: argparse.ArgumentParser) -> None:
-    """--terrain | --alpha --beta, --speed-kmh, --seed, --track-model."""
+def add_terrain_args(p: argparse.ArgumentParser, *, seed_flag: str = "--seed",
+                     track_default: str = "paper") -> None:
+    """--terrain | --alpha --beta, --speed-kmh, the cross-slope seed, --track-model.
+
+    Commands whose own --seed means something else (an optimiser's) name the
+    terrain's seed ``--terrain-seed``; design studies default to the expectation
+    over the cross-slope draws (analytic.design_inputs says why).
+    """
     names = list(analytic.TERRAIN_PRESETS) + [f"iso-{c}" for c in analytic.ISO8608_CLASSES]
     p.add_argument("--terrain", default=None, metavar="NAME",
                    help="terrain PSD preset: " + ", ".join(names) + " (default forestry, Eq. 17)")
@@ -37,11 +43,12 @@ def add_terrain_args(p: argparse.ArgumentParser) -> None:
                    help="roughness coefficient alpha of G(n) = alpha n^-beta, m^3 (n in cycles/m)")
     p.add_argument("--beta", type=float, default=None, help="waviness beta of G(n) = alpha n^-beta")
     p.add_argument("--speed-kmh", type=float, default=5.0, help="forward speed, km/h (default 5)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument(seed_flag, type=int, default=0,
                    help="seed of the random cross-slope draws of Eq. (10) (default 0)")
-    p.add_argument("--track-model", choices=analytic.TRACK_MODELS, default="paper",
-                   help="left/right track relation: paper (Eq. 10 draws), paper-mean "
-                   "(their expectation), isotropic (default paper)")
+    p.add_argument("--track-model", choices=analytic.TRACK_MODELS, default=track_default,
+                   help="left/right track relation: paper (one seeded Eq. 10 draw per "
+                   "frequency), paper-mean (their expectation), isotropic "
+                   f"(default {track_default})")
 
 
 def load_vehicle(args) -> tuple[analytic.Params, analytic.LinearModel]:
@@ -86,12 +93,15 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     atomic_write(path, lambda tmp: tmp.write_bytes(payload))
 
 
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy arrays and scalars."""
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
 def to_json(obj) -> str:
     """JSON with numpy scalars and arrays converted."""
-    def default(o):
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, np.generic):
-            return o.item()
-        raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-    return json.dumps(obj, indent=2, default=default)
+    return json.dumps(obj, indent=2, default=json_default)

@@ -362,7 +362,7 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
     and meta; `load_rollout_scene` reads it back. A `RolloutScene` may be passed
     as ``result`` with ``engine_model`` and ``heightfield`` None.
     """
-    from ._common import write_atomic
+    from ._common import json_default, write_atomic
 
     if isinstance(result, RolloutScene):
         scene = result
@@ -387,18 +387,12 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
         part_opacity=np.array([p.opacity for p in parts], float),
         terrain_x_m=np.asarray(x, float), terrain_y_m=np.asarray(y, float),
         terrain_z_m=np.asarray(z, float), title=np.array(scene.title),
-        meta=np.array(json.dumps(scene.meta, default=_json_default)))
+        meta=np.array(json.dumps(scene.meta, default=json_default)))
     path = Path(out_dir) / SCENE_FILE
     write_atomic(path, buf.getvalue())
     return path
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def load_rollout_scene(out_dir) -> RolloutScene:
