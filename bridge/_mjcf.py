@@ -41,12 +41,14 @@ from analytic._response import G, element_force_psd
 from ._heightfield import Heightfield
 
 __all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
-           "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "HOLDDOWN_SIGMA"]
+           "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "CONTACT_TIMECONST_STEPS",
+           "HOLDDOWN_SIGMA"]
 
 TIRE_MASS_KG = 20.0          # DESIGN.md: 20 kg tire bodies were best (5 and 50 kg worse)
 TIRE_INERTIA = 0.1           # kg·m², tire body (a slide only: it never rotates)
 SPHERE_RADIUS_M = 0.015      # DESIGN.md: 1-2 cm (0.5 cm bad)
-SOLIMP_D = 0.9               # DESIGN.md: d = 0.99 chatters, 0.9 works; constant over depth
+SOLIMP_D = 0.8               # constant over depth (docs/twin.md, 'Contact on the heightfield')
+CONTACT_TIMECONST_STEPS = 4  # contact solref time constant in integrator steps (ibid.)
 CARRIAGE_ARMATURE = 1e10     # DESIGN.md: 1e10 needed with hold-down forces
 CARRIAGE_MASS_KG = 1.0
 HOLDDOWN_SIGMA = 6.0         # hold-down = 6 sigma of the linear dynamic tire force
@@ -219,8 +221,9 @@ def _visual(body, shapes, kind, size, pos, axis="z", rgba=(0.6, 0.6, 0.6, 1.0)):
 
 def _contact_params(geom, timestep_s):
     geom.condim = 1
-    # timeconst 2 dt (MuJoCo's safe minimum), critically damped; constant impedance d
-    geom.solref = [_r6(2 * timestep_s), 1.0]
+    # time constant CONTACT_TIMECONST_STEPS dt, critically damped; constant impedance d
+    # (2 dt, MuJoCo's minimum, and d = 0.9 chatter on the hfield's prisms: docs/twin.md)
+    geom.solref = [_r6(CONTACT_TIMECONST_STEPS * timestep_s), 1.0]
     geom.solimp = [SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0]
 
 

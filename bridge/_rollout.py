@@ -407,6 +407,12 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
         def launch(init, k, buf):
             if k != chunk_steps:     # a shorter last chunk: fresh contiguous outputs
                 buf = (np.empty((len(runs), k, nstate)), np.empty((len(runs), k, nsd)))
+            # the native rollout fills its outputs in place only when they are C-contiguous
+            # float64; a strided view (e.g. buf[:, :k] of a multi-run buffer) is silently
+            # copied and the group would read stale data (issue: "diverged near t = 55 s")
+            for a in buf:
+                if not (a.flags.c_contiguous and a.dtype == np.float64):
+                    raise EngineError("internal: rollout output buffer is not C-contiguous float64")
             def call():
                 t0 = time.perf_counter()
                 st, sd = ro.rollout(models, datas, init, ctrl, nstep=k, state=buf[0],

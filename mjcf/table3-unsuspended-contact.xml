@@ -6,7 +6,7 @@
   <size nkey="1"/>
 
   <worldbody>
-    <geom name="ground" size="0 0 1" type="plane" contype="0" condim="1" solref="0.002" solimp="0.9 0.9" rgba="0.45 0.4 0.3 1"/>
+    <geom name="ground" size="0 0 1" type="plane" contype="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.45 0.4 0.3 1"/>
     <body name="carriage" pos="0 0 1.6">
       <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>
       <joint name="carriage_x" type="slide" armature="1e+10" axis="1 0 0"/>
@@ -33,7 +33,7 @@
       <body name="tire1" pos="1.5437 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire1_z" type="slide"/>
-        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.002" solimp="0.9 0.9" rgba="0.1 0.1 0.1 1"/>
+        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire1_touch" size="0.03"/>
         <site name="tire1_ground" pos="0 0 -0.015"/>
@@ -41,7 +41,7 @@
       <body name="tire2" pos="1.5437 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire2_z" type="slide"/>
-        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.002" solimp="0.9 0.9" rgba="0.1 0.1 0.1 1"/>
+        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire2_touch" size="0.03"/>
         <site name="tire2_ground" pos="0 0 -0.015"/>
@@ -49,7 +49,7 @@
       <body name="tire3" pos="-1.5863 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire3_z" type="slide"/>
-        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.002" solimp="0.9 0.9" rgba="0.1 0.1 0.1 1"/>
+        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire3_touch" size="0.03"/>
         <site name="tire3_ground" pos="0 0 -0.015"/>
@@ -57,7 +57,7 @@
       <body name="tire4" pos="-1.5863 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire4_z" type="slide"/>
-        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.002" solimp="0.9 0.9" rgba="0.1 0.1 0.1 1"/>
+        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire4_touch" size="0.03"/>
         <site name="tire4_ground" pos="0 0 -0.015"/>
@@ -66,25 +66,25 @@
   </worldbody>
 
   <tendon>
-    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.0703587">
+    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.0714817">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.5437"/>
       <joint joint="sprung_roll" coef="-1.81"/>
       <joint joint="tire1_z" coef="-1"/>
     </fixed>
-    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.0703587">
+    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.0714817">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.5437"/>
       <joint joint="sprung_roll" coef="1.81"/>
       <joint joint="tire2_z" coef="-1"/>
     </fixed>
-    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0684693">
+    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0695623">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.5863"/>
       <joint joint="sprung_roll" coef="-1.81"/>
       <joint joint="tire3_z" coef="-1"/>
     </fixed>
-    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0684693">
+    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0695623">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.5863"/>
       <joint joint="sprung_roll" coef="1.81"/>
@@ -128,6 +128,6 @@
   </sensor>
 
   <keyframe>
-    <key name="design" qpos="0 0 0 0 -0.000160424 -0.000160424 -0.000156151 -0.000156151" qvel="1.38889 0 0 0 0 0 0 0"/>
+    <key name="design" qpos="0 0 0 0 -0.00128339 -0.00128339 -0.00124921 -0.00124921" qvel="1.38889 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

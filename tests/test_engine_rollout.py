@@ -3,10 +3,11 @@
 Tolerances (docs/twin.md, 'Error budget' and 'Confidence band'):
 - Level 3 (same realisation): normalised rms error of the 0.5-20 Hz band-passed
   engine signals against the linear model driven by the wheel paths the engine
-  traversed <= 10 % (issue 3). Budget, measured here at 1-3 %: integrator
+  traversed <= 10 % (issue 3). Budget, measured here at 2-7 % (1-4 % before the contact change): integrator
   (implicitfast, ~ w dt / 2 near each lightly damped peak: < 1.5 %), contact
   compliance and the 20 kg tire bodies (the difference between driving the linear
-  model with the traversed path and with the spheres' own motion: ~1 %), the
+  model with the traversed path and with the spheres' own motion: 1-5 % with the
+  contact time constant 4 dt, d = 0.8), the
   sphere's enveloping (in the traversed path by construction; ignoring it costs
   4-7 %), the first-order joint -> q map (second order in mrad angles).
 - Level 4 (spectra): 300 s of 8 s Hann segments at 75 % overlap, K = 147, nu = 153,
@@ -94,11 +95,16 @@ def test_level4_spectra(bonded, case):
     for name, ch in c.channels.items():
         assert ch.in_band_fraction >= L4_IN_BAND_MIN, (case, name, ch.in_band_fraction)
         assert abs(ch.ratio - 1) <= L4_RMS_TOL, (case, name, ch.ratio)
-    # bonded mode keeps the tires down but not always: the sphere-on-prisms contact
-    # chatters (1-3 contacts per sphere as it crosses the grid's vertices and
-    # diagonals): measured <= 1.3 % at 5 km/h, up to 12 % (13-DOF rear) at 10 km/h
-    # (docs/twin.md, 'Open findings'); it is reported, and the levels above hold regardless
-    assert np.all(c.contact_loss_fraction < 0.2)
+    # bonded mode keeps the tires down: with the contact time constant 4 dt and d = 0.8
+    # (docs/twin.md, 'Contact on the heightfield') no step of 300 s loses contact at
+    # 5 km/h. At 10 km/h the 13-DOF rear tires still lose it in 33 and 48 of 324 k
+    # steps (1.1e-4, 1.6e-4): single-step drops of the residual prism-edge chatter,
+    # which grows with speed (edge approach velocity ~ V a / r); bound 5e-4.
+    loss = np.asarray(c.contact_loss_fraction)
+    if case.endswith("10kmh"):
+        assert np.all(loss < 5e-4), loss
+    else:
+        assert np.all(loss == 0.0), loss
 
 
 @pytest.mark.slow
@@ -108,10 +114,10 @@ def test_contact_agrees_with_bonded_where_the_linear_tires_never_pull():
     cb, cc = _cases([("3dof", "bonded", 5 * KMH, {}), ("3dof", "contact", 5 * KMH, {})],
                     psd=smooth)
     assert np.all(cc.tensile_fraction_linear < 1e-12)
-    # the one-sided sphere-on-prisms contact still chatters off the ground ~4 % of the
-    # time at the vertex rate (139 Hz; docs/twin.md, 'Open findings'): reported, and
-    # far above the body modes, so the ride channels agree to the bonded tolerances
-    assert np.all(cc.contact_loss_fraction < 0.1)
+    # no lift-off where the linear tires never pull: the one-sided contact holds (measured
+    # 0 of 324 k steps; before the contact fix it chattered off ~4 % of the time at the
+    # 139 Hz vertex rate, docs/twin.md, 'Contact on the heightfield'); bound 0.1 %
+    assert np.all(cc.contact_loss_fraction < 1e-3), cc.contact_loss_fraction
     for name in cb.channels:
         b, c = cb.channels[name], cc.channels[name]
         assert c.nrms_error <= L3_MAX and c.in_band_fraction >= L4_IN_BAND_MIN, name
@@ -127,6 +133,9 @@ def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
     assert rc == 0
     import json
     s = json.loads((tmp_path / "summary.json").read_text())
+    # real lift-off (the contact no longer chatters, test above): measured over 300 s
+    # 4.3-4.7 % front, 7.6-7.8 % rear against the linear tensile 2.2 % / 4.5 %: the
+    # engine counts the whole flight of the tire body after the tire force reaches zero
     assert s["contact_loss_fraction"] > 0.01
     assert 0.005 < s["tensile_fraction_linear"] < 0.2
     assert s["linear_model_valid"] is False
@@ -170,3 +179,25 @@ def test_nan_and_stalled_rollouts_are_errors():
     stalled[6:, 0] = stalled[5, 0]          # MuJoCo stops a diverged rollout: time freezes
     with pytest.raises(EngineError, match="MuJoCo stopped the rollout"):
         run.chunk(None, n, stalled, sens)
+
+
+def test_different_models_in_one_call_match_separate_calls():
+    # Regression (bridge._optimize --confirm-engine): two models that differ only in
+    # joint stiffness/damping went through one native group and "diverged near t = 55 s".
+    # Cause: the last, shorter chunk of a multi-run group was written into a
+    # non-contiguous slice of the chunk buffer, which the native rollout cannot fill in
+    # place, so the group read the stale buffer and the time check tripped. A joint call
+    # must give bit-identical results to separate calls, with a short last chunk.
+    p = analytic.load_params("table3")
+    opt = p.replace(ky=179.6e3, kz=70e3, kt=250e3, cz=9e3)
+    hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=6.0, seed=0)
+    specs = [RunSpec(build(q, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=5 * KMH),
+                     hf, 5 * KMH, label=k) for k, q in (("nominal", p), ("optimum", opt))]
+    chunk_s = 1.3        # the run (lead-in + 6 s) is not a whole number of chunks
+    joint = simulate(specs, duration_s=6.0, chunk_s=chunk_s, progress=False)
+    assert joint[0].time_s.size % int(round(chunk_s / joint[0].dt_s)) != 0
+    for spec, r in zip(specs, joint):
+        alone = simulate(spec, duration_s=6.0, chunk_s=chunk_s, progress=False)
+        np.testing.assert_array_equal(r.q, alone.q)
+        np.testing.assert_array_equal(r.tire_force_n, alone.tire_force_n)
+    assert not np.array_equal(joint[0].q, joint[1].q)

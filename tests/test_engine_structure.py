@@ -104,9 +104,11 @@ def test_level2_modes(built, case):
     le, lp = np.log(ze.astype(complex)) / h, np.log(zp.astype(complex)) / h
     # (a) like for like (discrete maps): the analytic rows + tire bodies on MuJoCo's
     # soft contact + K_geo, integrated as implicitfast, reproduce the engine.
-    # Measured residual: <= 3.3e-4 on vehicle modes, <= 7.4e-4 on the contact
-    # modes (not identified; independent of FD step and solver tolerance); 1.5e-3.
-    assert np.max(np.abs(le - lp) / np.abs(lp)) < 1.5e-3
+    # Measured residual with the contact time constant 4 dt, d = 0.8: <= 1.3e-3 on
+    # vehicle modes, <= 1.7e-3 on the contact modes (13-DOF; 3-DOF <= 1.9e-4); with
+    # 2 dt, d = 0.9 it was 3.3e-4 / 7.4e-4, so it grows with the contact compliance
+    # (not identified; independent of FD step and solver tolerance); 3e-3.
+    assert np.max(np.abs(le - lp) / np.abs(lp)) < 3e-3
 
     # (b) against analytic.modes: each analytic mode has an engine mode whose
     # offset is the integrator's plus the documented model differences.

@@ -136,8 +136,9 @@ def test_wheels_sit_on_the_contact_spheres(run):
         # float32 storage of z ~ 1 m: 1e-7 m; the rest is identical arithmetic
         np.testing.assert_allclose(bottom, r.tire_z_m[idx[inside], i], atol=1e-6)
     # At t = 0 on the flat lead-in the wheels touch the ground at z = 0 (less the
-    # contact penetration, 0.2 mm measured under the static load).
-    assert max(abs(poses[w][0, 2] - p.R) for w in ("tire1", "tire4")) < 1e-3
+    # contact penetration under the static load: 1.3 mm measured with the contact time
+    # constant 4 dt, d = 0.8, i.e. ~24 kN over the contact stiffness ~1.9e7 N/m).
+    assert max(abs(poses[w][0, 2] - p.R) for w in ("tire1", "tire4")) < 2e-3
 
 
 # --- playback.html --------------------------------------------------------------
