@@ -29,13 +29,15 @@ class Mode:
     """One damped mode: ``freq_hz`` undamped natural frequency |lam|/2pi, Hz;
     ``damping_ratio`` -Re(lam)/|lam|; ``shape`` (n_q,) real displacement shape
     scaled to unit largest entry; ``dominant`` the coordinate with the largest
-    share of modal kinetic energy; ``energy`` (n_q,) those shares (sum 1)."""
+    share of modal kinetic energy; ``energy`` (n_q,) those shares (sum 1);
+    ``overdamped`` for a real eigenvalue (then freq_hz is the decay rate |lam|/2pi)."""
 
     freq_hz: float
     damping_ratio: float
     shape: np.ndarray
     dominant: str
     energy: np.ndarray
+    overdamped: bool = False
 
 
 @dataclass(frozen=True)
@@ -145,7 +147,8 @@ def modes(model: LinearModel) -> list[Mode]:
         out.append(Mode(
             freq_hz=float(np.abs(lam[j]) / (2 * np.pi)),
             damping_ratio=float(-lam[j].real / np.abs(lam[j])),
-            shape=shape, dominant=model.coords[int(np.argmax(energy))], energy=energy))
+            shape=shape, dominant=model.coords[int(np.argmax(energy))], energy=energy,
+            overdamped=bool(lam[j].imag == 0)))
     return sorted(out, key=lambda m: m.freq_hz)
 
 

@@ -18,7 +18,9 @@ def register(sub) -> None:
         "modes", help="natural frequencies, damping ratios and mode shapes",
         description="Modes of the linear model: undamped natural frequency |lambda|/2pi "
         "(Hz), damping ratio -Re(lambda)/|lambda|, and the coordinate holding the largest "
-        "share of modal kinetic energy. Coordinates in m (translations) and rad (rotations).")
+        "share of modal kinetic energy. A real eigenvalue (an overdamped motion, e.g. the "
+        "light links on their dampers) is listed on its own as 'overdmp' with its decay "
+        "rate |lambda|/2pi in the frequency column. Coordinates in m and rad.")
     add_params_args(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE", default=None,
@@ -47,26 +49,32 @@ def run_modes(args) -> int:
     ms = analytic.modes(model)
     if args.plot:
         from ._figures import modes_figure
-        modes_figure(model, ms, args.plot)
+        print(f"wrote {modes_figure(model, ms, args.plot)}", file=sys.stderr)
     if args.json:
         print(to_json({
             "params": params.name, "model": args.model, "coords": list(model.coords),
             "modes": [{"freq_hz": m.freq_hz, "damping_ratio": m.damping_ratio,
-                       "dominant": m.dominant, "shape": m.shape, "energy": m.energy}
+                       "overdamped": m.overdamped, "dominant": m.dominant,
+                       "shape": m.shape, "energy": m.energy}
                       for m in ms]}))
         return 0
     print(f"{args.model} modes, parameters {params.name}")
     print(f"{'#':>3} {'f (Hz)':>8} {'zeta':>7}  dominant (energy share)")
     for i, m in enumerate(ms, 1):
-        print(f"{i:>3} {m.freq_hz:8.3f} {m.damping_ratio:7.3f}  {m.dominant} "
-              f"({m.energy.max():.0%})")
+        zeta = "overdmp" if m.overdamped else f"{m.damping_ratio:7.3f}"
+        print(f"{i:>3} {m.freq_hz:8.3f} {zeta:>7}  {m.dominant} ({m.energy.max():.0%})")
+    if any(m.overdamped for m in ms):
+        print("overdmp: a real eigenvalue (no oscillation); its column is the decay rate "
+              "|lambda|/2pi, Hz")
     return 0
 
 
 def response_summary(params, model, psd, speed, band, seed, track_model) -> dict:
     """The analytic response: spectra, rms and validity figures, as a JSON-ready dict."""
     lo, hi = band
-    f = np.arange(min(lo, 0.1), max(hi, 30.0) + FREQ_STEP_HZ / 2, FREQ_STEP_HZ)
+    f0, f1 = min(lo, 0.1), max(hi, 30.0)
+    # integer steps, ending at or past HI: arange's float end can stop one step short
+    f = f0 + FREQ_STEP_HZ * np.arange(int(np.ceil((f1 - f0) / FREQ_STEP_HZ - 1e-9)) + 1)
     inputs = analytic.wheel_input(f, psd, speed, wheelbase_m=params.WB,
                                   half_track_m=params.T, track_model=track_model, seed=seed)
     rms = analytic.ride_rms(model, inputs, band_hz=band)
@@ -94,6 +102,7 @@ def run_response(args) -> int:
     if args.plot:
         from ._figures import response_figures
         out["figures"] = response_figures(params, model, inputs, args.plot)
+        print("wrote " + ", ".join(out["figures"]), file=sys.stderr)
     if args.json:
         print(to_json(out))
         return 0
@@ -109,7 +118,8 @@ def run_response(args) -> int:
     worst = max(tens.values())
     print("linear tire forces tensile: " + ", ".join(f"{k} {v:.1%}" for k, v in tens.items()))
     if worst > 0.01:
-        print(f"note: the linear model assumes bonded tires; real tires would leave the "
-              f"ground up to {worst:.1%} of the time here (see `skidder rollout --tires contact`)",
-              file=sys.stderr)
+        print(f"note: the linear model assumes bonded tires; its tire forces would pull up to "
+              f"{worst:.1%} of the time here, so it is outside its validity. That is a lower "
+              "bound on lift-off: a tire that leaves the ground hops. `skidder rollout --tires "
+              "contact` measures the real fraction.", file=sys.stderr)
     return 0

@@ -8,6 +8,7 @@ written atomically, so a failed analysis leaves no partial output behind.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -80,8 +81,9 @@ def register(sub) -> None:
                    help="3-DOF parameter set with the instrument geometry (default "
                    "table3-unsuspended)")
     _add_record_args(p)
-    p.add_argument("--speed-kmh", type=float, default=5.0,
-                   help="forward speed of the record, km/h (default 5)")
+    p.add_argument("--speed-kmh", type=float, default=None,
+                   help="forward speed of the record, km/h (default: the speed the record "
+                   "states in its meta data, else 5)")
     p.add_argument("--n-freq", type=int, default=150, help="number of frequencies (default 150)")
     p.add_argument("--band-hz", nargs=2, type=float, default=(0.375, 25.0),
                    metavar=("LO", "HI"), help="identification band, Hz (default 0.375 25)")
@@ -223,18 +225,44 @@ def _exposure_table(results, files) -> str:
     return "\n".join(lines)
 
 
+def _record_warnings(record, speed_mps: float) -> list[str]:
+    """What the record says about itself that makes the identification doubtful."""
+    meta, out = record.meta, []
+    if meta.get("vehicle") not in (None, "3dof"):
+        out.append(f"the record is of the {meta['vehicle']} vehicle; identification fits the "
+                   "3-DOF unsuspended model (Sec. 4.1)")
+    lost = meta.get("contact_loss_fraction")
+    if lost is not None and max(lost) > 0.01:
+        out.append(f"its tires were off the ground up to {max(lost):.0%} of the time; the "
+                   "linear model assumes contact, so alpha and beta are biased "
+                   "(docs/records.md, 'Engine records')")
+    rec_speed = meta.get("speed_mps")
+    if rec_speed is not None and abs(rec_speed - speed_mps) > 1e-6 * rec_speed:
+        out.append(f"the record states {rec_speed / KMH:g} km/h, identified at "
+                   f"{speed_mps / KMH:g} km/h (--speed-kmh)")
+    return out
+
+
 def run_identify(args) -> int:
-    speed = _positive(args.speed_kmh, "--speed-kmh") * KMH
     if args.n_freq < 3:
         raise CLIError(f"--n-freq: {args.n_freq} must be >= 3")
     params = load_params(args.params)
     model = model3(params)
     record = _read(args.file, args)
+    if args.speed_kmh is not None:
+        speed = _positive(args.speed_kmh, "--speed-kmh") * KMH
+    else:
+        speed = float(record.meta.get("speed_mps", 5.0 * KMH))
+    warnings = _record_warnings(record, speed)
     res = ident.identify_terrain(record, model, speed_mps=speed, n_freq=args.n_freq,
                                  band_hz=tuple(args.band_hz), resolution_hz=args.resolution_hz,
                                  overlap=args.overlap, track_model=args.track_model,
                                  smear=not args.pointwise)
     out = res.as_dict()
+    out["speed_kmh"] = speed / KMH
+    out["warnings"] = warnings
+    for w in warnings:
+        print(f"skidder identify: warning: {w}", file=sys.stderr)
     if args.plot:
         import viz
         Path(args.plot).parent.mkdir(parents=True, exist_ok=True)

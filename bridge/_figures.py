@@ -14,6 +14,7 @@ UNITS = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
 
 def modes_figure(model: analytic.LinearModel, modes, path) -> str:
     """Mode shapes of every mode, one panel each (PNG or SVG by suffix)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig = viz.plot_modes(np.array([m.freq_hz for m in modes]),
                          np.array([m.damping_ratio for m in modes]),
                          np.array([m.shape for m in modes]), list(model.coords),
@@ -26,6 +27,7 @@ def modes_figure(model: analytic.LinearModel, modes, path) -> str:
 def response_figures(params, model, inputs: analytic.WheelInput, out_dir) -> list[str]:
     """Suspended vs unsuspended spectra (cf. Fig. 8) and terrain PSDs (cf. Fig. 7)."""
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     f = inputs.freq_hz
     other_name = "table3-unsuspended" if model.n == 13 else "table3"
     other_p = analytic.load_params(other_name)

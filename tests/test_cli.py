@@ -119,3 +119,31 @@ def test_docs_reproduction_is_in_sync(tmp_path, capsys):
     run(capsys, "reproduce", "--out", str(out))
     doc = Path(__file__).resolve().parents[1] / "docs" / "reproduction.md"
     assert out.read_text() == doc.read_text()
+
+
+def test_response_band_up_to_the_grid_end(capsys):
+    """--band-hz 0.5 30 lies on the grid's last point (no float shortfall of arange)."""
+    code, out, err = run(capsys, "response", "--json", "--band-hz", "0.5", "30")
+    assert code == 0, err
+    assert json.loads(out)["band_hz"] == [0.5, 30.0]
+
+
+def test_modes_marks_overdamped_motions(capsys):
+    code, out, _ = run(capsys, "modes", "--json")
+    modes = json.loads(out)["modes"]
+    over = [m for m in modes if m["overdamped"]]
+    # Table 3's 42.6 kg links on c_z = 4000 N s/m: zeta ~ 1, real eigenvalues
+    assert over and all(m["damping_ratio"] == pytest.approx(1.0) for m in over)
+    assert not any(m["overdamped"] for m in modes if m["dominant"] in ("z_s", "theta_s"))
+
+
+def test_identify_warns_about_what_the_record_says():
+    import numpy as np
+    from analytic import _records as rec
+    from bridge._cmd_records import _record_warnings
+    acc = np.zeros((100, 6))
+    r = rec.record_from_array(acc, fs_hz=100.0, source="test", meta={
+        "vehicle": "13dof", "speed_mps": 10 / 3.6, "contact_loss_fraction": [0.1, 0, 0, 0]})
+    w = " | ".join(_record_warnings(r, 5 / 3.6))
+    assert "13dof vehicle" in w and "off the ground up to 10%" in w and "states 10 km/h" in w
+    assert _record_warnings(rec.record_from_array(acc, fs_hz=100.0, source="t"), 5 / 3.6) == []
