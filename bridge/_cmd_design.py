@@ -46,11 +46,14 @@ def register(sub) -> None:
                    "of the parameter set")
     p.add_argument("--global", dest="global_", action="store_true",
                    help="also compute Sobol indices over the paper's bounds")
-    p.add_argument("--n", type=int, default=512,
-                   help="Sobol base sample size, a power of 2; n*(d+2) designs (default 512)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the Sobol' sequence (default 0)")
-    p.add_argument("--bootstrap", type=int, default=200,
-                   help="bootstrap resamples for 95 %% intervals of the indices (default 200; 0 none)")
+    p.add_argument("--n", type=int, default=None,
+                   help="with --global: Sobol base sample size, a power of 2; n*(d+2) designs "
+                   "(default 512)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="with --global: seed of the Sobol' sequence (default 0)")
+    p.add_argument("--bootstrap", type=int, default=None,
+                   help="with --global: bootstrap resamples for 95 %% intervals of the indices "
+                   "(default 200; 0 none)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_sensitivity)
 
@@ -124,6 +127,12 @@ def run_sensitivity(args) -> int:
             raise CLIError(f"--vary: {name!r} is not a parameter (e.g. {', '.join(OAT_NAMES)})")
     if len(set(args.vary)) != len(args.vary):
         raise CLIError(f"--vary: {' '.join(args.vary)} repeats a parameter")
+    given = [o for o in ("n", "seed", "bootstrap") if getattr(args, o) is not None]
+    if given and not args.global_:
+        raise CLIError(f"--{given[0]}: only used with --global (the Sobol indices)")
+    args.n = 512 if args.n is None else args.n
+    args.seed = 0 if args.seed is None else args.seed
+    args.bootstrap = 200 if args.bootstrap is None else args.bootstrap
     if args.global_:
         if args.n < 4 or args.n & (args.n - 1):
             raise CLIError(f"--n: {args.n!r} must be a power of 2, >= 4")

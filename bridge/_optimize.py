@@ -55,9 +55,11 @@ def check_weights(weights) -> np.ndarray:
     """K1..K3: three finite values >= 0 summing to 1 (Eq. 20)."""
     w = np.asarray(weights, dtype=float)
     if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise OptimizeError(f"weights: {tuple(np.ravel(w))!r} must be three finite values >= 0")
+        raise OptimizeError(f"weights: {' '.join(f'{x:g}' for x in np.ravel(w))} must be three "
+                            "finite values >= 0")
     if abs(w.sum() - 1.0) > 1e-6:
-        raise OptimizeError(f"weights: {tuple(w)!r} sum to {w.sum():g}; Eq. (20) needs K1+K2+K3 = 1")
+        raise OptimizeError(f"weights: {' '.join(f'{x:g}' for x in w)} sum to {w.sum():g}; "
+                            "Eq. (20) needs K1+K2+K3 = 1")
     return w
 
 

@@ -186,6 +186,8 @@ def existing(tmp_path):
     (["sensitivity", "--vary", "kz", "zz"], "--vary: 'zz' is not a parameter"),
     (["sensitivity", "--vary", "kz", "kz"], "--vary: .* repeats"),
     (["sensitivity", "--global", "--n", "100"], "--n: 100 must be a power of 2"),
+    (["sensitivity", "--seed", "3"], "--seed: only used with --global"),
+    (["optimize", "--weights", "0.5", "0.5", "0.5"], "0.5 0.5 0.5 sum to 1.5"),
     (["sensitivity", "--global", "--bootstrap", "-1"], "--bootstrap: -1"),
     (["optimize", "--confirm-engine", "--engine-duration-s", "5"], "--engine-duration-s: 5.0"),
     (["optimize", "--objective", "comfort"], "invalid choice"),
