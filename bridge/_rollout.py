@@ -177,6 +177,17 @@ def _layout(m: mujoco.MjModel) -> tuple[int, int, int]:
     return 1, 1 + m.nq, 1 + m.nq + m.nv
 
 
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b.T without BLAS (numpy's own single-threaded loop).
+
+    The per-chunk mapping runs while the native rollout computes the next chunk.
+    OpenBLAS would use its thread pool for these products and its threads spin
+    after each call, taking the cores from MuJoCo's threads (measured: the chunk
+    bookkeeping cost 2-4x more CPU time with BLAS on this 2-core machine).
+    """
+    return np.einsum("ij,kj->ik", a, b, optimize=False)
+
+
 # ------------------------------------------------------------------ the run
 class _Run:
     """Buffers and per-chunk processing of one run."""
@@ -286,17 +297,19 @@ class _Run:
             bad = int(np.argmax(np.abs(t - expect) > 0.5 * self.dt))
             raise EngineError(f"engine: diverged near t = {(i0 + bad) * self.dt:.3f} s "
                               "(MuJoCo stopped the rollout: bad accelerations)")
-        pre = np.vstack([self.prev[None], state[:-1]])        # states before each step
+        pre = np.empty_like(state[:, :iv])                     # states before each step
+        pre[0] = self.prev[:iv]
+        pre[1:] = state[:-1, :iv]
         qpos = pre[:, 1:iq]
         qv_pre = pre[:, iq:iv]
         qv_post = state[:, iq:iv]
         dq = qpos - self.qpos_design
-        self.q[i0:i1] = dq @ self.qmap.T
-        self.qdot[i0:i1] = qv_pre @ self.vmap.T
-        self.qacc[i0:i1] = ((qv_post - qv_pre) / self.dt) @ self.vmap.T
+        self.q[i0:i1] = _mm(dq, self.qmap)
+        self.qdot[i0:i1] = _mm(qv_pre, self.vmap)
+        self.qacc[i0:i1] = _mm((qv_post - qv_pre) / self.dt, self.vmap)
         self.sens[i0:i1] = sens
-        self.tz[i0:i1] = self.z0 + ((dq[:, :m.nv] if m.nq == m.nv else self._dqv(qpos))
-                                    @ self.Jz.T) - self.r
+        self.tz[i0:i1] = self.z0 + _mm(dq[:, :m.nv] if m.nq == m.nv else self._dqv(qpos),
+                                       self.Jz) - self.r
         # kinematics at the pose samples that fall in [i0, i1]
         d = self.data
         while self._kin_next < self.kin_idx.size and self.kin_idx[self._kin_next] <= i1:
