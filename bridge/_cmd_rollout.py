@@ -112,7 +112,8 @@ def _summary(args, params, psd, V, hf, comps) -> dict:
     valid = bool(np.all(tens < 1e-3)) and (loss is None or bool(np.all(loss < 1e-3)))
     return {
         "channels": chans,
-        "contact_loss_fraction": float(np.mean(loss)) if loss is not None else None,
+        # worst tire, like tensile_fraction_linear; per tire below
+        "contact_loss_fraction": float(np.max(loss)) if loss is not None else None,
         "contact_loss_fraction_per_tire": loss,
         "contact_loss_fraction_bonded_per_tire": bonded.contact_loss_fraction if bonded else None,
         "tensile_fraction_linear": float(np.max(tens)),
@@ -165,12 +166,15 @@ def _print_table(s, comps, out) -> None:
     for ch, d in s["channels"].items():
         def g(k, fmt):
             v = d.get(k)
-            return format(v, fmt) if v is not None else "-"
+            return format(v, fmt) if v is not None else f"{'-':>{int(fmt.split('.')[0])}}"
         print(f"{ch:8} {d['rms_analytic']:10.3f} {g('rms_engine', '10.3f')} {g('ratio', '6.3f')} "
               f"{g('in_band_fraction', '8.1%')} {g('rms_engine_contact', '10.3f')} "
               f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
               f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
     tens = np.asarray(s["tensile_fraction_linear_per_tire"])
+    print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed signals, "
+          "bonded run against the linear model on the traversed path)")
+    print("tires 1-4: front right, front left, rear right, rear left")
     print("linear tire forces tensile (Gaussian, per tire 1-4): "
           + ", ".join(f"{v:.1%}" for v in tens))
     if s["contact_loss_fraction_per_tire"] is not None:
