@@ -441,9 +441,7 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
                     track_model=track_model)
     specs = [RunSpec(build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=speed_mps),
                      hf, speed_mps, label=k) for k, p in variants.items()]
-    # one call per design: designs differ only in joint stiffness/damping, and a
-    # joint call of the two models diverged in trials (the engine side's grouping)
-    runs = [simulate(spec, duration_s=duration_s) for spec in specs]
+    runs = simulate(specs, duration_s=duration_s)     # both designs in parallel threads
     out = {"duration_s": duration_s, "seed": seed, "track_model": track_model,
            "tires": "bonded", "band_hz": list(band_hz)}
     rms = {}
