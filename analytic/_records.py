@@ -125,6 +125,18 @@ def geometry_from_params(p: Params) -> Geometry:
                     source=f"params {p.name}")
 
 
+def _read_toml(path: Path, what: str) -> dict:
+    """A small TOML file, with every failure as a RecordError naming the file."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RecordError(f"{path}: {what} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordError(f"{path}: cannot read the {what}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RecordError(f"{path}: not valid TOML: {exc}") from None
+
+
 def load_geometry(path: str | Path) -> Geometry:
     """Read a geometry TOML file: top-level B, L, seat_height, lx, ly in m.
 
@@ -133,14 +145,7 @@ def load_geometry(path: str | Path) -> Geometry:
     """
     path = Path(path)
     where = str(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RecordError(f"{where}: geometry file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordError(f"{where}: cannot read the geometry file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RecordError(f"{where}: not valid TOML: {exc}") from None
+    doc = _read_toml(path, "geometry file")
     extra = set(doc) - set(_GEOMETRY_KIND) - {"name", "description"}
     if extra:
         raise RecordError(f"{where}: unknown key {sorted(extra)[0]!r}; expected B, L, "
@@ -207,14 +212,7 @@ def load_column_map(path: str | Path) -> ColumnMap:
     """
     path = Path(path)
     where = str(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RecordError(f"{where}: mapping file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordError(f"{where}: cannot read the mapping file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RecordError(f"{where}: not valid TOML: {exc}") from None
+    doc = _read_toml(path, "mapping file")
     allowed = {"time_column", "time_unit", "fs_hz", "unit", "ignore", "columns", "units",
                "description"}
     extra = set(doc) - allowed

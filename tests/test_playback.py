@@ -24,6 +24,7 @@ from bridge._compare import compare
 from bridge._heightfield import synthesize
 from bridge._mjcf import build
 from bridge._rollout import RunSpec, simulate
+from _proc import children
 
 pytestmark = pytest.mark.engine
 
@@ -250,18 +251,6 @@ def _listening(port):
     return False
 
 
-def _children(pid):
-    kids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            kids.append(int(stat.parent.name))
-    return kids
-
-
 def test_view_port_taken_is_one_line_exit_2(out_dir):
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
         taken.bind(("127.0.0.1", 0))
@@ -293,7 +282,7 @@ def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
         port = int(m.group(1))
         page = urllib.request.urlopen(m.group(0), timeout=10).read().decode()
         assert "exaggerated \u00d74" in page
-        assert _children(proc.pid) == []               # the viewer is a thread, not a process
+        assert children(proc.pid) == []               # the viewer is a thread, not a process
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=10)

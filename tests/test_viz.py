@@ -24,6 +24,7 @@ import pytest
 
 import viz
 from viz import BodyShape, Playback, ViewerError, VizError
+from _proc import children
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -465,18 +466,6 @@ def test_viewer_close_leaves_nothing():
         v.show(_box_playback())
 
 
-def _children(pid):
-    kids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            kids.append(int(stat.parent.name))
-    return kids
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_serve_stops_cleanly_on_signal(sig):
     code = "import viz; viz.serve(viz.demo_playback(2.0), port=0)"
@@ -491,7 +480,7 @@ def test_serve_stops_cleanly_on_signal(sig):
         assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
         port = int(m.group(1))
         assert urllib.request.urlopen(m.group(0), timeout=5).status == 200
-        assert _children(proc.pid) == []              # a thread, not a server process
+        assert children(proc.pid) == []              # a thread, not a server process
         t0 = time.monotonic()
         proc.send_signal(sig)
         rc = proc.wait(timeout=10)

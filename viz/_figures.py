@@ -231,6 +231,19 @@ def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", titl
     return _finish(fig, path)
 
 
+def _terrain_axes(fig: Figure, ax, title) -> Figure:
+    """Log-log axes of a spatial terrain PSD, labelled (Figs. 6 and 7)."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("terrain PSD G(n) (m³)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return fig
+
+
 def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=None) -> Figure:
     """Terrain spatial PSDs, log-log (cf. the paper's Fig. 7).
 
@@ -259,15 +272,7 @@ def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=
         else:
             ni, gi = n, as_array(f"curves[{label!r}]", g, shape=(n.size,), finite=False)
         ax.plot(ni, gi, lw=1.5, label=str(label))
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("spatial frequency n (cycles/m)")
-    ax.set_ylabel("terrain PSD G(n) (m³)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
-    if title:
-        ax.set_title(title)
-    return _finish(fig, path)
+    return _finish(_terrain_axes(fig, ax, title), path)
 
 
 def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, ncols: int = 3,
@@ -417,12 +422,4 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
     nn = np.geomspace(n.min(), n.max(), 200)
     ax.plot(nn, alpha * nn ** (-beta), color="tab:red", lw=1.8,
             label=f"fit G(n) = α n$^{{-β}}$: α = {alpha:.3g} m³, β = {beta:.3g}, r² = {r2:.4g}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("spatial frequency n (cycles/m)")
-    ax.set_ylabel("terrain PSD G(n) (m³)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
-    if title:
-        ax.set_title(title)
-    return _finish(fig, path)
+    return _finish(_terrain_axes(fig, ax, title), path)
