@@ -264,7 +264,14 @@ def sobol(params: Params, inputs: WheelInput, *, bounds=None, n: int = 512, seed
     total = res.total_order.T.reshape(len(names), 2, 3)
     fci = tci = None
     if bootstrap:
-        bs = res.bootstrap(confidence_level=0.95, n_resamples=bootstrap)
+        # SobolResult.bootstrap takes no rng and draws from numpy's global
+        # RandomState: seed it from our stream for this call, then restore it
+        saved = np.random.get_state()
+        try:
+            np.random.seed(np.random.default_rng([seed, 2]).integers(2**32))
+            bs = res.bootstrap(confidence_level=0.95, n_resamples=bootstrap)
+        finally:
+            np.random.set_state(saved)
         fci = np.stack([np.asarray(bs.first_order.confidence_interval.low).T,
                         np.asarray(bs.first_order.confidence_interval.high).T]).reshape(2, len(names), 2, 3)
         tci = np.stack([np.asarray(bs.total_order.confidence_interval.low).T,

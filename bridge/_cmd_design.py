@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import io
 import math
 import sys
 from pathlib import Path
@@ -259,11 +258,12 @@ def run_optimize(args) -> int:
                                        duration_s=args.engine_duration_s, seed=args.terrain_seed,
                                        track_model=args.track_model, band_hz=band)
     if out_dir is not None:
-        write_atomic(out_dir / "optimize.json", to_json(out) + "\n")
+        out_dir.mkdir(parents=True, exist_ok=True)
         if args.plot:
             path = out_dir / "pareto_front.png"
             pareto_figure(res, path)
             out["figure"] = str(path)
+        write_atomic(out_dir / "optimize.json", to_json(out) + "\n")
     if args.json:
         print(to_json(out))
         return 0
@@ -301,27 +301,15 @@ def _print_optimum(res, settings) -> None:
 
 def pareto_figure(res, path) -> None:
     """Pairwise views of the Pareto front (like Fig. 10), nominal and optimum marked."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import numpy as np
+    import viz
 
     unit = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
     label = {"z": "z", "theta": "θ", "phi": "φ"}
     w = "weighted " if res.objective == "weighted" else ""
-    pairs = (("z", "phi"), ("z", "theta"), ("phi", "theta"))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
-    for ax, (cx, cy), tag in zip(axes, pairs, "abc"):
-        ix, iy = RMS_CHANNELS.index(cx), RMS_CHANNELS.index(cy)
-        ax.scatter(res.front_F[:, ix], res.front_F[:, iy], s=12, label="Pareto set")
-        ax.plot(res.nominal_F[ix], res.nominal_F[iy], "kx", ms=9, label="nominal")
-        ax.plot(res.compromise_F[ix], res.compromise_F[iy], "r*", ms=13, label="Eq. (20) optimum")
-        ax.set_xlabel(f"{w}rms {label[cx]}, {unit[cx]}")
-        ax.set_ylabel(f"{w}rms {label[cy]}, {unit[cy]}")
-        ax.set_title(f"({tag}) {label[cy]} vs {label[cx]}")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())
-
+    names = [f"{w}rms {label[c]} ({unit[c]})" for c in RMS_CHANNELS]
+    order = [RMS_CHANNELS.index(c) for c in ("z", "theta", "phi")]
+    pairs = [(order[0], order[2]), (order[0], order[1]), (order[2], order[1])]   # as Fig. 10
+    F = np.vstack([res.front_F, res.compromise_F])
+    viz.plot_pareto(F, names, highlight=len(F) - 1, pairs=pairs, reference=res.nominal_F,
+                    highlight_label="Eq. (20) optimum", path=path)

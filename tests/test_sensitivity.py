@@ -192,9 +192,11 @@ def sob(params, inputs):
 
 
 def test_sobol_reproducible_with_seed(params, inputs, sob):
-    a, b = (sobol(params, inputs, n=32, seed=4) for _ in range(2))
+    a, b = (sobol(params, inputs, n=32, seed=4, bootstrap=20) for _ in range(2))
     np.testing.assert_array_equal(a.first, b.first)         # same draws, same arithmetic
     np.testing.assert_array_equal(a.total, b.total)
+    np.testing.assert_array_equal(a.first_ci, b.first_ci)   # the bootstrap is seeded too
+    np.testing.assert_array_equal(a.total_ci, b.total_ci)
     assert not np.array_equal(a.first, sobol(params, inputs, n=32, seed=5).first)
     assert sob.n_evaluations == 256 * (4 + 2)
 

@@ -336,6 +336,7 @@ def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, nc
 
 
 def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None, title: str | None = None,
+                reference=None, reference_label: str = "nominal", highlight_label: str = "selected",
                 path=None) -> Figure:
     """Pairwise scatter of Pareto-optimal objective values (cf. the paper's Fig. 10).
 
@@ -349,6 +350,9 @@ def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None,
         Rows to mark (e.g. the chosen compromise).
     pairs : sequence of (i, j), optional
         Objective index pairs (x, y) to plot; default all ``i < j``.
+    reference : (n_obj,) array, optional
+        A point off the front to mark (e.g. the nominal design), labelled
+        ``reference_label``; ``highlight_label`` names the highlighted rows.
     path : str or Path, optional
 
     Returns
@@ -370,12 +374,16 @@ def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None,
     for h in hi:
         if not isinstance(h, int) or not -obj.shape[0] <= h < obj.shape[0]:
             raise VizError(f"highlight: expected row indices within 0..{obj.shape[0] - 1}, got {highlight!r}")
+    ref = None if reference is None else as_array("reference", reference, shape=(obj.shape[1],))
     fig = Figure(figsize=(4.0 * len(pairs), 3.8), layout="constrained")
     axes = fig.subplots(1, len(pairs), squeeze=False)[0]
     for k, (ax, (i, j)) in enumerate(zip(axes, pairs)):
         ax.scatter(obj[:, i], obj[:, j], s=14, color="tab:blue", alpha=0.7, label="Pareto solutions")
         if hi:
-            ax.scatter(obj[hi, i], obj[hi, j], s=90, marker="*", color="tab:red", zorder=3, label="selected")
+            ax.scatter(obj[hi, i], obj[hi, j], s=90, marker="*", color="tab:red", zorder=3,
+                       label=highlight_label)
+        if ref is not None:
+            ax.scatter(ref[i], ref[j], s=60, marker="x", color="black", zorder=3, label=reference_label)
         ax.set_xlabel(labels[i])
         ax.set_ylabel(labels[j])
         ax.set_title(f"({chr(ord('a') + k)}) {labels[j].split(' (')[0]} vs {labels[i].split(' (')[0]}",
