@@ -165,6 +165,8 @@ def identify_from_psd(freq_hz, measured_psd, model: LinearModel, *, speed_mps: f
                             "draw of cross-slopes)")
     if not (np.isfinite(speed_mps) and speed_mps > 0):
         raise IdentifyError(f"speed_mps = {speed_mps!r} must be finite and > 0")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise IdentifyError(f"max_iter = {max_iter!r} must be an integer >= 1")
     f = np.asarray(freq_hz, dtype=float)
     S = np.asarray(measured_psd, dtype=float)
     if S.shape != (f.size, 3):

@@ -34,7 +34,7 @@ import numpy as np
 from scipy import optimize as sopt
 
 from analytic import Params, WheelInput
-from analytic._batch import PAPER_BOUNDS, PAPER_DESIGN_NAMES, RMS_CHANNELS, RMS_KINDS, RideBatch
+from analytic._batch import PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, RideBatch
 
 from ._common import write_atomic
 
@@ -370,7 +370,9 @@ def optimize(params: Params, inputs: WheelInput, *, objective: str = "weighted",
         raise OptimizeError(f"seed: {seed!r} must be an integer >= 0")
     w = check_weights(weights)
     bounds = dict(PAPER_BOUNDS if bounds is None else bounds)
-    names = tuple(bounds) if bounds else PAPER_DESIGN_NAMES
+    if not bounds:
+        raise OptimizeError("bounds: empty; give {name: (low, high)} for at least one parameter")
+    names = tuple(bounds)
     b = np.array([bounds[n] for n in names], dtype=float)
     if b.ndim != 2 or b.shape[1] != 2 or np.any(~np.isfinite(b)) or np.any(b[:, 0] >= b[:, 1]):
         raise OptimizeError(f"bounds: {bounds!r} must map names to (low, high), low < high")

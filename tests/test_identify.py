@@ -168,6 +168,8 @@ ERRORS = [
      IdentifyError, r"measured_psd has shape \(5, 2\); expected \(5, 3\)"),
     ("speed", lambda: I.identify_from_psd(F5, np.ones((5, 3)), M3, speed_mps=0.0),
      IdentifyError, r"speed_mps = 0.0 must be finite and > 0"),
+    ("max-iter", lambda: I.identify_from_psd(F5, np.ones((5, 3)), M3, speed_mps=V, max_iter=0),
+     IdentifyError, r"max_iter = 0 must be an integer >= 1"),
     ("nyquist-below-band", lambda: I.identify_terrain(_rec(fs=40.0), M3),
      IdentifyError, r"rec.csv: band_hz = \(0.375, 25.0\) is outside the record's Welch grid"),
     ("too-many-frequencies", lambda: I.identify_terrain(_rec(), M3, n_freq=300),

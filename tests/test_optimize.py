@@ -142,9 +142,10 @@ def test_json_shape_of_the_issue(small):
     (dict(weights=(1.2, -0.1, -0.1)), ">= 0"),
     (dict(weights=(1.0, 0.0)), "three"),
     (dict(bounds={"kz": (3e5, 7e4)}), "low < high"),
+    (dict(bounds={}), "bounds: empty"),
     (dict(resume=True), "resume: needs a checkpoint"),
 ], ids=["objective", "pop", "gen", "seed", "weights-sum", "weights-negative",
-        "weights-count", "bounds", "resume"])
+        "weights-count", "bounds", "bounds-empty", "resume"])
 def test_optimize_errors(params, inputs, kwargs, match):
     with pytest.raises(OptimizeError, match=match):
         optimize(params, inputs, **(SMALL | kwargs))
