@@ -26,16 +26,10 @@ from ._ride import RIDE_CHANNELS
 from ._terrain import TerrainPSD, WheelInput, wheel_input
 
 __all__ = ["BatchError", "RideBatch", "design_grid", "design_inputs", "RMS_KINDS",
-           "RMS_CHANNELS", "DEFLECTION_ROW", "PAPER_BOUNDS", "PAPER_DESIGN_NAMES"]
+           "RMS_CHANNELS", "PAPER_BOUNDS", "PAPER_DESIGN_NAMES"]
 
 RMS_KINDS = ("unweighted", "weighted")
 RMS_CHANNELS = tuple(RIDE_CHANNELS)            # ("z", "theta", "phi")
-
-#: Vertical deflection of the suspension: the sprung mass above the rear axle
-#: (a point WB2 behind the cg moves by z_s + WB2·theta_s) relative to the axle,
-#: m per unit q (the paper's "rms vertical relative deflection", Sec. 6.1).
-DEFLECTION_ROW = "rear_deflection_z"
-
 
 #: The paper's design vector X = {k_y, k_z, k_t, c_z} (Sec. 6.1) and its bounds, SI.
 PAPER_DESIGN_NAMES = ("ky", "kz", "kt", "cz")
@@ -250,7 +244,12 @@ class RideBatch:
         return (*stack, rows)
 
     def _deflection_rows(self, X) -> np.ndarray:
-        """(n, 1, 13) row of the rear vertical suspension deflection (`DEFLECTION_ROW`)."""
+        """(n, 1, 13) rows of the rear vertical suspension deflection, m per unit q.
+
+        The sprung mass above the rear axle (a point WB2 behind the cg moves by
+        z_s + WB2·theta_s) relative to the axle: the paper's "rms vertical
+        relative deflection" (Sec. 6.1).
+        """
         coords = self.model.coords
         wb2 = (X[:, self.names.index("WB2")] if "WB2" in self.names
                else np.full(X.shape[0], self.params.WB2))

@@ -21,9 +21,9 @@ from ._rollout import EngineError, RolloutResult
 
 __all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "RHO_HANN_75", "BAND_HZ", "CHANNELS",
            "welch_psd", "welch_dof", "confidence_band", "hann_kernel", "analytic_welch",
-           "component_response", "channel_rows", "LinearFilter", "linear_response", "bandpass", "nrms_error",
+           "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
-           "tensile_fraction_components", "linear_tire_forces"]
+           "tensile_fraction_components"]
 
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
@@ -205,23 +205,6 @@ class LinearFilter:
         """(n, 4) dynamic tire forces k delta + c delta_dot (tension positive), N."""
         Y = np.einsum("fiw,fw->fi", self.T, self._spectrum(z0))
         return np.fft.irfft(Y, n=self.npad, axis=0)[:self.n]
-
-
-def linear_response(model, z0, dt_s: float, rows, *, derivative: int = 2,
-                    pad_s: float = 60.0) -> np.ndarray:
-    """Response (n_t, n_out) of the linear model, from rest, to wheel paths z0 (n_t, 4), m.
-
-    rows (n_out, n_q): outputs rows · q^(derivative). See `LinearFilter`.
-    """
-    z0 = np.asarray(z0, float)
-    return LinearFilter(model, z0.shape[0], dt_s, rows, derivative=derivative,
-                        pad_s=pad_s).outputs(z0)
-
-
-def linear_tire_forces(model, z0, dt_s: float) -> np.ndarray:
-    """(n_t, 4) dynamic linear tire forces (tension positive), N, for wheel paths z0."""
-    z0 = np.asarray(z0, float)
-    return LinearFilter(model, z0.shape[0], dt_s, np.zeros((1, model.n))).tire_forces(z0)
 
 
 def bandpass(x, dt_s: float, band_hz=BAND_HZ) -> np.ndarray:

@@ -28,7 +28,7 @@ from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tire_dofs,
                     _vehicle_dofs)
 
 __all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",
-           "contact_gains", "discrete_modes"]
+           "contact_gains"]
 
 
 @dataclass(frozen=True)
@@ -213,7 +213,3 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
     return Phi, M, Kp, Cp
 
 
-def discrete_modes(Phi: np.ndarray, dt: float) -> np.ndarray:
-    """Continuous-time equivalents lam = log(z)/dt of a one-step map's eigenvalues, rad/s."""
-    z = np.linalg.eigvals(Phi)
-    return np.log(z.astype(complex)) / dt

@@ -116,11 +116,6 @@ class EngineModel:
     speed_mps: float
     params: analytic.Params = field(repr=False)
 
-    @property
-    def vehicle_dofs(self) -> np.ndarray:
-        """Indices (into qvel) of the vehicle joints (the columns of qmap that map to q)."""
-        return np.flatnonzero(np.any(self.qmap != 0.0, axis=0))
-
     def sensor(self, data: mujoco.MjData | np.ndarray, name: str) -> np.ndarray:
         """The values of one named sensor from an MjData or a sensordata array (..., nsensordata)."""
         adr, dim = self.sensors[name]
@@ -358,7 +353,7 @@ def _add_sensor_sites(sprung, p):
     sprung.add_site(name="cab", pos=_v6((p.lx, 0.0, p.cab_floor_z)))
 
 
-def _add_sensors(spec, vehicle):
+def _add_sensors(spec):
     S = mujoco.mjtSensor
     site = mujoco.mjtObj.mjOBJ_SITE
     def add(name, kind, obj, objtype=site, **kw):
@@ -540,7 +535,7 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
             a.biasprm[0] = -F[i]          # constant, downward, on the tire body only
     else:
         F = np.zeros(4)
-    _add_sensors(spec, vehicle)
+    _add_sensors(spec)
     m = spec.compile()
     if hfield is None:
         qpos_design, tire_static, defl = _preload(spec, m)

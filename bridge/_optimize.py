@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize as sopt
 
-from analytic import Params, WheelInput
+from analytic import Params, WheelInput, model13
 from analytic._batch import PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, RideBatch
 
 from ._common import write_atomic
@@ -448,7 +448,7 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
            "tires": "bonded", "band_hz": list(band_hz)}
     rms = {}
     for (k, p), run in zip(variants.items(), runs):
-        comp = compare(run, analytic_model13(p), hf, budget=False)
+        comp = compare(run, model13(p), hf, budget=False)
         rms[k] = {}
         for kind in RMS_KINDS:
             rms[k][kind] = {}
@@ -464,8 +464,3 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
                             for ch in RMS_CHANNELS} for kind in RMS_KINDS}
     return out
 
-
-def analytic_model13(p: Params):
-    """`analytic.model13` (named here so confirm_engine reads as a recipe)."""
-    from analytic import model13
-    return model13(p)

@@ -199,6 +199,9 @@ class _Run:
         if m.opt.integrator != mujoco.mjtIntegrator.mjINT_IMPLICITFAST:
             raise EngineError("engine: integrator must be implicitfast (DESIGN.md: 'discrete' "
                               "damps, RK4 is ~3x slower)")
+        if m.nq != m.nv:
+            raise EngineError("engine: the twin has hinge and slide joints only (nq == nv); "
+                              f"got nq = {m.nq}, nv = {m.nv}")
         self.dt = float(m.opt.timestep)
         self.V = float(spec.speed_mps)
         self.state0, self.ctrl = initial_state(em, self.V)
@@ -282,7 +285,7 @@ class _Run:
             raise EngineError(f"terrain: the wheels start at y = {np.round(wy, 4).tolist()} m, "
                               f"not on the tracks y = -T, +T = {-T}, {T} m")
 
-    def chunk(self, rollout, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
+    def chunk(self, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
         """Store the outputs of one native call (state, sens: (nstep, ...))."""
         m = self.m
         _, iq, iv = _layout(m)
@@ -308,8 +311,8 @@ class _Run:
         self.qdot[i0:i1] = _mm(qv_pre, self.vmap)
         self.qacc[i0:i1] = _mm((qv_post - qv_pre) / self.dt, self.vmap)
         self.sens[i0:i1] = sens
-        self.tz[i0:i1] = self.z0 + _mm(dq[:, :m.nv] if m.nq == m.nv else self._dqv(qpos),
-                                       self.Jz) - self.r
+        # hinge and slide joints only (nq == nv, checked in __init__): qpos differences are dq
+        self.tz[i0:i1] = self.z0 + _mm(dq, self.Jz) - self.r
         # kinematics at the pose samples that fall in [i0, i1]
         d = self.data
         while self._kin_next < self.kin_idx.size and self.kin_idx[self._kin_next] <= i1:
@@ -327,13 +330,6 @@ class _Run:
         self._check_motion(i0, i1)
         self.prev = state[-1].copy()
         self.done = i1
-
-    def _dqv(self, qpos):
-        # models with free/ball joints: qpos differences through mj_differentiatePos
-        out = np.empty((qpos.shape[0], self.m.nv))
-        for i, row in enumerate(qpos):
-            mujoco.mj_differentiatePos(self.m, out[i], 1.0, self.qpos_design, row)
-        return out
 
     def _check_motion(self, i0, i1):
         q = self.q[i0:i1]
@@ -445,7 +441,7 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
                 job = launch(np.ascontiguousarray(st[:, -1]), k2, bufs[which])
             for i, r in enumerate(runs):
                 r.wall += wall
-                r.chunk(ro, k, st[i], sd[i])
+                r.chunk(k, st[i], sd[i])
             if bar is not None:
                 with lock:
                     bar.update(k * len(runs))

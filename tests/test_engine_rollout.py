@@ -174,11 +174,11 @@ def test_nan_and_stalled_rollouts_are_errors():
     bad = state.copy()
     bad[4, 3] = np.nan
     with pytest.raises(EngineError, match="diverged \\(NaN\\)"):
-        run.chunk(None, n, bad, sens)
+        run.chunk(n, bad, sens)
     stalled = state.copy()
     stalled[6:, 0] = stalled[5, 0]          # MuJoCo stops a diverged rollout: time freezes
     with pytest.raises(EngineError, match="MuJoCo stopped the rollout"):
-        run.chunk(None, n, stalled, sens)
+        run.chunk(n, stalled, sens)
 
 
 def test_different_models_in_one_call_match_separate_calls():

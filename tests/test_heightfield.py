@@ -1,6 +1,5 @@
 """Two-track heightfield synthesis: spectrum, left/right relation, interpolation, I/O."""
 
-from pathlib import Path
 
 import mujoco
 import numpy as np
