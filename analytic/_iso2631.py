@@ -647,7 +647,8 @@ def a8_eu(awx, awy, awz, *, exposure_h=4.0):
         A(8) in m/s^2.
     """
     ax, ay, az = _rms_triplet(awx, awy, awz)
-    worst = np.maximum(np.maximum(1.4 * ax, 1.4 * ay), az)
+    kx, ky, kz = K_FACTORS["health"]
+    worst = np.maximum(np.maximum(kx * ax, ky * ay), kz * az)
     return _scalar_or_array(worst * _exposure_factor(exposure_h))
 
 

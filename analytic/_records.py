@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal, stats
 
-from ._iso2631 import (a8_eq19, a8_eu, a_v, band_rms, crest_factor, eu_class, mtvv, vdv,
+from ._iso2631 import (K_FACTORS, a8_eq19, a8_eu, a_v, band_rms, crest_factor, eu_class, mtvv, vdv,
                        vdv_exposure, weighting)
 from ._params import Params
 
@@ -495,8 +495,12 @@ def _read_csv(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
         if line.startswith("meta:"):
             try:
                 meta = json.loads(line[5:])
-            except json.JSONDecodeError:
-                meta = {}
+            except json.JSONDecodeError as exc:
+                raise RecordError(f"{where}: line {k + 1}: the '# meta:' comment is not valid "
+                                  f"JSON ({exc.msg}); fix it or delete the line") from None
+            if not isinstance(meta, dict):
+                raise RecordError(f"{where}: line {k + 1}: the '# meta:' comment must be a JSON "
+                                  "object")
         k += 1
     if k == len(raw):
         raise RecordError(f"{where}: no header line; expected "
@@ -934,7 +938,8 @@ def exposure(record: Record, geometry: Geometry, *, band_hz=(0.5, 20.0),
     awx, awy, awz = (axes[k].rms_weighted for k in ("x", "y", "z"))
     av = float(a_v(awx, awy, awz))
     a8e = float(a8_eu(awx, awy, awz, exposure_h=exposure_h))
-    vmax = max(1.4 * axes["x"].vdv, 1.4 * axes["y"].vdv, axes["z"].vdv)
+    kx, ky, kz = K_FACTORS["health"]
+    vmax = max(kx * axes["x"].vdv, ky * axes["y"].vdv, kz * axes["z"].vdv)
     vday = float(vdv_exposure(vmax, record.duration_s, exposure_h))
     return Exposure(
         source=record.source, fs_hz=record.fs_hz, duration_s=record.duration_s,

@@ -169,14 +169,20 @@ def run_exposure(args) -> int:
 
 def _exposure_plot(results, files, outdir) -> Path:
     import viz
-    n = min(r.welch.freq_hz.size for r in results)
-    f = results[0].welch.freq_hz[:n]
+    f = results[0].welch.freq_hz
     # the PSDs above the band are of no interest here; cut at 1.5x its upper edge
     sel = (f >= PLOT_FMIN_HZ) & (f <= 1.5 * results[0].band_hz[1])
+    for r, name in zip(results[1:], files[1:]):
+        if r.welch.freq_hz[-1] < f[sel][-1]:
+            raise CLIError(f"--plot: {name} has PSD bins only up to {r.welch.freq_hz[-1]:g} Hz, "
+                           f"below the plotted {f[sel][-1]:g} Hz")
     labels = [Path(x).name for x in files]
     if len(set(labels)) < len(labels):
         labels = [f"{c}: {x}" for c, x in zip("AB", files)]
-    spectra = {lab: {ax: r.welch.psd[:n][sel, rec.MOTIONS.index(ax)] for ax in rec.AXES}
+    # records at other rates or resolutions have other Welch bins: each PSD is
+    # interpolated onto the first record's bins (identical bins pass unchanged)
+    spectra = {lab: {ax: np.interp(f[sel], r.welch.freq_hz, r.welch.psd[:, rec.MOTIONS.index(ax)])
+                     for ax in rec.AXES}
                for lab, r in zip(labels, results)}
     Path(outdir).mkdir(parents=True, exist_ok=True)
     path = Path(outdir) / "exposure_psd.png"

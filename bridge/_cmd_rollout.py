@@ -12,7 +12,7 @@ import numpy as np
 
 from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
                       terrain_from_args, to_json, write_atomic)
-from ._compare import BAND_HZ, CHANNELS, compare
+from ._compare import BAND_HZ, CHANNELS, WELCH_OVERLAP, WELCH_SEG_S, compare
 from ._heightfield import synthesize
 from ._rollout import DEFAULT_DT_S, DEFAULT_DURATION_S, RunSpec, simulate
 
@@ -47,8 +47,9 @@ def register(sub) -> None:
 
 
 def _check(args) -> None:
-    if not (np.isfinite(args.duration_s) and args.duration_s >= 2 * 8.0):
-        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= 16 s (two 8 s Welch segments)")
+    if not (np.isfinite(args.duration_s) and args.duration_s >= 2 * WELCH_SEG_S):
+        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= {2 * WELCH_SEG_S:g} s "
+                       f"(two {WELCH_SEG_S:g} s Welch segments)")
     if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= 0.005):
         raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, 0.005] s")
 
@@ -128,7 +129,7 @@ def _summary(args, params, psd, V, hf, comps) -> dict:
         "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
         "track_model": args.track_model, "speed_kmh": V * 3.6, "duration_s": args.duration_s,
         "dt_s": args.dt_s, "tires": list(comps), "band_hz": list(BAND_HZ),
-        "welch": {"segment_s": 8.0, "overlap": 0.75, "window": "hann",
+        "welch": {"segment_s": WELCH_SEG_S, "overlap": WELCH_OVERLAP, "window": "hann",
                   "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
         "heightfield": {k: v for k, v in hf.meta.items()},
         "parameters": params.as_dict(),

@@ -224,7 +224,7 @@ class Heightfield:
     # --------------------------------------------------------------------- I/O
     def save(self, path: str | Path) -> Path:
         """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
-        from ._common import write_atomic
+        from ._common import json_default, write_atomic
 
         path = Path(path)
         if path.suffix != ".npz":
@@ -232,7 +232,7 @@ class Heightfield:
         buf = io.BytesIO()
         np.savez_compressed(buf, z_m=self.z_m,
                             grid=np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m]),
-                            meta=np.array(json.dumps(self.meta, default=_json_default)))
+                            meta=np.array(json.dumps(self.meta, default=json_default)))
         write_atomic(path, buf.getvalue())
         return path
 
@@ -250,14 +250,6 @@ class Heightfield:
                                    f"(.npz with z_m, grid, meta): {exc}") from None
         x0, dx, y0, dy = (float(v) for v in grid)
         return cls(x0, dx, y0, dy, z, meta)
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 # ------------------------------------------------------------------ synthesis

@@ -1,5 +1,6 @@
 """Parameter sets: shipped values, provenance, inheritance and every validation path."""
 
+import dataclasses
 import math
 
 import pytest
@@ -44,7 +45,7 @@ def test_user_file_with_base_overrides(tmp_path):
 
 def test_params_frozen_and_replace_validates():
     p = load_params("table3")
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         p.kz = 1.0
     assert p.replace(kz=1e5).kz == 1e5
     with pytest.raises(ParameterError, match="kz = -1"):

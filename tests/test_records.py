@@ -493,3 +493,13 @@ def test_mapped_column_named_in_errors(tmp_path):
         "[columns]\n" + "\n".join(f'{c} = "{n}"' for c, n in zip(R.CHANNELS, names)) + "\n")
     with pytest.raises(RecordError, match=r"m.csv: column 'z3' \(acc3_z\), row 5 \(line 6\)"):
         R.read_record(path, column_map=R.load_column_map(tmp_path / "map.toml"))
+
+
+@pytest.mark.parametrize("meta, match", [
+    ('{"seed": 3', r"line 1: the '# meta:' comment is not valid JSON"),
+    ("[1, 2]", r"line 1: the '# meta:' comment must be a JSON object"),
+], ids=["bad-json", "not-an-object"])
+def test_csv_meta_line_is_not_dropped_silently(tmp_path, meta, match):
+    path = _write(tmp_path, "bad.csv", HEADER, _rows(_small(n=200)), pre=f"# meta: {meta}\n")
+    with pytest.raises(RecordError, match=match):
+        R.read_record(path)
