@@ -19,7 +19,8 @@ import numpy as np
 from scipy import special
 
 __all__ = ["TerrainPSD", "TerrainError", "terrain", "TERRAIN_PRESETS", "ISO8608_CLASSES",
-           "cross_slope", "WheelInput", "wheel_input", "TRACK_MODELS"]
+           "cross_slope", "WheelInput", "wheel_input", "TRACK_MODELS",
+           "left_track_factor", "isotropic_coherence"]
 
 
 class TerrainError(ValueError):
@@ -159,29 +160,52 @@ def wheel_input(freq_hz, psd: TerrainPSD, speed_mps: float, *, wheelbase_m: floa
         raise TerrainError(f"speed: {speed_mps!r} must be finite and > 0 m/s")
     if track_model not in TRACK_MODELS:
         raise TerrainError(f"track_model: {track_model!r}; expected one of {', '.join(TRACK_MODELS)}")
-    w = 2 * np.pi * f
-    sigma = psd.temporal(f, speed_mps)
-    rear = np.exp(-1j * w * wheelbase_m / speed_mps)
-    amp = np.sqrt(sigma)
-    if track_model == "paper":
-        if chi_m is None:
-            chi_m = cross_slope(f.size, half_track_m, seed)
+    if chi_m is not None:
         chi_m = np.asarray(chi_m, dtype=float)
         if chi_m.shape != f.shape:
             raise TerrainError(f"chi_m: shape {chi_m.shape} must match freq_hz {f.shape}")
-        left = np.exp(-1j * w * chi_m / speed_mps)
-        L = np.stack([np.ones_like(rear), left, rear, left * rear], axis=-1)[..., None]
-        L = amp[:, None, None] * L
-        return WheelInput(f, L, chi_m, seed, track_model, float(speed_mps), psd)
-    n = f / speed_mps
+    w = 2 * np.pi * f
+    amp = np.sqrt(psd.temporal(f, speed_mps))
+    rear = np.exp(-1j * w * wheelbase_m / speed_mps)
+    left, chi_m = left_track_factor(f / speed_mps, track_model, half_track_m=half_track_m,
+                                    beta=psd.beta, seed=seed, chi_m=chi_m)
+    rank = 1 if track_model == "paper" else 2
+    L2 = np.zeros(f.shape + (2, rank), dtype=complex)      # right, left track; r factors
+    L2[:, 0, 0] = 1.0
+    L2[:, 1, :] = left[:, :rank]
+    L = np.concatenate([L2, rear[:, None, None] * L2], axis=1)   # rear axle delayed by WB/V
+    return WheelInput(f, amp[:, None, None] * L, chi_m, seed if track_model == "paper" else None,
+                      track_model, float(speed_mps), psd)
+
+
+def left_track_factor(n_cpm, track_model: str, *, half_track_m: float, beta: float,
+                      seed: int = 0, chi_m=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The left track's elevation in terms of the right one's, per spatial frequency.
+
+    Left component = ``c0`` x (the right track's component) + ``c1`` x (an
+    independent component of the same PSD): for "paper" c0 = exp(-j 2 pi n chi)
+    with the Eq. (10) draws chi (m), c1 = 0; for the coherence models c0 = gamma,
+    c1 = sqrt(1 - gamma²) (the Cholesky factor of [[1, gamma], [gamma, 1]]). The
+    engine's heightfield synthesis uses the same factor, so both sides share the draws.
+
+    Returns
+    -------
+    (n, 2) complex [c0, c1], and the draws chi (m, paper model) or None.
+    """
+    n = np.asarray(n_cpm, dtype=float)
+    out = np.zeros(n.shape + (2,), dtype=complex)
+    if track_model == "paper":
+        chi = cross_slope(n.size, half_track_m, seed) if chi_m is None else np.asarray(chi_m, float)
+        out[:, 0] = np.exp(-2j * np.pi * n * chi)
+        return out, chi
     if track_model == "paper-mean":
         gamma = np.sinc(2 * n * half_track_m)
+    elif track_model == "isotropic":
+        gamma = isotropic_coherence(n, beta, 2 * half_track_m)
     else:
-        gamma = isotropic_coherence(n, psd.beta, 2 * half_track_m)
-    # Cholesky of [[1, g], [g, 1]] per frequency, the rear axle delayed by WB/V
-    L2 = np.zeros(f.shape + (2, 2), dtype=complex)
-    L2[:, 0, 0] = 1.0
-    L2[:, 1, 0] = gamma
-    L2[:, 1, 1] = np.sqrt(np.clip(1 - gamma**2, 0.0, None))
-    L = np.concatenate([L2, rear[:, None, None] * L2], axis=1)
-    return WheelInput(f, amp[:, None, None] * L, None, None, track_model, float(speed_mps), psd)
+        raise TerrainError(f"track_model: {track_model!r}; expected one of {', '.join(TRACK_MODELS)}")
+    out[:, 0] = gamma
+    # |gamma| <= 1 for both models; the max only removes -0.0 round-off
+    out[:, 1] = np.sqrt(np.maximum(1 - gamma**2, 0.0))
+    return out, None
+

@@ -301,20 +301,8 @@ def _components(meta: dict) -> TrackComponents:
     rng = np.random.default_rng([int(meta["seed"]), 1])
     psi = rng.uniform(0.0, 2 * np.pi, n.size)
     psi2 = rng.uniform(0.0, 2 * np.pi, n.size)
-    T = meta["half_track_m"]
-    model = meta["track_model"]
-    left = np.zeros((n.size, 2), dtype=complex)
-    chi = None
-    if model == "paper":
-        chi = analytic.cross_slope(n.size, T, int(meta["seed"]))
-        left[:, 0] = np.exp(-2j * np.pi * n * chi)
-    else:
-        if model == "paper-mean":
-            g = np.sinc(2 * n * T)
-        else:
-            g = analytic._terrain.isotropic_coherence(n, meta["beta"], 2 * T)
-        left[:, 0] = g
-        left[:, 1] = np.sqrt(np.clip(1 - g**2, 0.0, None))
+    left, chi = analytic.left_track_factor(n, meta["track_model"], half_track_m=meta["half_track_m"],
+                                           beta=meta["beta"], seed=int(meta["seed"]))
     return TrackComponents(n, amp, psi, psi2, left, chi, dn)
 
 
