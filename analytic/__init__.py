@@ -28,6 +28,7 @@ from ._iso2631 import eu_class as eu_class
 from ._records import RecordError as RecordError, Record as Record, read_record as read_record
 from ._records import Geometry as Geometry, geometry_from_params as geometry_from_params
 from ._records import motions as motions, welch_psd as welch_psd, welch_band as welch_band
+from ._records import welch_dof as welch_dof
 from ._records import welch_expectation as welch_expectation, exposure as exposure
 from ._records import compare_exposures as compare_exposures, synthesize_record as synthesize_record
 from ._identify import identify_terrain as identify_terrain, Identification as Identification

@@ -15,20 +15,19 @@ import numpy as np
 from scipy import fft as sfft, signal, stats
 
 import analytic
+from analytic import welch_band, welch_dof
 
 from ._heightfield import Heightfield, track_components, wheel_phasors
 from ._rollout import EngineError, RolloutResult
 
-__all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "RHO_HANN_75", "BAND_HZ", "CHANNELS",
-           "welch_psd", "welch_dof", "confidence_band", "hann_kernel", "analytic_welch",
+__all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ", "CHANNELS",
+           "welch_psd", "hann_kernel", "analytic_welch",
            "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
            "tensile_fraction_components"]
 
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
-# correlation of Hann-windowed periodograms 1, 2, 3 segments apart at 75 % overlap
-RHO_HANN_75 = (0.659, 0.167, 0.0075)
 BAND_HZ = (0.5, 20.0)
 CHANNELS = ("z", "theta", "phi")
 TAPER_S = 10.0              # LinearFilter: input back to zero after the record
@@ -54,20 +53,6 @@ def welch_psd(x, dt_s: float, *, seg_s: float = WELCH_SEG_S) -> tuple[np.ndarray
     f, P = signal.welch(x, fs=1.0 / dt_s, window="hann", nperseg=n,
                         noverlap=int(round(WELCH_OVERLAP * n)), axis=0, scaling="density")
     return f, P
-
-
-def welch_dof(n_samples: int, nperseg: int, noverlap: int,
-              rho=RHO_HANN_75) -> tuple[int, float]:
-    """Segments K and effective degrees of freedom nu = 2K / (1 + 2 sum_j (1 - j/K) rho_j²)."""
-    K = (n_samples - noverlap) // (nperseg - noverlap)
-    s = sum((1 - j / K) * r * r for j, r in enumerate(rho, 1) if j < K)
-    return int(K), 2 * K / (1 + 2 * s)
-
-
-def confidence_band(nu: float, level: float = 0.95) -> tuple[float, float]:
-    """Factors (lo, hi): P_est / P_true ~ chi²_nu / nu, so the band is [lo P, hi P]."""
-    a = (1 - level) / 2
-    return float(stats.chi2.ppf(a, nu) / nu), float(stats.chi2.ppf(1 - a, nu) / nu)
 
 
 def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
@@ -298,8 +283,9 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     f_b, P_e = welch_psd(y_eng[w], dt, seg_s=seg_s)
     nper = _nperseg(dt, seg_s)
     nover = int(round(WELCH_OVERLAP * nper))
-    K, nu = welch_dof(y_eng[w].shape[0], nper, nover)
-    lo_f, hi_f = confidence_band(nu)
+    K = (y_eng[w].shape[0] - nover) // (nper - nover)       # segments, as scipy's welch
+    nu = welch_dof(K, nper, nover)
+    lo_f, hi_f = welch_band(nu)
     V = result.speed_mps
     comp = track_components(hf)
     fk = comp.freq_hz(V)
