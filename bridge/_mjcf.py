@@ -327,16 +327,11 @@ def _add_hfield(spec, hf: Heightfield):
     z = np.asarray(hf.z_m, dtype=float)
     if z.ndim != 2 or min(z.shape) < 2 or not np.all(np.isfinite(z)):
         raise EngineError(f"hfield: z_m must be a finite (ny >= 2, nx >= 2) grid, got shape {z.shape}")
-    ny, nx = z.shape
-    rx = (nx - 1) * hf.dx_m / 2
-    ry = (ny - 1) * hf.dy_m / 2
-    zmin, zmax = float(z.min()), float(z.max())
-    elev = max(zmax - zmin, 1e-6)
-    h = spec.add_hfield(name="terrain", nrow=ny, ncol=nx,
-                        size=[rx, ry, elev, max(0.5, elev)])
-    h.userdata = ((z - zmin) / elev).ravel().tolist()      # row 0 = -y edge, column 0 = -x edge
+    a = hf.mujoco_hfield()          # the grid's own placement (row 0 = -y, column 0 = -x)
+    h = spec.add_hfield(name="terrain", nrow=a.nrow, ncol=a.ncol, size=list(a.size))
+    h.userdata = a.data.ravel().tolist()
     return spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD,
-                                   hfieldname="terrain", pos=[hf.x0_m + rx, hf.y0_m + ry, zmin],
+                                   hfieldname="terrain", pos=list(a.pos),
                                    contype=0, conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])
 
 
