@@ -21,7 +21,7 @@ import numpy as np
 from ._iso2631 import band_rms
 from ._models import LinearModel, model13
 from ._params import FIELDS, Params
-from ._response import ModalForm, modal_form
+from ._response import modal_form, output_psd
 from ._ride import RIDE_CHANNELS
 from ._terrain import TerrainPSD, WheelInput, wheel_input
 
@@ -108,39 +108,6 @@ def _element_groups(p: Params, model: LinearModel) -> dict[str, tuple[str, np.nd
                 if same_rest:
                     groups[name] = (kind, changed)
     return groups
-
-
-def _output_psd(mf: ModalForm, inputs: WheelInput, rows, *, derivative: int = 2) -> np.ndarray:
-    """`output_psd` for a batch of designs, reordered for batched BLAS products.
-
-    Same modal superposition as `output_psd`,
-    ``Y(f) = Σ_k (R U)_k (P_k + s Q_k) L(f) / (s - lam_k)``, but summed over the
-    modes first: with ``A_ow,k = (RU)_ok P_kw``, ``B_ow,k = (RU)_ok Q_kw`` and
-    ``c_k(f) = 1/(s - lam_k)``, ``T = A c + s B c`` is one (2·n_out·4, 2n_q) @
-    (2n_q, n_freq) product per design, and ``Y = Σ_w T_w L_w`` is elementwise.
-    This touches n_freq·(2n_q + 8·n_out) complex numbers per design instead of
-    n_freq·2n_q·r several times over. Equal to `output_psd` to rounding.
-
-    mf : ModalForm with one leading design axis (n, ...); rows (n, n_out, n_q).
-    Returns (n, n_freq, n_out), one-sided PSD per Hz (m²/Hz · w^(2·derivative)).
-    """
-    f = inputs.freq_hz
-    w = 2 * np.pi * f
-    RU = np.asarray(rows, dtype=float) @ mf.U                       # (n, o, 2n_q)
-    n, o, _ = RU.shape
-    AB = np.concatenate([RU[:, :, None, :] * np.swapaxes(mf.P, 1, 2)[:, None],
-                         RU[:, :, None, :] * np.swapaxes(mf.Q, 1, 2)[:, None]], axis=1)
-    AB = AB.reshape(n, 2 * o * 4, -1)                               # (n, 2·o·4, 2n_q)
-    # c = 1/(j w - lam) in real arithmetic: (-a - j(w - b)) / (a² + (w - b)²)
-    a = mf.lam.real[..., None]
-    d = w - mf.lam.imag[..., None]                                  # (n, 2n_q, f)
-    den = a * a + d * d
-    c = (-a / den) - 1j * (d / den)
-    T = (AB @ c).reshape(n, 2, o, 4, f.size)
-    T = T[:, 0] + (1j * w) * T[:, 1]                                # (n, o, 4, f)
-    Y = np.einsum("nowf,fwr->nofr", T, inputs.L, optimize=True)
-    psd = np.sum(Y.real**2 + Y.imag**2, axis=-1)                    # (n, o, f)
-    return np.swapaxes(psd, -1, -2) * (w ** (2 * derivative))[:, None]
 
 
 class RideBatch:
@@ -272,7 +239,7 @@ class RideBatch:
         for _, x in self._blocks(X):
             M, C, K, CF, KF, rows = self.matrices(x)
             mf = modal_form(M, C, K, CF, KF)
-            out.append(_output_psd(mf, self.inputs, rows))
+            out.append(output_psd(mf, self.inputs, rows))
         return np.concatenate(out)
 
     def rms(self, X) -> np.ndarray:
@@ -286,7 +253,7 @@ class RideBatch:
         f = self.inputs.freq_hz
         for i, x in self._blocks(X):
             M, C, K, CF, KF, rows = self.matrices(x)
-            psd = _output_psd(modal_form(M, C, K, CF, KF), self.inputs, rows)   # (n, f, 3)
+            psd = output_psd(modal_form(M, C, K, CF, KF), self.inputs, rows)   # (n, f, 3)
             psd_f = np.moveaxis(psd, 1, 0)                                     # (f, n, 3)
             sl = slice(i, i + x.shape[0])
             out[sl, 0, :] = band_rms(f, psd_f, band_hz=self.band_hz)
@@ -302,7 +269,7 @@ class RideBatch:
         f = self.inputs.freq_hz
         for i, x in self._blocks(X):
             M, C, K, CF, KF, _ = self.matrices(x)
-            psd = _output_psd(modal_form(M, C, K, CF, KF), self.inputs,
+            psd = output_psd(modal_form(M, C, K, CF, KF), self.inputs,
                              self._deflection_rows(x), derivative=0)
             out[i:i + x.shape[0]] = band_rms(f, np.moveaxis(psd, 1, 0)[..., 0],
                                              band_hz=self.band_hz)
