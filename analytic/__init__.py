@@ -16,6 +16,7 @@ from ._terrain import TERRAIN_PRESETS as TERRAIN_PRESETS, ISO8608_CLASSES as ISO
 from ._terrain import cross_slope as cross_slope, wheel_input as wheel_input
 from ._terrain import WheelInput as WheelInput, TRACK_MODELS as TRACK_MODELS
 from ._terrain import left_track_factor as left_track_factor
+from ._response import element_transfer as element_transfer
 from ._response import element_force_psd as element_force_psd, static_tire_loads as static_tire_loads
 from ._response import tensile_fraction as tensile_fraction
 from ._ride import RIDE_CHANNELS as RIDE_CHANNELS, ride_psd as ride_psd, ride_rms as ride_rms

@@ -21,7 +21,7 @@ import numpy as np
 from ._models import LinearModel
 
 __all__ = ["Mode", "modes", "ModalForm", "modal_form", "frf", "frf_solve", "output_psd",
-           "element_force_psd", "static_tire_loads", "tensile_fraction"]
+           "element_transfer", "element_force_psd", "static_tire_loads", "tensile_fraction"]
 
 
 @dataclass(frozen=True)
@@ -196,22 +196,38 @@ def output_psd(model: LinearModel | ModalForm, inputs, rows, *, derivative: int 
 G = 9.81  # m/s², standard gravity
 
 
-def element_force_psd(model: LinearModel, inputs, elements) -> np.ndarray:
-    """PSDs of the dynamic forces of elastic elements, F = k delta + c delta'.
+def element_transfer(model: LinearModel, freq_hz, elements, *, H=None) -> np.ndarray:
+    """Dynamic force of elastic elements per unit wheel input, F = k delta + c delta'.
 
     delta = a q - b z0 includes the terrain input directly (the tire deflection).
+
+    Parameters
+    ----------
+    model : LinearModel
+    freq_hz : (n_freq,) array, Hz
+    elements : names of elements (e.g. "tire1" ... "tire4")
+    H : optional `frf(model, freq_hz)` already at hand
+
+    Returns
+    -------
+    (n_freq, n_el, 4) complex array, N per m of each wheel's elevation.
+    """
+    idx = [model.elements.index(e) for e in elements]
+    f = np.asarray(freq_hz, dtype=float)
+    s = 2j * np.pi * f
+    H = frf(model, f) if H is None else H                       # (f, q, 4)
+    D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
+    return (model.k[idx][None, :] + s[:, None] * model.c[idx][None, :])[..., None] * D
+
+
+def element_force_psd(model: LinearModel, inputs, elements) -> np.ndarray:
+    """PSDs of the dynamic forces of elastic elements (see `element_transfer`).
 
     Returns
     -------
     (n_freq, n_el) array, N²/Hz (one-sided).
     """
-    idx = [model.elements.index(e) for e in elements]
-    f = inputs.freq_hz
-    s = 2j * np.pi * f
-    H = frf(model, f)                                           # (f, q, 4)
-    D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
-    Z = (model.k[idx][None, :] + s[:, None] * model.c[idx][None, :])[..., None] * D
-    Y = Z @ inputs.L                                            # (f, e, r)
+    Y = element_transfer(model, inputs.freq_hz, elements) @ inputs.L      # (f, e, r)
     return np.sum(Y.real**2 + Y.imag**2, axis=-1)
 
 

@@ -119,13 +119,12 @@ def component_response(model, freq_hz, U, rows, *, derivative: int = 2) -> np.nd
     return Y * ((2j * np.pi * np.asarray(freq_hz))[:, None] ** derivative)
 
 
+TIRES = tuple(f"tire{i}" for i in range(1, 5))
+
+
 def _tire_transfer(model, freq_hz) -> np.ndarray:
     """(n_f, 4, 4): dynamic tire force F_i (tension positive, N) per unit wheel input w."""
-    idx = [model.elements.index(f"tire{i}") for i in range(1, 5)]
-    s = 2j * np.pi * np.asarray(freq_hz, float)
-    H = analytic.frf(model, freq_hz)
-    D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
-    return (model.k[idx][None, :] + s[:, None] * model.c[idx][None, :])[..., None] * D
+    return analytic.element_transfer(model, freq_hz, TIRES)
 
 
 def tensile_fraction_components(model, hf: Heightfield, speed_mps: float) -> np.ndarray:
@@ -165,10 +164,7 @@ class LinearFilter:
             H = analytic.frf(model, fi)
             self.G[i:i + chunk] = (np.einsum("oq,fqw->fow", rows, H)
                                    * ((2j * np.pi * fi)[:, None, None] ** derivative))
-            idx = [model.elements.index(f"tire{j}") for j in range(1, 5)]
-            D = np.einsum("eq,fqw->few", model.a[idx], H) - model.b[idx][None]
-            self.T[i:i + chunk] = (model.k[idx][None, :] + 2j * np.pi * fi[:, None]
-                                   * model.c[idx][None, :])[..., None] * D
+            self.T[i:i + chunk] = analytic.element_transfer(model, fi, TIRES, H=H)
 
     def _spectrum(self, z0):
         z0 = np.asarray(z0, float)
