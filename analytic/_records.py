@@ -990,7 +990,7 @@ def synthesize_record(model, psd, speed_mps: float, *, duration_s: float = 300.0
     -------
     Record, (n_time, 6) m/s², meta with the terrain, speed, seed and model.
     """
-    from ._response import _as_modal
+    from ._response import frf
     from ._terrain import wheel_input
 
     if amplitudes not in ("rayleigh", "fixed"):
@@ -1003,14 +1003,10 @@ def synthesize_record(model, psd, speed_mps: float, *, duration_s: float = 300.0
     p = model.params
     inputs = wheel_input(f, psd, speed_mps, wheelbase_m=p.WB, half_track_m=p.T,
                          track_model=track_model, seed=seed)
-    mf = _as_modal(model)
     rows = np.array([model.output_row(c) for c in CHANNELS])
     s = 2j * np.pi * f
-    RU = rows @ mf.U
-    PL = np.einsum("kw,fwr->fkr", mf.P, inputs.L)
-    QL = np.einsum("kw,fwr->fkr", mf.Q, inputs.L)
-    g = (PL + s[:, None, None] * QL) / (s[:, None] - mf.lam[None, :])[..., None]
-    Y = np.einsum("ok,fkr->for", RU, g) * (s**2)[:, None, None]      # acceleration
+    # each output's complex acceleration per input factor: rows · H(jw) · L, times s²
+    Y = (rows @ frf(model, f) @ inputs.L) * (s**2)[:, None, None]       # (f, o, r)
     rng = np.random.default_rng([seed, 1])  # its own stream, apart from the cross-slope draws
     r = Y.shape[-1]
     if amplitudes == "rayleigh":
