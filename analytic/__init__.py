@@ -8,6 +8,7 @@ from ._params import Params as Params, ParameterError as ParameterError
 from ._params import load_params as load_params, shipped_sets as shipped_sets
 from ._models import LinearModel as LinearModel, model13 as model13, model3 as model3
 from ._models import COORDS13 as COORDS13, COORDS3 as COORDS3, rigid_equivalent as rigid_equivalent
+from ._models import output_points as output_points, WHEELS as WHEELS
 from ._response import Mode as Mode, modes as modes, ModalForm as ModalForm
 from ._response import modal_form as modal_form, frf as frf, frf_solve as frf_solve
 from ._response import output_psd as output_psd
@@ -18,7 +19,7 @@ from ._terrain import WheelInput as WheelInput, TRACK_MODELS as TRACK_MODELS
 from ._terrain import left_track_factor as left_track_factor
 from ._response import element_transfer as element_transfer
 from ._response import element_force_psd as element_force_psd, static_tire_loads as static_tire_loads
-from ._response import tensile_fraction as tensile_fraction
+from ._response import tensile_fraction as tensile_fraction, GRAVITY as GRAVITY
 from ._ride import RIDE_CHANNELS as RIDE_CHANNELS, ride_psd as ride_psd, ride_rms as ride_rms
 from ._iso2631 import ISOError as ISOError, WEIGHTINGS as WEIGHTINGS, weighting as weighting
 from ._iso2631 import weighting_zpk as weighting_zpk, weighting_sos as weighting_sos

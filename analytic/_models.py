@@ -21,7 +21,8 @@ import numpy as np
 
 from ._params import Params
 
-__all__ = ["LinearModel", "model13", "model3", "COORDS13", "COORDS3", "rigid_equivalent"]
+__all__ = ["LinearModel", "model13", "model3", "COORDS13", "COORDS3", "rigid_equivalent",
+           "output_points", "WHEELS"]
 
 COORDS13 = ("z_s", "phi_s", "y_s", "theta_s", "z_ur", "phi_ur", "y_ur",
             "z3", "phi3", "y3", "z4", "phi4", "y4")
@@ -104,7 +105,7 @@ def _wheel(i: int) -> list[float]:
     return e
 
 
-def _points(p: Params) -> dict[str, tuple[float, float, float, str]]:
+def output_points(p: Params) -> dict[str, tuple[float, float, float, str]]:
     """Output points on the sprung body: (x ahead, y_right, H above cg, axis)."""
     Hs = p.cab_floor_z + p.seat_height
     Hf = p.cab_floor_z
@@ -125,7 +126,7 @@ def _points(p: Params) -> dict[str, tuple[float, float, float, str]]:
 def _output_rows(p: Params, coords) -> dict[str, list[float]]:
     has_y = "y_s" in coords
     rows = {}
-    for name, (x, yr, H, axis) in _points(p).items():
+    for name, (x, yr, H, axis) in output_points(p).items():
         if axis == "z":
             rows[name] = _row(coords, z_s=1.0, theta_s=-x, phi_s=yr)
         elif axis == "x":

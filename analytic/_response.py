@@ -193,7 +193,9 @@ def output_psd(model: LinearModel | ModalForm, inputs, rows, *, derivative: int 
     return psd * ((2 * np.pi * f) ** (2 * derivative))[:, None]
 
 
-G = 9.81  # m/s², standard gravity
+# m/s²: gravity for the vehicle's weight. MuJoCo's default, so the twin's preloads and
+# the linear model's static loads agree; a record's unit "g" is the standard 9.80665.
+GRAVITY = 9.81
 
 
 def element_transfer(model: LinearModel, freq_hz, elements, *, H=None) -> np.ndarray:
@@ -234,10 +236,10 @@ def element_force_psd(model: LinearModel, inputs, elements) -> np.ndarray:
 def static_tire_loads(model: LinearModel) -> np.ndarray:
     """Static vertical load on each tire (wheels 1-4), N, from the weights and WB1, WB2."""
     p = model.params
-    front = p.ms * G * p.WB2 / (p.WB1 + p.WB2) / 2
-    rear = p.ms * G * p.WB1 / (p.WB1 + p.WB2) / 2
+    front = p.ms * GRAVITY * p.WB2 / (p.WB1 + p.WB2) / 2
+    rear = p.ms * GRAVITY * p.WB1 / (p.WB1 + p.WB2) / 2
     if model.n == 13:
-        rear += (p.mur + p.m3 + p.m4) * G / 2
+        rear += (p.mur + p.m3 + p.m4) * GRAVITY / 2
     return np.array([front, front, rear, rear])
 
 

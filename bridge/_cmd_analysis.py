@@ -7,7 +7,6 @@ import sys
 import numpy as np
 
 import analytic
-from analytic._models import WHEELS
 from ._common import (add_params_args, add_terrain_args, band_from_args, load_vehicle,
                       speed_from_args, terrain_from_args, to_json)
 
@@ -87,7 +86,7 @@ def response_summary(params, model, psd, speed, band, seed, track_model) -> dict
         "speed_kmh": speed * 3.6, "seed": seed, "track_model": track_model,
         "band_hz": list(band), "freq_step_hz": FREQ_STEP_HZ,
         "rms": rms,
-        "tensile_fraction_linear": {w: float(x) for w, x in zip(WHEELS, tensile)},
+        "tensile_fraction_linear": {w: float(x) for w, x in zip(analytic.WHEELS, tensile)},
         "_inputs": inputs,
     }
 

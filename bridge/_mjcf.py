@@ -35,8 +35,7 @@ import mujoco
 import numpy as np
 
 import analytic
-from analytic._models import _points
-from analytic._response import G, element_force_psd
+from analytic import GRAVITY as G, element_force_psd, output_points
 
 from ._heightfield import Heightfield
 
@@ -336,7 +335,7 @@ def _add_hfield(spec, hf: Heightfield):
 
 
 def _add_sensor_sites(sprung, p):
-    pts = _points(p)
+    pts = output_points(p)
     def at(name):
         x, y_right, Hh, _ = pts[name]
         return _v6((x, -y_right, Hh))

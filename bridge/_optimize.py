@@ -429,8 +429,7 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
     designs from the engine and from the analytic reference and their relative
     changes.
     """
-    from analytic._iso2631 import band_rms
-    from analytic._ride import RIDE_CHANNELS
+    from analytic import RIDE_CHANNELS, band_rms
 
     from ._compare import compare
     from ._heightfield import synthesize

@@ -8,7 +8,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 import analytic  # noqa: E402
-from analytic._response import G, static_tire_loads  # noqa: E402
+from analytic import GRAVITY as G, static_tire_loads  # noqa: E402
 from bridge import _linearise as lz  # noqa: E402
 from bridge import _mjcf  # noqa: E402
 from mjcf import MJCF_DIR  # noqa: E402
