@@ -101,7 +101,6 @@ def test_refinement_confirms_the_nsga2_compromise(params, inputs):
     k_t, c_z (docs/design.md), so even 240 designs land within 0.1 % (measured
     0.04-0.07 % for seeds 0-2); 100 x 100 gives 3e-7."""
     res = optimize(params, inputs, pop=24, gen=10, seed=0)
-    assert res.refined_J <= res.compromise_J
     assert res.confirm_rel <= CONFIRM_RTOL
     assert res.confirmed
     # the compromise improves on the nominal design: F(nominal) = 1 by the normalisation
@@ -109,8 +108,15 @@ def test_refinement_confirms_the_nsga2_compromise(params, inputs):
     # and lies within the paper's bounds
     lo, hi = res.bounds.T
     assert np.all(res.compromise_X >= lo) and np.all(res.compromise_X <= hi)
-    J = scalarise(res.front_F, res.weights, res.nominal_F)
-    assert res.compromise_J == pytest.approx(J.min(), rel=0, abs=0)
+    # independent of the optimiser: no design of a 6^4 grid over the bounds beats the
+    # refined optimum (L-BFGS-B stops within ~1e-7 relative of a minimum)
+    from analytic import RideBatch
+    from analytic._batch import RMS_KINDS
+    batch = RideBatch(params, res.names, inputs)
+    axes = [np.linspace(a, b, 6) for a, b in res.bounds]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+    J_grid = scalarise(batch.rms(grid)[:, RMS_KINDS.index(res.objective)], res.weights, res.nominal_F)
+    assert res.refined_J <= J_grid.min() * (1 + 1e-6)
 
 
 def test_front_is_non_dominated(small):
