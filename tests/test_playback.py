@@ -4,7 +4,6 @@ the PSD figure, and ``skidder view`` (port taken, missing scene, clean Ctrl-C)."
 from __future__ import annotations
 
 import re
-import select
 import signal
 import socket
 import subprocess
@@ -24,7 +23,7 @@ from bridge._compare import compare
 from bridge._heightfield import synthesize
 from bridge._mjcf import build
 from bridge._rollout import RunSpec, simulate
-from _proc import children
+from _proc import children, served_address
 
 pytestmark = pytest.mark.engine
 
@@ -274,13 +273,8 @@ def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
     proc = subprocess.Popen(_skidder("view", out_dir, "--port", 0, "--exaggeration", 4), cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # bounded wait for the address line (imports and the scene take ~2-3 s)
-        ready, _, _ = select.select([proc.stdout], [], [], 60)
-        line = proc.stdout.readline() if ready else ""
-        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
-        assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
-        port = int(m.group(1))
-        page = urllib.request.urlopen(m.group(0), timeout=10).read().decode()
+        url, port = served_address(proc, 60)
+        page = urllib.request.urlopen(url, timeout=10).read().decode()
         assert "exaggerated \u00d74" in page
         assert children(proc.pid) == []               # the viewer is a thread, not a process
         t0 = time.monotonic()

@@ -24,7 +24,7 @@ import pytest
 
 import viz
 from viz import BodyShape, Playback, ViewerError, VizError
-from _proc import children
+from _proc import children, served_address
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -472,14 +472,8 @@ def test_serve_stops_cleanly_on_signal(sig):
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        # Bounded wait for the address line (imports take ~1 s, more on a busy machine).
-        import select
-        ready, _, _ = select.select([proc.stdout], [], [], 30)
-        line = proc.stdout.readline() if ready else ""
-        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
-        assert m, (line, proc.stderr.read() if proc.poll() is not None else "")
-        port = int(m.group(1))
-        assert urllib.request.urlopen(m.group(0), timeout=5).status == 200
+        url, port = served_address(proc, 30)
+        assert urllib.request.urlopen(url, timeout=5).status == 200
         assert children(proc.pid) == []              # a thread, not a server process
         t0 = time.monotonic()
         proc.send_signal(sig)
