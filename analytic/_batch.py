@@ -9,7 +9,7 @@ masses (L0, h, ms, ...) fall back to one `model13` per design for the assembly
 only. Eigen-decomposition, frequency sweep and band integration are then
 vectorised over designs and frequencies (`modal_form`, `output_psd` and
 `band_rms` broadcast over leading axes). Grid choice and its measured error:
-docs/design.md, 'Frequency grid'.
+docs/optimisation.md, 'Frequency grid'.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from ._params import FIELDS, Params
 from ._response import modal_form, output_psd
 from ._ride import RIDE_CHANNELS
 from ._terrain import TerrainPSD, WheelInput, wheel_input
+from ._errors import SkidderError
 
 __all__ = ["BatchError", "RideBatch", "design_grid", "design_inputs", "RMS_KINDS",
            "RMS_CHANNELS", "PAPER_BOUNDS", "PAPER_DESIGN_NAMES"]
@@ -36,7 +37,7 @@ PAPER_DESIGN_NAMES = ("ky", "kz", "kt", "cz")
 PAPER_BOUNDS = {"ky": (30e3, 300e3), "kz": (70e3, 300e3), "kt": (50e3, 250e3), "cz": (3e3, 9e3)}
 
 
-class BatchError(ValueError):
+class BatchError(SkidderError):
     """Bad input to the batched evaluator; the message names the argument."""
 
 
@@ -50,7 +51,7 @@ def design_grid(band_hz=(0.5, 20.0), *, rel_step: float = 0.02,
     edges are grid points. The defaults give 222 points over 0.5–20 Hz against
     1951 for the 0.01 Hz grid; over the paper's design box the six rms values
     and the deflection rms differ from a 0.001 Hz grid by at most 5e-5
-    (relative), the 0.01 Hz grid by 8e-7 (docs/design.md, 'Frequency grid').
+    (relative), the 0.01 Hz grid by 8e-7 (docs/optimisation.md, 'Frequency grid').
 
     Returns
     -------
@@ -80,7 +81,7 @@ def design_inputs(params: Params, psd: TerrainPSD, speed_mps: float, *,
     random cross-slope delay over its draws: with one seeded draw per
     frequency (``"paper"``) the nominal rms moves by about ±7 % from seed to
     seed, more than most of Table 5's trends, and an optimiser would tune the
-    suspension to one draw (docs/design.md, 'Terrain input').
+    suspension to one draw (docs/optimisation.md, 'Terrain input').
     """
     f = design_grid(band_hz) if freq_hz is None else np.asarray(freq_hz, dtype=float)
     return wheel_input(f, psd, speed_mps, wheelbase_m=params.WB, half_track_m=params.T,

@@ -29,13 +29,15 @@ import numpy as np
 
 from ._models import COORDS3, LinearModel, model3
 from ._params import load_params
-from ._records import (MOTIONS, Record, RecordError, geometry_from_params, motions,
-                       welch_expectation, welch_psd)
+from ._errors import RecordError
+from ._exposure import MOTIONS, motions
+from ._recfile import Record, geometry_from_params
+from ._welch import welch_expectation, welch_psd
 from ._response import modal_form, output_psd
 from ._terrain import TerrainPSD, wheel_input
 
 __all__ = ["IdentifyError", "Identification", "identify_terrain", "identify_from_psd",
-           "identification_frequencies", "ID_CHANNELS"]
+           "identification_frequencies", "ID_CHANNELS", "ID_TRACK_MODELS"]
 
 #: The record's motions compared with the model's z_s, theta_s, phi_s (Eq. 15).
 ID_CHANNELS = ("z_cg", "pitch", "roll")

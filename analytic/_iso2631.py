@@ -32,6 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from ._errors import SkidderError
+
 __all__ = [
     "ISOError",
     "WEIGHTINGS",
@@ -63,7 +65,7 @@ __all__ = [
 ]
 
 
-class ISOError(ValueError):
+class ISOError(SkidderError):
     """Bad input to an ISO 2631-1 function; the message names the argument,
     the value received and what was expected."""
 
@@ -89,7 +91,7 @@ class WeightingParameters:
     q6: float | None
 
 
-#: Names of the weightings, in the order of DESIGN.md.
+#: Names of the weightings, in the order of docs/iso2631.md.
 WEIGHTINGS = ("Wk", "Wd", "We", "Wc", "Wj", "Wf")
 
 #: ISO 2631-1 Annex A / ISO 8041 Table parameters (Hz). Wf has no f3 term.

@@ -15,12 +15,14 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR"]
+from ._errors import SkidderError
+
+__all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR", "FIELDS"]
 
 PARAMS_DIR = Path(__file__).resolve().parent / "params"
 
 
-class ParameterError(ValueError):
+class ParameterError(SkidderError):
     """A parameter file or value is invalid; the message names the field."""
 
 

@@ -21,7 +21,8 @@ import numpy as np
 from ._models import LinearModel
 
 __all__ = ["Mode", "modes", "ModalForm", "modal_form", "frf", "frf_solve", "output_psd",
-           "element_transfer", "element_force_psd", "static_tire_loads", "tensile_fraction"]
+           "element_transfer", "element_force_psd", "static_tire_loads", "tensile_fraction",
+           "GRAVITY"]
 
 
 @dataclass(frozen=True)

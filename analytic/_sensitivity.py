@@ -13,7 +13,7 @@ Two views:
   sample in one batched evaluation; tests cross-check it with SALib.
 
 All evaluations go through `RideBatch` (one vectorised call per table).
-Method and results: docs/design.md.
+Method and results: docs/optimisation.md.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from ._batch import (PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, BatchError,
                      RideBatch)
 from ._params import FIELDS, Params
 from ._terrain import WheelInput
+from ._errors import SkidderError
 
 __all__ = ["SensitivityError", "OATTable", "one_at_a_time", "OAT_NAMES", "PAPER_TABLE5",
            "trend_signs", "compare_table5", "SobolResult", "sobol"]
@@ -50,7 +51,7 @@ PAPER_TABLE5 = {
 PAPER_RESOLUTION = 0.01
 
 
-class SensitivityError(ValueError):
+class SensitivityError(SkidderError):
     """Bad input to a sensitivity study; the message names the argument."""
 
 

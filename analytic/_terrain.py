@@ -18,12 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special
 
+from ._errors import SkidderError
+
 __all__ = ["TerrainPSD", "TerrainError", "terrain", "TERRAIN_PRESETS", "ISO8608_CLASSES",
            "cross_slope", "WheelInput", "wheel_input", "TRACK_MODELS",
            "left_track_factor", "isotropic_coherence"]
 
 
-class TerrainError(ValueError):
+class TerrainError(SkidderError):
     """Bad terrain or excitation input; the message names the argument."""
 
 

@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-import analytic
-from analytic._batch import PAPER_BOUNDS, PAPER_DESIGN_NAMES, RideBatch, design_inputs
-from analytic._iso2631 import band_rms
-from analytic._ride import RIDE_CHANNELS
-from bridge._optimize import optimize
+from skidder import analytic
+from skidder.analytic import PAPER_BOUNDS, PAPER_DESIGN_NAMES, RideBatch, design_inputs
+from skidder.analytic import band_rms
+from skidder.analytic import RIDE_CHANNELS
+from skidder.bridge.studies import optimize
 
 SPEED = 5 / 3.6
 

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-import analytic
-from analytic import band_rms
+from skidder import analytic
+from skidder.analytic import band_rms
 
 SPEED = 5 / 3.6
 CHANNELS = analytic.RIDE_CHANNELS

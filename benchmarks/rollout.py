@@ -2,7 +2,7 @@
 
 Prints, measured in this process on the same model:
 - raw mj_step steps/s (a Python loop of mujoco.mj_step, the baseline),
-- the project's rollout steps/s (bridge._rollout.simulate: native chunks plus the
+- the project's rollout steps/s (skidder.bridge.engine.simulate: native chunks plus the
   mapping, checks and traversed-path bookkeeping), target >= 0.9 x raw,
 - its real-time factor at dt = 1 ms on one thread, target >= 40x,
 - 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.7x.
@@ -13,19 +13,14 @@ Usage: python benchmarks/rollout.py [--duration-s 30]
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import mujoco
+import numpy as np
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-import analytic  # noqa: E402
-from bridge._heightfield import synthesize  # noqa: E402
-from bridge._mjcf import build  # noqa: E402
-from bridge._rollout import RunSpec, simulate  # noqa: E402
+from skidder import analytic
+from skidder.bridge.engine import RunSpec, build, initial_state, simulate
+from skidder.bridge.terrain import synthesize
 
 V = 5 / 3.6
 
@@ -44,7 +39,6 @@ def raw_steps_per_s(em, nstep: int) -> float:
 def native_steps_per_s(specs, nstep: int, nthread: int) -> float:
     """Aggregate steps/s of a bare mujoco.rollout call over the runs' models (context)."""
     import mujoco.rollout
-    from bridge._rollout import initial_state
     ms = [s.engine.model for s in specs]
     init = np.stack([initial_state(s.engine, s.speed_mps)[0] for s in specs])
     datas = [mujoco.MjData(ms[0]) for _ in range(max(1, nthread))]

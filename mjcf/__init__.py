@@ -1,7 +1,7 @@
 """The generated MJCF models of the shipped parameter sets (regenerate: ``skidder mjcf``).
 
 ``MJCF_DIR / "table3.xml"`` etc. load with plain ``mujoco.MjModel.from_xml_path``;
-tests/test_engine_structure.py fails when they are out of date with bridge._mjcf.
+tests/test_engine_structure.py fails when they are out of date with skidder.bridge.engine.
 """
 
 from pathlib import Path

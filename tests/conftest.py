@@ -1,9 +1,4 @@
 import os
-import sys
-from pathlib import Path
 
-# run from a checkout without installing too
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+# tests import the installed package (`pip install .` or `pip install -e .`): no sys.path here
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -24,8 +24,7 @@ from urllib.parse import urlparse
 import numpy as np
 import pytest
 
-import viz
-
+from skidder import viz
 pytestmark = pytest.mark.browser
 
 FLAGS = [
@@ -209,7 +208,8 @@ def _assert_rendered(shot: np.ndarray):
 
 def test_playback_renders_and_plays_offline(browser, tmp_path):
     playback = viz.demo_playback(12.0, speed_m_s=2.0, vertical_exaggeration=3.0, seed=1)
-    html_path = viz.write_playback_html(playback, tmp_path / "playback.html")
+    html_path = tmp_path / "playback.html"
+    html_path.write_text(viz.playback_html(playback), encoding="utf-8")
     b = browser
     load_s = _open(b, html_path.resolve().as_uri())
 

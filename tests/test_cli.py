@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from bridge.cli import main
+from skidder.bridge.cli import main
 
 
 def run(capsys, *argv):
@@ -89,7 +89,7 @@ def test_errors_are_one_line_exit_2(capsys, argv, match):
 def test_params_file_error_from_a_subprocess(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('base = "table3"\n[values]\nkz = -1\n')
-    r = subprocess.run([sys.executable, "-m", "bridge.cli", "modes", "--params", str(bad)],
+    r = subprocess.run([sys.executable, "-m", "skidder.bridge.cli", "modes", "--params", str(bad)],
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip() == "skidder modes: error: bad.toml: kz = -1 must be > 0 (N/m)"
@@ -139,8 +139,8 @@ def test_modes_marks_overdamped_motions(capsys):
 
 def test_identify_warns_about_what_the_record_says():
     import numpy as np
-    from analytic import _records as rec
-    from bridge._cmd_records import _record_warnings
+    from skidder import analytic as rec
+    from skidder.bridge.cli._records import _record_warnings
     acc = np.zeros((100, 6))
     r = rec.record_from_array(acc, fs_hz=100.0, source="test", meta={
         "vehicle": "13dof", "speed_mps": 10 / 3.6, "contact_loss_fraction": [0.1, 0, 0, 0]})

@@ -20,12 +20,12 @@ Tolerances (docs/twin.md, 'Error budget' and 'Confidence band'):
 import numpy as np
 import pytest
 
-import analytic
-from bridge import cli
-from bridge._compare import compare
-from bridge._heightfield import synthesize
-from bridge._mjcf import build
-from bridge._rollout import EngineError, RunSpec, simulate
+from skidder import analytic
+from skidder.bridge import cli
+from skidder.bridge.compare import compare
+from skidder.bridge.terrain import synthesize
+from skidder.bridge.engine import build
+from skidder.bridge.engine import EngineError, RunSpec, simulate
 
 pytestmark = pytest.mark.engine
 
@@ -162,7 +162,7 @@ def test_wheels_off_the_tracks_is_an_error():
 
 
 def test_nan_and_stalled_rollouts_are_errors():
-    from bridge._rollout import _Run
+    from skidder.bridge.engine._rollout import _Run
     p, _ = _vehicle("3dof")
     hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=20.0, seed=0)
     em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
@@ -182,7 +182,7 @@ def test_nan_and_stalled_rollouts_are_errors():
 
 
 def test_different_models_in_one_call_match_separate_calls():
-    # Regression (bridge._optimize --confirm-engine): two models that differ only in
+    # Regression (skidder.bridge.studies --confirm-engine): two models that differ only in
     # joint stiffness/damping went through one native group and "diverged near t = 55 s".
     # Cause: the last, shorter chunk of a multi-run group was written into a
     # non-contiguous slice of the chunk buffer, which the native rollout cannot fill in

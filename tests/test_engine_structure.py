@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+import mujoco
 
-import analytic  # noqa: E402
-from analytic import GRAVITY as G, static_tire_loads  # noqa: E402
-from bridge import _linearise as lz  # noqa: E402
-from bridge import _mjcf  # noqa: E402
-from mjcf import MJCF_DIR  # noqa: E402
+from skidder import analytic  # noqa: E402
+from skidder.analytic import GRAVITY as G, static_tire_loads  # noqa: E402
+from skidder.bridge import engine as lz  # noqa: E402
+from skidder.bridge import engine as _mjcf  # noqa: E402
+from skidder.mjcf import MJCF_DIR  # noqa: E402
 
 pytestmark = pytest.mark.engine
 
@@ -125,7 +125,7 @@ def test_level2_modes(built, case):
         k = np.argmin(np.abs(lc - la))
         err_engine = abs(le[j] - la) / w
         physical = abs(lc[k] - la) / w               # contact, tire mass, gravity
-        integrator = zeta * w * h / 2                # DESIGN.md: -zeta w h/2
+        integrator = zeta * w * h / 2                # docs/engine.md, 'Measured facts': -zeta w h/2
         # the engine sits within the documented differences + 2x the integrator's
         # predicted error + the residual of (a)
         assert err_engine <= physical + 2 * integrator + 1.5e-3, (mode.freq_hz, zeta)
@@ -168,6 +168,27 @@ def test_integrator_error_matches_prediction(built):
 
 # ----------------------------------------------------------------- files
 
+def _assert_same_xml(a: str, b: str, name: str) -> None:
+    import xml.etree.ElementTree as ET
+
+    def numbers(s):
+        try:
+            return [float(x) for x in s.split()]
+        except ValueError:
+            return None
+
+    ea, eb = list(ET.fromstring(a).iter()), list(ET.fromstring(b).iter())
+    assert [e.tag for e in ea] == [e.tag for e in eb], f"{name} out of date: run `skidder mjcf --out mjcf`"
+    for x, y in zip(ea, eb):
+        assert x.attrib.keys() == y.attrib.keys(), f"{name}: <{x.tag}> attributes differ"
+        for k, v in x.attrib.items():
+            na, nb = numbers(v), numbers(y.attrib[k])
+            if na is None or nb is None or len(na) != len(nb):
+                assert v == y.attrib[k], f"{name}: <{x.tag} {k}> {v!r} != {y.attrib[k]!r}"
+            else:
+                np.testing.assert_allclose(na, nb, rtol=1e-9, atol=1e-12, err_msg=f"{name}: <{x.tag} {k}>")
+
+
 @pytest.mark.parametrize("name", ["table3", "table3-unsuspended"])
 def test_mjcf_files_in_sync_and_load(tmp_path, name):
     written = _mjcf.write_mjcf(name, tmp_path)
@@ -175,7 +196,10 @@ def test_mjcf_files_in_sync_and_load(tmp_path, name):
     for path in written:
         shipped = MJCF_DIR / path.name
         assert shipped.is_file(), f"{shipped} missing: run `skidder mjcf`"
-        assert path.read_text() == shipped.read_text(), f"{shipped.name} out of date: run `skidder mjcf`"
+        # same elements and attributes; numbers equal to 1e-9 relative, 1e-12 absolute:
+        # MuJoCo writes values computed at compile time (e.g. a tendon's rest length of
+        # ~1e-18, zero up to round-off), whose last bits differ between builds
+        _assert_same_xml(path.read_text(), shipped.read_text(), shipped.name)
         m = mujoco.MjModel.from_xml_path(str(shipped))
         tires = "contact" if path.stem.endswith("-contact") else "bonded"
         em = _mjcf.build(analytic.load_params(name),

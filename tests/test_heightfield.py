@@ -5,8 +5,8 @@ import mujoco
 import numpy as np
 import pytest
 
-import analytic
-from bridge._heightfield import (Heightfield, HeightfieldError, default_dx, interpolation_gain,
+from skidder import analytic
+from skidder.bridge.terrain import (Heightfield, HeightfieldError, default_dx, interpolation_gain,
                                  synthesize, track_components, wheel_phasors)
 
 V = 5 / 3.6

@@ -1,4 +1,4 @@
-"""Tests of analytic._identify (terrain identification, Eqs. 14-17) and ``skidder identify``.
+"""Tests of skidder.analytic (terrain identification, Eqs. 14-17) and ``skidder identify``.
 
 Tolerances come from the statistics of the per-frequency estimates (Welch degrees
 of freedom, the Hann window's bin correlation); docs/records.md derives them.
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-import analytic
-from analytic import _identify as I
-from analytic import _records as R
-from analytic._identify import IdentifyError
-from bridge.cli import main
+from skidder import analytic
+from skidder import analytic as I
+from skidder import analytic as R
+from skidder.analytic import IdentifyError
+from skidder.bridge.cli import main
 
 SEED = 1415  # all randomness in this file
 V = 5 / 3.6
@@ -221,8 +221,7 @@ def test_cli_identify_error_one_line(tmp_path, capsys):
 @pytest.mark.engine
 def test_engine_bonded_round_trip():
     """Unsuspended engine run, bonded tires, over a terrain of known alpha, beta."""
-    pytest.importorskip("mujoco")
-    from bridge._cmd_records import engine_record
+    from skidder.bridge.studies import engine_record
     rec = engine_record(P3, vehicle="3dof", tires="bonded", psd=TRUE, speed_mps=V, seed=3,
                         track_model="paper", duration_s=DURATION_S)
     res = I.identify_terrain(rec, M3, speed_mps=V)
@@ -238,7 +237,6 @@ def test_engine_bonded_round_trip():
 
 @pytest.mark.engine
 def test_cli_record_writes_a_readable_record(tmp_path, capsys):
-    pytest.importorskip("mujoco")
     out = tmp_path / "eng.csv"
     assert main(["record", "--duration-s", "20", "--tires", "bonded", "--seed", "2",
                  "--csv", str(out)]) == 0

@@ -1,4 +1,4 @@
-"""Tests of analytic._iso2631 (ISO 2631-1 weightings and exposure metrics).
+"""Tests of skidder.analytic (ISO 2631-1 weightings and exposure metrics).
 
 Reference values live next to the tests with their precision; every
 tolerance is derived where it is used. See docs/iso2631.md.
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from analytic import _iso2631 as iso
-from analytic._iso2631 import ISOError
+from skidder import analytic as iso
+from skidder.analytic import ISOError
 
 SEED = 2631  # all randomness in this file
 

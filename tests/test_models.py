@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-import analytic
-from analytic import load_params, model3, model13
+from skidder import analytic
+from skidder.analytic import load_params, model3, model13
 
 P13 = load_params("table3")
 P3 = load_params("table3-unsuspended")

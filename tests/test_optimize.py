@@ -1,5 +1,5 @@
 """NSGA-II optimisation, checkpoint/resume, local confirmation, and the CLI
-(bridge._optimize, bridge._cmd_design)."""
+(skidder.bridge.studies, skidder.bridge.cli._design)."""
 
 import json
 import pickle
@@ -7,10 +7,10 @@ import pickle
 import numpy as np
 import pytest
 
-import analytic
-from analytic._batch import PAPER_BOUNDS, design_inputs
-from bridge import cli
-from bridge._optimize import (CHECKPOINT_FORMAT, CONFIRM_RTOL, OptimizeError, optimize,
+from skidder import analytic
+from skidder.analytic import PAPER_BOUNDS, design_inputs
+from skidder.bridge import cli
+from skidder.bridge.studies import (CHECKPOINT_FORMAT, CONFIRM_RTOL, OptimizeError, optimize,
                               scalarise)
 
 SPEED = 5 / 3.6
@@ -98,7 +98,7 @@ def test_refinement_confirms_the_nsga2_compromise(params, inputs):
     the scalarised objective (L-BFGS-B from that point; it can only go down).
 
     The scalarised objective is smooth and its minimum lies on the bounds of k_z,
-    k_t, c_z (docs/design.md), so even 240 designs land within 0.1 % (measured
+    k_t, c_z (docs/optimisation.md), so even 240 designs land within 0.1 % (measured
     0.04-0.07 % for seeds 0-2); 100 x 100 gives 3e-7."""
     res = optimize(params, inputs, pop=24, gen=10, seed=0)
     assert res.confirm_rel <= CONFIRM_RTOL
@@ -110,8 +110,8 @@ def test_refinement_confirms_the_nsga2_compromise(params, inputs):
     assert np.all(res.compromise_X >= lo) and np.all(res.compromise_X <= hi)
     # independent of the optimiser: no design of a 6^4 grid over the bounds beats the
     # refined optimum (L-BFGS-B stops within ~1e-7 relative of a minimum)
-    from analytic import RideBatch
-    from analytic._batch import RMS_KINDS
+    from skidder.analytic import RideBatch
+    from skidder.analytic import RMS_KINDS
     batch = RideBatch(params, res.names, inputs)
     axes = [np.linspace(a, b, 6) for a, b in res.bounds]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
@@ -259,11 +259,10 @@ def test_confirm_engine_sees_the_predicted_changes(params, inputs):
     Both designs drive the same heightfield with bonded tires, and both sides are
     band rms of Welch estimates over it, so the realisation's scatter cancels in
     the change; what remains is the engine's contact compliance and integrator
-    error (about 1-2 % on a band rms, DESIGN.md) differing between the designs.
+    error (about 1-2 % on a band rms, docs/engine.md, 'Measured facts') differing between the designs.
     Measured at 32 s: <= 1.8 percentage points (weighted roll), 0.7 at 120 s.
     """
-    pytest.importorskip("mujoco")
-    from bridge._optimize import confirm_engine
+    from skidder.bridge.studies import confirm_engine
 
     res = optimize(params, inputs, pop=12, gen=3, seed=0)
     e = confirm_engine(params, res, analytic.terrain("forestry"), SPEED, duration_s=32.0)

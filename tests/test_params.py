@@ -5,14 +5,14 @@ import math
 
 import pytest
 
-import analytic
-from analytic import ParameterError, load_params
-from analytic._params import FIELDS
+from skidder import analytic
+from skidder.analytic import ParameterError, load_params
+from skidder.analytic import FIELDS
 
 
 def test_table3_literal_values_and_notes():
     p = load_params("table3")
-    # Table 3 as printed, with c_z / c_t read in swapped units (DESIGN.md)
+    # Table 3 as printed, with c_z / c_t read in swapped units (docs/model.md)
     assert (p.ms, p.kz, p.ky, p.kt, p.cz, p.ct) == (8016.0, 185e3, 185e3, 125e3, 4000.0, 3500.0)
     assert p.h + p.h1 == pytest.approx(0.8, abs=1e-12)   # only the sum is given
     assert p.WB == pytest.approx(3.13, abs=1e-12)

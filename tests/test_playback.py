@@ -16,13 +16,13 @@ import mujoco
 import numpy as np
 import pytest
 
-import analytic
-import viz
-from bridge import _playback as pbm
-from bridge._compare import compare
-from bridge._heightfield import synthesize
-from bridge._mjcf import build
-from bridge._rollout import RunSpec, simulate
+from skidder import analytic
+from skidder import viz
+from skidder.bridge import display as pbm
+from skidder.bridge.compare import compare
+from skidder.bridge.terrain import synthesize
+from skidder.bridge.engine import build
+from skidder.bridge.engine import RunSpec, simulate
 from _proc import children, served_address
 
 pytestmark = pytest.mark.engine
@@ -238,7 +238,7 @@ def test_psd_figure_png_and_svg(run, tmp_path):
 # --- skidder view ---------------------------------------------------------------
 
 def _skidder(*args):
-    return [sys.executable, "-m", "bridge.cli", *map(str, args)]
+    return [sys.executable, "-m", "skidder.bridge.cli", *map(str, args)]
 
 
 def _listening(port):
@@ -299,7 +299,7 @@ def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
     (["--max-duration-s", "0"], "--max-duration-s"),
 ], ids=["port", "exaggeration", "duration"])
 def test_view_option_errors(out_dir, capsys, args, match):
-    from bridge.cli import main
+    from skidder.bridge.cli import main
 
     assert main(["view", str(out_dir), *args]) == 2
     err = capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""Tests of analytic._records (reading, checks, Eqs. 6/7/16, Welch, exposure) and the
+"""Tests of the records room of skidder.analytic (reading, checks, Eqs. 6/7/16, Welch, exposure) and the
 ``skidder exposure`` command. Tolerances are derived where they are used;
 docs/records.md has the derivations."""
 
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-import analytic
-from analytic import _records as R
-from analytic._iso2631 import band_rms
-from analytic._records import RecordError
-from bridge.cli import main
+from skidder import analytic
+from skidder import analytic as R
+from skidder.analytic import band_rms
+from skidder.analytic import RecordError
+from skidder.bridge.cli import main
 
 SEED = 616  # all randomness in this file
 V = 5 / 3.6
@@ -39,7 +39,7 @@ def gauss_record():
 @pytest.mark.parametrize("model", [M3, M13], ids=["3dof", "13dof"])
 def test_motion_matrix_is_rigid_body_kinematics(model):
     g = R.geometry_from_params(model.params)
-    acc_rows = np.array([model.output_row(c) for c in R.CHANNELS])
+    acc_rows = np.array([model.output_row(c) for c in R.ACC_CHANNELS])
     got = R.motion_matrix(g) @ acc_rows            # motions per unit q
     want = {"x": model.output_row("seat_x"), "y": model.output_row("seat_y"),
             "z": model.output_row("seat_z"), "pitch": model.output_row("theta"),
@@ -52,7 +52,7 @@ def test_motion_matrix_is_rigid_body_kinematics(model):
 def test_roll_is_minus_printed_eq6_and_eq16_uses_printed_sign():
     g = R.Geometry(B=1.1, L=1.3, seat_height=0.4, lx=0.6, ly=0.2)
     acc = np.zeros((1, 6))
-    acc[0, R.CHANNELS.index("acc5_z")] = 1.0        # front left up only
+    acc[0, R.ACC_CHANNELS.index("acc5_z")] = 1.0        # front left up only
     m = (acc @ R.motion_matrix(g).T)[0]
     roll_eq6 = (1.0 - 0.0) / g.B                      # (z5 - z6) / B as printed
     assert m[R.MOTIONS.index("roll")] == pytest.approx(-roll_eq6, rel=1e-15)
@@ -78,7 +78,7 @@ def test_welch_parseval_sinusoid():
 
 
 def test_welch_dof_matches_design_values():
-    # DESIGN.md: 75 % Hann, rho = 0.659, 0.167, 0.0075; 300 s of 8 s gives K = 147, nu ~ 153
+    # docs/engine.md, 'Measured facts': 75 % Hann, rho = 0.659, 0.167, 0.0075; 300 s of 8 s gives K = 147, nu ~ 153
     w = signal.get_window("hann", 1600)
     rho = [np.dot(w[:-j * 400], w[j * 400:]) / np.dot(w, w) for j in (1, 2, 3)]
     np.testing.assert_allclose(rho, [0.659, 0.167, 0.0075], atol=6e-4)  # printed to 3 digits
@@ -86,7 +86,7 @@ def test_welch_dof_matches_design_values():
     nu = 2 * K / (1 + 2 * sum((1 - j / K) * r**2 for j, r in enumerate(rho, 1)))
     assert R.welch_dof(K, 1600, 1200) == pytest.approx(nu, rel=1e-12)
     lo, hi = R.welch_band(nu)
-    assert (lo, hi) == pytest.approx((0.79, 1.24), abs=0.006)   # DESIGN.md, two digits
+    assert (lo, hi) == pytest.approx((0.79, 1.24), abs=0.006)   # docs/engine.md, 'Measured facts', two digits
 
 
 def test_welch_estimates_inside_chi2_band(gauss_record):
@@ -113,7 +113,7 @@ def test_welch_estimates_inside_chi2_band(gauss_record):
     assert np.all(inside >= 0.85), inside
     # unbiased: mean ratio 1 within 3 sd, sd = sqrt((2/nu) / 80)
     np.testing.assert_allclose(ratio.mean(axis=0), 1.0, atol=3 * math.sqrt(2 / w.dof / 80))
-    # pointwise (not smeared) the same estimates mostly miss the band (DESIGN.md: 40-49 %)
+    # pointwise (not smeared) the same estimates mostly miss the band (docs/engine.md, 'Measured facts': 40-49 %)
     P = model_psd(w.freq_hz[sel])
     r2 = w.psd[sel] / P
     assert np.all(((r2 >= lo) & (r2 <= hi)).mean(axis=0) < 0.7)
@@ -145,7 +145,7 @@ def test_exposure_rms_matches_linear_model(gauss_record):
         for wname, key in ((None, "rms"), (R.AXIS_WEIGHTING[ax], "rms_weighted")):
             want = float(band_rms(f, S[:, j], weighting=wname))
             wj = S[band, j] * (1.0 if wname is None else
-                               np.abs(analytic._iso2631.weighting(wname, f[band])) ** 2)
+                               np.abs(analytic.weighting(wname, f[band])) ** 2)
             # each harmonic carries |c|² with c complex Gaussian (var |c|² = 1): the
             # realised ms has relative sd sqrt(sum w²)/sum w; rms half that; 3 sd plus 2 %
             # for Welch's segment average versus the whole record (end segments weigh less)
@@ -158,7 +158,7 @@ def test_exposure_summary_consistency(gauss_record):
     e = R.exposure(gauss_record, R.geometry_from_params(P3), exposure_h=4.0)
     ax = {k: e.axes[k] for k in R.AXES}
     awx, awy, awz = ax["x"].rms_weighted, ax["y"].rms_weighted, ax["z"].rms_weighted
-    # same formulas as analytic._iso2631, written out: exact up to round-off
+    # same formulas as skidder.analytic, written out: exact up to round-off
     assert e.a_v == pytest.approx(math.sqrt((1.4 * awx) ** 2 + (1.4 * awy) ** 2 + awz**2), rel=1e-12)
     assert e.A8_eq19 == pytest.approx(e.a_v * math.sqrt(0.5), rel=1e-12)
     assert e.A8_eu == pytest.approx(max(1.4 * awx, 1.4 * awy, awz) * math.sqrt(0.5), rel=1e-12)
@@ -184,7 +184,7 @@ def test_exposure_json_keys(gauss_record):
     for a in d["axes"].values():
         assert {"rms", "rms_weighted", "vdv", "crest_factor"} <= set(a)
     assert {"a_v", "A8_eq19", "A8_eu", "eu_class"} <= set(d)
-    assert d["eu_class"] in analytic._iso2631.EU_CLASSES
+    assert d["eu_class"] in analytic.EU_CLASSES
     json.dumps(d)
 
 
@@ -231,11 +231,12 @@ def test_column_map_names_units_and_rate(tmp_path):
     rec = _small()
     names = ["ax", "ay", "z3", "seat", "fl", "fr"]
     lines = ["temp," + ",".join(names)]
-    lines += [",".join(["20.0"] + [f"{v / R.G_STD:.12g}" for v in row]) for row in rec.acc]
+    g_std = 9.80665   # m/s² per g: standard gravity (CGPM 1901), independent of the reader
+    lines += [",".join(["20.0"] + [f"{v / g_std:.12g}" for v in row]) for row in rec.acc]
     (tmp_path / "g.csv").write_text("\n".join(lines) + "\n")
     (tmp_path / "map.toml").write_text(
         'time_column = ""\nfs_hz = 100.0\nunit = "g"\nignore = ["temp"]\n[columns]\n'
-        + "\n".join(f'{c} = "{n}"' for c, n in zip(R.CHANNELS, names)) + "\n")
+        + "\n".join(f'{c} = "{n}"' for c, n in zip(R.ACC_CHANNELS, names)) + "\n")
     back = R.read_record(tmp_path / "g.csv", column_map=R.load_column_map(tmp_path / "map.toml"))
     np.testing.assert_allclose(back.acc, rec.acc, rtol=1e-11)
     assert back.fs_hz == 100.0
@@ -243,7 +244,7 @@ def test_column_map_names_units_and_rate(tmp_path):
 
 def test_fs_option_without_time_column(tmp_path):
     rec = _small()
-    text = ",".join(R.CHANNELS) + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rec.acc)
+    text = ",".join(R.ACC_CHANNELS) + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rec.acc)
     (tmp_path / "nt.csv").write_text(text)
     back = R.read_record(tmp_path / "nt.csv", fs_hz=100.0)
     assert back.fs_hz == 100.0 and back.n_time == rec.n_time
@@ -359,7 +360,7 @@ def _npz(tmp_path, **arrays):
 
 def _good_arrays():
     rec = _small(n=200)
-    return {c: rec.acc[:, j] for j, c in enumerate(R.CHANNELS)}
+    return {c: rec.acc[:, j] for j, c in enumerate(R.ACC_CHANNELS)}
 
 
 def _drifting_clock(d):
@@ -383,7 +384,7 @@ OTHER_ERRORS = [
         _write(d, "bad.csv", HEADER, _rows(_small(n=200))), fs_hz=50.0),
      RecordError, r"bad.csv: the time column gives 100 Hz but the stated sample rate is 50 Hz"),
     ("no-time-no-fs", lambda d: R.read_record(
-        _write(d, "bad.csv", ",".join(R.CHANNELS), [x[1:] for x in _rows(_small(n=200))])),
+        _write(d, "bad.csv", ",".join(R.ACC_CHANNELS), [x[1:] for x in _rows(_small(n=200))])),
      RecordError, r"bad.csv: missing time column 'time_s'.*--fs-hz"),
     ("npz-2d", lambda d: R.read_record(_npz(d, fs_hz=100.0, **(_good_arrays() | {
         "acc3_z": np.zeros((200, 2))}))),
@@ -490,7 +491,7 @@ def test_mapped_column_named_in_errors(tmp_path):
     rows = _mutate("z3", 4, "nan")(header, _rows(_small(n=200)))[1]
     path = _write(tmp_path, "m.csv", header, rows)
     (tmp_path / "map.toml").write_text(
-        "[columns]\n" + "\n".join(f'{c} = "{n}"' for c, n in zip(R.CHANNELS, names)) + "\n")
+        "[columns]\n" + "\n".join(f'{c} = "{n}"' for c, n in zip(R.ACC_CHANNELS, names)) + "\n")
     with pytest.raises(RecordError, match=r"m.csv: column 'z3' \(acc3_z\), row 5 \(line 6\)"):
         R.read_record(path, column_map=R.load_column_map(tmp_path / "map.toml"))
 

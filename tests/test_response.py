@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-import analytic
-from analytic import load_params, model3, model13
+from skidder import analytic
+from skidder.analytic import load_params, model3, model13
 
 P13 = load_params("table3")
 V = 5 / 3.6
@@ -71,7 +71,7 @@ def test_paper_mean_is_the_expectation_of_the_draws():
 
 def test_isotropic_coherence_against_its_defining_integral():
     """gamma(n) = ∫ S2 cos(2 pi m b) dm / ∫ S2 dm with S2 ∝ (n² + m²)^-(beta+1)/2."""
-    from analytic._terrain import isotropic_coherence
+    from skidder.analytic import isotropic_coherence
     beta, b = 1.7528, 3.62
     for n in (0.05, 0.2, 0.6):
         S2 = lambda m: (n * n + m * m) ** (-(beta + 1) / 2)

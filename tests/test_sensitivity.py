@@ -1,14 +1,14 @@
-"""Batched evaluator and sensitivity studies (analytic._batch, analytic._sensitivity)."""
+"""Batched evaluator and sensitivity studies (skidder.analytic, skidder.analytic)."""
 
 import numpy as np
 import pytest
 
-import analytic
-from analytic._batch import (PAPER_BOUNDS, BatchError, RideBatch, design_grid,
+from skidder import analytic
+from skidder.analytic import (PAPER_BOUNDS, BatchError, RideBatch, design_grid,
                              design_inputs)
-from analytic._ride import ride_rms
-from analytic._response import output_psd
-from analytic._sensitivity import (PAPER_TABLE5, SensitivityError, compare_table5,
+from skidder.analytic import ride_rms
+from skidder.analytic import output_psd
+from skidder.analytic import (PAPER_TABLE5, SensitivityError, compare_table5,
                                    one_at_a_time, sobol)
 
 SPEED = 5 / 3.6
@@ -80,7 +80,7 @@ def test_deflection_rms_is_the_rear_relative_displacement(params, inputs, batch)
 
 
 def test_design_grid_against_the_0p01_hz_grid(params, batch):
-    """The 222-point grid resolves the lightly damped peaks (docs/design.md).
+    """The 222-point grid resolves the lightly damped peaks (docs/optimisation.md).
 
     Trapezoid error on a resonance of half-width zeta*f with step r*f falls like
     2 exp(-2 pi zeta/r): the box's lightest mode (zeta = 0.026, a corner) with
@@ -170,7 +170,7 @@ def test_compare_table5_counts(table):
     assert c["parameters"]["kz"]["paper"] == [1, 1, -1, 1, 1, 0]
     assert c["parameters"]["ct"]["paper"] == [0, 0, -1, 0, 0, -1]
     assert c["total"] == 36 and c["total_nonzero"] == 17
-    # recorded in docs/design.md for table3 (printed reading, paper-mean input)
+    # recorded in docs/optimisation.md for table3 (printed reading, paper-mean input)
     assert (c["agree"], c["agree_nonzero"]) == (27, 9)
 
 
@@ -203,7 +203,7 @@ def test_sobol_reproducible_with_seed(params, inputs, sob):
 
 def test_sobol_indices_structure(sob):
     i = {n: k for k, n in enumerate(sob.names)}
-    # pitch is k_z's (S1 ~ 0.9 weighted and unweighted, docs/design.md)
+    # pitch is k_z's (S1 ~ 0.9 weighted and unweighted, docs/optimisation.md)
     assert sob.first[i["kz"], :, 1].min() > 0.7
     # k_y only acts on roll: its indices on z and theta vanish
     assert np.all(np.abs(sob.total[i["ky"], :, :2]) < 0.02)
@@ -220,8 +220,8 @@ def test_sobol_agrees_with_salib(params, inputs, sob):
     At n = 256 both estimators have a standard error of about 0.02-0.04 for indices
     near 0.9 (bootstrap); a difference of 0.15 is > 3 standard errors of the difference.
     """
-    salib_sample = pytest.importorskip("SALib.sample.sobol")
-    salib_analyze = pytest.importorskip("SALib.analyze.sobol")
+    import SALib.sample.sobol as salib_sample
+    import SALib.analyze.sobol as salib_analyze
     problem = {"num_vars": 4, "names": list(NAMES), "bounds": [PAPER_BOUNDS[n] for n in NAMES]}
     X = salib_sample.sample(problem, 256, calc_second_order=False, seed=4)
     b = RideBatch(params, NAMES, inputs)

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import viz
-from viz import BodyShape, Playback, ViewerError, VizError
+from skidder import viz
+from skidder.viz import BodyShape, Playback, ViewerError, VizError
 from _proc import children, served_address
 
 REPO = Path(__file__).resolve().parents[1]
@@ -161,7 +161,13 @@ def test_exaggerate_scales_vertical_motion_and_tilt():
     theta = 0.02 * np.sin(phase)                      # pitch, rad, symmetric about 0
     yaw = 0.3
     q_yaw = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
-    from viz._scene import _qmul
+
+    def _qmul(a, b):      # the Hamilton product, written out here: independent of viz's scipy
+        aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
+        bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
+        return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                         aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
+                        axis=-1)
 
     pose = np.column_stack([np.arange(n) * 0.1, 0.5 + 0 * phase, 1.0 + 0.01 * np.cos(phase),
                             _qmul(_rot_y(theta), np.broadcast_to(q_yaw, (n, 4)))])
@@ -274,38 +280,26 @@ def test_html_is_deterministic():
 def test_sixty_second_playback_under_10_mb(tmp_path):
     pb = viz.demo_playback(60.0, rate_hz=200.0, vertical_exaggeration=2.0)
     assert len(pb.shapes) == 10
-    path = viz.write_playback_html(pb, tmp_path / "playback.html", fps=30)
-    size = path.stat().st_size
+    size = len(viz.playback_html(pb, fps=30).encode("utf-8"))
     print(f"60 s, 10 bodies, 30 fps: {size / 1e6:.2f} MB")
     assert size < 10e6
-    assert [p.name for p in tmp_path.iterdir()] == ["playback.html"]    # no temp file left
 
 
-def test_write_is_atomic(tmp_path, monkeypatch):
-    path = tmp_path / "playback.html"
-    path.write_text("old")
-    with pytest.raises(VizError, match="fps"):
-        viz.write_playback_html(_box_playback(), path, fps=-1)
-    assert path.read_text() == "old"
-
-    def boom(self, *a, **k):
-        raise OSError("disk full")
-
-    monkeypatch.setattr(Path, "write_text", boom)
-    with pytest.raises(OSError, match="disk full"):
-        viz.write_playback_html(_box_playback(), path)
-    monkeypatch.undo()
-    assert path.read_text() == "old"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["playback.html"]
-    viz.write_playback_html(_box_playback(), path)
-    assert path.read_text().startswith("<!DOCTYPE html>")
+def test_viz_writes_no_files(tmp_path, monkeypatch):
+    # viz returns pages and image bytes; skidder.bridge.display writes them atomically
+    monkeypatch.chdir(tmp_path)
+    html = viz.playback_html(_box_playback())
+    assert html.startswith("<!DOCTYPE html>")
+    fig = viz.plot_spectra(F, {"a": PEAK})
+    assert viz.figure_bytes(fig, "png")[:8] == b"\x89PNG\r\n\x1a\n"
+    assert list(tmp_path.iterdir()) == []
 
 
-def test_viz_imports_nothing_of_engine_or_analytic():
-    code = ("import sys, numpy as np, viz, matplotlib\n"
+def test_viz_imports_nothing_of_the_engine_or_bridge():
+    code = ("import sys, numpy as np, matplotlib\nfrom skidder import viz\n"
             "viz.playback_html(viz.demo_playback(1.0))\n"
             "viz.plot_spectra(np.arange(1.0, 5), {'a': np.ones(4)})\n"
-            "print(sorted({m.split('.')[0] for m in sys.modules} & {'mujoco', 'bridge', 'analytic'}))\n"
+            "print(sorted({m for m in sys.modules if m == 'mujoco' or m.startswith('skidder.bridge')}))\n"
             "print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
@@ -468,7 +462,7 @@ def test_viewer_close_leaves_nothing():
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_serve_stops_cleanly_on_signal(sig):
-    code = "import viz; viz.serve(viz.demo_playback(2.0), port=0)"
+    code = "from skidder import viz; viz.serve(viz.demo_playback(2.0), port=0)"
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
@@ -498,14 +492,12 @@ PEAK = 1e-2 / ((1 - (F / 2) ** 2) ** 2 + (0.2 * F / 2) ** 2)
 
 def _check_saved(fig, tmp_path, stem):
     for suffix in (".png", ".svg"):
-        p = viz.save_figure(fig, tmp_path / f"{stem}{suffix}")
-        data = p.read_bytes()
+        data = viz.figure_bytes(fig, viz.figure_format(tmp_path / f"{stem}{suffix}"))
         if suffix == ".png":
             assert data[:8] == b"\x89PNG\r\n\x1a\n"
         else:
             ET.fromstring(data)                        # well-formed SVG
             assert b"<svg" in data
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no temp files left
 
 
 def test_psd_comparison_panels_units_band(tmp_path):
@@ -513,7 +505,7 @@ def test_psd_comparison_panels_units_band(tmp_path):
     mk = lambda s: {c: PEAK * s / (i + 1) for i, c in enumerate(chans)}
     fig = viz.plot_psd_comparison(F, mk(1.0), mk(1.05), mk(0.79), mk(1.24),
                                   unit={"vertical": "m/s²", "pitch": "rad/s²", "roll": "rad/s²"},
-                                  psd_contact=mk(1.3), path=tmp_path / "fig9.png")
+                                  psd_contact=mk(1.3))
     axes = fig.axes
     assert len(axes) == 3
     assert axes[0].get_ylabel() == "PSD vertical ((m/s²)²/Hz)"
@@ -523,7 +515,6 @@ def test_psd_comparison_panels_units_band(tmp_path):
     assert all(len(ax.collections) == 1 for ax in axes)          # the shaded band
     assert all(len(ax.lines) == 3 for ax in axes)
     assert "95 % confidence band" in [t.get_text() for t in axes[0].get_legend().get_texts()]
-    assert (tmp_path / "fig9.png").read_bytes()[:4] == b"\x89PNG"
     _check_saved(fig, tmp_path, "psd")
 
 
@@ -539,10 +530,10 @@ def test_psd_comparison_single_and_2d():
 def test_spectra_and_terrain(tmp_path):
     fig = viz.plot_spectra(F, {"suspended": {"vertical": PEAK, "roll": PEAK / 3},
                                "unsuspended": {"vertical": 3 * PEAK, "roll": PEAK}},
-                           unit={"vertical": "m/s²", "roll": "rad/s²"}, path=tmp_path / "fig8.svg")
+                           unit={"vertical": "m/s²", "roll": "rad/s²"})
     assert len(fig.axes) == 2 and all(len(ax.lines) == 2 for ax in fig.axes)
     assert fig.axes[1].get_ylabel() == "PSD roll ((rad/s²)²/Hz)"
-    ET.parse(tmp_path / "fig8.svg")
+    ET.fromstring(viz.figure_bytes(fig, "svg"))
     n = np.geomspace(0.05, 10, 50)
     fig = viz.plot_terrain_psds(n, {"plowed field": 6.5e-4 * n ** -1.6, "forest": 1e-4 * n ** -1.75,
                                     "measured": (n[::5], 1.1e-4 * n[::5] ** -1.7)})
@@ -600,7 +591,7 @@ def test_pareto_and_identification(tmp_path):
     (lambda: viz.plot_pareto(np.ones((5, 3)), ["a", "b"]), "names: expected 3 names"),
     (lambda: viz.plot_pareto(np.ones((5, 3)), ["a", "b", "c"], highlight=9), "highlight"),
     (lambda: viz.plot_identification([0.0, 1.0], [1.0, 1.0], 1.0, 2.0, 0.5), "n_cpm: expected spatial frequencies > 0"),
-    (lambda: viz.plot_spectra(F, {"a": PEAK}, path="out.pdf"), r"path: expected a \.png or \.svg"),
+    (lambda: viz.figure_format("out.pdf"), r"path: expected a \.png or \.svg"),
 ], ids=["psd-shape", "psd-channels", "psd-unit", "psd-2d-names", "spectra-empty", "spectra-scale",
         "modes-complex", "modes-zeta", "modes-names", "pareto-names", "pareto-highlight", "ident-n", "suffix"])
 def test_figure_errors(call, match):

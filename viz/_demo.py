@@ -8,7 +8,9 @@ import math
 
 import numpy as np
 
-from ._scene import BodyShape, Playback, _bilinear, _qmul
+from scipy.spatial.transform import Rotation
+
+from ._scene import BodyShape, Playback, _bilinear
 from ._util import VizError
 
 __all__ = ["demo_playback"]
@@ -17,21 +19,14 @@ __all__ = ["demo_playback"]
 _WB, _TRACK, _R_WHEEL, _W_WHEEL = 3.2, 2.2, 0.75, 0.6
 
 
-def _rpy_quat(roll, pitch, yaw=0.0):
-    """Unit quaternion [w, x, y, z] of R = Rz(yaw) Ry(pitch) Rx(roll), angles in rad."""
-    def axis(angle, k):
-        q = np.zeros(np.shape(angle) + (4,))
-        q[..., 0] = np.cos(0.5 * np.asarray(angle))
-        q[..., k] = np.sin(0.5 * np.asarray(angle))
-        return q
-    return _qmul(_qmul(axis(yaw, 3), axis(pitch, 2)), axis(roll, 1))
+def _rpy(roll, pitch, yaw=None) -> Rotation:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), angles (n,) in rad."""
+    yaw = np.zeros_like(roll) if yaw is None else yaw
+    return Rotation.from_euler("ZYX", np.column_stack([yaw, pitch, roll]))
 
 
-def _rotate(q, v):
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+def _wxyz(r: Rotation) -> np.ndarray:
+    return r.as_quat(scalar_first=True)
 
 
 def demo_playback(duration_s: float = 20.0, *, speed_m_s: float = 1.4, rate_hz: float = 100.0,
@@ -90,13 +85,15 @@ def demo_playback(duration_s: float = 20.0, *, speed_m_s: float = 1.4, rate_hz: 
     roll_frame = 0.8 * roll_front + 0.2 * roll_axle
     pitch = np.arctan2(z_rear - z_front, _WB)        # +pitch about y: nose down
     z_frame = 0.5 * (z_front + z_rear) + 0.45
-    q_frame = _rpy_quat(roll_frame, pitch)
+    r_frame = _rpy(roll_frame, pitch)
+    q_frame = _wxyz(r_frame)
     p_frame = np.column_stack([xc, np.zeros_like(xc), z_frame])
 
     def on_frame(offset):
-        return p_frame + _rotate(q_frame, np.broadcast_to(offset, p_frame.shape))
+        return p_frame + r_frame.apply(np.asarray(offset, float))
 
-    q_axle = _rpy_quat(roll_axle, np.zeros_like(t))
+    r_axle = _rpy(roll_axle, np.zeros_like(t))
+    q_axle = _wxyz(r_axle)
     p_axle = np.column_stack([xr, np.zeros_like(xr), z_rear])
     poses = {
         "frame": np.column_stack([p_frame, q_frame]),
@@ -106,15 +103,15 @@ def demo_playback(duration_s: float = 20.0, *, speed_m_s: float = 1.4, rate_hz: 
     }
     for name, side in (("link_right", -1.0), ("link_left", 1.0)):
         top = on_frame([-0.5 * _WB, side * 0.75, -0.35])
-        bottom = p_axle + _rotate(q_axle, np.broadcast_to([0.0, side * 0.75, 0.0], p_axle.shape))
-        poses[name] = np.column_stack([0.5 * (top + bottom), _rpy_quat(0.5 * (roll_frame + roll_axle), pitch)])
+        bottom = p_axle + r_axle.apply(np.array([0.0, side * 0.75, 0.0]))
+        poses[name] = np.column_stack([0.5 * (top + bottom), _wxyz(_rpy(0.5 * (roll_frame + roll_axle), pitch))])
     spin = xc / _R_WHEEL                          # rolling without slip, rad about +y
     for name, px, gr, gl, roll in (("wheel_1", xf, g1, None, roll_front), ("wheel_2", xf, None, g2, roll_front),
                                    ("wheel_3", xr, g3, None, roll_axle), ("wheel_4", xr, None, g4, roll_axle)):
         side = -1.0 if gl is None else 1.0
         gz = gr if gl is None else gl
         p = np.column_stack([px, np.full_like(px, side * half), gz + _R_WHEEL])
-        poses[name] = np.column_stack([p, _qmul(_rpy_quat(roll, np.zeros_like(t)), _rpy_quat(0 * t, spin))])
+        poses[name] = np.column_stack([p, _wxyz(_rpy(roll, np.zeros_like(t)) * _rpy(0 * t, spin))])
 
     shapes = [
         BodyShape("frame", "box", (5.8, 1.6, 0.6), 0xE0A020),

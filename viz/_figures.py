@@ -1,13 +1,14 @@
 """Figures of the paper's kind from plain arrays (matplotlib, Agg; PNG and SVG).
 
 Every function returns a `matplotlib.figure.Figure` (created without pyplot, so
-no global state and no GUI backend) and, given ``path``, also saves it there
-atomically; the format follows the suffix (``.png`` or ``.svg``). PSDs are
-one-sided per Hz, terrain PSDs per cycles/m, as everywhere in skidder.
+no global state and no GUI backend); `figure_bytes` renders it as PNG or SVG.
+viz writes no files: skidder.bridge.display does, atomically. PSDs are one-sided
+per Hz, terrain PSDs per cycles/m, as everywhere in skidder.
 """
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
 from collections.abc import Mapping, Sequence
@@ -16,10 +17,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._util import VizError, as_array, atomic_write
+from ._util import VizError, as_array
 
 __all__ = [
-    "save_figure",
+    "figure_format",
+    "figure_bytes",
     "plot_psd_comparison",
     "plot_spectra",
     "plot_terrain_psds",
@@ -32,21 +34,23 @@ _FORMATS = {".png": "png", ".svg": "svg"}
 _BAND_LABEL = "95 % confidence band"
 
 
-def save_figure(fig: Figure, path, *, dpi: float = 150) -> Path:
-    """Save ``fig`` to ``path`` (``.png`` or ``.svg``) atomically; return the path."""
-    path = Path(path)
-    fmt = _FORMATS.get(path.suffix.lower())
+def figure_format(path) -> str:
+    """The image format a file name asks for: "png" or "svg" (VizError otherwise)."""
+    fmt = _FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
         raise VizError(f"path: expected a .png or .svg file name, got {str(path)!r}")
+    return fmt
+
+
+def figure_bytes(fig: Figure, fmt: str, *, dpi: float = 150) -> bytes:
+    """``fig`` rendered as PNG or SVG bytes (viz writes no files: the caller does)."""
+    if fmt not in _FORMATS.values():
+        raise VizError(f"fmt: expected 'png' or 'svg', got {fmt!r}")
     # SVG: keep text as text and drop the creation date, so files diff cleanly.
     meta = {"Date": None} if fmt == "svg" else None
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta))
-
-
-def _finish(fig: Figure, path):
-    if path is not None:
-        save_figure(fig, path)
-    return fig
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+    return buf.getvalue()
 
 
 def _psd_unit(unit: str) -> str:
@@ -103,7 +107,7 @@ def _log_limits(ax, f):
 
 
 def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, channel=None,
-                        unit="m/s²", psd_contact=None, title: str | None = None, path=None,
+                        unit="m/s²", psd_contact=None, title: str | None = None,
                         labels: Mapping | None = None) -> Figure:
     """Engine against analytic acceleration PSD with the confidence band (cf. the paper's Fig. 9).
 
@@ -123,8 +127,6 @@ def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, 
     psd_contact : like psd_engine, optional
         A second engine estimate, e.g. with one-sided contact.
     title : str, optional
-    path : str or Path, optional
-        Save as ``.png`` or ``.svg``.
     labels : mapping, optional
         Legend labels for ``"analytic"``, ``"engine"``, ``"contact"``, ``"band"``.
 
@@ -172,11 +174,11 @@ def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, 
     axes[-1].set_xlabel("frequency (Hz)")
     if title:
         fig.suptitle(title)
-    return _finish(fig, path)
+    return fig
 
 
 def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", title: str | None = None,
-                 xscale: str = "log", yscale: str = "log", path=None) -> Figure:
+                 xscale: str = "log", yscale: str = "log") -> Figure:
     """Several spectra per channel, e.g. suspended vs unsuspended (cf. the paper's Fig. 8).
 
     Parameters
@@ -190,7 +192,6 @@ def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", titl
     unit : str or mapping channel -> str
         Unit of the quantity, e.g. ``"m/s²"``; the axis reads ``(unit)²/Hz``.
     xscale, yscale : {"log", "linear"}
-    path : str or Path, optional
 
     Returns
     -------
@@ -228,7 +229,7 @@ def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", titl
     axes[0].legend(loc="best", fontsize="small")
     if title:
         fig.suptitle(title)
-    return _finish(fig, path)
+    return fig
 
 
 def _terrain_axes(fig: Figure, ax, title) -> Figure:
@@ -244,7 +245,7 @@ def _terrain_axes(fig: Figure, ax, title) -> Figure:
     return fig
 
 
-def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=None) -> Figure:
+def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None) -> Figure:
     """Terrain spatial PSDs, log-log (cf. the paper's Fig. 7).
 
     Parameters
@@ -254,7 +255,6 @@ def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=
     curves : mapping label -> G
         ``G`` a (n,) array in m³ (per cycles/m, one-sided) on ``n_cpm``, or a
         pair ``(n_i, G_i)`` on its own frequencies.
-    path : str or Path, optional
 
     Returns
     -------
@@ -272,11 +272,11 @@ def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None, path=
         else:
             ni, gi = n, as_array(f"curves[{label!r}]", g, shape=(n.size,), finite=False)
         ax.plot(ni, gi, lw=1.5, label=str(label))
-    return _finish(_terrain_axes(fig, ax, title), path)
+    return _terrain_axes(fig, ax, title)
 
 
 def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, ncols: int = 3,
-               title: str | None = None, path=None) -> Figure:
+               title: str | None = None) -> Figure:
     """Mode shapes: one panel per mode, a bar per coordinate.
 
     Parameters
@@ -293,7 +293,6 @@ def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, nc
     coord_names : sequence of str, length n_coords
     ncols : int
         Panels per row.
-    path : str or Path, optional
 
     Returns
     -------
@@ -332,12 +331,11 @@ def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, nc
         ax.set_visible(False)
     if title:
         fig.suptitle(title)
-    return _finish(fig, path)
+    return fig
 
 
 def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None, title: str | None = None,
-                reference=None, reference_label: str = "nominal", highlight_label: str = "selected",
-                path=None) -> Figure:
+                reference=None, reference_label: str = "nominal", highlight_label: str = "selected") -> Figure:
     """Pairwise scatter of Pareto-optimal objective values (cf. the paper's Fig. 10).
 
     Parameters
@@ -353,7 +351,6 @@ def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None,
     reference : (n_obj,) array, optional
         A point off the front to mark (e.g. the nominal design), labelled
         ``reference_label``; ``highlight_label`` names the highlighted rows.
-    path : str or Path, optional
 
     Returns
     -------
@@ -392,11 +389,10 @@ def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None,
     axes[0].legend(loc="best", fontsize="small")
     if title:
         fig.suptitle(title)
-    return _finish(fig, path)
+    return fig
 
 
-def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *, title: str | None = None,
-                        path=None) -> Figure:
+def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *, title: str | None = None) -> Figure:
     """Identified terrain PSD points and the fitted ``G = α n^-β`` (cf. the paper's Fig. 6).
 
     Parameters
@@ -411,7 +407,6 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
         Fitted waviness exponent β, dimensionless.
     r2 : float
         Coefficient of determination of the fit (of log G on log n).
-    path : str or Path, optional
 
     Returns
     -------
@@ -430,4 +425,4 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
     nn = np.geomspace(n.min(), n.max(), 200)
     ax.plot(nn, alpha * nn ** (-beta), color="tab:red", lw=1.8,
             label=f"fit G(n) = α n$^{{-β}}$: α = {alpha:.3g} m³, β = {beta:.3g}, r² = {r2:.4g}")
-    return _finish(_terrain_axes(fig, ax, title), path)
+    return _terrain_axes(fig, ax, title)

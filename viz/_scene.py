@@ -3,7 +3,7 @@
 The scene is made of meshcat 0.3.2 commands built in this process (no meshcat
 server): ``set_object`` for the terrain (a trimesh triangle mesh) and one solid
 per body, ``set_transform`` for the first frame and ``set_animation`` for the
-resampled poses. `write_playback_html` inlines meshcat's viewer script and these
+resampled poses. `playback_html` inlines meshcat's viewer script and these
 commands into one HTML file that plays offline; `viz.LiveViewer` sends the same
 commands over a websocket. See ``docs/viewer.md``.
 """
@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
-from ._util import VizError, as_array, atomic_write
+from ._util import VizError, as_array
 
 __all__ = [
     "BodyShape",
@@ -30,7 +31,6 @@ __all__ = [
     "resample_poses",
     "exaggerate_poses",
     "playback_html",
-    "write_playback_html",
 ]
 
 _KINDS = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -177,48 +177,15 @@ class Playback:
         return float(self.times_s[-1] - self.times_s[0])
 
 
-# --- quaternions, scalar first ------------------------------------------------
+# --- quaternions, scalar first (w, x, y, z) as meshcat and MuJoCo: scipy's Rotation
 
-def _qmul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _qconj(q):
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def _qlog(q):
-    """Rotation vector (rad) of unit quaternions (..., 4)."""
-    q = np.where(q[..., :1] < 0, -q, q)
-    v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, q[..., :1])
-    # angle / s -> 2 as s -> 0
-    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
-    return v * scale
-
-
-def _qexp(rv):
-    angle = np.linalg.norm(rv, axis=-1, keepdims=True)
-    half = 0.5 * angle
-    scale = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
-    return np.concatenate([np.cos(half), rv * scale], axis=-1)
-
-
-def _qmean(q):
-    """Mean attitude: the principal eigenvector of sum q q^T (sign-free)."""
-    w, v = np.linalg.eigh(q.T @ q)
-    m = v[:, -1]
-    return m if m[0] >= 0 else -m
+def _rot(q) -> Rotation:
+    return Rotation.from_quat(np.asarray(q, float), scalar_first=True)
 
 
 def _qcontinuous(q):
-    """Flip signs so consecutive quaternions lie in the same hemisphere."""
+    """Flip signs so consecutive quaternions lie in the same hemisphere (three.js
+    interpolates the raw components between keyframes; scipy has no such step)."""
     q = q.copy()
     flips = np.cumsum(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0) % 2
     q[1:][flips == 1] *= -1
@@ -241,8 +208,8 @@ def resample_poses(times_s, poses, *, fps: float = 30.0):
     frame_times_s : (n_frame,) array
         ``times_s[0] + k / fps`` for every frame inside the record.
     frame_poses : (n_frame, 7) array
-        Positions interpolated linearly, quaternions by normalised linear
-        interpolation of sign-continuous samples (exact to O(dθ²) per step).
+        Positions interpolated linearly, attitudes by spherical linear
+        interpolation (scipy's Slerp).
     """
     t = as_array("times_s", times_s, ndim=1)
     p = as_array("poses", poses, shape=(t.size, 7))
@@ -253,10 +220,7 @@ def resample_poses(times_s, poses, *, fps: float = 30.0):
     out = np.empty((n_frame, 7))
     for c in range(3):
         out[:, c] = np.interp(tf, t, p[:, c])
-    q = _qcontinuous(p[:, 3:] / np.linalg.norm(p[:, 3:], axis=1, keepdims=True))
-    for c in range(4):
-        out[:, 3 + c] = np.interp(tf, t, q[:, c])
-    out[:, 3:] /= np.linalg.norm(out[:, 3:], axis=1, keepdims=True)
+    out[:, 3:] = Slerp(t, _rot(p[:, 3:]))(tf).as_quat(scalar_first=True)
     return tf, out
 
 
@@ -283,11 +247,11 @@ def exaggerate_poses(poses, factor: float, *, z_ref: float | None = None):
         return p
     zc = float(np.mean(p[:, 2])) if z_ref is None else float(z_ref)
     p[:, 2] = zc + factor * (p[:, 2] - zc)
-    q = p[:, 3:]
-    qm = _qmean(q)
-    rv = _qlog(_qmul(q, _qconj(qm)))
+    r = _rot(p[:, 3:])
+    rm = r.mean()                       # chordal mean attitude (sign-free)
+    rv = (r * rm.inv()).as_rotvec()
     rv[:, :2] *= factor
-    p[:, 3:] = _qmul(_qexp(rv), qm)
+    p[:, 3:] = (Rotation.from_rotvec(rv) * rm).as_quat(scalar_first=True)
     return p
 
 
@@ -629,15 +593,3 @@ def playback_html(playback: Playback, *, fps: float = 30.0) -> str:
     body = ("var skidderCommands = " + encoded + ";\n"
             "for (var c of skidderCommands) viewer.handle_command_bytearray(skidderBytes(c));")
     return _page(scene, body_script=body, viewer_js_tag=f"<script>\n{_viewer_js()}\n</script>")
-
-
-def write_playback_html(playback: Playback, path, *, fps: float = 30.0) -> Path:
-    """Write `playback_html` to ``path`` atomically (temporary file + os.replace).
-
-    Returns
-    -------
-    pathlib.Path
-        ``path``.
-    """
-    text = playback_html(playback, fps=fps)
-    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

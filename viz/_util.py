@@ -1,25 +1,25 @@
-"""Errors, input checks and atomic file writes shared by the viz modules."""
+"""Errors and input checks shared by the viz modules."""
 
 from __future__ import annotations
 
-import os
-import tempfile
-from collections.abc import Callable
-from pathlib import Path
-
 import numpy as np
 
-__all__ = ["VizError", "ViewerError", "as_array", "atomic_write"]
+from skidder.analytic import SkidderError
+
+__all__ = ["VizError", "ViewerError", "PortInUseError"]
 
 
-class VizError(ValueError):
+class VizError(SkidderError):
     """Bad input to a viz function; the message names the argument, the value and
     what was expected."""
 
 
 class ViewerError(VizError):
-    """The live viewer cannot start (e.g. its port is taken); the message names
-    the address and port."""
+    """The live viewer cannot start or is closed; the message names the address and port."""
+
+
+class PortInUseError(ViewerError):
+    """The viewer's port is taken on 127.0.0.1."""
 
 
 def as_array(name: str, value, *, ndim: int | None = None, shape: tuple | None = None,
@@ -41,22 +41,3 @@ def as_array(name: str, value, *, ndim: int | None = None, shape: tuple | None =
     if finite and not np.all(np.isfinite(arr)):
         raise VizError(f"{name}: expected finite values, got {int(np.sum(~np.isfinite(arr)))} non-finite")
     return arr
-
-
-def atomic_write(path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it over
-    ``path`` (``os.replace``), so a reader never sees a half-written file."""
-    path = Path(path)
-    if path.parent and not path.parent.is_dir():
-        raise VizError(f"path: directory {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path

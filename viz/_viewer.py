@@ -21,7 +21,7 @@ import threading
 import webbrowser
 
 from ._scene import Playback, _page, _Scene, _viewer_js, build_scene
-from ._util import ViewerError, VizError
+from ._util import PortInUseError, ViewerError, VizError
 
 __all__ = ["LiveViewer", "serve", "HOST"]
 
@@ -79,8 +79,8 @@ class LiveViewer:
             self._sockets = tornado.netutil.bind_sockets(port, address=HOST, family=socket.AF_INET)
         except OSError as exc:
             if exc.errno == errno.EADDRINUSE:
-                raise ViewerError(f"port {port} on {HOST} is already in use (another viewer?); "
-                                  f"choose another port, or port=0 for any free one") from None
+                raise PortInUseError(f"port {port} on {HOST} is already in use (another viewer?); "
+                                     f"choose another port, or port=0 for any free one") from None
             raise ViewerError(f"port {port} on {HOST} cannot be bound: {exc.strerror}") from None
         self.port = self._sockets[0].getsockname()[1]
         self._hosts = {f"{HOST}:{self.port}", f"localhost:{self.port}"}

@@ -10,15 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-import analytic
-from analytic._batch import RMS_CHANNELS, RMS_KINDS, design_inputs
-from analytic._params import FIELDS
-from analytic._sensitivity import OAT_NAMES, PAPER_TABLE5, compare_table5, one_at_a_time, sobol
+from skidder import analytic
+from skidder.analytic import RMS_CHANNELS, RMS_KINDS, design_inputs
+from skidder.analytic import FIELDS
+from skidder.analytic import OAT_NAMES, PAPER_TABLE5, compare_table5, one_at_a_time, sobol
 
 from ._common import (CLIError, add_params_args, add_terrain_args, band_from_args, speed_from_args,
                       terrain_from_args, to_json, write_atomic)
 
-DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/design.md
+DEFAULT_TRACK_MODEL = "paper-mean"   # why: skidder.analytic.design_inputs, docs/optimisation.md
 
 
 def _add_input_args(p: argparse.ArgumentParser) -> None:
@@ -201,7 +201,7 @@ def _print_sobol(glob) -> None:
 
 # ----------------------------------------------------------------------------- optimize
 def run_optimize(args) -> int:
-    from ._optimize import OptimizeError, check_weights, optimize
+    from skidder.bridge.studies import OptimizeError, check_weights, optimize
 
     pop = _int_at_least(args, "--pop", 4)
     gen = _int_at_least(args, "--gen", 1)
@@ -253,7 +253,7 @@ def run_optimize(args) -> int:
             print(file=sys.stderr)
     out = {**res.as_dict(), **settings}
     if args.confirm_engine:
-        from ._optimize import confirm_engine
+        from skidder.bridge.studies import confirm_engine
         out["engine"] = confirm_engine(params, res, terrain_from_args(args), speed_from_args(args),
                                        duration_s=args.engine_duration_s, seed=args.terrain_seed,
                                        track_model=args.track_model, band_hz=band)
@@ -301,8 +301,8 @@ def _print_optimum(res, settings) -> None:
 
 def pareto_figure(res, path) -> None:
     """Pairwise views of the Pareto front (like Fig. 10), nominal and optimum marked."""
-    import numpy as np
-    import viz
+    from skidder import viz
+    from skidder.bridge.display import save_figure
 
     unit = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
     label = {"z": "z", "theta": "θ", "phi": "φ"}
@@ -311,5 +311,5 @@ def pareto_figure(res, path) -> None:
     order = [RMS_CHANNELS.index(c) for c in ("z", "theta", "phi")]
     pairs = [(order[0], order[2]), (order[0], order[1]), (order[2], order[1])]   # as Fig. 10
     F = np.vstack([res.front_F, res.compromise_F])
-    viz.plot_pareto(F, names, highlight=len(F) - 1, pairs=pairs, reference=res.nominal_F,
-                    highlight_label="Eq. (20) optimum", path=path)
+    save_figure(viz.plot_pareto(F, names, highlight=len(F) - 1, pairs=pairs,
+                                reference=res.nominal_F, highlight_label="Eq. (20) optimum"), path)

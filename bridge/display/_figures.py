@@ -1,4 +1,4 @@
-"""Glue from analytic results to viz figures for the analysis commands."""
+"""Glue from analytic results to viz figures, and figures to files."""
 
 from __future__ import annotations
 
@@ -6,22 +6,30 @@ from pathlib import Path
 
 import numpy as np
 
-import analytic
-import viz
+from skidder import analytic, viz
+from skidder.bridge.io import write_atomic
+
+__all__ = ["save_figure", "modes_figure", "response_figures"]
+
+
+def save_figure(fig, path) -> Path:
+    """Write ``fig`` as PNG or SVG (by the suffix of ``path``), atomically; return the path.
+    The figure is cleared afterwards (matplotlib keeps its memory otherwise)."""
+    data = viz.figure_bytes(fig, viz.figure_format(path))
+    fig.clf()
+    return write_atomic(path, data)
 
 UNITS = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
 
 
 def modes_figure(model: analytic.LinearModel, modes, path) -> str:
     """Mode shapes of every mode, one panel each (PNG or SVG by suffix)."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig = viz.plot_modes(np.array([m.freq_hz for m in modes]),
                          np.array([m.damping_ratio for m in modes]),
                          np.array([m.shape for m in modes]), list(model.coords),
                          title=f"{'13' if model.n == 13 else '3'}-DOF modes, "
-                         f"parameters {model.params.name}", path=path)
-    fig.clf()
-    return str(path)
+                         f"parameters {model.params.name}")
+    return str(save_figure(fig, path))
 
 
 def response_figures(params, model, inputs: analytic.WheelInput, out_dir) -> list[str]:
@@ -50,12 +58,12 @@ def response_figures(params, model, inputs: analytic.WheelInput, out_dir) -> lis
     sel = (f >= 0.3) & (f <= 30)
     spectra = {k: {c: v[sel] for c, v in d.items()} for k, d in spectra.items()}
     paths = [out / "spectra.png", out / "terrain_psd.png"]
-    viz.plot_spectra(f[sel], spectra, unit=UNITS,
-                     title=f"Seat z, pitch and roll acceleration PSDs at "
-                     f"{inputs.speed_mps * 3.6:g} km/h", path=paths[0]).clf()
+    save_figure(viz.plot_spectra(f[sel], spectra, unit=UNITS,
+                                 title=f"Seat z, pitch and roll acceleration PSDs at "
+                                 f"{inputs.speed_mps * 3.6:g} km/h"), paths[0])
     n = np.logspace(-2, 1, 200)
     curves = {name: t.spatial(n) for name, t in analytic.TERRAIN_PRESETS.items()}
     curves.update({f"ISO 8608 class {c}": analytic.terrain(f"iso-{c}").spatial(n) for c in "CDE"})
-    viz.plot_terrain_psds(n, curves, title="Terrain roughness (Table 1, ISO 8608)",
-                          path=paths[1]).clf()
+    save_figure(viz.plot_terrain_psds(n, curves, title="Terrain roughness (Table 1, ISO 8608)"),
+                paths[1])
     return [str(p) for p in paths]

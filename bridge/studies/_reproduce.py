@@ -1,6 +1,7 @@
-"""``skidder reproduce``: the paper's eigenfrequencies and Table 4 against ours.
+"""The paper's eigenfrequencies, Table 4 and Table 5's trends against ours.
 
-Writes docs/reproduction.md (or prints it): every number in it is computed here.
+`build_report` makes docs/reproduction.md (markdown) and its numbers: every number
+in it is computed here (``skidder reproduce``).
 """
 
 from __future__ import annotations
@@ -8,8 +9,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
-import analytic
-from ._common import to_json, write_atomic
+from skidder import analytic
+
+__all__ = ["build_report", "sprung_modes", "calibrate_tire_damping", "variants", "PAPER_FREQ",
+           "PAPER_T4", "MEASURED_T4"]
 
 PAPER_FREQ = {"bounce (z_s)": 2.0, "pitch (theta_s)": 1.1, "roll (phi_s)": 0.9}
 PAPER_T4 = {"unweighted": {"z": 1.28, "theta": 0.77, "phi": 1.71},
@@ -127,15 +130,13 @@ def _findings(v: dict, paper: np.ndarray, lo: np.ndarray, hi: np.ndarray,
 
 def _table5_section(sets: dict) -> list[str]:
     """Table 5's trend signs, ours against the paper's (issue 6), for each parameter set."""
-    from analytic._sensitivity import compare_table5
-
     sign = {-1: "-", 0: "0", 1: "+"}
     md = ["", "## Table 5: trend signs of the one-at-a-time +/-50 % variations", "",
           "Sign of (value at +50 %) - (value at -50 %) per column; 0 where the change is "
           "below the paper's print resolution (0.01). Paper / ours.", ""]
     for label, p in sets.items():
         inputs = analytic.design_inputs(p, analytic.terrain("forestry"), SPEED)
-        cmp = compare_table5(analytic.one_at_a_time(p, inputs))
+        cmp = analytic.compare_table5(analytic.one_at_a_time(p, inputs))
         md += [f"**{label}**: {cmp['agree']}/{cmp['total']} cells agree; "
                f"{cmp['agree_nonzero']}/{cmp['total_nonzero']} of those where the paper shows "
                "a trend.", "",
@@ -205,27 +206,3 @@ def build_report(base_name="table3") -> tuple[str, dict]:
     data = {"paper": {"modes_hz": PAPER_FREQ, "table4": PAPER_T4}, "variants": rows,
             "seed_spread": {"min": lo, "max": hi, "n_seeds": N_SEEDS}}
     return "\n".join(md), data
-
-
-def register(sub) -> None:
-    p = sub.add_parser(
-        "reproduce", help="the paper's eigenfrequencies and Table 4 against ours",
-        description="Compute docs/reproduction.md: the paper's sprung-mass frequencies and "
-        "Table 4 rms values beside ours for the printed reading of Table 3 and for each "
-        "alternative reading, with the percentage deviation of each value.")
-    p.add_argument("--params", default="table3", help="base parameter set (default table3)")
-    p.add_argument("--out", default=None, metavar="FILE",
-                   help="write the markdown report to FILE (default: print it)")
-    p.add_argument("--json", action="store_true", help="print the numbers as JSON")
-    p.set_defaults(func=run)
-
-
-def run(args) -> int:
-    md, data = build_report(args.params)
-    if args.out:
-        write_atomic(args.out, md)
-    if args.json:
-        print(to_json(data))
-    elif not args.out:
-        print(md)
-    return 0

@@ -1,6 +1,6 @@
 """Native MuJoCo rollouts of the engine twin over a heightfield (docs/twin.md, 'Rollouts').
 
-One run = one `EngineModel` (bridge._mjcf.build) driven from its design pose at
+One run = one `EngineModel` (skidder.bridge.engine.build) driven from its design pose at
 constant speed for the lead-in plus the analysed duration. The time loop is
 MuJoCo's own (``mujoco.rollout.Rollout``, implicitfast), in chunks so that a
 progress bar can move and a divergence stops the run early. Runs whose models
@@ -28,14 +28,14 @@ import mujoco.rollout
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ._heightfield import Heightfield, analysis_start_s
+from skidder.bridge.scenario import DEFAULT_DURATION_S
+from skidder.bridge.terrain import Heightfield, analysis_start_s
+
 from ._mjcf import EngineError
 
-__all__ = ["EngineError", "RolloutResult", "RunSpec", "simulate", "initial_state",
-           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "POSE_STRIDE_S"]
+__all__ = ["RolloutResult", "RunSpec", "simulate", "initial_state",
+           "POSE_STRIDE_S"]
 
-DEFAULT_DT_S = 1e-3        # implicitfast mode errors ~ -zeta w dt / 2 (DESIGN.md)
-DEFAULT_DURATION_S = 300.0  # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
 POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 ms
 CHUNK_S = 5.0               # simulated seconds per native call (progress, early stop)
 PROGRESS_MIN_STEPS = 50_000  # no bar for runs shorter than ~1 s of wall time
@@ -49,7 +49,7 @@ Q_LIMIT = 0.5
 class RunSpec:
     """One run: an engine model over its heightfield at constant speed.
 
-    engine : bridge._mjcf.EngineModel built with ``hfield=hfield``
+    engine : skidder.bridge.engine.EngineModel built with ``hfield=hfield``
     hfield : the Heightfield the model was built over (for the traversed path)
     speed_mps : carriage speed, m/s (sets the initial velocity)
     label : free text carried into the result (e.g. "bonded seed 3")
@@ -134,7 +134,7 @@ def _sphere_geoms(model: mujoco.MjModel, tire_bodies) -> tuple[list[int], float]
 
 
 def _tire_force_sensors(em) -> list[str]:
-    """The contact normal force sensors of wheels 1-4 (bridge._mjcf: ``tire{i}_touch``)."""
+    """The contact normal force sensors of wheels 1-4 (skidder.bridge.engine: ``tire{i}_touch``)."""
     names = [f"tire{i}_touch" for i in range(1, 5)]
     missing = [n for n in names if n not in em.sensors]
     if missing:
@@ -197,7 +197,7 @@ class _Run:
         self.spec, self.em, self.m = spec, em, em.model
         m = self.m
         if m.opt.integrator != mujoco.mjtIntegrator.mjINT_IMPLICITFAST:
-            raise EngineError("engine: integrator must be implicitfast (DESIGN.md: 'discrete' "
+            raise EngineError("engine: integrator must be implicitfast (docs/engine.md, 'Measured facts': 'discrete' "
                               "damps, RK4 is ~3x slower)")
         if m.nq != m.nv:
             raise EngineError("engine: the twin has hinge and slide joints only (nq == nv); "

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 
+from skidder.bridge.display import MAX_PLAYBACK_S, SCENE_FILE, load_rollout_scene
+
 from ._common import CLIError
 
 
 def register(subparsers) -> None:
     """Add the ``view`` subcommand."""
-    from ._playback import MAX_PLAYBACK_S, SCENE_FILE
-
     p = subparsers.add_parser(
         "view", help="open the live 3-D viewer (127.0.0.1 only) for a rollout output folder",
         description=f"Serve the rollout recorded in DIR/{SCENE_FILE} (written by `skidder rollout "
@@ -31,9 +31,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import viz
-
-    from ._playback import load_rollout_scene
+    from skidder import viz
 
     if not 0 <= args.port <= 65535:
         raise CLIError(f"--port: {args.port} must be in 0..65535")
@@ -45,9 +43,7 @@ def run(args: argparse.Namespace) -> int:
     playback = scene.playback(exaggeration=args.exaggeration, max_duration_s=args.max_duration_s)
     try:
         viz.serve(playback, port=args.port, open_browser=args.open)
-    except viz.ViewerError as exc:
-        if "already in use" in str(exc):
-            raise CLIError(f"--port: {args.port} on 127.0.0.1 is already in use (another viewer?); "
-                           "choose another with --port N, or --port 0 for any free one") from None
-        raise
+    except viz.PortInUseError:
+        raise CLIError(f"--port: {args.port} on 127.0.0.1 is already in use (another viewer?); "
+                       "choose another with --port N, or --port 0 for any free one") from None
     return 0

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-import analytic
+from skidder import analytic
 from ._common import (add_params_args, add_terrain_args, band_from_args, load_vehicle,
                       speed_from_args, terrain_from_args, to_json)
 
@@ -48,7 +48,7 @@ def run_modes(args) -> int:
     params, model = load_vehicle(args)
     ms = analytic.modes(model)
     if args.plot:
-        from ._figures import modes_figure
+        from skidder.bridge.display import modes_figure
         print(f"wrote {modes_figure(model, ms, args.plot)}", file=sys.stderr)
     if args.json:
         print(to_json({
@@ -99,7 +99,7 @@ def run_response(args) -> int:
     out = response_summary(params, model, psd, speed, band, args.seed, args.track_model)
     inputs = out.pop("_inputs")
     if args.plot:
-        from ._figures import response_figures
+        from skidder.bridge.display import response_figures
         out["figures"] = response_figures(params, model, inputs, args.plot)
         print("wrote " + ", ".join(out["figures"]), file=sys.stderr)
     if args.json:

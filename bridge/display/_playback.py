@@ -1,6 +1,6 @@
 """Engine rollout -> viewer: 3-D playback of the recorded body poses, the PSD figure.
 
-The glue between a `bridge._rollout.RolloutResult` and `viz` (which takes arrays
+The glue between a `skidder.bridge.engine.RolloutResult` and `viz` (which takes arrays
 only). Conventions as docs/viewer.md: world x forward, y left, z up, m; a pose
 row is ``[x, y, z, qw, qx, qy, qz]``. The solids are the engine model's visual
 geoms (`EngineModel.body_shapes`, real dimensions from the Params) plus a few
@@ -15,7 +15,6 @@ and ``psd_comparison.png``/``.svg`` (`figures`, cf. the paper's Fig. 9).
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from collections.abc import Mapping
@@ -23,6 +22,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
+from skidder import viz
+from skidder.analytic import SkidderError
+
+from skidder.analytic import RIDE_CHANNELS
+from skidder.bridge.compare import BAND_HZ
+from skidder.bridge.io import save_npz, write_atomic
+
+from ._figures import save_figure
 
 __all__ = ["SceneError", "Part", "RolloutScene", "body_parts", "rollout_scene",
            "write_playback", "save_rollout_scene", "load_rollout_scene", "figures",
@@ -52,33 +61,20 @@ COLOURS = {
 }
 CAB_OPACITY = 0.35
 
-# Quaternions (w, x, y, z) of the engine's geom axes (bridge._mjcf._visual: the
+# Quaternions (w, x, y, z) of the engine's geom axes (skidder.bridge.engine._visual: the
 # geom's local z onto the axis) and of viz's cylinder axis (local y) onto local z.
 _C45 = math.sqrt(0.5)
 _AXIS_QUAT = {"z": (1.0, 0.0, 0.0, 0.0), "y": (_C45, _C45, 0.0, 0.0), "x": (_C45, 0.0, _C45, 0.0)}
 _Y_TO_Z = (_C45, _C45, 0.0, 0.0)
 
 
-class SceneError(ValueError):
+class SceneError(SkidderError):
     """A rollout scene cannot be built or read; the message names the argument or file."""
 
 
-# ------------------------------------------------------------------ quaternions
-def _qmul(a, b):
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _rotate(q, v):
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
-    q = np.asarray(q, float)
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+def _rot(q) -> Rotation:
+    """scipy Rotation of (w, x, y, z) quaternions, MuJoCo's and meshcat's order."""
+    return Rotation.from_quat(np.asarray(q, float), scalar_first=True)
 
 
 # ------------------------------------------------------------------------ parts
@@ -105,8 +101,6 @@ class Part:
     opacity: float = 1.0
 
     def shape(self):
-        import viz
-
         return viz.BodyShape(self.name, self.kind, self.size, int(self.color), float(self.opacity))
 
 
@@ -151,7 +145,7 @@ def body_parts(engine_model) -> tuple[Part, ...]:
                 viz_size = tuple(2.0 * float(s) for s in size)        # half sizes -> lengths
             else:
                 viz_size = (float(size[0]), 2.0 * float(size[1]))     # (radius, half length)
-                q = _qmul(q, _Y_TO_Z)
+                q = (_rot(q) * _rot(_Y_TO_Z)).as_quat(scalar_first=True)
             name = body if len(items) == 1 else f"{body}_{kind}{k}"
             parts.append(Part(name, body, kind, viz_size, tuple(map(float, pos)),
                               tuple(q.tolist()), COLOURS[_role(body, kind)]))
@@ -246,9 +240,9 @@ class RolloutScene:
         poses = {}
         for part in self.parts:
             i = index[part.body]
-            qb = quat[:, i]
-            p = pos[:, i] + _rotate(qb, np.asarray(part.pos_m))
-            poses[part.name] = np.column_stack([p, _qmul(qb, np.asarray(part.quat))])
+            rb = _rot(quat[:, i])
+            p = pos[:, i] + rb.apply(np.asarray(part.pos_m))
+            poses[part.name] = np.column_stack([p, (rb * _rot(part.quat)).as_quat(scalar_first=True)])
         return t[:n], poses
 
     def playback(self, *, exaggeration: float = 1.0, max_duration_s: float | None = MAX_PLAYBACK_S):
@@ -257,8 +251,6 @@ class RolloutScene:
         exaggeration : factor on the vertical motion and the terrain relief (viz's
             ``vertical_exaggeration``; stated on screen)
         """
-        import viz
-
         k = float(exaggeration)
         if not (math.isfinite(k) and k > 0):
             raise SceneError(f"exaggeration: {exaggeration!r} must be finite and > 0")
@@ -298,9 +290,9 @@ def rollout_scene(result, engine_model, heightfield, *, title: str | None = None
 
     Parameters
     ----------
-    result : bridge._rollout.RolloutResult (pose_time_s, body_names, body_pos, body_quat)
-    engine_model : the bridge._mjcf.EngineModel the run used (its body_shapes, Params)
-    heightfield : the bridge._heightfield.Heightfield it ran over
+    result : skidder.bridge.engine.RolloutResult (pose_time_s, body_names, body_pos, body_quat)
+    engine_model : the skidder.bridge.engine.EngineModel the run used (its body_shapes, Params)
+    heightfield : the skidder.bridge.terrain.Heightfield it ran over
     title : default: vehicle, parameters, tires, speed, terrain, seed
     """
     for name in ("pose_time_s", "body_names", "body_pos", "body_quat"):
@@ -344,13 +336,11 @@ def write_playback(result, engine_model, heightfield, out_dir, *, exaggeration: 
     -------
     pathlib.Path of the file.
     """
-    import viz
-
     scene = rollout_scene(result, engine_model, heightfield, title=title)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     pb = scene.playback(exaggeration=exaggeration, max_duration_s=max_duration_s)
-    return viz.write_playback_html(pb, out / PLAYBACK_FILE, fps=fps)
+    return write_atomic(out / PLAYBACK_FILE, viz.playback_html(pb, fps=fps))
 
 
 # ------------------------------------------------------------------- scene.npz
@@ -362,8 +352,6 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
     and meta; `load_rollout_scene` reads it back. A `RolloutScene` may be passed
     as ``result`` with ``engine_model`` and ``heightfield`` None.
     """
-    from ._common import json_default, write_atomic
-
     if isinstance(result, RolloutScene):
         scene = result
     else:
@@ -373,9 +361,8 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
     size = np.full((len(parts), 3), np.nan)
     for i, p in enumerate(parts):
         size[i, :len(p.size)] = p.size
-    buf = io.BytesIO()
-    np.savez_compressed(
-        buf, format=np.array(SCENE_FORMAT), times_s=np.asarray(scene.times_s, float),
+    arrays = dict(
+        format=np.array(SCENE_FORMAT), times_s=np.asarray(scene.times_s, float),
         body_names=np.array(scene.body_names, dtype=str),
         body_pos=np.asarray(scene.body_pos, np.float32), body_quat=np.asarray(scene.body_quat, np.float32),
         part_name=np.array([p.name for p in parts], dtype=str),
@@ -386,11 +373,8 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
         part_color=np.array([p.color for p in parts], np.int64),
         part_opacity=np.array([p.opacity for p in parts], float),
         terrain_x_m=np.asarray(x, float), terrain_y_m=np.asarray(y, float),
-        terrain_z_m=np.asarray(z, float), title=np.array(scene.title),
-        meta=np.array(json.dumps(scene.meta, default=json_default)))
-    path = Path(out_dir) / SCENE_FILE
-    write_atomic(path, buf.getvalue())
-    return path
+        terrain_z_m=np.asarray(z, float), title=np.array(scene.title))
+    return save_npz(Path(out_dir) / SCENE_FILE, arrays, scene.meta)
 
 
 
@@ -450,19 +434,15 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
     Parameters
     ----------
     result : RolloutResult, or mapping tire mode -> RolloutResult (for the title)
-    comparison : bridge._compare.Comparison, or mapping tire mode -> Comparison;
+    comparison : skidder.bridge.compare.Comparison, or mapping tire mode -> Comparison;
         with both "bonded" and "contact", the contact run is the dashed curve
     out_dir : folder (created if missing)
-    band_hz : (lo, hi) frequency range shown, Hz (default bridge._compare.BAND_HZ)
+    band_hz : (lo, hi) frequency range shown, Hz (default skidder.bridge.compare.BAND_HZ)
 
     Returns
     -------
     [png path, svg path]
     """
-    import viz
-
-    from ._compare import BAND_HZ, CHANNELS
-
     comps = dict(comparison) if isinstance(comparison, Mapping) else {comparison.tires: comparison}
     if not comps:
         raise SceneError("comparison: empty mapping; expected tire mode -> Comparison")
@@ -470,13 +450,13 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
     main = comps.get("bonded") or next(iter(comps.values()))
     contact = comps.get("contact") if "bonded" in comps else None
     lo, hi = BAND_HZ if band_hz is None else band_hz
-    f = main.channels[CHANNELS[0]].freq_hz
+    f = main.channels[next(iter(RIDE_CHANNELS))].freq_hz
     sel = (f >= lo - 1e-9) & (f <= hi + 1e-9)
     if sel.sum() < 2:
         raise SceneError(f"band_hz: {band_hz!r} holds fewer than 2 Welch bins")
 
     def by_channel(comp, attr):
-        return {_CHANNEL_LABELS[c]: np.asarray(getattr(comp.channels[c], attr))[sel] for c in CHANNELS}
+        return {_CHANNEL_LABELS[c]: np.asarray(getattr(comp.channels[c], attr))[sel] for c in RIDE_CHANNELS}
 
     r = results.get(main.tires) or next(iter(results.values()))
     duration = (r.time_s.size * r.dt_s - r.analysis_start_s) if r is not None else float("nan")
@@ -485,7 +465,7 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
     labels = {"engine": f"engine (MuJoCo), {main.tires} tires"}
     if contact is not None:
         labels["contact"] = "engine, one-sided contact"
-    units = {_CHANNEL_LABELS[c]: _UNITS[c] for c in CHANNELS}
+    units = {_CHANNEL_LABELS[c]: _UNITS[c] for c in RIDE_CHANNELS}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     png, svg = out / f"{FIGURE_STEM}.png", out / f"{FIGURE_STEM}.svg"
@@ -493,7 +473,8 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
         f[sel], by_channel(main, "psd_analytic"), by_channel(main, "psd_engine"),
         by_channel(main, "band_lo"), by_channel(main, "band_hi"), unit=units,
         psd_contact=None if contact is None else by_channel(contact, "psd_engine"),
-        title=title, path=png, labels=labels)
-    viz.save_figure(fig, svg)
-    fig.clf()
+        title=title, labels=labels)
+    svg_bytes = viz.figure_bytes(fig, "svg")
+    save_figure(fig, png)
+    write_atomic(svg, svg_bytes)
     return [png, svg]

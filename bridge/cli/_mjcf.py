@@ -26,8 +26,9 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjcf import MJCF_DIR
-    from ._mjcf import write_mjcf
+    from skidder.bridge.engine import write_mjcf
+    from skidder.mjcf import MJCF_DIR
+
     out = args.out or MJCF_DIR
     written = []
     for name in args.names:

@@ -34,21 +34,22 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import analytic
-from analytic import GRAVITY as G, element_force_psd, output_points
+from skidder import analytic
+from skidder.analytic import SkidderError
+from skidder.analytic import GRAVITY as G, element_force_psd, output_points
 
-from ._heightfield import Heightfield
+from skidder.bridge.terrain import Heightfield
 
 __all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
            "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "CONTACT_TIMECONST_STEPS",
            "HOLDDOWN_SIGMA"]
 
-TIRE_MASS_KG = 20.0          # DESIGN.md: 20 kg tire bodies were best (5 and 50 kg worse)
+TIRE_MASS_KG = 20.0          # docs/engine.md, 'Measured facts': 20 kg tire bodies were best (5 and 50 kg worse)
 TIRE_INERTIA = 0.1           # kg·m², tire body (a slide only: it never rotates)
-SPHERE_RADIUS_M = 0.015      # DESIGN.md: 1-2 cm (0.5 cm bad)
+SPHERE_RADIUS_M = 0.015      # docs/engine.md, 'Measured facts': 1-2 cm (0.5 cm bad)
 SOLIMP_D = 0.8               # constant over depth (docs/twin.md, 'Contact on the heightfield')
 CONTACT_TIMECONST_STEPS = 4  # contact solref time constant in integrator steps (ibid.)
-CARRIAGE_ARMATURE = 1e10     # DESIGN.md: 1e10 needed with hold-down forces
+CARRIAGE_ARMATURE = 1e10     # docs/engine.md, 'Measured facts': 1e10 needed with hold-down forces
 CARRIAGE_MASS_KG = 1.0
 HOLDDOWN_SIGMA = 6.0         # hold-down = 6 sigma of the linear dynamic tire force
 _HOLDDOWN_BAND_HZ = (0.1, 50.0)
@@ -58,7 +59,7 @@ TIRE_MODES = ("bonded", "contact")
 TIRE_BODIES = ("tire1", "tire2", "tire3", "tire4")   # front right, front left, rear right, rear left
 
 
-class EngineError(ValueError):
+class EngineError(SkidderError):
     """An engine-model argument is invalid; the message names it."""
 
 
@@ -690,7 +691,7 @@ def write_mjcf(params_name: str, out_dir: str | Path) -> list[Path]:
     -------
     list of Path, the files written.
     """
-    from ._common import write_atomic
+    from skidder.bridge.io import write_atomic
     p = analytic.load_params(params_name)
     vehicle = "3dof" if "unsuspended" in params_name else "13dof"
     out_dir = Path(out_dir)

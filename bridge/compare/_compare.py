@@ -10,18 +10,22 @@ accelerations, rad/s²).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import fft as sfft, signal, stats
 
-import analytic
-from analytic import welch_band, welch_dof
+from skidder import analytic
+from skidder.analytic import welch_band
 
-from ._heightfield import Heightfield, track_components, wheel_phasors
-from ._rollout import EngineError, RolloutResult
+from skidder.analytic import RIDE_CHANNELS, SkidderError, welch_psd
+from skidder.bridge.terrain import Heightfield, track_components, wheel_phasors
 
-__all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ", "CHANNELS",
-           "welch_psd", "hann_kernel", "analytic_welch",
+if TYPE_CHECKING:   # the comparison takes an engine result but needs no mujoco
+    from skidder.bridge.engine import RolloutResult
+
+__all__ = ["CompareError", "WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ",
+           "hann_kernel", "analytic_welch",
            "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
            "tensile_fraction_components"]
@@ -29,32 +33,15 @@ __all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ", "CHANNELS",
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
 BAND_HZ = (0.5, 20.0)
-CHANNELS = ("z", "theta", "phi")
 TAPER_S = 10.0              # LinearFilter: input back to zero after the record
 BANDPASS_ORDER = 4          # Butterworth, applied forward and backward (zero phase)
 
 
+class CompareError(SkidderError):
+    """An engine result and a linear model cannot be compared as asked."""
+
+
 # -------------------------------------------------------------------- Welch
-def _nperseg(dt_s: float, seg_s: float) -> int:
-    return int(round(seg_s / dt_s))
-
-
-def welch_psd(x, dt_s: float, *, seg_s: float = WELCH_SEG_S) -> tuple[np.ndarray, np.ndarray]:
-    """Welch PSD: Hann, ``seg_s`` segments, 75 % overlap, 'density' scaling.
-
-    x : (n_t,) or (n_t, n_ch) samples at dt_s. Returns freq_hz (n_f,), Pxx (n_f, ...)
-    one-sided per Hz (units² / Hz), rms² = ∫ Pxx df.
-    """
-    n = _nperseg(dt_s, seg_s)
-    x = np.asarray(x, float)
-    if x.shape[0] < n:
-        raise EngineError(f"welch: {x.shape[0] * dt_s:.1f} s of data is shorter than one "
-                          f"{seg_s} s segment")
-    f, P = signal.welch(x, fs=1.0 / dt_s, window="hann", nperseg=n,
-                        noverlap=int(round(WELCH_OVERLAP * n)), axis=0, scaling="density")
-    return f, P
-
-
 def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
     """|W(nu)|² / (fs sum w²): the spectral kernel of scipy's periodic Hann, per Hz.
 
@@ -169,7 +156,7 @@ class LinearFilter:
     def _spectrum(self, z0):
         z0 = np.asarray(z0, float)
         if z0.shape != (self.n, 4):
-            raise EngineError(f"z0: shape {z0.shape}, expected ({self.n}, 4)")
+            raise CompareError(f"z0: shape {z0.shape}, expected ({self.n}, 4)")
         nt = int(round(TAPER_S / self.dt))
         taper = 0.5 + 0.5 * np.cos(np.pi * np.arange(1, nt + 1) / nt)
         ext = np.zeros((self.npad, 4))
@@ -205,7 +192,7 @@ def engine_channels(result: RolloutResult, model: analytic.LinearModel) -> np.nd
     """(n_t, 3) engine z, theta, phi: seat accelerometer (gravity removed), and the
     engine's own step accelerations of theta_s and phi_s (vmap-mapped qacc)."""
     if "seat_z" not in result.sensors:
-        raise EngineError("engine: no 'seat_z' sensor in the model")
+        raise CompareError("engine: no 'seat_z' sensor in the model")
     z = result.sensors["seat_z"]
     z = z if z.ndim == 1 else z[:, 0]
     th = result.qacc[:, model.index("theta_s")]
@@ -276,17 +263,15 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     w = result.window
     rows = channel_rows(model)
     y_eng = engine_channels(result, model)
-    f_b, P_e = welch_psd(y_eng[w], dt, seg_s=seg_s)
-    nper = _nperseg(dt, seg_s)
-    nover = int(round(WELCH_OVERLAP * nper))
-    K = (y_eng[w].shape[0] - nover) // (nper - nover)       # segments, as scipy's welch
-    nu = welch_dof(K, nper, nover)
+    wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
+                   where="engine rollout")
+    f_b, P_e, nper, K, nu = wp.freq_hz, wp.psd, wp.nperseg, wp.n_segments, wp.dof
     lo_f, hi_f = welch_band(nu)
     V = result.speed_mps
     comp = track_components(hf)
     fk = comp.freq_hz(V)
     if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
-        raise EngineError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
+        raise CompareError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
                           f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
                           "synthesize it for this speed")
     _, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
@@ -304,7 +289,7 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     lf = LinearFilter(model, result.time_s.size, dt, rows)
     y_lin = lf.outputs(result.wheel_path_m)
     err = nrms_error(bp_e, bandpass(y_lin, dt, band_hz)[w])
-    budgets = [{} for _ in CHANNELS]
+    budgets = [{} for _ in RIDE_CHANNELS]
     if budget:
         plain = hf.elevation(result.wheel_x_m, result.wheel_y_m)
         e_plain = nrms_error(bp_e, bandpass(lf.outputs(plain), dt, band_hz)[w])
@@ -315,13 +300,13 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
         inb = (fk >= band_hz[0]) & (fk <= band_hz[1])
         e_int = np.sqrt(np.sum(pw[inb] * ((np.pi * fk[inb] * dt) ** 2)[:, None], axis=0)
                         / np.sum(pw[inb], axis=0))
-        for j in range(len(CHANNELS)):
+        for j in range(len(RIDE_CHANNELS)):
             budgets[j] = {"vs_traversed_path": float(err[j]),
                           "vs_surface_without_enveloping": float(e_plain[j]),
                           "vs_sphere_motion": float(e_tire[j]),
                           "integrator_predicted": float(e_int[j])}
     chans = {}
-    for j, name in enumerate(CHANNELS):
+    for j, name in enumerate(RIDE_CHANNELS):
         chans[name] = ChannelComparison(
             name, f_b, P_e[:, j], S_a[:, j], lo_f * S_a[:, j], hi_f * S_a[:, j],
             float(rms_e[j]), float(rms_a[j]), float(frac[j]), float(err[j]), budgets[j])

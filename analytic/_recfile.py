@@ -1,18 +1,10 @@
-"""Measured cab-accelerometer records: reading, checks, Eqs. (6), (7), (16), Welch PSDs, exposure.
+"""Measured cab-accelerometer records: file formats (CSV, .npz), column maps,
+instrument geometry, and the checks a record must pass.
 
 A record holds the six cab-floor accelerometers of the paper's Fig. 5 as a
 time-major array ``(n_time, 6)`` in m/s², gravity removed, in the model's frame
-(x forward, y to the left, z up), columns `CHANNELS`. From it come the motions
-(`MOTIONS`): the seat fore-aft and lateral accelerations (Eq. 7), the vertical
-at the seat (acc4_z), the cab pitch and roll (Eq. 6) and the vertical at the
-cg (Eq. 16); their Welch PSDs (one-sided, per Hz: (m/s²)²/Hz, (rad/s²)²/Hz;
-rms² = ∫ PSD df) and the ISO 2631-1 exposure figures (:func:`exposure`).
-
-Sign conventions are the models' (docs/model.md): theta positive nose down, phi
-positive lifting the right side. Eq. (6) as printed, (z5 - z6)/B, is minus this
-phi; the printed signs of Eq. (7) are those of a frame with x rearward and y to
-the right. The relations used here are rigid-body kinematics in the models'
-frame, checked against the models' output rows (docs/records.md, 'Kinematics').
+(x forward, y to the left, z up), columns `ACC_CHANNELS`. Motions and exposure:
+`_exposure`; Welch PSDs: `_welch`.
 """
 
 from __future__ import annotations
@@ -26,38 +18,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import signal, stats
 
-from ._iso2631 import (K_FACTORS, a8_eq19, a8_eu, a_v, band_rms, crest_factor, eu_class, mtvv, vdv,
-                       vdv_exposure, weighting)
+from ._errors import RecordError
 from ._params import Params
 
-__all__ = [
-    "RecordError", "CHANNELS", "TIME_COLUMN", "MOTIONS", "AXES", "AXIS_WEIGHTING", "UNITS",
-    "Geometry", "geometry_from_params", "load_geometry",
-    "ColumnMap", "load_column_map",
-    "Record", "read_record", "record_from_array", "record_to_csv", "record_to_npz",
-    "motion_matrix", "motions",
-    "WelchPSD", "welch_psd", "welch_dof", "welch_band", "welch_expectation",
-    "AxisExposure", "Exposure", "exposure", "compare_exposures",
-    "weighted_band_signal", "synthesize_record",
-]
+__all__ = ["ACC_CHANNELS", "TIME_COLUMN", "UNITS", "Geometry", "geometry_from_params",
+           "load_geometry", "ColumnMap", "load_column_map", "Record", "read_record",
+           "record_from_array", "record_to_csv", "record_to_npz"]
 
 G_STD = 9.80665  # m/s², standard gravity (unit "g")
 
 #: Accelerometer columns of a record (Fig. 5), m/s², in this order.
-CHANNELS = ("acc1_x", "acc2_y", "acc3_z", "acc4_z", "acc5_z", "acc6_z")
+ACC_CHANNELS = ("acc1_x", "acc2_y", "acc3_z", "acc4_z", "acc5_z", "acc6_z")
 TIME_COLUMN = "time_s"
 _VERTICAL = ("acc3_z", "acc4_z", "acc5_z", "acc6_z")
 
-#: Motions derived from a record (rows of :func:`motion_matrix`).
-MOTIONS = ("x", "y", "z", "pitch", "roll", "z_cg")
-#: Axes of the exposure summary: translations at the seat, rotations of the cab.
-AXES = ("x", "y", "z", "pitch", "roll")
-#: ISO 2631-1 weighting of each axis (Wd horizontal, Wk vertical, We rotational).
-AXIS_WEIGHTING = {"x": "Wd", "y": "Wd", "z": "Wk", "pitch": "We", "roll": "We"}
-AXIS_UNIT = {"x": "m/s^2", "y": "m/s^2", "z": "m/s^2", "pitch": "rad/s^2", "roll": "rad/s^2",
-             "z_cg": "m/s^2"}
 
 #: Acceleration units a record may be declared in, and their factor to m/s².
 UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": G_STD, "mm/s^2": 1e-3, "mm/s2": 1e-3}
@@ -72,11 +47,6 @@ MAX_MEAN_XY_MPS2 = 0.5 * G_STD
 TIME_STEP_RTOL = 0.01   # each step within 1 % of the median step
 TIME_DRIFT_STEPS = 0.5  # and no sample more than half a step off the uniform grid
 FS_RTOL = 1e-3          # a stated rate and a time column must agree to 0.1 %
-
-
-class RecordError(ValueError):
-    """A record, its column map or its geometry is invalid; the message names the
-    file, the column and the row where they apply."""
 
 
 # --------------------------------------------------------------------------
@@ -161,17 +131,17 @@ def load_geometry(path: str | Path) -> Geometry:
 class ColumnMap:
     """How a file's columns become the six channels.
 
-    columns maps each channel of `CHANNELS` to the file's column (or .npz key);
+    columns maps each channel of `ACC_CHANNELS` to the file's column (or .npz key);
     time_column names the time column (None: none, give fs_hz); time_unit "s" or
     "ms"; fs_hz a stated sample rate, Hz; units maps channels to a unit of
     `UNITS`; ignore lists the file's columns that are deliberately not used.
     """
 
-    columns: Mapping = field(default_factory=lambda: {c: c for c in CHANNELS})
+    columns: Mapping = field(default_factory=lambda: {c: c for c in ACC_CHANNELS})
     time_column: str | None = TIME_COLUMN
     time_unit: str = "s"
     fs_hz: float | None = None
-    units: Mapping = field(default_factory=lambda: {c: "m/s^2" for c in CHANNELS})
+    units: Mapping = field(default_factory=lambda: {c: "m/s^2" for c in ACC_CHANNELS})
     ignore: tuple[str, ...] = ()
     source: str = field(default="default", compare=False)
 
@@ -183,7 +153,7 @@ class ColumnMap:
             out = _replace_map(out, fs_hz=float(fs_hz))
         if units is not None:
             _check_unit(units, "units")
-            out = _replace_map(out, units={c: units for c in CHANNELS})
+            out = _replace_map(out, units={c: units for c in ACC_CHANNELS})
         return out
 
 
@@ -219,14 +189,14 @@ def load_column_map(path: str | Path) -> ColumnMap:
     if extra:
         raise RecordError(f"{where}: unknown key {sorted(extra)[0]!r}; expected "
                           f"{', '.join(sorted(allowed))}")
-    columns = {c: c for c in CHANNELS}
+    columns = {c: c for c in ACC_CHANNELS}
     raw = doc.get("columns", {})
     if not isinstance(raw, dict):
         raise RecordError(f"{where}: [columns] must be a table channel = \"column\"")
     for ch, name in raw.items():
-        if ch not in CHANNELS:
+        if ch not in ACC_CHANNELS:
             raise RecordError(f"{where}: [columns] key {ch!r} is not a channel; expected "
-                              f"{', '.join(CHANNELS)}")
+                              f"{', '.join(ACC_CHANNELS)}")
         if not isinstance(name, str) or not name:
             raise RecordError(f"{where}: [columns] {ch} = {name!r} must be a column name")
         columns[ch] = name
@@ -234,14 +204,14 @@ def load_column_map(path: str | Path) -> ColumnMap:
         raise RecordError(f"{where}: [columns] maps two channels to one column")
     unit = doc.get("unit", "m/s^2")
     _check_unit(unit, f"{where}: unit")
-    units = {c: unit for c in CHANNELS}
+    units = {c: unit for c in ACC_CHANNELS}
     raw = doc.get("units", {})
     if not isinstance(raw, dict):
         raise RecordError(f"{where}: [units] must be a table channel = \"unit\"")
     for ch, u in raw.items():
-        if ch not in CHANNELS:
+        if ch not in ACC_CHANNELS:
             raise RecordError(f"{where}: [units] key {ch!r} is not a channel; expected "
-                              f"{', '.join(CHANNELS)}")
+                              f"{', '.join(ACC_CHANNELS)}")
         _check_unit(u, f"{where}: [units] {ch}")
         units[ch] = u
     fs = doc.get("fs_hz")
@@ -275,7 +245,7 @@ class Record:
 
     Attributes
     ----------
-    acc : (n_time, 6) array, m/s², columns `CHANNELS`.
+    acc : (n_time, 6) array, m/s², columns `ACC_CHANNELS`.
     fs_hz : sample rate, Hz.
     source : where it came from (file name).
     t0_s : time of the first sample, s.
@@ -301,7 +271,7 @@ class Record:
 
     def channel(self, name: str) -> np.ndarray:
         """One accelerometer, (n_time,), m/s²."""
-        return self.acc[:, CHANNELS.index(name)]
+        return self.acc[:, ACC_CHANNELS.index(name)]
 
     def time_s(self) -> np.ndarray:
         """Sample times, (n_time,), s."""
@@ -322,7 +292,7 @@ def record_from_array(acc, *, fs_hz: float, source: str = "array", t0_s: float =
 
     Parameters
     ----------
-    acc : (n_time, 6) array, m/s², columns `CHANNELS`, gravity removed
+    acc : (n_time, 6) array, m/s², columns `ACC_CHANNELS`, gravity removed
     fs_hz : sample rate, Hz
     source : name used in messages
     remove_mean : subtract each channel's mean (recorded in ``mean_removed``) before
@@ -337,30 +307,30 @@ def record_from_array(acc, *, fs_hz: float, source: str = "array", t0_s: float =
     """
     _check_fs(fs_hz, f"{source}: fs_hz")
     a = np.asarray(acc, dtype=float)
-    if a.ndim != 2 or a.shape[1] != len(CHANNELS):
+    if a.ndim != 2 or a.shape[1] != len(ACC_CHANNELS):
         raise RecordError(f"{source}: acc has shape {a.shape}; expected (n_time, 6) for "
-                          f"{', '.join(CHANNELS)}")
+                          f"{', '.join(ACC_CHANNELS)}")
     if a.shape[0] < 2:
         raise RecordError(f"{source}: {a.shape[0]} sample(s); expected a record of many")
     bad = ~np.isfinite(a)
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
         n_bad = int(bad[:, j].sum())
-        raise RecordError(f"{source}: column {CHANNELS[j]}, {_row_label(_lines, i)}: "
+        raise RecordError(f"{source}: column {ACC_CHANNELS[j]}, {_row_label(_lines, i)}: "
                           f"{float(a[i, j])} is not a finite number ({n_bad} such sample(s) in "
                           "the column); nothing is dropped: repair or cut the record")
     removed = None
     if remove_mean:
         means = a.mean(axis=0)
         a = a - means
-        removed = {c: float(m) for c, m in zip(CHANNELS, means)}
+        removed = {c: float(m) for c, m in zip(ACC_CHANNELS, means)}
     big = np.abs(a) > MAX_ABS_MPS2
     if big.any():
         i, j = (int(v) for v in np.argwhere(big)[0])
-        raise RecordError(f"{source}: column {CHANNELS[j]}, {_row_label(_lines, i)}: "
+        raise RecordError(f"{source}: column {ACC_CHANNELS[j]}, {_row_label(_lines, i)}: "
                           f"{a[i, j]:g} m/s^2 is implausible for a cab (> {MAX_ABS_MPS2:g}); "
                           "wrong units (mm/s^2, raw counts)? declare them (--units, mapping file)")
-    for j, ch in enumerate(CHANNELS):
+    for j, ch in enumerate(ACC_CHANNELS):
         m = float(a[:, j].mean())
         if ch in _VERTICAL:
             if abs(abs(m) - G_STD) < 0.25 * G_STD:
@@ -426,7 +396,7 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
             raise RecordError(f"{where}: column {name!r} appears twice")
         seen.add(name)
     wanted = list(cmap.columns.values())
-    for ch in CHANNELS:
+    for ch in ACC_CHANNELS:
         col = cmap.columns[ch]
         if col not in seen:
             hint = "" if col == ch else f" (channel {ch})"
@@ -445,9 +415,9 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
     extra = [n for n in names if n not in used]
     if extra:
         raise RecordError(f"{where}: extra column {extra[0]!r} is not a channel; expected "
-                          f"{', '.join(CHANNELS)}; list it under 'ignore' in a mapping file "
+                          f"{', '.join(ACC_CHANNELS)}; list it under 'ignore' in a mapping file "
                           "(--map) to leave it out deliberately")
-    acc = np.column_stack([get(cmap.columns[ch]) * UNITS[cmap.units[ch]] for ch in CHANNELS])
+    acc = np.column_stack([get(cmap.columns[ch]) * UNITS[cmap.units[ch]] for ch in ACC_CHANNELS])
     fs, t0 = cmap.fs_hz, 0.0
     if cmap.time_column is not None:
         t = get(cmap.time_column) * TIME_UNITS[cmap.time_unit]
@@ -462,7 +432,7 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
     except RecordError as exc:
         # name the file's own column where a map renamed it
         msg = str(exc)
-        for ch in CHANNELS:
+        for ch in ACC_CHANNELS:
             col = cmap.columns[ch]
             if col != ch:
                 msg = msg.replace(f"column {ch},", f"column {col!r} ({ch}),").replace(
@@ -504,11 +474,11 @@ def _read_csv(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
         k += 1
     if k == len(raw):
         raise RecordError(f"{where}: no header line; expected "
-                          f"{','.join([TIME_COLUMN, *CHANNELS])}")
+                          f"{','.join([TIME_COLUMN, *ACC_CHANNELS])}")
     names = [c.strip() for c in raw[k].split(",")]
     if _is_number(names[0]):
         raise RecordError(f"{where}: line {k + 1} is data, not a header; expected "
-                          f"{','.join([TIME_COLUMN, *CHANNELS])}")
+                          f"{','.join([TIME_COLUMN, *ACC_CHANNELS])}")
     lines = [i + 1 for i in range(k + 1, len(raw)) if raw[i].strip()]
     body = [raw[i - 1] for i in lines]
     if not body:
@@ -616,7 +586,7 @@ def record_to_csv(record: Record, *, comments: Mapping | None = None) -> str:
     meta = dict(record.meta) | dict(comments or {})
     if meta:
         buf.write("# meta: " + json.dumps(meta, sort_keys=True) + "\n")
-    buf.write(",".join([TIME_COLUMN, *CHANNELS]) + "\n")
+    buf.write(",".join([TIME_COLUMN, *ACC_CHANNELS]) + "\n")
     data = np.column_stack([record.time_s(), record.acc])
     np.savetxt(buf, data, delimiter=",", fmt="%.9g")
     return buf.getvalue()
@@ -625,398 +595,9 @@ def record_to_csv(record: Record, *, comments: Mapping | None = None) -> str:
 def record_to_npz(record: Record) -> bytes:
     """The record as .npz bytes: one array per channel, ``time_s``, ``fs_hz``, ``meta_json``."""
     buf = io.BytesIO()
-    arrays = {ch: record.acc[:, j] for j, ch in enumerate(CHANNELS)}
+    arrays = {ch: record.acc[:, j] for j, ch in enumerate(ACC_CHANNELS)}
     np.savez(buf, time_s=record.time_s(), **arrays,
              meta_json=np.array(json.dumps(record.meta, sort_keys=True)))
     return buf.getvalue()
 
 
-# --------------------------------------------------------------------------
-# kinematics: Eqs. (6), (7), (16)
-# --------------------------------------------------------------------------
-
-def motion_matrix(geometry: Geometry) -> np.ndarray:
-    """The linear map from the six channels to `MOTIONS`, (6 motions, 6 channels).
-
-    pitch = (z3 - z5)/L (Eq. 6, nose down positive); roll = (z6 - z5)/B (right side
-    up positive: minus Eq. 6's printed (z5 - z6)/B); x = x1 + h pitch and
-    y = y2 + h roll at the seat (Eq. 7 by rigid-body kinematics in the models'
-    frame); z = z4 (the seat base); z_cg = z4 + lx pitch - ly roll (Eq. 16, whose
-    + ly term is written with Eq. 6's roll). Units: m/s² and rad/s².
-    """
-    g = geometry
-    c = {ch: i for i, ch in enumerate(CHANNELS)}
-    M = np.zeros((len(MOTIONS), len(CHANNELS)))
-    pitch = np.zeros(6)
-    pitch[c["acc3_z"]], pitch[c["acc5_z"]] = 1 / g.L, -1 / g.L
-    roll = np.zeros(6)
-    roll[c["acc6_z"]], roll[c["acc5_z"]] = 1 / g.B, -1 / g.B
-    M[MOTIONS.index("pitch")] = pitch
-    M[MOTIONS.index("roll")] = roll
-    M[MOTIONS.index("x"), c["acc1_x"]] = 1.0
-    M[MOTIONS.index("x")] += g.seat_height * pitch
-    M[MOTIONS.index("y"), c["acc2_y"]] = 1.0
-    M[MOTIONS.index("y")] += g.seat_height * roll
-    M[MOTIONS.index("z"), c["acc4_z"]] = 1.0
-    M[MOTIONS.index("z_cg"), c["acc4_z"]] = 1.0
-    M[MOTIONS.index("z_cg")] += g.lx * pitch - g.ly * roll
-    return M
-
-
-def motions(record: Record, geometry: Geometry) -> np.ndarray:
-    """Seat and cab motions of a record, (n_time, 6), columns `MOTIONS`, m/s² and rad/s²."""
-    return record.acc @ motion_matrix(geometry).T
-
-
-# --------------------------------------------------------------------------
-# Welch PSDs
-# --------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class WelchPSD:
-    """Welch estimate: freq_hz (n_freq,), psd (n_freq, n_channel) one-sided per Hz
-    (units² of the signal per Hz; rms² = ∫ psd df); nperseg, noverlap samples;
-    n_segments; dof the equivalent chi-square degrees of freedom per bin."""
-
-    freq_hz: np.ndarray
-    psd: np.ndarray
-    fs_hz: float
-    nperseg: int
-    noverlap: int
-    n_segments: int
-    dof: float
-
-    @property
-    def resolution_hz(self) -> float:
-        return self.fs_hz / self.nperseg
-
-
-def _segment(fs_hz, resolution_hz, overlap, where):
-    if not (isinstance(resolution_hz, (int, float)) and math.isfinite(resolution_hz)
-            and resolution_hz > 0):
-        raise RecordError(f"{where}: resolution_hz = {resolution_hz!r} must be > 0 Hz")
-    if not (isinstance(overlap, (int, float)) and 0 <= overlap < 1):
-        raise RecordError(f"{where}: overlap = {overlap!r} must be in [0, 1)")
-    nperseg = int(round(fs_hz / resolution_hz))
-    if nperseg < 8:
-        raise RecordError(f"{where}: resolution {resolution_hz:g} Hz at {fs_hz:g} Hz gives "
-                          f"{nperseg} samples per segment; expected a finer resolution")
-    noverlap = int(round(overlap * nperseg))
-    return nperseg, min(noverlap, nperseg - 1)
-
-
-def welch_dof(n_segments: int, nperseg: int, noverlap: int) -> float:
-    """Equivalent degrees of freedom of a Hann-window Welch estimate.
-
-    ``nu = 2K / (1 + 2 sum_j (1 - j/K) rho_j^2)`` with rho_j the window's overlap
-    correlation at a shift of j steps (0.659, 0.167, 0.0075 at 75 %).
-    """
-    K = int(n_segments)
-    w = signal.get_window("hann", nperseg)
-    step = nperseg - noverlap
-    s = 0.0
-    j = 1
-    while j < K and j * step < nperseg:
-        rho = float(np.dot(w[:-j * step], w[j * step:]) / np.dot(w, w))
-        s += (1 - j / K) * rho**2
-        j += 1
-    return 2 * K / (1 + 2 * s)
-
-
-def welch_band(dof: float, *, confidence: float = 0.95) -> tuple[float, float]:
-    """Factors (lo, hi) with P(lo <= estimate/PSD <= hi) = confidence (chi-square, dof)."""
-    a = (1 - confidence) / 2
-    return float(stats.chi2.ppf(a, dof) / dof), float(stats.chi2.ppf(1 - a, dof) / dof)
-
-
-def welch_psd(x, fs_hz: float, *, resolution_hz: float = 0.125, overlap: float = 0.75,
-              where: str = "record") -> WelchPSD:
-    """Welch PSDs of time-major samples (Hann window, mean removed per segment).
-
-    Parameters
-    ----------
-    x : (n_time,) or (n_time, n_channel) array
-    fs_hz : sample rate, Hz
-    resolution_hz : segment length fs/resolution (default 0.125 Hz: 8 s segments)
-    overlap : fraction of a segment shared with the next (default 0.75)
-
-    Returns
-    -------
-    WelchPSD, psd (n_freq, n_channel) one-sided per Hz; rms² = ∫ psd df.
-
-    Raises
-    ------
-    RecordError
-        A record shorter than one segment.
-    """
-    x = np.asarray(x, dtype=float)
-    x2 = x[:, None] if x.ndim == 1 else x
-    nperseg, noverlap = _segment(fs_hz, resolution_hz, overlap, where)
-    n = x2.shape[0]
-    if n < nperseg:
-        raise RecordError(f"{where}: {n / fs_hz:.4g} s is too short for a {fs_hz / nperseg:g} Hz "
-                          f"resolution: one Welch segment needs {nperseg / fs_hz:g} s "
-                          f"({nperseg} samples, got {n})")
-    f, p = signal.welch(x2, fs=fs_hz, window="hann", nperseg=nperseg, noverlap=noverlap,
-                        detrend="constant", scaling="density", axis=0)
-    K = 1 + (n - nperseg) // (nperseg - noverlap)
-    return WelchPSD(freq_hz=f, psd=p, fs_hz=float(fs_hz), nperseg=nperseg, noverlap=noverlap,
-                    n_segments=K, dof=welch_dof(K, nperseg, noverlap))
-
-
-def welch_expectation(psd_fn, freq_hz, fs_hz: float, nperseg: int, *, half_width_bins: int = 8,
-                      sub: int = 16) -> np.ndarray:
-    """What a Hann-window Welch estimate of a PSD converges to at ``freq_hz``.
-
-    ``E[P(f)] = ∫_0^∞ S(f') [K(f - f') + K(f + f')] df'`` with the window's spectral
-    kernel ``K = |W(f)|² / (fs Σ w²)`` (unit integral), truncated at
-    ± half_width_bins bins and renormalised, on ``sub`` points per bin.
-
-    Parameters
-    ----------
-    psd_fn : callable, (m,) Hz -> (m, n_channel) one-sided PSD per Hz
-    freq_hz : (n_freq,) array, Hz (> 0)
-
-    Returns
-    -------
-    (n_freq, n_channel) array, same units as psd_fn.
-    """
-    f = np.asarray(freq_hz, dtype=float)
-    df = fs_hz / nperseg
-    delta = np.arange(-half_width_bins * sub, half_width_bins * sub + 1) * (df / sub)
-    w = signal.get_window("hann", nperseg)
-    nn = np.arange(nperseg)
-    W = np.exp(-2j * np.pi * np.outer(delta, nn) / fs_hz) @ w
-    kern = np.abs(W) ** 2
-    kern /= kern.sum()
-    fp = np.abs(f[:, None] - delta[None, :])                # (n_freq, n_delta)
-    fp = np.maximum(fp, 1e-9 * df)
-    vals = np.asarray(psd_fn(fp.ravel()), dtype=float)
-    vals = vals.reshape(fp.shape + vals.shape[1:])
-    return np.einsum("fd...,d->f...", vals, kern)
-
-
-# --------------------------------------------------------------------------
-# exposure
-# --------------------------------------------------------------------------
-
-def weighted_band_signal(x, fs_hz: float, weighting_name: str | None, *,
-                         band_hz=(0.5, 20.0)) -> np.ndarray:
-    """Band-limited, frequency-weighted samples (n_time, ...), units of x.
-
-    The DFT of the mean-removed record is multiplied by the analogue ISO 2631-1
-    weighting ``W(j 2 pi f)`` (`analytic.weighting`) and by the band's indicator,
-    then transformed back: the weighting is exact on the record's frequency grid,
-    at any sample rate, and its mean square equals the band-weighted rms² of the
-    record's periodogram (Parseval). The record is treated as periodic; the join of
-    its ends adds about one second of transient to minutes of record.
-    """
-    x = np.asarray(x, dtype=float)
-    n = x.shape[0]
-    X = np.fft.rfft(x - x.mean(axis=0), axis=0)
-    f = np.fft.rfftfreq(n, 1 / fs_hz)
-    gain = ((f >= band_hz[0]) & (f <= band_hz[1])).astype(complex)
-    if weighting_name is not None:
-        gain *= weighting(weighting_name, f)
-    X *= gain.reshape((-1,) + (1,) * (x.ndim - 1))
-    return np.fft.irfft(X, n=n, axis=0)
-
-
-@dataclass(frozen=True)
-class AxisExposure:
-    """One axis: rms, rms_weighted over the band from the Welch PSD (m/s² or rad/s²);
-    vdv (m/s^1.75), mtvv (1 s running rms) and crest_factor of the weighted,
-    band-limited signal."""
-
-    rms: float
-    rms_weighted: float
-    vdv: float
-    mtvv: float
-    crest_factor: float
-    weighting: str
-    unit: str
-
-
-@dataclass(frozen=True)
-class Exposure:
-    """The exposure summary of one record (Table 2 of the paper, plus ISO metrics).
-
-    axes: {axis: AxisExposure} for `AXES`; a_v (Eq. 18, health factors 1.4, 1.4, 1),
-    A8_eq19 (Eq. 19), A8_eu (EU 2002/44/EC: highest of 1.4 a_wx, 1.4 a_wy, a_wz),
-    m/s²; eu_class from A8_eu; vdv_day (highest of 1.4 VDV_x, 1.4 VDV_y, VDV_z scaled
-    to the daily exposure, m/s^1.75) and eu_class_vdv from it; welch the PSDs of all
-    `MOTIONS`.
-    """
-
-    source: str
-    fs_hz: float
-    duration_s: float
-    band_hz: tuple[float, float]
-    exposure_h: float
-    geometry: Geometry
-    welch: WelchPSD
-    axes: dict
-    a_v: float
-    A8_eq19: float
-    A8_eu: float
-    eu_class: str
-    vdv_day: float
-    eu_class_vdv: str
-    mean_removed: dict | None = None
-
-    def as_dict(self, *, spectra: bool = False) -> dict:
-        """JSON-ready: ``{"axes": {axis: {"rms", "rms_weighted", "vdv", "crest_factor", ..}},
-        "a_v", "A8_eq19", "A8_eu", "eu_class", ..}``; ``spectra`` adds the PSDs."""
-        out = {
-            "file": self.source,
-            "axes": {k: {"rms": a.rms, "rms_weighted": a.rms_weighted, "vdv": a.vdv,
-                         "crest_factor": a.crest_factor, "mtvv": a.mtvv,
-                         "weighting": a.weighting, "unit": a.unit}
-                     for k, a in self.axes.items()},
-            "a_v": self.a_v, "A8_eq19": self.A8_eq19, "A8_eu": self.A8_eu,
-            "eu_class": self.eu_class, "vdv_day": self.vdv_day,
-            "eu_class_vdv": self.eu_class_vdv,
-            "exposure_h": self.exposure_h, "band_hz": list(self.band_hz),
-            "duration_s": self.duration_s, "fs_hz": self.fs_hz,
-            "welch": {"resolution_hz": self.welch.resolution_hz, "overlap":
-                      self.welch.noverlap / self.welch.nperseg,
-                      "n_segments": self.welch.n_segments, "dof": self.welch.dof},
-            "geometry": {"B": self.geometry.B, "L": self.geometry.L,
-                         "seat_height": self.geometry.seat_height, "lx": self.geometry.lx,
-                         "ly": self.geometry.ly, "source": self.geometry.source},
-            "mean_removed": self.mean_removed,
-        }
-        if spectra:
-            out["spectra"] = {"freq_hz": self.welch.freq_hz,
-                              **{m: self.welch.psd[:, i] for i, m in enumerate(MOTIONS)}}
-        return out
-
-
-def exposure(record: Record, geometry: Geometry, *, band_hz=(0.5, 20.0),
-             resolution_hz: float = 0.125, overlap: float = 0.75,
-             exposure_h: float = 4.0) -> Exposure:
-    """Exposure summary of a record: every axis's rms, weighted rms, VDV, MTVV, crest factor.
-
-    rms and weighted rms over ``band_hz`` integrate the Welch PSD (band_rms, Wd for
-    x and y, Wk for z, We for pitch and roll); VDV, MTVV and crest factor come from
-    the band-limited weighted time signal (`weighted_band_signal`). Translational
-    axes at the seat (Eq. 7, z at the seat base), rotational at the cab (Eq. 6).
-
-    Raises
-    ------
-    RecordError
-        A record too short for the resolution, or a band beyond its Nyquist frequency.
-    """
-    lo, hi = (float(v) for v in band_hz)
-    if not (0 < lo < hi):
-        raise RecordError(f"band_hz = {band_hz!r}: expected 0 < low < high (Hz)")
-    if hi > record.fs_hz / 2:
-        raise RecordError(f"{record.source}: band up to {hi:g} Hz exceeds the Nyquist frequency "
-                          f"{record.fs_hz / 2:g} Hz of a {record.fs_hz:g} Hz record")
-    y = motions(record, geometry)
-    wp = welch_psd(y, record.fs_hz, resolution_hz=resolution_hz, overlap=overlap,
-                   where=record.source)
-    if lo < wp.freq_hz[1]:
-        raise RecordError(f"band_hz: low edge {lo:g} Hz is below the first Welch bin "
-                          f"{wp.freq_hz[1]:g} Hz")
-    axes = {}
-    for ax in AXES:
-        j = MOTIONS.index(ax)
-        wname = AXIS_WEIGHTING[ax]
-        yw = weighted_band_signal(y[:, j], record.fs_hz, wname, band_hz=(lo, hi))
-        if not np.any(yw):
-            raise RecordError(f"{record.source}: axis {ax} has no motion in {lo:g}-{hi:g} Hz; "
-                              "crest factor undefined (a channel constant?)")
-        axes[ax] = AxisExposure(
-            rms=float(band_rms(wp.freq_hz, wp.psd[:, j], band_hz=(lo, hi))),
-            rms_weighted=float(band_rms(wp.freq_hz, wp.psd[:, j], band_hz=(lo, hi),
-                                        weighting=wname)),
-            vdv=float(vdv(yw, record.fs_hz)),
-            mtvv=float(mtvv(yw, record.fs_hz)) if record.duration_s >= 1.0 else float("nan"),
-            crest_factor=float(crest_factor(yw)),
-            weighting=wname, unit=AXIS_UNIT[ax])
-    awx, awy, awz = (axes[k].rms_weighted for k in ("x", "y", "z"))
-    av = float(a_v(awx, awy, awz))
-    a8e = float(a8_eu(awx, awy, awz, exposure_h=exposure_h))
-    kx, ky, kz = K_FACTORS["health"]
-    vmax = max(kx * axes["x"].vdv, ky * axes["y"].vdv, kz * axes["z"].vdv)
-    vday = float(vdv_exposure(vmax, record.duration_s, exposure_h))
-    return Exposure(
-        source=record.source, fs_hz=record.fs_hz, duration_s=record.duration_s,
-        band_hz=(lo, hi), exposure_h=float(exposure_h), geometry=geometry, welch=wp,
-        axes=axes, a_v=av, A8_eq19=float(a8_eq19(av, exposure_h=exposure_h)), A8_eu=a8e,
-        eu_class=eu_class(a8=a8e), vdv_day=vday, eu_class_vdv=eu_class(vdv=vday),
-        mean_removed=record.mean_removed)
-
-
-def compare_exposures(a: Exposure, b: Exposure) -> dict:
-    """Percentage change from a to b, 100 (b - a)/a, per axis and metric and overall.
-
-    Returns
-    -------
-    {"axes": {axis: {"rms", "rms_weighted", "vdv", "crest_factor"}}, "a_v", "A8_eq19",
-    "A8_eu"}, percent (None where a is 0).
-    """
-    def pct(x, y):
-        return None if x == 0 else 100.0 * (y - x) / x
-    keys = ("rms", "rms_weighted", "vdv", "crest_factor")
-    out = {"axes": {ax: {k: pct(getattr(a.axes[ax], k), getattr(b.axes[ax], k)) for k in keys}
-                    for ax in AXES}}
-    for k in ("a_v", "A8_eq19", "A8_eu"):
-        out[k] = pct(getattr(a, k), getattr(b, k))
-    return out
-
-
-# --------------------------------------------------------------------------
-# synthetic records
-# --------------------------------------------------------------------------
-
-def synthesize_record(model, psd, speed_mps: float, *, duration_s: float = 300.0,
-                      fs_hz: float = 200.0, seed: int = 0, track_model: str = "paper",
-                      amplitudes: str = "rayleigh", f_max_hz: float | None = None,
-                      source: str = "synthetic") -> Record:
-    """A record made by the linear model: terrain as a sum of cosines through H(jw).
-
-    At the record's harmonics f_j = j/duration (0 < f_j <= f_max, default 0.45 fs,
-    at most 60 Hz) the six accelerometer rows of ``model.R`` respond to the
-    factored wheel input (`analytic.wheel_input`, cross-slope draws seeded by
-    ``seed`` for the paper model) with complex amplitudes Y_j; the record is
-    ``sum_j Re(c_j Y_j sqrt(2 df) e^{j w_j t})``, gravity not included. With
-    ``amplitudes="rayleigh"`` c_j is complex Gaussian with E|c|² = 1 (a Gaussian
-    record: Welch estimates are chi-square), with "fixed" |c_j| = 1 (random
-    phases only; they scatter less). Periodic over ``duration_s``.
-
-    Returns
-    -------
-    Record, (n_time, 6) m/s², meta with the terrain, speed, seed and model.
-    """
-    from ._response import frf
-    from ._terrain import wheel_input
-
-    if amplitudes not in ("rayleigh", "fixed"):
-        raise RecordError(f"amplitudes = {amplitudes!r}; expected 'rayleigh' or 'fixed'")
-    n = int(round(duration_s * fs_hz))
-    df = fs_hz / n
-    fmax = min(0.45 * fs_hz, 60.0) if f_max_hz is None else f_max_hz
-    j = np.arange(1, int(fmax / df) + 1)
-    f = j * df
-    p = model.params
-    inputs = wheel_input(f, psd, speed_mps, wheelbase_m=p.WB, half_track_m=p.T,
-                         track_model=track_model, seed=seed)
-    rows = np.array([model.output_row(c) for c in CHANNELS])
-    s = 2j * np.pi * f
-    # each output's complex acceleration per input factor: rows · H(jw) · L, times s²
-    Y = (rows @ frf(model, f) @ inputs.L) * (s**2)[:, None, None]       # (f, o, r)
-    rng = np.random.default_rng([seed, 1])  # its own stream, apart from the cross-slope draws
-    r = Y.shape[-1]
-    if amplitudes == "rayleigh":
-        c = (rng.standard_normal((f.size, r)) + 1j * rng.standard_normal((f.size, r))) / np.sqrt(2)
-    else:
-        c = np.exp(2j * np.pi * rng.random((f.size, r)))
-    X = np.zeros((n // 2 + 1, len(CHANNELS)), dtype=complex)
-    X[j] = np.einsum("for,fr->fo", Y, c) * np.sqrt(2 * df) * (n / 2)
-    acc = np.fft.irfft(X, n=n, axis=0)
-    meta = {"kind": "synthetic linear", "model": f"{model.n}dof", "params": p.name,
-            "alpha": psd.alpha, "beta": psd.beta, "speed_mps": speed_mps, "seed": seed,
-            "track_model": track_model, "amplitudes": amplitudes, "f_max_hz": fmax}
-    return record_from_array(acc, fs_hz=fs_hz, source=source, meta=meta)

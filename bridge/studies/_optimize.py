@@ -19,7 +19,7 @@ wrote). An interrupted run keeps the archive including the unfinished
 generation; resuming restores the state of the last finished generation and
 serves already-evaluated designs from the archive, so a resumed run gives the
 same result as an uninterrupted one, bit for bit. Method and results:
-docs/design.md.
+docs/optimisation.md.
 """
 
 from __future__ import annotations
@@ -33,12 +33,12 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize as sopt
 
-from analytic import Params, WheelInput, model13
-from analytic._batch import PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, RideBatch
+from skidder.analytic import Params, SkidderError, WheelInput, model13
+from skidder.analytic import PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, RideBatch
 
-from ._common import write_atomic
+from skidder.bridge.io import write_atomic
 
-__all__ = ["OptimizeError", "ParetoResult", "optimize", "scalarise", "refine",
+__all__ = ["OptimizeError", "ParetoResult", "optimize", "confirm_engine", "check_weights", "scalarise", "refine",
            "OBJECTIVES", "DEFAULT_WEIGHTS", "CONFIRM_RTOL", "CHECKPOINT_FORMAT"]
 
 OBJECTIVES = RMS_KINDS                     # ("unweighted", "weighted")
@@ -47,7 +47,7 @@ CONFIRM_RTOL = 0.01                        # the issue's 1 % confirmation
 CHECKPOINT_FORMAT = "skidder-optimize-checkpoint/1"
 
 
-class OptimizeError(ValueError):
+class OptimizeError(SkidderError):
     """Bad optimisation input or checkpoint; the message names the argument."""
 
 
@@ -424,17 +424,16 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
     Both designs drive over the *same* synthesised heightfield (seeded), so the
     change from nominal to optimum is compared like for like: engine Welch PSDs
     against the analytic PSD as Welch estimates it over that heightfield
-    (`bridge._compare.compare`), both integrated by `band_rms` unweighted and
+    (`skidder.bridge.compare.compare`), both integrated by `band_rms` unweighted and
     with Wk (z) / We (theta, phi). Returns, per kind and channel, the rms of both
     designs from the engine and from the analytic reference and their relative
     changes.
     """
-    from analytic import RIDE_CHANNELS, band_rms
+    from skidder.analytic import RIDE_CHANNELS, band_rms
 
-    from ._compare import compare
-    from ._heightfield import synthesize
-    from ._mjcf import build
-    from ._rollout import RunSpec, simulate
+    from skidder.bridge.compare import compare
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.terrain import synthesize
 
     designs = {"nominal": result.nominal_X, "optimum": result.compromise_X}
     variants = {k: params.replace(**dict(zip(result.names, x))) for k, x in designs.items()}

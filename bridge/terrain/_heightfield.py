@@ -37,15 +37,16 @@ only, meets one cell row (cheap collisions), and sees no lateral slope.
 
 from __future__ import annotations
 
-import io
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy import fft as sfft
 
-import analytic
+from skidder import analytic
+from skidder.analytic import SkidderError
+
+from ..io import load_npz, save_npz
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
@@ -64,7 +65,7 @@ SYNTH_BAND_HZ = (0.1, 25.0)  # component band at the design speed (covers 0.5-20
                              # the Hann window's +-0.25 Hz main lobe to spare)
 
 
-class HeightfieldError(ValueError):
+class HeightfieldError(SkidderError):
     """Bad heightfield input or a file that is not a heightfield; names the argument."""
 
 
@@ -131,7 +132,7 @@ class Heightfield:
         """
         z = self.z_m
         zmin, zmax = float(z.min()), float(z.max())
-        span = max(zmax - zmin, 1e-6)   # MuJoCo needs elevation_z > 0 (as bridge._mjcf)
+        span = max(zmax - zmin, 1e-6)   # MuJoCo needs elevation_z > 0 (as skidder.bridge.engine)
         ny, nx = z.shape
         rx = 0.5 * self.dx_m * (nx - 1)
         ry = 0.5 * self.dy_m * (ny - 1)
@@ -224,17 +225,12 @@ class Heightfield:
     # --------------------------------------------------------------------- I/O
     def save(self, path: str | Path) -> Path:
         """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
-        from ._common import json_default, write_atomic
-
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
-        buf = io.BytesIO()
-        np.savez_compressed(buf, z_m=self.z_m,
-                            grid=np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m]),
-                            meta=np.array(json.dumps(self.meta, default=json_default)))
-        write_atomic(path, buf.getvalue())
-        return path
+        return save_npz(path, {"z_m": self.z_m,
+                               "grid": np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])},
+                        self.meta)
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightfield":
@@ -243,8 +239,8 @@ class Heightfield:
         if not path.is_file():
             raise HeightfieldError(f"heightfield: file {str(path)!r} does not exist")
         try:
-            with np.load(path, allow_pickle=False) as f:
-                z, grid, meta = f["z_m"], f["grid"], json.loads(str(f["meta"]))
+            arrays, meta = load_npz(path)
+            z, grid = arrays["z_m"], arrays["grid"]
         except (KeyError, ValueError, OSError) as exc:
             raise HeightfieldError(f"heightfield: {str(path)!r} is not a skidder heightfield "
                                    f"(.npz with z_m, grid, meta): {exc}") from None

@@ -1,20 +1,19 @@
-"""Shared command-line plumbing: common options, errors, atomic output."""
+"""Shared command-line plumbing: common options, argument checks, the CLI error kind."""
 
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import numpy as np
 
-import analytic
-from viz._util import atomic_write
+from skidder import analytic
+from skidder.analytic import SkidderError
+from skidder.bridge.io import to_json, write_atomic  # noqa: F401  (re-exported for the commands)
 
 KMH = 1 / 3.6
 
 
-class CLIError(ValueError):
+class CLIError(SkidderError):
     """A command-line value is invalid; the message names the option."""
 
 
@@ -83,25 +82,3 @@ def band_from_args(args) -> tuple[float, float]:
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
         raise CLIError(f"--band-hz: {lo!r} {hi!r} must satisfy 0 < LO < HI (Hz)")
     return float(lo), float(hi)
-
-
-def write_atomic(path: str | Path, data: str | bytes) -> None:
-    """Write a file so that it is either complete or absent (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    payload = data.encode() if isinstance(data, str) else data
-    atomic_write(path, lambda tmp: tmp.write_bytes(payload))
-
-
-def json_default(o):
-    """``json.dumps(default=...)`` for numpy arrays and scalars."""
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def to_json(obj) -> str:
-    """JSON with numpy scalars and arrays converted."""
-    return json.dumps(obj, indent=2, default=json_default)

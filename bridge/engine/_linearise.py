@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-import analytic
+from skidder import analytic
 
 from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tire_dofs,
                     _vehicle_dofs)

@@ -13,16 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from analytic import _identify as ident
-from analytic import _records as rec
-from analytic import load_params, model3
+from skidder import analytic
+from skidder.analytic import load_params, model3
 from ._common import (KMH, CLIError, add_terrain_args, speed_from_args, terrain_from_args,
                       to_json, write_atomic)
 
 PLOT_FMIN_HZ = 0.25
-# terrain components of an engine record up to 27 Hz at the design speed: the
-# identification band ends at 25 Hz and the Welch kernel reaches 1 Hz beyond a bin
-RECORD_TERRAIN_BAND_HZ = (0.1, 27.0)
 
 
 def _add_record_args(p: argparse.ArgumentParser) -> None:
@@ -32,7 +28,7 @@ def _add_record_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fs-hz", type=float, default=None,
                    help="sample rate, Hz, for a record without a time column (or checked "
                    "against it)")
-    p.add_argument("--units", choices=tuple(rec.UNITS), default=None,
+    p.add_argument("--units", choices=tuple(analytic.UNITS), default=None,
                    help="unit of every accelerometer column (default m/s^2)")
     p.add_argument("--remove-mean", action="store_true",
                    help="subtract each channel's mean (e.g. gravity left in); the means are "
@@ -87,7 +83,7 @@ def register(sub) -> None:
     p.add_argument("--n-freq", type=int, default=150, help="number of frequencies (default 150)")
     p.add_argument("--band-hz", nargs=2, type=float, default=(0.375, 25.0),
                    metavar=("LO", "HI"), help="identification band, Hz (default 0.375 25)")
-    p.add_argument("--track-model", choices=ident.ID_TRACK_MODELS, default="paper-mean",
+    p.add_argument("--track-model", choices=analytic.ID_TRACK_MODELS, default="paper-mean",
                    help="left/right relation of the model input (default paper-mean, the "
                    "expectation of Eq. 10's draws)")
     p.add_argument("--pointwise", action="store_true",
@@ -120,19 +116,19 @@ def register(sub) -> None:
 
 
 def _column_map(args):
-    cmap = rec.load_column_map(args.map) if args.map else None
+    cmap = analytic.load_column_map(args.map) if args.map else None
     return cmap
 
 
-def _read(path, args) -> rec.Record:
-    return rec.read_record(path, column_map=_column_map(args), fs_hz=args.fs_hz,
+def _read(path, args) -> analytic.Record:
+    return analytic.read_record(path, column_map=_column_map(args), fs_hz=args.fs_hz,
                            units=args.units, remove_mean=args.remove_mean)
 
 
-def _geometry(args) -> rec.Geometry:
+def _geometry(args) -> analytic.Geometry:
     if args.geometry:
-        return rec.load_geometry(args.geometry)
-    return rec.geometry_from_params(load_params(args.params or "table3"))
+        return analytic.load_geometry(args.geometry)
+    return analytic.geometry_from_params(load_params(args.params or "table3"))
 
 
 def _positive(value, option):
@@ -146,14 +142,14 @@ def run_exposure(args) -> int:
         raise CLIError(f"FILE: {len(args.files)} files given; expected one or two")
     _positive(args.exposure_h, "--exposure-h")
     geometry = _geometry(args)
-    results = [rec.exposure(_read(f, args), geometry, band_hz=tuple(args.band_hz),
+    results = [analytic.exposure(_read(f, args), geometry, band_hz=tuple(args.band_hz),
                             resolution_hz=args.resolution_hz, overlap=args.overlap,
                             exposure_h=args.exposure_h) for f in args.files]
     if len(results) == 1:
         out = results[0].as_dict()
     else:
         out = {"records": [r.as_dict() for r in results],
-               "change_percent": rec.compare_exposures(*results),
+               "change_percent": analytic.compare_exposures(*results),
                "change_note": "100 (B - A) / A, B the second file"}
     if args.plot:
         out["figure"] = str(_exposure_plot(results, args.files, args.plot))
@@ -168,7 +164,9 @@ def run_exposure(args) -> int:
 
 
 def _exposure_plot(results, files, outdir) -> Path:
-    import viz
+    from skidder import viz
+    from skidder.bridge.display import save_figure
+
     f = results[0].welch.freq_hz
     # the PSDs above the band are of no interest here; cut at 1.5x its upper edge
     sel = (f >= PLOT_FMIN_HZ) & (f <= 1.5 * results[0].band_hz[1])
@@ -181,15 +179,13 @@ def _exposure_plot(results, files, outdir) -> Path:
         labels = [f"{c}: {x}" for c, x in zip("AB", files)]
     # records at other rates or resolutions have other Welch bins: each PSD is
     # interpolated onto the first record's bins (identical bins pass unchanged)
-    spectra = {lab: {ax: np.interp(f[sel], r.welch.freq_hz, r.welch.psd[:, rec.MOTIONS.index(ax)])
-                     for ax in rec.AXES}
+    spectra = {lab: {ax: np.interp(f[sel], r.welch.freq_hz, r.welch.psd[:, analytic.MOTIONS.index(ax)])
+                     for ax in analytic.AXES}
                for lab, r in zip(labels, results)}
-    Path(outdir).mkdir(parents=True, exist_ok=True)
-    path = Path(outdir) / "exposure_psd.png"
-    viz.plot_spectra(f[sel], spectra, unit={ax: rec.AXIS_UNIT[ax].replace("^2", "²")
-                                            for ax in rec.AXES},
-                     title="seat (x, y, z) and cab (pitch, roll) acceleration PSDs", path=path)
-    return path
+    fig = viz.plot_spectra(f[sel], spectra, unit={ax: analytic.AXIS_UNIT[ax].replace("^2", "²")
+                                                  for ax in analytic.AXES},
+                           title="seat (x, y, z) and cab (pitch, roll) acceleration PSDs")
+    return save_figure(fig, Path(outdir) / "exposure_psd.png")
 
 
 def _exposure_table(results, files) -> str:
@@ -205,7 +201,7 @@ def _exposure_table(results, files) -> str:
     if len(results) == 1:
         r = results[0]
         lines.append(f"{'axis':<6}{'rms':>9}{'w. rms':>9}{'VDV':>9}{'MTVV':>9}{'crest':>8}")
-        for ax in rec.AXES:
+        for ax in analytic.AXES:
             a = r.axes[ax]
             lines.append(f"{ax:<6}{a.rms:9.3f}{a.rms_weighted:9.3f}{a.vdv:9.3f}{a.mtvv:9.3f}"
                          f"{a.crest_factor:8.2f}")
@@ -214,13 +210,13 @@ def _exposure_table(results, files) -> str:
                      f"{r.vdv_day:.2f} m/s1.75: {r.eu_class_vdv}")
         return "\n".join(lines)
     a, b = results
-    ch = rec.compare_exposures(a, b)
+    ch = analytic.compare_exposures(a, b)
 
     def pc(v):
         return "     n/a" if v is None else f"{v:+7.0f}%"
     lines.append(f"{'axis':<6}{'rms A':>9}{'rms B':>9}{'change':>9}{'w.rms A':>10}"
                  f"{'w.rms B':>9}{'change':>9}")
-    for ax in rec.AXES:
+    for ax in analytic.AXES:
         x, y, c = a.axes[ax], b.axes[ax], ch["axes"][ax]
         lines.append(f"{ax:<6}{x.rms:9.3f}{y.rms:9.3f}{pc(c['rms']):>9}{x.rms_weighted:10.3f}"
                      f"{y.rms_weighted:9.3f}{pc(c['rms_weighted']):>9}")
@@ -260,7 +256,7 @@ def run_identify(args) -> int:
     else:
         speed = float(record.meta.get("speed_mps", 5.0 * KMH))
     warnings = _record_warnings(record, speed)
-    res = ident.identify_terrain(record, model, speed_mps=speed, n_freq=args.n_freq,
+    res = analytic.identify_terrain(record, model, speed_mps=speed, n_freq=args.n_freq,
                                  band_hz=tuple(args.band_hz), resolution_hz=args.resolution_hz,
                                  overlap=args.overlap, track_model=args.track_model,
                                  smear=not args.pointwise)
@@ -270,11 +266,12 @@ def run_identify(args) -> int:
     for w in warnings:
         print(f"skidder identify: warning: {w}", file=sys.stderr)
     if args.plot:
-        import viz
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
-        viz.plot_identification(res.n_cpm, res.G, res.alpha, res.beta, res.r2,
-                                title=f"terrain identified from {Path(args.file).name}",
-                                path=args.plot)
+        from skidder import viz
+        from skidder.bridge.display import save_figure
+
+        save_figure(viz.plot_identification(res.n_cpm, res.G, res.alpha, res.beta, res.r2,
+                                            title=f"terrain identified from {Path(args.file).name}"),
+                    args.plot)
         out["figure"] = str(args.plot)
     text = to_json(out)
     if args.out:
@@ -291,31 +288,9 @@ def run_identify(args) -> int:
     return 0
 
 
-def engine_record(params, *, vehicle: str, tires: str, psd, speed_mps: float, seed: int,
-                  track_model: str, duration_s: float, progress: bool = False) -> rec.Record:
-    """Roll the engine twin out and return the analysed window as a `Record` (m/s²)."""
-    from . import _heightfield, _mjcf, _rollout
-
-    hf = _heightfield.synthesize(psd, params, speed_mps=speed_mps, duration_s=duration_s,
-                                 seed=seed, track_model=track_model,
-                                 band_hz=RECORD_TERRAIN_BAND_HZ)
-    em = _mjcf.build(params, vehicle=vehicle, tires=tires, hfield=hf, speed_mps=speed_mps)
-    res = _rollout.simulate(_rollout.RunSpec(em, hf, speed_mps, label=f"record {tires}"),
-                            duration_s=duration_s, progress=progress)
-    w = res.window
-    acc = np.column_stack([np.asarray(res.sensors[c]).reshape(res.time_s.size, -1)[w, 0]
-                           for c in rec.CHANNELS])
-    lost = res.contact_loss_fraction()
-    meta = {"kind": "engine rollout", "vehicle": vehicle, "tires": tires,
-            "params": params.name, "alpha": psd.alpha, "beta": psd.beta,
-            "terrain": psd.name, "speed_mps": speed_mps, "seed": seed,
-            "track_model": track_model, "duration_s": duration_s, "dt_s": res.dt_s,
-            "terrain_band_hz": list(RECORD_TERRAIN_BAND_HZ),
-            "contact_loss_fraction": [float(x) for x in lost]}
-    return rec.record_from_array(acc, fs_hz=1.0 / res.dt_s, source="engine", meta=meta)
-
-
 def run_record(args) -> int:
+    from skidder.bridge.studies import engine_record   # loads the engine: not at start-up
+
     speed = speed_from_args(args)
     psd = terrain_from_args(args)
     duration = _positive(args.duration_s, "--duration-s")
@@ -325,10 +300,10 @@ def run_record(args) -> int:
                            speed_mps=speed, seed=args.seed, track_model=args.track_model,
                            duration_s=duration, progress=None)
     if args.csv:
-        write_atomic(args.csv, rec.record_to_csv(record))
+        write_atomic(args.csv, analytic.record_to_csv(record))
         path = args.csv
     else:
-        write_atomic(args.npz, rec.record_to_npz(record))
+        write_atomic(args.npz, analytic.record_to_npz(record))
         path = args.npz
     lost = record.meta["contact_loss_fraction"]
     print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.model} {name}, "

@@ -1,8 +1,8 @@
 """The ``skidder`` command line.
 
 Each group of subcommands lives in a module with ``register(subparsers)``; each
-subcommand sets ``func(args) -> int``. Errors of our own (ValueError subclasses
-from analytic/, bridge/, viz/) become one line on stderr and exit code 2.
+subcommand sets ``func(args) -> int``. Errors of our own (`SkidderError`, from
+any layer) become one line on stderr and exit code 2. Nothing imports this package.
 """
 
 from __future__ import annotations
@@ -11,14 +11,18 @@ import argparse
 import importlib
 import sys
 
+from skidder.analytic import SkidderError
+
+# each registers its subcommands; all are imported at start-up, so none imports
+# mujoco at module level (`skidder modes` must not pay for the engine)
 COMMAND_MODULES = (
-    "bridge._cmd_analysis",
-    "bridge._cmd_design",
-    "bridge._reproduce",
-    "bridge._cmd_records",
-    "bridge._cmd_engine_models",
-    "bridge._cmd_rollout",
-    "bridge._cmd_view",
+    "skidder.bridge.cli._analysis",
+    "skidder.bridge.cli._design",
+    "skidder.bridge.cli._reproduce",
+    "skidder.bridge.cli._records",
+    "skidder.bridge.cli._mjcf",
+    "skidder.bridge.cli._rollout",
+    "skidder.bridge.cli._view",
 )
 
 DESCRIPTION = """\
@@ -57,25 +61,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _ours(exc: BaseException) -> bool:
-    mod = type(exc).__module__.split(".")[0]
-    return mod in ("analytic", "bridge", "viz")
-
-
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ValueError as exc:
-        if not _ours(exc):
-            raise
+    except SkidderError as exc:
         print(f"skidder {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"skidder {args.command}: interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

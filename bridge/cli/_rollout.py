@@ -1,0 +1,108 @@
+"""``skidder rollout``: the engine twin over a generated terrain, against the analytic model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
+from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, MAX_DT_S, MIN_DURATION_S,
+                                     Scenario)
+
+from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
+                      terrain_from_args, to_json)
+
+UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "rollout", help="drive the MuJoCo twin over a generated terrain and compare with the linear model",
+        description="Synthesise a two-track heightfield with the terrain PSD and the paper's "
+        "left/right relation (the same seeded cross-slope draws as the analytic input), roll "
+        "the engine model over it at constant speed (native MuJoCo rollouts, implicitfast), "
+        "and compare Welch PSDs (0.125 Hz, 75 % overlap, Hann) of the seat vertical (z, "
+        "m/s^2), pitch and roll (theta, phi, rad/s^2) accelerations with the analytic PSD as "
+        "Welch estimates it, inside the 95 % band, over 0.5-20 Hz. --tires bonded holds the "
+        "contact closed (the linear model's assumption); contact is honest one-sided contact, "
+        "where lift-off is measured.")
+    add_params_args(p)
+    add_terrain_args(p)
+    p.add_argument("--duration-s", type=float, default=DEFAULT_DURATION_S,
+                   help=f"analysed duration after the lead-in, s (default {DEFAULT_DURATION_S:g})")
+    p.add_argument("--dt-s", type=float, default=DEFAULT_DT_S,
+                   help=f"integrator time step, s (default {DEFAULT_DT_S:g})")
+    p.add_argument("--tires", choices=("bonded", "contact", "both"), default="both",
+                   help="bonded (contact held closed), contact (one-sided) or both, run in "
+                   "parallel threads (default both)")
+    p.add_argument("--out", default="skidder-out", metavar="DIR",
+                   help="output folder for spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
+                   "playback.html and scene.npz (for `skidder view`) (default ./skidder-out)")
+    p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
+    p.set_defaults(func=run_rollout)
+
+
+def scenario_from_args(args) -> Scenario:
+    """The Scenario the rollout options describe (checked: bad values name their option)."""
+    if not (np.isfinite(args.duration_s) and args.duration_s >= MIN_DURATION_S):
+        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= {MIN_DURATION_S:g} s "
+                       f"(two {WELCH_SEG_S:g} s Welch segments)")
+    if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= MAX_DT_S):
+        raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, {MAX_DT_S:g}] s")
+    params, _ = load_vehicle(args)
+    return Scenario.create(params, vehicle=args.model, terrain=terrain_from_args(args),
+                           speed_mps=speed_from_args(args), duration_s=args.duration_s,
+                           dt_s=args.dt_s, seed=args.seed, track_model=args.track_model,
+                           tires=args.tires)
+
+
+def run_rollout(args) -> int:
+    from skidder.bridge.display import write_rollout_outputs
+    from skidder.bridge.studies import run_twin
+
+    scenario = scenario_from_args(args)
+    run = run_twin(scenario)
+    out = Path(args.out)
+    write_rollout_outputs(run, out)
+    summary = run.summary()
+    if args.json:
+        print(to_json(summary))
+    else:
+        _print_table(summary, out)
+    return 0
+
+
+def _print_table(s, out) -> None:
+    print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
+          f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
+          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, seed {s['seed']}")
+    w = s["welch"]
+    print(f"Welch: {w['segments']} segments of 8 s, nu = {w['nu']:.0f}, 95 % band "
+          f"[{w['band_factors'][0]:.2f}, {w['band_factors'][1]:.2f}] x analytic; band "
+          f"{BAND_HZ[0]}-{BAND_HZ[1]} Hz")
+    print(f"{'channel':8} {'analytic':>10} {'bonded':>10} {'ratio':>6} {'in band':>8} "
+          f"{'contact':>10} {'ratio':>6} {'in band':>8} {'L3 err':>7}")
+    for ch, d in s["channels"].items():
+        def g(k, fmt):
+            v = d.get(k)
+            return format(v, fmt) if v is not None else f"{'-':>{int(fmt.split('.')[0])}}"
+        print(f"{ch:8} {d['rms_analytic']:10.3f} {g('rms_engine', '10.3f')} {g('ratio', '6.3f')} "
+              f"{g('in_band_fraction', '8.1%')} {g('rms_engine_contact', '10.3f')} "
+              f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
+              f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
+    tens = np.asarray(s["tensile_fraction_linear_per_tire"])
+    print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed signals, "
+          "bonded run against the linear model on the traversed path)")
+    print("tires 1-4: front right, front left, rear right, rear left")
+    print("linear tire forces tensile (Gaussian, per tire 1-4): "
+          + ", ".join(f"{v:.1%}" for v in tens))
+    if s["contact_loss_fraction_per_tire"] is not None:
+        print("engine contact mode, tire off the ground (per tire 1-4): "
+              + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
+    if not s["linear_model_valid"]:
+        print("NOTE: the linear model is outside its validity here: its tire forces would pull "
+              "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "
+              "bonded run and the analytic spectra assume the tires never leave the ground.")
+    print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
+          "terrain.npz, psd_comparison.png/svg, playback.html, scene.npz")

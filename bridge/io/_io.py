@@ -1,0 +1,109 @@
+"""Files written once, whole or not at all: atomic writes, JSON, npz with JSON metadata.
+
+Every writer of skidder goes through `write_atomic` (a temporary file beside the
+target, then ``os.replace``): a reader never sees a half-written file, and an
+error or an interrupt leaves the previous file, or none. numpy only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from skidder.analytic import SkidderError
+
+__all__ = ["OutputError", "write_atomic", "staged_folder", "json_default", "to_json", "save_npz",
+           "load_npz"]
+
+
+class OutputError(SkidderError):
+    """An output path cannot be written; the message names the path."""
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` (text as UTF-8) to ``path`` so that it is either complete or absent.
+
+    The parent folder is created if missing. The file gets mode 0644.
+    """
+    path = Path(path)
+    payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputError(f"{path}: its folder {str(path.parent)!r} is not a directory") from None
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    tmp = Path(tmp)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(payload)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy arrays and scalars."""
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if hasattr(o, "as_dict"):
+        return o.as_dict()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def to_json(obj) -> str:
+    """Indented JSON with numpy scalars and arrays converted."""
+    return json.dumps(obj, indent=2, default=json_default)
+
+
+def save_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) -> Path:
+    """Compressed ``.npz`` of ``arrays`` plus ``meta`` as a JSON string under key ``meta``,
+    written atomically."""
+    if "meta" in arrays:
+        raise ValueError("save_npz: 'meta' is reserved for the JSON metadata")
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays, meta=np.array(json.dumps(dict(meta), default=json_default)))
+    return write_atomic(path, buf.getvalue())
+
+
+def load_npz(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
+    """Read a file written by `save_npz`: (arrays, meta). No pickles are loaded.
+
+    Raises KeyError (no meta), ValueError or OSError as numpy does; callers turn
+    them into their own error kind naming what the file should have been.
+    """
+    with np.load(Path(path), allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files if k != "meta"}
+        meta = json.loads(str(f["meta"]))
+    return arrays, meta
+
+
+@contextlib.contextmanager
+def staged_folder(out_dir: str | Path):
+    """Write a set of files together: yield a staging folder inside ``out_dir``; on
+    success move every file in (each ``os.replace`` is atomic), on any error or
+    interrupt remove the stage. The folder never holds a half-written set."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputError(f"--out: {str(out)!r} is not a directory") from None
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    try:
+        yield stage
+        for f in sorted(stage.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

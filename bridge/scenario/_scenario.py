@@ -1,0 +1,250 @@
+"""One unit of engine work: a typed, frozen, serialisable `Scenario`.
+
+A Scenario says everything a rollout needs — the vehicle's every parameter value,
+the model, the terrain PSD, speed, duration, time step, seed, track model, tire
+modes — as plain numbers and strings. It round-trips through JSON and TOML,
+pickles in a few hundred bytes, carries no MuJoCo object, and hashes to a stable
+`key` (what a campaign uses to skip finished runs). The command line builds it
+from its arguments; the engine, the comparison, the figures and the playback take
+it and never see argparse. Imports skidder.analytic only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from skidder import analytic
+from skidder.analytic import SkidderError
+
+__all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
+           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
+
+SCENARIO_FORMAT = "skidder-scenario/1"
+VEHICLES = ("13dof", "3dof")
+TIRE_MODES = ("bonded", "contact")
+DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
+DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
+DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
+MIN_DURATION_S = 16.0        # two 8 s Welch segments
+MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
+
+
+class ScenarioError(SkidderError):
+    """A scenario field is invalid; the message names the field, the value and what is expected."""
+
+
+def _params_tuple(p: analytic.Params) -> tuple[tuple[str, float], ...]:
+    return tuple((k, float(v)) for k, v in p.as_dict().items())
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A rollout of the engine twin against the linear model, fully specified.
+
+    Attributes
+    ----------
+    params_name, params_source : where the parameter values came from (recorded)
+    param_values : ((field, SI value), ...) every field of `analytic.Params`
+    vehicle : "13dof" (suspended) or "3dof" (unsuspended)
+    terrain : preset or ISO 8608 name ("forestry", "iso-C", ...) or "custom"
+    alpha : roughness coefficient of G(n) = alpha n^-beta, m³ (n in cycles/m)
+    beta : waviness, dimensionless
+    speed_mps : forward speed, m/s
+    duration_s : analysed duration after the lead-in, s
+    dt_s : integrator step, s
+    seed : terrain seed (cosine phases and the Eq. 10 cross-slope draws), >= 0
+    track_model : left/right relation, one of `analytic.TRACK_MODELS`
+    tires : tire modes run side by side, from ("bonded", "contact")
+    """
+
+    params_name: str
+    param_values: tuple
+    vehicle: str = "13dof"
+    terrain: str = "forestry"
+    alpha: float = 1.0e-4
+    beta: float = 1.7528
+    speed_mps: float = 5 / 3.6
+    duration_s: float = DEFAULT_DURATION_S
+    dt_s: float = DEFAULT_DT_S
+    seed: int = 0
+    track_model: str = "paper"
+    tires: tuple = TIRE_MODES
+    params_source: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "param_values", tuple((str(k), float(v)) for k, v in self.param_values))
+        object.__setattr__(self, "tires", tuple(self.tires))
+        self._check()
+
+    # ----------------------------------------------------------- construction
+    @classmethod
+    def create(cls, params: analytic.Params | str | None = None, *, vehicle: str = "13dof",
+               terrain: analytic.TerrainPSD | str | None = None, speed_mps: float = 5 / 3.6,
+               duration_s: float = DEFAULT_DURATION_S, dt_s: float = DEFAULT_DT_S,
+               seed: int = 0, track_model: str = "paper",
+               tires: tuple | list | str = TIRE_MODES) -> "Scenario":
+        """A Scenario from a parameter set (object, shipped name or TOML path; default the
+        vehicle's shipped set) and a terrain (a `TerrainPSD` or a preset name; default
+        forestry)."""
+        if vehicle not in VEHICLES:
+            raise ScenarioError(f"vehicle: {vehicle!r}; expected one of {', '.join(VEHICLES)}")
+        if params is None or isinstance(params, (str, Path)):
+            params = analytic.load_params(params or DEFAULT_PARAMS[vehicle])
+        if not isinstance(params, analytic.Params):
+            raise ScenarioError(f"params: expected analytic.Params or a set name, got "
+                                f"{type(params).__name__}")
+        psd = terrain if isinstance(terrain, analytic.TerrainPSD) else analytic.terrain(terrain or "forestry")
+        if isinstance(tires, str):
+            tires = TIRE_MODES if tires == "both" else (tires,)
+        return cls(params_name=params.name, params_source=params.source,
+                   param_values=_params_tuple(params), vehicle=vehicle,
+                   terrain=psd.name or "custom", alpha=float(psd.alpha), beta=float(psd.beta),
+                   speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
+                   seed=seed, track_model=track_model, tires=tuple(tires))
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with some fields changed, checked like a new one."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ parts
+    @property
+    def params(self) -> analytic.Params:
+        """The vehicle as an `analytic.Params` (the same values, whatever machine builds it)."""
+        return analytic.Params(**dict(self.param_values), name=self.params_name,
+                               source=self.params_source or "scenario")
+
+    @property
+    def terrain_psd(self) -> analytic.TerrainPSD:
+        return analytic.TerrainPSD(self.alpha, self.beta, self.terrain)
+
+    def linear_model(self) -> analytic.LinearModel:
+        p = self.params
+        return analytic.model13(p) if self.vehicle == "13dof" else analytic.model3(p)
+
+    @property
+    def speed_kmh(self) -> float:
+        return self.speed_mps * 3.6
+
+    # ------------------------------------------------------------ validation
+    def _check(self) -> None:
+        def fail(name, value, expected):
+            raise ScenarioError(f"{name}: {value!r}; expected {expected}")
+
+        if not isinstance(self.params_name, str):
+            fail("params_name", self.params_name, "a string")
+        names = [k for k, _ in self.param_values]
+        if sorted(names) != sorted(analytic.FIELDS):
+            missing = sorted(set(analytic.FIELDS) - set(names))
+            extra = sorted(set(names) - set(analytic.FIELDS))
+            fail("param_values", (missing or extra)[0],
+                 "every field of analytic.Params once (" + ("missing" if missing else "unknown") + ")")
+        try:
+            self.params       # Params validates each value against its physical kind
+        except analytic.ParameterError as exc:
+            raise ScenarioError(f"param_values: {exc}") from None
+        if self.vehicle not in VEHICLES:
+            fail("vehicle", self.vehicle, "one of " + ", ".join(VEHICLES))
+        if not isinstance(self.terrain, str):
+            fail("terrain", self.terrain, "a name")
+        if not (isinstance(self.alpha, float) and math.isfinite(self.alpha) and self.alpha > 0):
+            fail("alpha", self.alpha, "a finite number > 0 (m³)")
+        if not (isinstance(self.beta, float) and math.isfinite(self.beta)):
+            fail("beta", self.beta, "a finite number")
+        if not (math.isfinite(self.speed_mps) and self.speed_mps > 0):
+            fail("speed_mps", self.speed_mps, "finite and > 0 m/s")
+        if not (math.isfinite(self.duration_s) and self.duration_s >= MIN_DURATION_S):
+            fail("duration_s", self.duration_s, f">= {MIN_DURATION_S:g} s (two 8 s Welch segments)")
+        if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= MAX_DT_S):
+            fail("dt_s", self.dt_s, f"in (0, {MAX_DT_S:g}] s")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            fail("seed", self.seed, "an integer >= 0")
+        if self.track_model not in analytic.TRACK_MODELS:
+            fail("track_model", self.track_model, "one of " + ", ".join(analytic.TRACK_MODELS))
+        if not self.tires or len(set(self.tires)) != len(self.tires) or \
+                any(t not in TIRE_MODES for t in self.tires):
+            fail("tires", self.tires, "one or both of " + ", ".join(TIRE_MODES) + ", each once")
+
+    # ------------------------------------------------------------ round trips
+    def to_dict(self) -> dict:
+        """JSON- and TOML-ready: scalars, a list of tire modes, a table of parameters."""
+        return {"format": SCENARIO_FORMAT, "params_name": self.params_name,
+                "params_source": self.params_source, "vehicle": self.vehicle,
+                "terrain": self.terrain, "alpha": self.alpha, "beta": self.beta,
+                "speed_mps": self.speed_mps, "duration_s": self.duration_s, "dt_s": self.dt_s,
+                "seed": self.seed, "track_model": self.track_model, "tires": list(self.tires),
+                "params": dict(self.param_values)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Scenario":
+        if not isinstance(d, dict):
+            raise ScenarioError(f"scenario: expected a table, got {type(d).__name__}")
+        if d.get("format") != SCENARIO_FORMAT:
+            raise ScenarioError(f"format: {d.get('format')!r}; expected {SCENARIO_FORMAT!r}")
+        fields = {f.name for f in dataclasses.fields(cls)} - {"param_values"}
+        unknown = sorted(set(d) - fields - {"format", "params"})
+        if unknown:
+            raise ScenarioError(f"{unknown[0]}: unknown scenario field; expected one of "
+                                + ", ".join(sorted(fields | {"params"})))
+        params = d.get("params")
+        if not isinstance(params, dict):
+            raise ScenarioError("params: missing table of parameter values")
+        kw = {k: v for k, v in d.items() if k in fields}
+        for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s"):
+            if k in kw and isinstance(kw[k], int) and not isinstance(kw[k], bool):
+                kw[k] = float(kw[k])      # TOML and JSON may write 5.0 as 5
+        for k, v in params.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ScenarioError(f"params.{k}: {v!r}; expected a number")
+        return cls(param_values=tuple(params.items()), **kw)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Scenario":
+        try:
+            return cls.from_dict(json.loads(text))
+        except json.JSONDecodeError as exc:
+            raise ScenarioError(f"scenario JSON: {exc}") from None
+
+    def to_toml(self) -> str:
+        """TOML text (scalars, one array, one [params] table); `from_toml` reads it back."""
+        d = self.to_dict()
+        params = d.pop("params")
+        lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
+        lines += ["", "[params]"] + [f"{k} = {_toml_value(v)}" for k, v in params.items()]
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_toml(cls, text: str) -> "Scenario":
+        try:
+            return cls.from_dict(tomllib.loads(text))
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"scenario TOML: {exc}") from None
+
+    @property
+    def key(self) -> str:
+        """A stable hash of everything that decides the result (not the provenance text)."""
+        d = self.to_dict()
+        d.pop("params_source")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)            # shortest round-trip repr; TOML reads it back exactly
+    if isinstance(v, str):
+        return json.dumps(v)      # a JSON string is a valid TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ScenarioError(f"cannot write {type(v).__name__} to TOML")

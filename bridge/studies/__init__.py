@@ -1,0 +1,13 @@
+"""skidder.bridge.studies: questions answered with the models: one scenario through the
+twin and the linear model (`run_twin`), the Pareto optimisation
+(Eq. 20, Table 6, engine confirmation), the reproduction of the paper's tables, and
+records made by the engine. docs/optimisation.md, docs/reproduction.md.
+"""
+
+from . import _engine_record, _optimize, _reproduce, _twin
+from ._engine_record import *  # noqa: F401,F403
+from ._optimize import *       # noqa: F401,F403
+from ._reproduce import *      # noqa: F401,F403
+from ._twin import *           # noqa: F401,F403
+
+__all__ = [name for mod in (_twin, _optimize, _reproduce, _engine_record) for name in mod.__all__]

@@ -1,0 +1,133 @@
+"""One scenario through the engine twin and the linear model: `run_twin`.
+
+The path of a rollout's data (docs/architecture.md): Scenario -> heightfield
+synthesis (the same cosines and cross-slope draws as the analytic input) -> one
+MuJoCo model per tire mode -> native rollouts in parallel -> levels 3 and 4 of the
+comparison -> `TwinRun`, whose `summary` is the JSON every output records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from skidder import analytic
+from skidder.analytic import RIDE_CHANNELS
+from skidder.bridge.compare import BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, compare
+from skidder.bridge.engine import RunSpec, build, simulate
+from skidder.bridge.scenario import Scenario
+from skidder.bridge.terrain import synthesize
+
+__all__ = ["TwinRun", "run_twin", "RIDE_UNITS"]
+
+RIDE_UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+
+
+@dataclass(frozen=True, eq=False)
+class TwinRun:
+    """A finished scenario: its inputs, the engine models and results, the comparisons.
+
+    engines, results, comparisons : {tire mode: EngineModel | RolloutResult | Comparison}
+    """
+
+    scenario: Scenario
+    model: analytic.LinearModel
+    hfield: object
+    engines: dict
+    results: dict
+    comparisons: dict
+
+    def summary(self) -> dict:
+        """JSON-ready summary: per-channel band rms (analytic, bonded, contact), ratios,
+        in-band fractions, the same-realisation error, lift-off and tensile fractions,
+        the Welch settings, the heightfield, the scenario and the units."""
+        s = self.scenario
+        comps = self.comparisons
+        bonded, contact = comps.get("bonded"), comps.get("contact")
+        chans = {}
+        for ch in RIDE_CHANNELS:
+            ref = (bonded or contact).channels[ch]
+            d = {"rms_analytic": ref.rms_analytic}
+            if bonded:
+                b = bonded.channels[ch]
+                d.update(rms_engine=b.rms_engine, ratio=b.ratio, in_band_fraction=b.in_band_fraction,
+                         nrms_error_same_realisation=b.nrms_error, error_budget=b.budget)
+            if contact:
+                c = contact.channels[ch]
+                d.update(rms_engine_contact=c.rms_engine, ratio_contact=c.ratio,
+                         in_band_fraction_contact=c.in_band_fraction)
+            chans[ch] = d
+        any_c = bonded or contact
+        tens = any_c.tensile_fraction_linear
+        loss = contact.contact_loss_fraction if contact else None
+        valid = bool(np.all(tens < 1e-3)) and (loss is None or bool(np.all(loss < 1e-3)))
+        p = s.params
+        return {
+            "channels": chans,
+            # worst tire, like tensile_fraction_linear; per tire below
+            "contact_loss_fraction": float(np.max(loss)) if loss is not None else None,
+            "contact_loss_fraction_per_tire": loss,
+            "contact_loss_fraction_bonded_per_tire": bonded.contact_loss_fraction if bonded else None,
+            "tensile_fraction_linear": float(np.max(tens)),
+            "tensile_fraction_linear_per_tire": tens,
+            "tensile_fraction_linear_method": "Gaussian, from the linear tire-force spectrum over "
+            "the heightfield's cosines: Phi(-W_static / sigma_F) per tire",
+            "tensile_fraction_linear_timeseries_per_tire": any_c.tensile_fraction_linear_timeseries,
+            "linear_model_valid": valid,
+            "steps_per_s": float(np.mean([c.steps_per_s for c in comps.values()])),
+            "seed": s.seed,
+            "params": s.params_name, "params_source": s.params_source, "model": s.vehicle,
+            "terrain": {"name": s.terrain, "alpha": s.alpha, "beta": s.beta},
+            "track_model": s.track_model, "speed_kmh": s.speed_kmh, "duration_s": s.duration_s,
+            "dt_s": s.dt_s, "tires": list(comps), "band_hz": list(BAND_HZ),
+            "welch": {"segment_s": WELCH_SEG_S, "overlap": WELCH_OVERLAP, "window": "hann",
+                      "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
+            "heightfield": dict(self.hfield.meta),
+            "parameters": p.as_dict(),
+            "scenario": s.to_dict(),
+            "units": {"rms": RIDE_UNITS, "fractions": "of the analysed time, 0-1",
+                      "speed_kmh": "km/h", "duration_s": "s", "dt_s": "s",
+                      "alpha": "m^3 (n in cycles/m)", "steps_per_s": "engine steps per wall second",
+                      "parameters": "SI (analytic.FIELDS)"},
+        }
+
+    def spectra_csv(self) -> str:
+        """The Welch PSDs, analytic (as Welch sees it), its 95 % band and each engine run."""
+        comps = self.comparisons
+        first = next(iter(comps.values()))
+        f = first.channels["z"].freq_hz
+        cols, data = ["freq_hz"], [f]
+        for ch in RIDE_CHANNELS:
+            c0 = first.channels[ch]
+            cols += [f"{ch}_analytic", f"{ch}_band_lo", f"{ch}_band_hi"]
+            data += [c0.psd_analytic, c0.band_lo, c0.band_hi]
+            for mode, c in comps.items():
+                cols.append(f"{ch}_engine_{mode}")
+                data.append(c.channels[ch].psd_engine)
+        head = ("# one-sided PSDs per Hz: z (m/s^2)^2/Hz, theta and phi (rad/s^2)^2/Hz; analytic "
+                "= as Welch estimates it; band = 95 % confidence band\n")
+        lines = [",".join(cols)] + [",".join(f"{v:.6e}" for v in row) for row in np.column_stack(data)]
+        return head + "\n".join(lines) + "\n"
+
+
+def run_twin(scenario: Scenario, *, progress: bool | None = None) -> TwinRun:
+    """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
+
+    Raises
+    ------
+    EngineError
+        A numerical failure of the engine (NaN, divergence), a wheel off its track.
+    """
+    s = scenario
+    params = s.params
+    lin = s.linear_model()
+    hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
+                    seed=s.seed, track_model=s.track_model)
+    specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    results = simulate(specs, duration_s=s.duration_s, progress=progress)
+    comps = {t: compare(r, lin, hf) for t, r in zip(s.tires, results)}
+    return TwinRun(scenario=s, model=lin, hfield=hf,
+                   engines={sp.label: sp.engine for sp in specs},
+                   results=dict(zip(s.tires, results)), comparisons=comps)
