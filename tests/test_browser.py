@@ -206,6 +206,7 @@ def _assert_rendered(shot: np.ndarray):
     assert colours > 1000, f"only {colours} distinct colours: blank or flat render"
 
 
+@pytest.mark.slow
 def test_playback_renders_and_plays_offline(browser, tmp_path):
     playback = viz.demo_playback(12.0, speed_m_s=2.0, vertical_exaggeration=3.0, seed=1)
     html_path = tmp_path / "playback.html"
@@ -247,6 +248,7 @@ def test_playback_renders_and_plays_offline(browser, tmp_path):
     assert 0.7 < rate < 1.3, f"animation ran at {rate:.2f}x real time"
 
 
+@pytest.mark.slow
 def test_live_viewer_renders(browser, tmp_path):
     """The live page gets its scene over the websocket and plays it."""
     with viz.LiveViewer(port=0) as viewer:

@@ -36,9 +36,11 @@ def test_response_json_has_the_six_rms_values(capsys):
     for kind in ("unweighted", "weighted"):
         assert set(d["rms"][kind]) == {"z", "theta", "phi"}
         assert all(v > 0 for v in d["rms"][kind].values())
-    # weighting only removes energy here: |Wk|, |We| <= ~1.04 over the band
-    for ch in ("z", "theta", "phi"):
-        assert d["rms"]["weighted"][ch] < 1.05 * d["rms"]["unweighted"][ch]
+    # a weighting can add at most its peak gain: max |Wk| = 1.0545 (at 6.17 Hz), max |We|
+    # = 0.9494 (at 0.72 Hz) over 0.5-20 Hz (ISO 2631-1 Annex A, evaluated in
+    # tests/_sines.iso_w); the values themselves: tests/test_cli_numbers.py
+    for ch, peak in (("z", 1.0545), ("theta", 0.9495), ("phi", 0.9495)):
+        assert d["rms"]["weighted"][ch] <= peak * d["rms"]["unweighted"][ch]
     assert d["seed"] == 0 and d["terrain"]["name"] == "forestry"
 
 
@@ -103,6 +105,7 @@ def test_reproduce_writes_the_report(tmp_path, capsys):
     assert code == 0 and "Table 4" in text and "| printed |" in text
 
 
+@pytest.mark.slow
 def test_plots_are_written(tmp_path, capsys):
     code, _, _ = run(capsys, "response", "--plot", str(tmp_path))
     assert code == 0

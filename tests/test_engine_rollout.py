@@ -125,6 +125,7 @@ def test_contact_agrees_with_bonded_where_the_linear_tires_never_pull():
         assert abs(c.rms_engine / b.rms_engine - 1) <= L4_RMS_TOL, name
 
 
+@pytest.mark.slow
 def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
     # the paper's terrain at 5 km/h: the unsuspended vehicle's linear tire forces go
     # tensile a few per cent of the time, and the one-sided engine loses contact
@@ -181,6 +182,7 @@ def test_nan_and_stalled_rollouts_are_errors():
         run.chunk(n, stalled, sens)
 
 
+@pytest.mark.slow
 def test_different_models_in_one_call_match_separate_calls():
     # Regression (skidder.bridge.studies --confirm-engine): two models that differ only in
     # joint stiffness/damping went through one native group and "diverged near t = 55 s".

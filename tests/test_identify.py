@@ -218,6 +218,7 @@ def test_cli_identify_error_one_line(tmp_path, capsys):
 # engine records (the MuJoCo twin stands in for the field)
 # ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.engine
 def test_engine_bonded_round_trip():
     """Unsuspended engine run, bonded tires, over a terrain of known alpha, beta."""

@@ -405,7 +405,8 @@ PAPER_INCONSISTENT = {("loaded-unsuspended", "a_v"), ("loaded-unsuspended", "A(8
 def _table2_cases():
     for column in PAPER_TABLE2:
         for quantity in ("a_v", "A(8)"):
-            marks = ([pytest.mark.xfail(strict=True, reason="paper's Table 2 inconsistent")]
+            marks = ([pytest.mark.xfail(strict=True, raises=AssertionError,
+                                         reason="paper's Table 2 inconsistent")]
                      if (column, quantity) in PAPER_INCONSISTENT else [])
             yield pytest.param(column, quantity, marks=marks, id=f"{column}-{quantity}")
 

@@ -252,6 +252,7 @@ def test_paper_bounds_are_the_papers():
                             "kt": (50e3, 250e3), "cz": (3e3, 9e3)}
 
 
+@pytest.mark.slow
 @pytest.mark.engine
 def test_confirm_engine_sees_the_predicted_changes(params, inputs):
     """The optimum's rms changes appear in the engine's spectra too.

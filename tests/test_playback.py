@@ -222,6 +222,7 @@ def test_load_scene_errors(tmp_path, make, match):
 
 # --- figures --------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_psd_figure_png_and_svg(run, tmp_path):
     _, _, _, results, comps = run
     paths = pbm.figures(results, comps, tmp_path)
@@ -269,6 +270,7 @@ def test_view_without_scene_is_one_line_exit_2(tmp_path):
     assert r.stderr.count("\n") == 1 and "holds no rollout scene" in r.stderr
 
 
+@pytest.mark.slow
 def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
     proc = subprocess.Popen(_skidder("view", out_dir, "--port", 0, "--exaggeration", 4), cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -218,7 +218,8 @@ def test_sobol_agrees_with_salib(params, inputs, sob):
     """Cross-check against SALib's own sampler and estimator on the same model.
 
     At n = 256 both estimators have a standard error of about 0.02-0.04 for indices
-    near 0.9 (bootstrap); a difference of 0.15 is > 3 standard errors of the difference.
+    near 0.9 (bootstrap); the difference of two independent estimates then has a
+    standard error of at most sqrt(2) 0.04 = 0.057, and 3 of those is 0.17.
     """
     import SALib.sample.sobol as salib_sample
     import SALib.analyze.sobol as salib_analyze
@@ -228,8 +229,8 @@ def test_sobol_agrees_with_salib(params, inputs, sob):
     Y = b.rms(X).reshape(len(X), 6)
     for j in range(6):
         s = salib_analyze.analyze(problem, Y[:, j], calc_second_order=False, seed=4)
-        np.testing.assert_allclose(s["S1"], sob.first.reshape(4, 6)[:, j], atol=0.15)
-        np.testing.assert_allclose(s["ST"], sob.total.reshape(4, 6)[:, j], atol=0.15)
+        np.testing.assert_allclose(s["S1"], sob.first.reshape(4, 6)[:, j], atol=0.17)
+        np.testing.assert_allclose(s["ST"], sob.total.reshape(4, 6)[:, j], atol=0.17)
 
 
 @pytest.mark.parametrize("kwargs, match", [

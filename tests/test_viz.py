@@ -295,6 +295,7 @@ def test_viz_writes_no_files(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_viz_imports_nothing_of_the_engine_or_bridge():
     code = ("import sys, numpy as np, matplotlib\nfrom skidder import viz\n"
             "viz.playback_html(viz.demo_playback(1.0))\n"
