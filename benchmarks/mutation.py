@@ -63,8 +63,10 @@ TEST_FILES = {
                               "tests/test_cli_numbers.py"],
     "analytic/_welch.py": ["tests/test_exposure_values.py", "tests/test_records.py",
                            "tests/test_identify.py"],
-    "analytic/_identify.py": ["tests/test_identify.py", "tests/test_cli_numbers.py"],
-    "bridge/terrain/_heightfield.py": ["tests/test_heightfield.py"],
+    "analytic/_identify.py": ["tests/test_identify_values.py", "tests/test_identify.py",
+                              "tests/test_cli_numbers.py"],
+    "bridge/terrain/_heightfield.py": ["tests/test_heightfield_values.py",
+                                       "tests/test_heightfield.py"],
     "analytic/_batch.py": ["tests/test_sensitivity.py", "tests/test_ride_values.py"],
 }
 ROOMS = ("analytic", "bridge", "viz", "mjcf")

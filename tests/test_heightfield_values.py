@@ -1,0 +1,121 @@
+"""Heightfield synthesis against expectations written here, not read back from it.
+
+tests/test_heightfield.py compares the surface with `track_components`, which shares
+the synthesis's own amplitude and phase code; here the expected cosines come from
+the formulas of docs/twin.md ('Terrain') typed out: period P = V D, components
+k = ceil(f_lo P / V) .. floor(f_hi P / V), amplitude sqrt(2 alpha (k/P)^-beta / P),
+phases uniform from numpy's default_rng([seed, 1]), cross-slope draws
+chi = 2T (0.5 - u) from default_rng(seed), grid values divided by the linear
+interpolation's sinc²(n dx).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from skidder import analytic
+from skidder.bridge.terrain import synthesize
+
+V = 5 / 3.6
+ALPHA, BETA = 1e-4, 1.7528            # Eq. (17)'s forestry terrain
+DURATION = 60.0
+SEED = 11
+BAND = (0.1, 25.0)                    # Hz, the synthesis's default component band
+
+
+@pytest.fixture(scope="module")
+def params():
+    return analytic.load_params("table3")
+
+
+@pytest.fixture(scope="module")
+def bare(params):
+    return synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                      seed=SEED, lead_in=False)
+
+
+def grid_coefficients(hf, row):
+    """Complex amplitudes c_k of the grid row over its one period (z = Re sum c_k e^{..})."""
+    z = hf.z_m[row, :-1]                      # one period; the last vertex closes it
+    return 2 * np.fft.fft(z) / z.size
+
+
+def expected_components(T):
+    P = V * DURATION
+    k = np.arange(math.ceil(BAND[0] / V * P), math.floor(BAND[1] / V * P) + 1)
+    n = k / P
+    amp = np.sqrt(2 * ALPHA * n ** (-BETA) / P)
+    rng = np.random.default_rng([SEED, 1])
+    psi = rng.uniform(0, 2 * np.pi, k.size)
+    chi = 2 * T * (0.5 - np.random.default_rng(SEED).random(k.size))
+    return P, k, n, amp, psi, chi
+
+
+def test_period_band_and_grid_step(bare, params):
+    P, k, *_ = expected_components(params.T)
+    assert bare.meta["period_m"] == pytest.approx(P, rel=1e-15)
+    assert (bare.meta["k_lo"], bare.meta["k_hi"]) == (k[0], k[-1])
+    # the step is the default 10 mm or finer, fitting the period a whole number of times
+    N = bare.z_m.shape[1] - 1
+    assert bare.dx_m == pytest.approx(P / N, rel=1e-15) and bare.dx_m <= 0.01
+    assert bare.z_m.shape[0] == 4
+    np.testing.assert_allclose(bare.y_m, [-1.5 * params.T, -0.5 * params.T, 0.5 * params.T,
+                                          1.5 * params.T], rtol=1e-15)
+
+
+def test_grid_cosines_are_the_formulas(bare, params):
+    P, k, n, amp, psi, chi = expected_components(params.T)
+    gain = np.sinc(n * bare.dx_m) ** 2               # numpy's sinc is sin(pi x)/(pi x)
+    phase_x0 = np.exp(2j * np.pi * n * bare.x0_m)    # the grid starts at x0, not 0
+    c_right = grid_coefficients(bare, 0)
+    c_left = grid_coefficients(bare, 3)
+    # an exact period sampled by an FFT: the coefficients are the synthesised ones to
+    # round-off of the ifft of ~10⁴ terms (1e-12 relative to the largest)
+    scale = amp.max()
+    np.testing.assert_allclose(c_right[k], amp / gain * np.exp(1j * psi) * phase_x0,
+                               atol=1e-10 * scale)
+    np.testing.assert_allclose(c_left[k],
+                               amp / gain * np.exp(1j * (psi - 2 * np.pi * n * chi)) * phase_x0,
+                               atol=1e-10 * scale)
+    # rows 0-1 (right) and 2-3 (left) are flat across y
+    np.testing.assert_array_equal(bare.z_m[0], bare.z_m[1])
+    np.testing.assert_array_equal(bare.z_m[2], bare.z_m[3])
+    # nothing outside the band
+    outside = np.ones(c_right.size // 2, bool)
+    outside[k] = False
+    assert np.abs(c_right[: c_right.size // 2][outside]).max() < 1e-10 * scale
+
+
+def test_uncompensated_grid_carries_the_bare_amplitudes(params):
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                    seed=SEED, lead_in=False, compensate=False)
+    _, k, _, amp, _, _ = expected_components(params.T)
+    np.testing.assert_allclose(np.abs(grid_coefficients(hf, 0)[k]), amp, rtol=1e-9)
+
+
+def test_lead_in_flat_ramp_and_length(params):
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                    seed=SEED)
+    m = hf.meta
+    x_front0, x_rear0 = params.WB1, -params.WB2
+    # docs/twin.md 'Lead-in': flat to 2 m ahead of the front wheels, a 10 s ramp, then
+    # the rear wheels need 10 s more before the analysis, and 2 m of grid left at the end
+    assert hf.x0_m == pytest.approx(x_rear0 - 2.0, abs=1e-12)
+    assert m["flat_end_m"] == pytest.approx(x_front0 + 2.0, abs=1e-12)
+    assert m["ramp_end_m"] == pytest.approx(x_front0 + 2.0 + 10.0 * V, abs=1e-12)
+    x = hf.x_m
+    assert np.all(hf.z_m[:, x <= m["flat_end_m"]] == 0.0)
+    total_s = (m["ramp_end_m"] - x_rear0) / V + 10.0 + DURATION
+    assert hf.x_end_m >= x_front0 + V * total_s + 2.0 - 1e-9
+    assert hf.x_end_m < x_front0 + V * total_s + 2.0 + hf.dx_m + 1e-9
+    # half-way up the raised-cosine ramp the profile is half the bare one
+    bare = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                      seed=SEED, lead_in=False)
+    i = int(np.argmin(np.abs(x - 0.5 * (m["flat_end_m"] + m["ramp_end_m"]))))
+    w = 0.5 - 0.5 * np.cos(np.pi * (x[i] - m["flat_end_m"]) / (m["ramp_end_m"] - m["flat_end_m"]))
+    N = bare.z_m.shape[1] - 1
+    assert hf.z_m[0, i] == pytest.approx(w * bare.z_m[0, i % N], rel=1e-9, abs=1e-15)
+    assert analytic.TerrainPSD(ALPHA, BETA).spatial(1.0) == ALPHA
