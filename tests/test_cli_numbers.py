@@ -241,3 +241,38 @@ def test_response_cli_equals_ride_rms_on_a_finer_grid(capsys, argv, params, psd,
     for kind in ("unweighted", "weighted"):
         for ch in ("z", "theta", "phi"):
             assert got[kind][ch] == pytest.approx(api[kind][ch], rel=5e-5), (kind, ch)
+
+
+# ---------------------------------------------------------------------------
+# optimize
+# ---------------------------------------------------------------------------
+
+def test_optimize_cli_equals_the_api_and_its_numbers_are_the_models(capsys):
+    from skidder.bridge.studies import optimize
+    code, out, err = run(capsys, "optimize", "--pop", 12, "--gen", 3, "--seed", 7, "--weights",
+                         0.5, 0.3, 0.2, "--objective", "weighted", "--json")
+    assert code == 0, err
+    got = json.loads(out)
+    p = analytic.load_params("table3")
+    inputs = analytic.design_inputs(p, analytic.terrain("forestry"), 5 / 3.6)
+    api = optimize(p, inputs, pop=12, gen=3, seed=7, weights=(0.5, 0.3, 0.2)).as_dict()
+    api = json.loads(json.dumps(api, default=float))
+    for k in ("optimum", "nominal", "refined", "scalarised", "front", "deflection_rms_m"):
+        assert got[k] == api[k], k                    # same seed, same arithmetic: exact
+    # second method: each reported objective is ride_rms of model13 rebuilt with the
+    # design (assembly by model13 instead of the batch's einsum; same grid): round-off
+    for which in ("optimum", "nominal"):
+        design = got[which]["design"]
+        r = analytic.ride_rms(analytic.model13(p.replace(**design)), inputs)["weighted"]
+        for ch in ("z", "theta", "phi"):
+            assert got[which]["objectives"][ch] == pytest.approx(r[ch], rel=1e-9), (which, ch)
+    # Eq. (20) on the nominal-normalised objectives, by hand
+    w, o, n = (0.5, 0.3, 0.2), got["optimum"]["objectives"], got["nominal"]["objectives"]
+    J = sum(wi * o[c] / n[c] for wi, c in zip(w, ("z", "theta", "phi")))
+    assert got["scalarised"]["optimum"] == pytest.approx(J, rel=1e-12)
+    assert got["scalarised"]["refined"] <= got["scalarised"]["optimum"]
+    assert got["n_evaluated"] == 36 and got["weights"] == [0.5, 0.3, 0.2]
+    # the optimum is a member of the front and inside the paper's bounds
+    assert got["optimum"] in got["front"]
+    for name, (lo, hi) in analytic.PAPER_BOUNDS.items():
+        assert lo <= got["optimum"]["design"][name] <= hi
