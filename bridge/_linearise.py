@@ -24,7 +24,7 @@ import numpy as np
 
 import analytic
 
-from ._mjcf import (EngineModel, TIRE_BODIES, SOLIMP_D, _tire_dofs,
+from ._mjcf import (EngineModel, GROUND_FOLLOW_HZ, TIRE_BODIES, SOLIMP_D, _tire_dofs,
                     _vehicle_dofs)
 
 __all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",
@@ -168,12 +168,15 @@ def contact_gains(em: EngineModel) -> tuple[float, float, float]:
 
 
 def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
-                         contact: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                         contact: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The one-step map predicted from the analytic model and the documented additions.
 
     Coordinates X = [q, z_t] (z_t the four tire-body heights): the analytic
     elements' rows with the wheel input z0 replaced by z_t, the tire masses, the
-    soft contact of `contact_gains`, and optionally K_geo (n_q, n_q). Integrated as
+    soft contact of `contact_gains` (contact mode; ``contact`` None follows the
+    model) or, bonded, the prescribed ground points (mass ``ground_mass_kg``, the
+    drift correction A w_f² as an explicit stiffness), and optionally K_geo
+    (n_q, n_q). Integrated as
     implicitfast: v' = v + h (M + h C)⁻¹ F(x, v), x' = x + h v'.
 
     Returns
@@ -192,7 +195,11 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
     C = A.T @ (lin.c[:, None] * A)
     if K_geo is not None:
         K[:n, :n] += K_geo
+    if contact is None:
+        contact = em.tires == "contact"
     mt = float(em.model.body(TIRE_BODIES[0]).mass[0])
+    if em.tires == "bonded":
+        mt = em.ground_mass_kg
     M = np.zeros((N, N))
     M[:n, :n] = lin.M
     M[n:, n:] = mt * np.eye(4)
@@ -205,6 +212,9 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
         Cp[t] *= (1 - kappa)
         Kp[t, t] += kappa * mt * k
         Cp[t, t] += kappa * mt * b
+    elif em.tires == "bonded":
+        t = np.arange(n, N)
+        Kp[t, t] += mt * (2 * np.pi * GROUND_FOLLOW_HZ) ** 2
     B = np.linalg.inv(M + h * C)
     I = np.eye(N)
     Phi = np.block([[I - h * h * B @ Kp, h * (I - h * B @ Cp)],

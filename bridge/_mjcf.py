@@ -6,7 +6,7 @@ the analytic model (with its size) are in docs/engine.md. In short:
 
 * world -> ``carriage`` (x slide, armature 1e10, speed V) carries the vehicle and
   the four tire bodies; the carriage is y- and z-fixed, so it anchors the lateral
-  tire springs and bears the hold-down forces and the horizontal parts of the
+  tire springs and bears the horizontal parts of the
   ground normals.
 * 13-DOF: carriage -> ``sprung`` (slide z, slide y, hinge pitch, hinge roll at
   the cg) -> ``link_right`` (bushing joints z, y, roll at the sprung-side bushing)
@@ -18,8 +18,11 @@ the analytic model (with its size) are in docs/engine.md. In short:
   1.5 cm sphere in frictionless (condim 1) contact with the ground; the tire
   spring-damper is a fixed tendon (vehicle contact point z from its site Jacobian
   minus the tire slide), the lateral tire spring a fixed tendon of the contact
-  point's y Jacobian. ``tires="bonded"`` adds a constant downward actuator force
-  on each tire slide (its reaction goes to the carriage, i.e. the world).
+  point's y Jacobian. ``tires="bonded"``: no contact; each tire body is the
+  ground end of its tire spring and follows the terrain under its wheel
+  kinematically (an inertia the tire forces cannot move, driven along the
+  path's own acceleration: `ground_schedule`), so the tire can never leave
+  the ground (docs/engine.md, 'Tire modes').
 
 The in-memory model keeps full precision. MuJoCo's XML writer stores 6
 significant digits, so a model loaded from mjcf/*.xml differs from `build`'s by
@@ -41,17 +44,19 @@ from ._heightfield import Heightfield
 
 __all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
            "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "CONTACT_TIMECONST_STEPS",
-           "HOLDDOWN_SIGMA"]
+           "GROUND_ARMATURE", "GROUND_FOLLOW_HZ", "ground_schedule"]
 
 TIRE_MASS_KG = 20.0          # DESIGN.md: 20 kg tire bodies were best (5 and 50 kg worse)
 TIRE_INERTIA = 0.1           # kg·m², tire body (a slide only: it never rotates)
 SPHERE_RADIUS_M = 0.015      # DESIGN.md: 1-2 cm (0.5 cm bad)
 SOLIMP_D = 0.8               # constant over depth (docs/twin.md, 'Contact on the heightfield')
 CONTACT_TIMECONST_STEPS = 4  # contact solref time constant in integrator steps (ibid.)
-CARRIAGE_ARMATURE = 1e10     # DESIGN.md: 1e10 needed with hold-down forces
+CARRIAGE_ARMATURE = 1e10     # DESIGN.md: 1e8 held speed to 1e-5 m/s; 1e10 with large tire forces
 CARRIAGE_MASS_KG = 1.0
-HOLDDOWN_SIGMA = 6.0         # hold-down = 6 sigma of the linear dynamic tire force
-_HOLDDOWN_BAND_HZ = (0.1, 50.0)
+# bonded ground point: the tire forces (< 1e6 N) move an armature of 1e12 kg by
+# F / (A w_f²) < 1e-7 m off its path, 1e-8 of the tire's own compliance 1/K_T
+GROUND_ARMATURE = 1e12
+GROUND_FOLLOW_HZ = 0.5       # drift correction; far below the vehicle modes (> 1 Hz)
 
 VEHICLES = ("13dof", "3dof")
 TIRE_MODES = ("bonded", "contact")
@@ -90,7 +95,10 @@ class EngineModel:
     tire_bodies : body names of wheels 1..4 (front right, front left, rear right, rear left)
     body_shapes : body name -> list of (kind, size, pos, axis): "box" half sizes or
         "cylinder" (radius, half length) along axis "x"/"y"/"z", pos in the body frame, m
-    holddown_n : (4,) constant downward force on each tire body, N (0 in contact mode)
+    ground_support_n : (4,) bonded: the static force the prescribed ground point
+        bears (tire spring preload + tire weight), N; 0 in contact mode
+    ground_mass_kg : bonded: the inertia of each ground point's slide (armature + tire
+        body), kg, the A of `ground_schedule`; 0 in contact mode
     tire_static_n : (4,) static tire spring compression force at the design pose, N
     tire_defl_design : (4,) tire tendon lengths at the design pose, m
     speed_mps : carriage speed, m/s
@@ -109,9 +117,10 @@ class EngineModel:
     sensors: dict
     tire_bodies: tuple[str, ...]
     body_shapes: dict
-    holddown_n: np.ndarray
+    ground_support_n: np.ndarray
     tire_static_n: np.ndarray
     tire_defl_design: np.ndarray
+    ground_mass_kg: float
     speed_mps: float
     params: analytic.Params = field(repr=False)
 
@@ -309,10 +318,14 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes):
         name = TIRE_BODIES[i]
         tb = _add_body(carriage, name, (x, y, -H + SPHERE_RADIUS_M), TIRE_MASS_KG,
                        (TIRE_INERTIA,) * 3)
-        _add_joint(tb, f"{name}_z", "slide", "z")
+        tz = _add_joint(tb, f"{name}_z", "slide", "z")
+        bonded = tires == "bonded"
+        if bonded:
+            tz.armature = GROUND_ARMATURE
+        # bonded: the sphere only marks the prescribed ground point (no collision)
         sph = tb.add_geom(name=f"{name}_sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                          size=[SPHERE_RADIUS_M, 0.0, 0.0], contype=1, conaffinity=0,
-                          rgba=[0.1, 0.1, 0.1, 1.0])
+                          size=[SPHERE_RADIUS_M, 0.0, 0.0], contype=0 if bonded else 1,
+                          conaffinity=0, rgba=[0.1, 0.1, 0.1, 1.0])
         _contact_params(sph, timestep_s)
         _visual(tb, shapes, "cylinder", (p.R, 0.25), (0.0, 0.0, p.R - SPHERE_RADIUS_M),
                 axis="y", rgba=(0.15, 0.15, 0.15, 0.6))
@@ -452,19 +465,27 @@ def elastic_matrices(m) -> tuple[np.ndarray, np.ndarray]:
 
 # --------------------------------------------------------------------------- build
 
-def _holddown(p, vehicle, speed_mps) -> np.ndarray:
-    """HOLDDOWN_SIGMA x the rms dynamic tire force of the linear model, N (wheels 1-4).
+def ground_schedule(em: "EngineModel", z0_m: np.ndarray, dt_s: float) -> np.ndarray:
+    """Bonded mode: the control that moves each ground point along its path, N.
 
-    Forestry terrain (Eq. 17), the paper-mean track relation, 0.1-50 Hz, at the
-    build speed.
+    z0_m : (n + 1, 4) ground elevation under wheels 1-4 at t_k = k dt (k = 0..n),
+    with z0_m[0] the design pose's (the point starts at rest). Returns ctrl (n, 4):
+    ctrl_k = A (z0_{k+1} - 2 z0_k + z0_{k-1}) / dt² + A w_f² z0_k, A the tire slide's
+    inertia (GROUND_ARMATURE + tire mass). With the actuator's bias (support
+    preload - A w_f² z) the slide's acceleration is the path's second difference
+    plus w_f² (z0 - z); MuJoCo's update v' = v + dt a, z' = z + dt v' then puts the
+    point on z0_k at every step, exactly up to the tire forces / A (< 1e-7 m).
     """
-    from scipy.integrate import trapezoid
-    lin = analytic.model13(p) if vehicle == "13dof" else analytic.model3(p)
-    f = np.geomspace(*_HOLDDOWN_BAND_HZ, 800)
-    inp = analytic.wheel_input(f, analytic.terrain("forestry"), speed_mps, wheelbase_m=p.WB,
-                               half_track_m=p.T, track_model="paper-mean")
-    psd = element_force_psd(lin, inp, [f"tire{i}" for i in range(1, 5)])
-    return HOLDDOWN_SIGMA * np.sqrt(trapezoid(psd, f, axis=0))
+    if em.tires != "bonded":
+        raise EngineError(f"tires: {em.tires!r}; a ground schedule is for 'bonded' models")
+    z = np.asarray(z0_m, dtype=float)
+    if z.ndim != 2 or z.shape[1] != 4 or z.shape[0] < 2:
+        raise EngineError(f"z0_m: shape {z.shape}, expected (n + 1, 4) with n >= 1")
+    A = em.ground_mass_kg
+    prev = np.vstack([z[:1], z[:-2]])            # z0_{-1} = z0_0: at rest at t = 0
+    acc = (z[1:] - 2 * z[:-1] + prev) / dt_s**2
+    w = 2 * np.pi * GROUND_FOLLOW_HZ
+    return A * acc + A * w * w * z[:-1]
 
 
 def _vehicle_dofs(m) -> np.ndarray:
@@ -479,22 +500,21 @@ def _tire_dofs(m) -> np.ndarray:
 
 def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bonded",
           hfield: Heightfield | None = None, speed_mps: float = 5 / 3.6,
-          timestep_s: float = 1e-3, holddown_n=None) -> EngineModel:
+          timestep_s: float = 1e-3) -> EngineModel:
     """Build the engine model of a parameter set.
 
     Parameters
     ----------
     params : analytic.Params (the 3-DOF vehicle reads ms, Ixx, Iyy as the whole vehicle's)
     vehicle : "13dof" (suspended) or "3dof" (unsuspended)
-    tires : "bonded" (contact held closed by a constant downward force on each tire
-        body, borne by the world: the linear model's assumption) or "contact"
-        (honest one-sided contact)
+    tires : "bonded" (no contact: the ground end of each tire spring follows the
+        terrain under its wheel kinematically, driven by `ground_schedule`, so the
+        tire cannot leave the ground: the linear model's assumption) or "contact"
+        (honest one-sided contact of a small sphere with the heightfield)
     hfield : terrain grid, or None for a flat plane at z = 0
     speed_mps : carriage speed V, m/s (initial velocity of keyframe "design")
-    timestep_s : integrator step, s (implicitfast); the contact time constant is 2 dt
-    holddown_n : bonded mode: the downward force per tire body, N (scalar or (4,));
-        default HOLDDOWN_SIGMA x the linear model's rms dynamic tire force on the
-        forestry terrain at speed_mps
+    timestep_s : integrator step, s (implicitfast); the contact time constant is
+        CONTACT_TIMECONST_STEPS dt
 
     Returns
     -------
@@ -514,29 +534,42 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
     shapes: dict = {}
     spec = _skeleton(p, vehicle, tires, hfield, timestep_s, shapes)
     _add_tendons(spec, p, vehicle)
+    A = GROUND_ARMATURE + TIRE_MASS_KG
+    acts = []
     if tires == "bonded":
-        F = _holddown(p, vehicle, speed_mps) if holddown_n is None else holddown_n
-        F = np.broadcast_to(np.asarray(F, dtype=float), (4,)).copy()
-        if not np.all(np.isfinite(F)) or np.any(F < 0):
-            raise EngineError(f"holddown_n: {holddown_n!r} must be finite and >= 0 N")
-        F = np.array(_v6(F))
+        w = 2 * np.pi * GROUND_FOLLOW_HZ
         for i, name in enumerate(TIRE_BODIES):
-            a = spec.add_actuator(name=f"holddown{i + 1}", target=f"{name}_z",
+            # force = ctrl + support - A w² z: the schedule's ctrl moves the point along
+            # its path; the bias holds the static load and corrects drift (w_f)
+            a = spec.add_actuator(name=f"ground{i + 1}", target=f"{name}_z",
                                   trntype=mujoco.mjtTrn.mjTRN_JOINT)
             a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-            a.gainprm[0] = 0.0
+            a.gainprm[0] = 1.0
             a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-            a.biasprm[0] = -F[i]          # constant, downward, on the tire body only
-    else:
-        F = np.zeros(4)
+            a.biasprm[1] = -A * w * w
+            acts.append(a)
     _add_sensors(spec)
     m = spec.compile()
     if hfield is None:
-        qpos_design, tire_static, defl = _preload(spec, m)
+        qpos_design, tire_static, defl = _preload(spec, m, tires)
     else:
         qpos_design, tire_static, defl = _preload_from_flat(
             spec, m, hfield, p, vehicle=vehicle, tires=tires, speed_mps=speed_mps,
-            timestep_s=timestep_s, holddown_n=F)
+            timestep_s=timestep_s)
+    support = np.zeros(4)
+    if acts:
+        # the static load on each ground point at the design pose: tire spring preload
+        # plus tire weight (qfrc_passive - qfrc_bias on the tire slides, actuators off)
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        d.qpos[:] = qpos_design
+        d.ctrl[:] = 0.0
+        m.actuator_biasprm[:, 1] = 0.0
+        mujoco.mj_forward(m, d)
+        tir = _tire_dofs(m)
+        support = np.array(_v6(-(d.qfrc_passive - d.qfrc_bias)[tir]))
+        for a, F in zip(acts, support):
+            a.biasprm[0] = float(F)
     qvel_design = np.zeros(m.nv)
     qvel_design[m.joint("carriage_x").dofadr[0]] = _r6(speed_mps)
     spec.add_key(name="design", qpos=qpos_design.tolist(), qvel=qvel_design.tolist())
@@ -547,18 +580,19 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
         coords=analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3,
         qmap=qmap, vmap=qmap.copy(), qpos_design=qpos_design, qvel_design=qvel_design,
         sensors=_sensor_table(m), tire_bodies=TIRE_BODIES, body_shapes=shapes,
-        holddown_n=F, tire_static_n=tire_static, tire_defl_design=defl,
-        speed_mps=float(speed_mps), params=p)
+        ground_support_n=support, tire_static_n=tire_static, tire_defl_design=defl,
+        ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p)
 
 
-def _preload(spec, m):
+def _preload(spec, m, tires="contact"):
     """Spring rest values so that the design pose is the equilibrium under gravity.
 
     The rest configuration x is where the linear structure would be unloaded:
     K_vv x_v = gravity's generalised force on the vehicle joints (tire bodies held),
     i.e. the preloads are those gravity puts into the linear structure. Each tire
     body then sinks into the ground until its contact force balances tire spring,
-    own weight and hold-down (s0, about 1 mm). Returns qpos_design, the static tire
+    own weight (s0, about 1 mm); bonded ground points have no contact and stay at
+    the surface (s0 = 0). Returns qpos_design, the static tire
     spring forces (N) and the tire tendon lengths at the design pose (m).
     """
     d = mujoco.MjData(m)
@@ -584,8 +618,8 @@ def _preload(spec, m):
     m.qpos_spring[:] = m.qpos0
     for j in veh:
         m.qpos_spring[m.jnt_qposadr[m.dof_jntid[j]]] = x[j]
-    s0 = np.full(4, -1e-4)
-    for it in range(3):      # the contact is linear in depth (constant impedance): secant converges
+    s0 = np.full(4, -1e-4) if tires == "contact" else np.zeros(4)
+    for it in range(3 if tires == "contact" else 0):      # the contact is linear in depth (constant impedance): secant converges
         acc = []
         for trial in (s0 - 1e-5, s0):
             _set_tires(m, d, tir, tire_t, tendon_rest, trial)

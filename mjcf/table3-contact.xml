@@ -97,7 +97,7 @@
       <joint joint="bush4u_z" coef="1"/>
       <joint joint="bush4u_t" coef="-0.16"/>
     </fixed>
-    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.20425e-18">
+    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.13685e-18">
       <joint joint="bush3s_y" coef="1"/>
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush4u_y" coef="1"/>
@@ -139,15 +139,15 @@
       <joint joint="bush3u_t" coef="2.47"/>
       <joint joint="tire4_z" coef="-1"/>
     </fixed>
-    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="0">
+    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>
@@ -155,7 +155,7 @@
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush3u_t" coef="1.1"/>
     </fixed>
-    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-1.73472e-18">
+    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>

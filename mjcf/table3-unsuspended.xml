@@ -32,32 +32,32 @@
       </body>
       <body name="tire1" pos="1.5437 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire1_z" type="slide"/>
-        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire1_z" type="slide" armature="1e+12"/>
+        <geom name="tire1_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire1_touch" size="0.03"/>
         <site name="tire1_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire2" pos="1.5437 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire2_z" type="slide"/>
-        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire2_z" type="slide" armature="1e+12"/>
+        <geom name="tire2_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire2_touch" size="0.03"/>
         <site name="tire2_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire3" pos="-1.5863 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire3_z" type="slide"/>
-        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire3_z" type="slide" armature="1e+12"/>
+        <geom name="tire3_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire3_touch" size="0.03"/>
         <site name="tire3_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire4" pos="-1.5863 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire4_z" type="slide"/>
-        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire4_z" type="slide" armature="1e+12"/>
+        <geom name="tire4_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire4_touch" size="0.03"/>
         <site name="tire4_ground" pos="0 0 -0.015"/>
@@ -66,25 +66,25 @@
   </worldbody>
 
   <tendon>
-    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.075324">
+    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.0701983">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.5437"/>
       <joint joint="sprung_roll" coef="-1.81"/>
       <joint joint="tire1_z" coef="-1"/>
     </fixed>
-    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.075324">
+    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.0701983">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.5437"/>
       <joint joint="sprung_roll" coef="1.81"/>
       <joint joint="tire2_z" coef="-1"/>
     </fixed>
-    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0739792">
+    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0683131">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.5863"/>
       <joint joint="sprung_roll" coef="-1.81"/>
       <joint joint="tire3_z" coef="-1"/>
     </fixed>
-    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0739792">
+    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0683131">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.5863"/>
       <joint joint="sprung_roll" coef="1.81"/>
@@ -93,10 +93,10 @@
   </tendon>
 
   <actuator>
-    <general name="holddown1" joint="tire1_z" biastype="affine" gainprm="0" biasprm="-72043.9"/>
-    <general name="holddown2" joint="tire2_z" biastype="affine" gainprm="0" biasprm="-72043.9"/>
-    <general name="holddown3" joint="tire3_z" biastype="affine" gainprm="0" biasprm="-82815.4"/>
-    <general name="holddown4" joint="tire4_z" biastype="affine" gainprm="0" biasprm="-82815.4"/>
+    <general name="ground1" joint="tire1_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground2" joint="tire2_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground3" joint="tire3_z" biastype="affine" biasprm="23422.7 -9.8696e+12"/>
+    <general name="ground4" joint="tire4_z" biastype="affine" biasprm="23422.7 -9.8696e+12"/>
   </actuator>
 
   <sensor>
@@ -135,6 +135,6 @@
   </sensor>
 
   <keyframe>
-    <key name="design" qpos="0 0 0 0 -0.00512573 -0.00512573 -0.00566603 -0.00566603" qvel="1.38889 0 0 0 0 0 0 0"/>
+    <key name="design" qvel="1.38889 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -55,32 +55,32 @@
       </body>
       <body name="tire1" pos="1.23 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire1_z" type="slide"/>
-        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire1_z" type="slide" armature="1e+12"/>
+        <geom name="tire1_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire1_touch" size="0.03"/>
         <site name="tire1_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire2" pos="1.23 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire2_z" type="slide"/>
-        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire2_z" type="slide" armature="1e+12"/>
+        <geom name="tire2_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire2_touch" size="0.03"/>
         <site name="tire2_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire3" pos="-1.9 -1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire3_z" type="slide"/>
-        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire3_z" type="slide" armature="1e+12"/>
+        <geom name="tire3_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire3_touch" size="0.03"/>
         <site name="tire3_ground" pos="0 0 -0.015"/>
       </body>
       <body name="tire4" pos="-1.9 1.81 -1.585">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
-        <joint name="tire4_z" type="slide"/>
-        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <joint name="tire4_z" type="slide" armature="1e+12"/>
+        <geom name="tire4_sphere" size="0.015" contype="0" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
         <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
         <site name="tire4_touch" size="0.03"/>
         <site name="tire4_ground" pos="0 0 -0.015"/>
@@ -97,7 +97,7 @@
       <joint joint="bush4u_z" coef="1"/>
       <joint joint="bush4u_t" coef="-0.16"/>
     </fixed>
-    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.20425e-18">
+    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.13685e-18">
       <joint joint="bush3s_y" coef="1"/>
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush4u_y" coef="1"/>
@@ -107,19 +107,19 @@
       <joint joint="bush3u_t" coef="1"/>
       <joint joint="bush4u_t" coef="1"/>
     </fixed>
-    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.0751832">
+    <fixed name="tire1" stiffness="340000" damping="1935" springlength="0.0701984">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.23"/>
       <joint joint="sprung_roll" coef="-1.81"/>
       <joint joint="tire1_z" coef="-1"/>
     </fixed>
-    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.0751832">
+    <fixed name="tire2" stiffness="340000" damping="1935" springlength="0.0701984">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="-1.23"/>
       <joint joint="sprung_roll" coef="1.81"/>
       <joint joint="tire2_z" coef="-1"/>
     </fixed>
-    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0711997">
+    <fixed name="tire3" stiffness="340000" damping="1935" springlength="0.0683131">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.9"/>
       <joint joint="sprung_roll" coef="-1.81"/>
@@ -129,7 +129,7 @@
       <joint joint="bush3u_t" coef="-1.15"/>
       <joint joint="tire3_z" coef="-1"/>
     </fixed>
-    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0711997">
+    <fixed name="tire4" stiffness="340000" damping="1935" springlength="0.0683131">
       <joint joint="sprung_z" coef="1"/>
       <joint joint="sprung_pitch" coef="1.9"/>
       <joint joint="sprung_roll" coef="1.81"/>
@@ -139,15 +139,15 @@
       <joint joint="bush3u_t" coef="2.47"/>
       <joint joint="tire4_z" coef="-1"/>
     </fixed>
-    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="0">
+    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>
@@ -155,7 +155,7 @@
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush3u_t" coef="1.1"/>
     </fixed>
-    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-1.73472e-18">
+    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>
@@ -166,10 +166,10 @@
   </tendon>
 
   <actuator>
-    <general name="holddown1" joint="tire1_z" biastype="affine" gainprm="0" biasprm="-69401.6"/>
-    <general name="holddown2" joint="tire2_z" biastype="affine" gainprm="0" biasprm="-69401.6"/>
-    <general name="holddown3" joint="tire3_z" biastype="affine" gainprm="0" biasprm="-30701.8"/>
-    <general name="holddown4" joint="tire4_z" biastype="affine" gainprm="0" biasprm="-30701.8"/>
+    <general name="ground1" joint="tire1_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground2" joint="tire2_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground3" joint="tire3_z" biastype="affine" biasprm="23422.6 -9.8696e+12"/>
+    <general name="ground4" joint="tire4_z" biastype="affine" biasprm="23422.6 -9.8696e+12"/>
   </actuator>
 
   <sensor>
@@ -208,6 +208,6 @@
   </sensor>
 
   <keyframe>
-    <key name="design" qpos="0 0 0 0 0 0 0 0 0 0 0 0 0 0 -0.00498481 -0.00498481 -0.00288664 -0.00288664" qvel="1.38889 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
+    <key name="design" qvel="1.38889 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -75,10 +75,13 @@ def test_design_pose_is_equilibrium(built, case):
     # rest values are solved exactly; residual from the tire sinkage secant
     assert np.max(np.abs(d.qacc)) < 1e-6
     np.testing.assert_allclose(em.tire_static_n, static_tire_loads(lin), rtol=1e-9)
-    # the ground bears tire spring + tire weight + hold-down
+    # the ground bears tire spring + tire weight: through the contact, or (bonded)
+    # through the prescribed ground points, which have no contact at all
     touch = np.concatenate([em.sensor(d, f"tire{i}_touch") for i in range(1, 5)])
-    np.testing.assert_allclose(touch, em.tire_static_n + _mjcf.TIRE_MASS_KG * G + em.holddown_n,
-                               rtol=1e-6)
+    support = touch if em.tires == "contact" else d.actuator_force
+    np.testing.assert_allclose(support, em.tire_static_n + _mjcf.TIRE_MASS_KG * G, rtol=1e-6)
+    if em.tires == "bonded":
+        assert d.ncon == 0 and np.all(touch == 0.0)
     # accelerometers include gravity: +g on z at rest
     assert em.sensor(d, "seat_z")[0] == pytest.approx(G, rel=1e-9)
     assert d.qvel[m.joint("carriage_x").dofadr[0]] == pytest.approx(5 / 3.6)
@@ -192,8 +195,7 @@ def test_mjcf_files_in_sync_and_load(tmp_path, name):
     ({"tires": "glued"}, "tires: 'glued'"),
     ({"speed_mps": -1.0}, "speed_mps"),
     ({"timestep_s": 0.0}, "timestep_s"),
-    ({"holddown_n": -5.0}, "holddown_n"),
-], ids=["vehicle", "tires", "speed", "timestep", "holddown"])
+], ids=["vehicle", "tires", "speed", "timestep"])
 def test_build_errors(kwargs, match):
     p = analytic.load_params("table3")
     with pytest.raises(_mjcf.EngineError, match=match):
