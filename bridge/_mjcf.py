@@ -466,26 +466,26 @@ def elastic_matrices(m) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- build
 
 def ground_schedule(em: "EngineModel", z0_m: np.ndarray, dt_s: float) -> np.ndarray:
-    """Bonded mode: the control that moves each ground point along its path, N.
+    """Bonded mode: the control that moves each ground point along its path, m/s².
 
     z0_m : (n + 1, 4) ground elevation under wheels 1-4 at t_k = k dt (k = 0..n),
     with z0_m[0] the design pose's (the point starts at rest). Returns ctrl (n, 4):
-    ctrl_k = A (z0_{k+1} - 2 z0_k + z0_{k-1}) / dt² + A w_f² z0_k, A the tire slide's
-    inertia (GROUND_ARMATURE + tire mass). With the actuator's bias (support
-    preload - A w_f² z) the slide's acceleration is the path's second difference
-    plus w_f² (z0 - z); MuJoCo's update v' = v + dt a, z' = z + dt v' then puts the
-    point on z0_k at every step, exactly up to the tire forces / A (< 1e-7 m).
+    ctrl_k = (z0_{k+1} - 2 z0_k + z0_{k-1}) / dt² + w_f² z0_k. The actuator's force is
+    A ctrl + support - A w_f² z (A = ``ground_mass_kg``, the slide's inertia; the
+    gain carries A because MuJoCo rejects controls above 1e10), so the slide's
+    acceleration is the path's second difference plus w_f² (z0 - z); MuJoCo's
+    update v' = v + dt a, z' = z + dt v' then puts the point on z0_k at every
+    step, exactly up to the tire forces / (A w_f²) (< 1e-7 m).
     """
     if em.tires != "bonded":
         raise EngineError(f"tires: {em.tires!r}; a ground schedule is for 'bonded' models")
     z = np.asarray(z0_m, dtype=float)
     if z.ndim != 2 or z.shape[1] != 4 or z.shape[0] < 2:
         raise EngineError(f"z0_m: shape {z.shape}, expected (n + 1, 4) with n >= 1")
-    A = em.ground_mass_kg
     prev = np.vstack([z[:1], z[:-2]])            # z0_{-1} = z0_0: at rest at t = 0
     acc = (z[1:] - 2 * z[:-1] + prev) / dt_s**2
     w = 2 * np.pi * GROUND_FOLLOW_HZ
-    return A * acc + A * w * w * z[:-1]
+    return acc + w * w * z[:-1]
 
 
 def _vehicle_dofs(m) -> np.ndarray:
@@ -539,12 +539,12 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
     if tires == "bonded":
         w = 2 * np.pi * GROUND_FOLLOW_HZ
         for i, name in enumerate(TIRE_BODIES):
-            # force = ctrl + support - A w² z: the schedule's ctrl moves the point along
-            # its path; the bias holds the static load and corrects drift (w_f)
+            # force = A ctrl + support - A w² z: the schedule's ctrl (m/s²) moves the
+            # point along its path; the bias holds the static load and corrects drift
             a = spec.add_actuator(name=f"ground{i + 1}", target=f"{name}_z",
                                   trntype=mujoco.mjtTrn.mjTRN_JOINT)
             a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-            a.gainprm[0] = 1.0
+            a.gainprm[0] = A
             a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
             a.biasprm[1] = -A * w * w
             acts.append(a)

@@ -28,11 +28,13 @@ import mujoco.rollout
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+import analytic
+
 from ._heightfield import Heightfield, analysis_start_s
-from ._mjcf import EngineError
+from ._mjcf import EngineError, ground_schedule
 
 __all__ = ["EngineError", "RolloutResult", "RunSpec", "simulate", "initial_state",
-           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "POSE_STRIDE_S"]
+           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "POSE_STRIDE_S", "ENERGY_LIMIT"]
 
 DEFAULT_DT_S = 1e-3        # implicitfast mode errors ~ -zeta w dt / 2 (DESIGN.md)
 DEFAULT_DURATION_S = 300.0  # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
@@ -40,9 +42,13 @@ POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 
 CHUNK_S = 5.0               # simulated seconds per native call (progress, early stop)
 PROGRESS_MIN_STEPS = 50_000  # no bar for runs shorter than ~1 s of wall time
 
-# divergence limits on the mapped coordinates: far beyond any ride motion
-# (the terrain's elevations are centimetres, the body angles milliradians)
-Q_LIMIT = 0.5
+# Numerical failure, told from honest motion by energy: the vehicle's energy in q,
+# E = 1/2 qdot' M qdot + 1/2 q' K q (the linear model's M, K), against what the
+# ground and gravity can put in, E_ref = m (g (H + terrain span) + V²/2): dropping
+# the whole vehicle from its cg height off the highest point, or throwing it up at
+# the travel speed. A blow-up grows exponentially through any multiple of it;
+# the roughest honest runs of the envelope reach < 2 E_ref (docs/engine.md, 'Envelope').
+ENERGY_LIMIT = 100.0
 
 
 @dataclass(frozen=True)
@@ -71,10 +77,15 @@ class RolloutResult:
     engine's own step acceleration mapped by vmap).
     sensors: name -> (n_t,) or (n_t, dim) sensor data; accelerometers with gravity
     removed (the gravity vector expressed in the site frame subtracted), m/s².
-    tire_force_n (n_t, 4): tire force sensors of wheels 1-4, N (0 when lost).
-    contact_lost (n_t, 4) bool: tire force <= 0 (the tire left the ground).
+    tire_force_n (n_t, 4): ground force on wheels 1-4, N, compression positive:
+    contact mode the touch sensors (0 when lost); bonded the tire spring's force
+    on its prescribed ground point (negative where the linear tire would pull).
+    contact_lost (n_t, 4) bool: contact mode, tire force <= 0 (the tire left the
+    ground); bonded, never (the ground point cannot be left).
     wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m.
-    wheel_path_m (n_t, 4): elevation traversed under each sphere, m (Heightfield.wheel_path).
+    wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
+    (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
+    the wheel point (Heightfield.elevation), which the ground points follow.
     tire_z_m (n_t, 4): sphere-bottom elevation (sphere centre z - r), m (includes the
     contact penetration).
     pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
@@ -115,17 +126,35 @@ class RolloutResult:
         """(4,) fraction of analysed samples each tire is off the ground."""
         return self.contact_lost[self.window].mean(axis=0)
 
+    def tensile_fraction(self) -> np.ndarray:
+        """(4,) fraction of analysed samples the engine's tire force pulls (bonded only;
+        0 in contact mode, whose contact cannot pull)."""
+        return (self.tire_force_n[self.window] < 0.0).mean(axis=0)
+
+    def findings(self) -> dict:
+        """Large physical motion over the whole run: reported, never an error.
+
+        peak_pitch_rad, peak_roll_rad: max |theta_s|, |phi_s|; airborne_s (4,): time
+        each wheel is off the ground; all_airborne_s: time all four are;
+        longest_flight_s (4,); rollover: None or {"axis", "time_s", "angle_rad",
+        "limit_rad"} the first time the sprung mass tips past its static stability
+        angle (roll atan(T/H), pitch atan(WB1/H) nose down, atan(WB2/H) nose up, H
+        the cg height, T the wheel arm); peak_energy_ratio: max E / E_ref (ENERGY_LIMIT).
+        """
+        return dict(self.meta.get("findings", {}))
+
 
 # ---------------------------------------------------------------- model facts
 def _sphere_geoms(model: mujoco.MjModel, tire_bodies) -> tuple[list[int], float]:
     ids, radii = [], []
     for name in tire_bodies:
         b = model.body(name).id
+        # contact mode: the colliding sphere; bonded: the sphere marks the ground point
         gs = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b
-              and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and model.geom_contype[g]
-              | model.geom_conaffinity[g]]
+              and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+              and model.geom_group[g] == 0]
         if not gs:
-            raise EngineError(f"engine: tire body {name!r} carries no colliding sphere geom")
+            raise EngineError(f"engine: tire body {name!r} carries no sphere geom")
         ids.append(gs[0])
         radii.append(float(model.geom_size[gs[0], 0]))
     if max(radii) - min(radii) > 1e-12:
@@ -154,8 +183,8 @@ def initial_state(em, speed_mps: float) -> tuple[np.ndarray, np.ndarray]:
     """Full-physics initial state and the constant control of a run.
 
     The design pose (qpos_design, qvel_design) with the carriage moving at
-    speed_mps; the control is the default one (zero: bonded hold-down forces are
-    actuator biases), constant through the run.
+    speed_mps; the control is the default one (zero). A bonded run's control is
+    its ground schedule (`bridge._mjcf.ground_schedule`), made per run by `simulate`.
     """
     m = em.model
     d = mujoco.MjData(m)
@@ -226,6 +255,33 @@ class _Run:
                 f"terrain: too short for {duration_s:g} s analysed at {self.V:g} m/s: the front "
                 f"wheels reach x = {x_need:.2f} m, the grid ends at {hf.x_end_m:.2f} m; "
                 f"synthesize it with duration_s >= {duration_s + (x_need - x_have) / self.V:.1f}")
+        # bonded: the ground points' schedule along the surface under each wheel point
+        # (the carriage holds V exactly: no contact acts on it in this mode)
+        self.bonded = em.tires == "bonded"
+        self.ctrl_seq = None
+        if self.bonded:
+            tk = np.arange(self.nstep + 1) * self.dt
+            xk = wx[None, :] + self.V * tk[:, None]
+            z0 = hf.elevation(xk, np.broadcast_to(wy, xk.shape))
+            self.ctrl_seq = np.ascontiguousarray(ground_schedule(em, z0, self.dt))
+        # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
+        p = em.params
+        lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
+        self.coords = tuple(em.coords)
+        self.Mq, self.Kq = np.asarray(lin.M, float), np.asarray(lin.K, float)
+        mass = float(np.sum(np.diag(lin.M)[[self.coords.index(c) for c in self.coords
+                                            if c.startswith("z")]]))
+        H = p.R + p.h1 + p.h
+        span = float(np.ptp(np.asarray(hf.z_m)))
+        self.E_ref = mass * (9.81 * (H + span) + 0.5 * self.V ** 2)
+        self.E_peak = 0.0
+        ith = self.coords.index("theta_s")
+        iph = self.coords.index("phi_s")
+        self.i_angle = (ith, iph)
+        self.tip = {"roll": np.arctan2(p.T, H), "pitch_down": np.arctan2(p.WB1, H),
+                    "pitch_up": np.arctan2(p.WB2, H)}
+        self.peak = np.zeros(2)
+        self.rollover = None
         # Jacobians at the design pose: the sphere-centre height is linear in qpos to
         # first order (second-order error ~ angle² x lever, < 0.1 mm)
         self.z0 = d.geom_xpos[self.sphere, 2].copy()
@@ -293,13 +349,19 @@ class _Run:
         i1 = i0 + nstep
         if not (np.all(np.isfinite(state)) and np.all(np.isfinite(sens))):
             bad = int(np.argmax(~np.isfinite(state).all(axis=1)))
-            raise EngineError(f"engine: diverged (NaN) near t = {(i0 + bad) * self.dt:.3f} s")
+            raise EngineError(
+                f"engine: diverged (NaN) near t = {(i0 + bad) * self.dt:.3f} s; last finite state "
+                f"{self._state_text(i0 - 1) if i0 else 'the initial one'} (m, rad). Try a smaller "
+                f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
         t = state[:, 0]
         expect = (i0 + 1 + np.arange(nstep)) * self.dt
         if np.any(np.abs(t - expect) > 0.5 * self.dt):
             bad = int(np.argmax(np.abs(t - expect) > 0.5 * self.dt))
-            raise EngineError(f"engine: diverged near t = {(i0 + bad) * self.dt:.3f} s "
-                              "(MuJoCo stopped the rollout: bad accelerations)")
+            raise EngineError(
+                f"engine: diverged near t = {(i0 + bad) * self.dt:.3f} s (MuJoCo stopped the "
+                f"rollout: bad accelerations); last state "
+                f"{self._state_text(i0 - 1) if i0 else 'the initial one'} (m, rad). Try a smaller "
+                f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
         pre = np.empty_like(state[:, :iv])                     # states before each step
         pre[0] = self.prev[:iv]
         pre[1:] = state[:-1, :iv]
@@ -331,13 +393,38 @@ class _Run:
         self.prev = state[-1].copy()
         self.done = i1
 
+    def _state_text(self, i) -> str:
+        q = self.q[i]
+        top = np.argsort(-np.abs(q))[:4]
+        return ", ".join(f"{self.coords[j]} = {q[j]:.3g}" for j in top)
+
     def _check_motion(self, i0, i1):
-        q = self.q[i0:i1]
-        big = np.abs(q).max(axis=0)
-        if np.any(big > Q_LIMIT):
-            j = int(np.argmax(big))
-            raise EngineError(f"engine: diverged near t = {i1 * self.dt:.1f} s (analytic "
-                              f"coordinate {j} reached {big[j]:.3g}, beyond {Q_LIMIT} m or rad)")
+        q, qd = self.q[i0:i1], self.qdot[i0:i1]
+        E = 0.5 * np.sum(_mm(qd, self.Mq) * qd, axis=1) + 0.5 * np.sum(_mm(q, self.Kq) * q, axis=1)
+        ratio = E / self.E_ref
+        self.E_peak = max(self.E_peak, float(ratio.max()))
+        if self.E_peak > ENERGY_LIMIT:
+            j = int(np.argmax(ratio > ENERGY_LIMIT))
+            t = (i0 + j) * self.dt
+            raise EngineError(
+                f"engine: diverged near t = {t:.3f} s: the vehicle's energy {E[j]:.3g} J is "
+                f"{ratio[j]:.3g} x what gravity and the ground can supply ({self.E_ref:.3g} J; "
+                f"limit {ENERGY_LIMIT:g} x): numerical, not physical; state {self._state_text(i0 + j)}"
+                f" (m, rad). Try a smaller time step (--dt-s / timestep_s {self.dt / 2:g}) "
+                "or a finer terrain grid")
+        ang = np.abs(q[:, list(self.i_angle)])
+        self.peak = np.maximum(self.peak, ang.max(axis=0))
+        if self.rollover is None:
+            th, ph = q[:, self.i_angle[0]], q[:, self.i_angle[1]]
+            for axis, x, lim in (("roll", np.abs(ph), self.tip["roll"]),
+                                 ("pitch_down", th, self.tip["pitch_down"]),
+                                 ("pitch_up", -th, self.tip["pitch_up"])):
+                over = np.flatnonzero(x > lim)
+                if over.size and (self.rollover is None
+                                  or i0 + over[0] < self.rollover["step"]):
+                    self.rollover = {"axis": axis, "step": int(i0 + over[0]),
+                                     "time_s": float((i0 + over[0]) * self.dt),
+                                     "angle_rad": float(x[over[0]]), "limit_rad": float(lim)}
         k1 = self._kin_next
         if k1:
             wy = self.wxy[:k1, :, 1]
@@ -360,8 +447,11 @@ class _Run:
         inner = self.kin_idx < n
         corr = CubicSpline(tk[inner], self.szk[inner] - self.tz[self.kin_idx[inner]], axis=0)(t)
         tz = self.tz + corr
-        path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
-                                              self.r) for i in range(4)])
+        if self.bonded:      # the ground points follow the surface under the wheel points
+            path = hf.elevation(wx, wy)
+        else:
+            path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
+                                                  self.r) for i in range(4)])
         sensors = {}
         if self.sites:
             # gravity (as an accelerometer reads it, -g) in each site frame
@@ -373,18 +463,41 @@ class _Run:
             if site >= 0:
                 v -= gs[:, self.sites.index(site), comp:comp + dim]
             sensors[name] = v[:, 0] if dim == 1 else v
-        F = np.column_stack([sensors[nm] if sensors[nm].ndim == 1 else sensors[nm][:, 0]
-                             for nm in self.force_names])
+        if self.bonded:
+            # the tire spring on its ground point, compression positive: static minus the
+            # dynamic force (tension positive, docs/engine.md 'Sensors')
+            p = em.params
+            defl = np.column_stack([sensors[f"tire{i}_defl"] for i in range(1, 5)])
+            rate = np.column_stack([sensors[f"tire{i}_defl_rate"] for i in range(1, 5)])
+            F = em.tire_static_n - (p.KT * (defl - em.tire_defl_design) + p.CT * rate)
+            lost = np.zeros(F.shape, dtype=bool)
+        else:
+            F = np.column_stack([sensors[nm] if sensors[nm].ndim == 1 else sensors[nm][:, 0]
+                                 for nm in self.force_names])
+            lost = F <= 0.0
+        airborne = lost.sum(axis=0) * self.dt
+        flight = np.zeros(4)
+        for i in range(4):
+            x = np.concatenate([[0], lost[:, i].astype(np.int8), [0]])
+            edges = np.flatnonzero(np.diff(x))
+            if edges.size:
+                flight[i] = np.max(edges[1::2] - edges[::2]) * self.dt
+        roll = None if self.rollover is None else {k: v for k, v in self.rollover.items()
+                                                   if k != "step"}
+        findings = {"peak_pitch_rad": float(self.peak[0]), "peak_roll_rad": float(self.peak[1]),
+                    "airborne_s": airborne, "all_airborne_s": float(lost.all(axis=1).sum() * self.dt),
+                    "longest_flight_s": flight, "rollover": roll,
+                    "peak_energy_ratio": self.E_peak}
         names = tuple(m.body(i).name for i in range(1, m.nbody))
         return RolloutResult(
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
-            qacc=self.qacc, sensors=sensors, tire_force_n=F, contact_lost=F <= 0.0,
+            qacc=self.qacc, sensors=sensors, tire_force_n=F, contact_lost=lost,
             wheel_x_m=wx, wheel_y_m=wy, wheel_path_m=path, tire_z_m=tz,
             pose_time_s=tk, body_names=names, body_pos=self.bpos, body_quat=self.bquat,
             vehicle=em.vehicle, tires=em.tires, speed_mps=self.V, sphere_radius_m=self.r,
             steps_per_s=n / self.wall if self.wall > 0 else float("nan"), label=self.spec.label,
             meta={"nstep": n, "wall_s": self.wall, "tire_force_sensors": self.force_names,
-                  "hfield": dict(hf.meta)})
+                  "hfield": dict(hf.meta), "findings": findings})
 
 
 def _signature(m: mujoco.MjModel) -> tuple:
@@ -407,13 +520,22 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
     nstep = runs[0].nstep
     if any(r.nstep != nstep for r in runs):
         raise EngineError("runs: a group of same-size models must have the same number of steps")
-    ctrl = (np.stack([np.broadcast_to(r.ctrl, (1, nu)) for r in runs]) if nu else None)
+    scheduled = [r.ctrl_seq is not None for r in runs]
+    if any(scheduled) and not all(scheduled):
+        raise EngineError("runs: a group of same-size models mixes bonded and other models")
+    const = (np.stack([np.broadcast_to(r.ctrl, (1, nu)) for r in runs]) if nu else None)
+
+    def ctrl_at(i0, k):
+        """Controls of steps i0 .. i0 + k: the bonded ground schedules, or constant."""
+        if not scheduled[0]:
+            return const
+        return np.ascontiguousarray(np.stack([r.ctrl_seq[i0:i0 + k] for r in runs]))
     bufs = [(np.empty((len(runs), chunk_steps, nstate)), np.empty((len(runs), chunk_steps, nsd)))
             for _ in range(2)]
     with mujoco.rollout.Rollout(nthread=nthread if len(runs) > 1 else 0) as ro, \
             ThreadPoolExecutor(max_workers=1) as native:
 
-        def launch(init, k, buf):
+        def launch(init, i0, k, buf):
             if k != chunk_steps:     # a shorter last chunk: fresh contiguous outputs
                 buf = (np.empty((len(runs), k, nstate)), np.empty((len(runs), k, nsd)))
             # the native rollout fills its outputs in place only when they are C-contiguous
@@ -424,21 +546,21 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
                     raise EngineError("internal: rollout output buffer is not C-contiguous float64")
             def call():
                 t0 = time.perf_counter()
-                st, sd = ro.rollout(models, datas, init, ctrl, nstep=k, state=buf[0],
+                st, sd = ro.rollout(models, datas, init, ctrl_at(i0, k), nstep=k, state=buf[0],
                                     sensordata=buf[1])
                 return time.perf_counter() - t0, st, sd
             return native.submit(call)
 
         done, which = 0, 0
         k = min(chunk_steps, nstep)
-        job = launch(np.stack([r.prev for r in runs]), k, bufs[which])
+        job = launch(np.stack([r.prev for r in runs]), 0, k, bufs[which])
         while True:
             wall, st, sd = job.result()
             nxt = done + k
             if nxt < nstep:                       # start the next chunk at once
                 k2 = min(chunk_steps, nstep - nxt)
                 which ^= 1
-                job = launch(np.ascontiguousarray(st[:, -1]), k2, bufs[which])
+                job = launch(np.ascontiguousarray(st[:, -1]), nxt, k2, bufs[which])
             for i, r in enumerate(runs):
                 r.wall += wall
                 r.chunk(k, st[i], sd[i])

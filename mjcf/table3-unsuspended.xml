@@ -93,10 +93,10 @@
   </tendon>
 
   <actuator>
-    <general name="ground1" joint="tire1_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
-    <general name="ground2" joint="tire2_z" biastype="affine" biasprm="24063.6 -9.8696e+12"/>
-    <general name="ground3" joint="tire3_z" biastype="affine" biasprm="23422.7 -9.8696e+12"/>
-    <general name="ground4" joint="tire4_z" biastype="affine" biasprm="23422.7 -9.8696e+12"/>
+    <general name="ground1" joint="tire1_z" biastype="affine" gainprm="1e+12" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground2" joint="tire2_z" biastype="affine" gainprm="1e+12" biasprm="24063.6 -9.8696e+12"/>
+    <general name="ground3" joint="tire3_z" biastype="affine" gainprm="1e+12" biasprm="23422.7 -9.8696e+12"/>
+    <general name="ground4" joint="tire4_z" biastype="affine" gainprm="1e+12" biasprm="23422.7 -9.8696e+12"/>
   </actuator>
 
   <sensor>
