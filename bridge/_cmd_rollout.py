@@ -70,6 +70,7 @@ def run_rollout(args) -> int:
     comps = {t: compare(r, lin, hf) for t, r in zip(modes, results)}
     out = Path(args.out)
     summary = _summary(args, params, psd, V, hf, comps)
+    summary["findings"] = {t: _findings(r) for t, r in zip(modes, results)}
     # everything is written into a staging folder first, then moved in: a failure
     # part-way leaves the previous contents of --out, never a half-written set
     out.mkdir(parents=True, exist_ok=True)
@@ -136,6 +137,16 @@ def _summary(args, params, psd, V, hf, comps) -> dict:
     }
 
 
+def _findings(r) -> dict:
+    """Large physical motion of one run (RolloutResult.findings), JSON-ready."""
+    f = r.findings()
+    return {"peak_pitch_rad": f["peak_pitch_rad"], "peak_roll_rad": f["peak_roll_rad"],
+            "airborne_s_per_tire": f["airborne_s"], "all_airborne_s": f["all_airborne_s"],
+            "longest_flight_s_per_tire": f["longest_flight_s"], "rollover": f["rollover"],
+            "peak_energy_ratio": f["peak_energy_ratio"],
+            "tensile_fraction_engine_per_tire": r.tensile_fraction()}
+
+
 def _spectra_csv(comps) -> str:
     first = next(iter(comps.values()))
     f = first.channels["z"].freq_hz
@@ -181,6 +192,19 @@ def _print_table(s, comps, out) -> None:
     if s["contact_loss_fraction_per_tire"] is not None:
         print("engine contact mode, tire off the ground (per tire 1-4): "
               + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
+    for mode, f in s.get("findings", {}).items():
+        tip = f["rollover"]
+        print(f"{mode}: peak pitch {np.degrees(f['peak_pitch_rad']):.1f} deg, roll "
+              f"{np.degrees(f['peak_roll_rad']):.1f} deg; airborne per tire 1-4 "
+              + ", ".join(f"{v:.2f}" for v in f["airborne_s_per_tire"])
+              + f" s (all four {f['all_airborne_s']:.2f} s); "
+              + ("no tip-over" if tip is None else
+                 f"TIP-OVER ({tip['axis']}) at t = {tip['time_s']:.1f} s: "
+                 f"{np.degrees(tip['angle_rad']):.0f} deg past the static stability angle "
+                 f"{np.degrees(tip['limit_rad']):.0f} deg"))
+        if mode == "bonded":
+            print("bonded: engine tire springs pulling (per tire 1-4): "
+                  + ", ".join(f"{v:.1%}" for v in f["tensile_fraction_engine_per_tire"]))
     if not s["linear_model_valid"]:
         print("NOTE: the linear model is outside its validity here: its tire forces would pull "
               "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "

@@ -24,7 +24,7 @@ __all__ = ["WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ", "CHANNELS",
            "welch_psd", "hann_kernel", "analytic_welch",
            "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
-           "tensile_fraction_components"]
+           "tensile_fraction_components", "band_rms_interval", "envelope_row", "envelope_table"]
 
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
@@ -331,3 +331,122 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
     return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
                       tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V)
+
+
+# ----------------------------------------------------------------- envelope
+def band_rms_interval(comparison: "Comparison", channel: str, *, q: float = 0.95,
+                      enbw_bins: float = 1.5) -> tuple[float, float]:
+    """The two-sided q interval of engine/analytic band rms from Welch statistics.
+
+    The band power is a sum of Welch bins, each chi² with nu dof; bins closer than
+    Hann's equivalent noise bandwidth (1.5 bins) are not independent, and a peaked
+    spectrum puts its power into few of them: N_eff = (sum S)² / sum S² bins of the
+    analytic PSD, so the band power has about nu_b = nu N_eff / 1.5 dof
+    (Satterthwaite) and the rms ratio lies in sqrt(chi²_{nu_b}(q) / nu_b). For sums
+    of cosines with fixed amplitudes the scatter is smaller: conservative.
+    """
+    ch = comparison.channels[channel]
+    sel = (ch.freq_hz >= BAND_HZ[0] - 1e-9) & (ch.freq_hz <= BAND_HZ[1] + 1e-9)
+    S = ch.psd_analytic[sel]
+    n_eff = S.sum() ** 2 / np.sum(S ** 2)
+    nu_b = comparison.nu * n_eff / enbw_bins
+    a = (1 - q) / 2
+    return (float(np.sqrt(stats.chi2.ppf(a, nu_b) / nu_b)),
+            float(np.sqrt(stats.chi2.ppf(1 - a, nu_b) / nu_b)))
+
+
+def envelope_row(terrain: str, speed_kmh: float, vehicle: str, results: dict,
+                 comparisons: dict) -> dict:
+    """One row of the envelope table from a bonded and a contact run of one case.
+
+    results, comparisons : tires mode -> RolloutResult, Comparison. Fractions are of
+    the analysed window; findings (peaks, airborne time, tip-over) of the whole run.
+    """
+    row = {"terrain": terrain, "speed_kmh": speed_kmh, "vehicle": vehicle}
+    any_c = next(iter(comparisons.values()))
+    row["tensile_linear"] = float(np.max(any_c.tensile_fraction_linear))
+    for mode, c in comparisons.items():
+        r = results[mode]
+        f = r.findings()
+        row[mode] = {
+            "ratio": {k: ch.ratio for k, ch in c.channels.items()},
+            "in_band": {k: ch.in_band_fraction for k, ch in c.channels.items()},
+            "interval": {k: band_rms_interval(c, k) for k in c.channels},
+            "lift_off": float(np.max(c.contact_loss_fraction)),
+            "tensile_engine": float(np.max(r.tensile_fraction())),
+            "peak_pitch_deg": float(np.degrees(f["peak_pitch_rad"])),
+            "peak_roll_deg": float(np.degrees(f["peak_roll_rad"])),
+            "airborne_s": float(np.max(f["airborne_s"])),
+            "all_airborne_s": f["all_airborne_s"],
+            "rollover": f["rollover"],
+            "peak_energy_ratio": f["peak_energy_ratio"],
+            "finite": bool(np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.tire_force_n))
+                           and all(np.isfinite(ch.rms_engine) for ch in c.channels.values())),
+        }
+    return row
+
+
+def envelope_table(rows) -> str:
+    """Markdown table of envelope rows (`envelope_row`): per terrain, speed and vehicle."""
+    head = ("| terrain | km/h | vehicle | lift-off % | linear tensile % | bonded tensile % "
+            "| contact/analytic z, θ, φ | bonded/analytic z, θ, φ | bonded in band (min) "
+            "| peak pitch / roll ° | airborne s (worst wheel; all four) | tip-over |")
+    lines = [head, "|" + "---|" * 12]
+    for r in rows:
+        c, b = r.get("contact", {}), r.get("bonded", {})
+        def ratios(d):
+            return "/".join(f"{d['ratio'][k]:.2f}" for k in CHANNELS) if d else "-"
+        tip = c.get("rollover") if c else None
+        lines.append(
+            f"| {r['terrain']} | {r['speed_kmh']:g} | {r['vehicle']} "
+            f"| {100 * c['lift_off']:.1f} | {100 * r['tensile_linear']:.1f} "
+            f"| {100 * b['tensile_engine']:.1f} | {ratios(c)} | {ratios(b)} "
+            f"| {min(b['in_band'].values()):.2f} "
+            f"| {c['peak_pitch_deg']:.1f} / {c['peak_roll_deg']:.1f} "
+            f"| {c['airborne_s']:.1f}; {c['all_airborne_s']:.2f} "
+            f"| {'-' if tip is None else tip['axis'] + ' at ' + format(tip['time_s'], '.1f') + ' s'} |")
+    return "\n".join(lines)
+
+
+ENVELOPE_TERRAINS = ("forestry", "pasture", "plowed", "mvee",
+                     "iso-A", "iso-B", "iso-C", "iso-D", "iso-E")
+ENVELOPE_SPEEDS_KMH = (2.0, 5.0, 10.0, 15.0)
+
+
+def envelope_sweep(*, terrains=ENVELOPE_TERRAINS, speeds_kmh=ENVELOPE_SPEEDS_KMH,
+                   vehicles=("13dof", "3dof"), duration_s: float = 24.0, seed: int = 7,
+                   progress=None) -> list[dict]:
+    """Both vehicles x both tire modes over terrains x speeds; one `envelope_row` each.
+
+    table3 (13-DOF) and table3-unsuspended (3-DOF), the paper-mean track relation,
+    one heightfield per terrain, speed and vehicle (seed ``seed``). Runs of one speed
+    and vehicle go through `simulate` together; results are reduced to rows at once
+    (a full RolloutResult holds ~0.1 kB per step). Raises what `simulate` raises: a
+    numerical failure is an EngineError, never a row.
+    """
+    from ._heightfield import synthesize
+    from ._mjcf import build
+    from ._rollout import RunSpec, simulate
+
+    rows = []
+    for vehicle in vehicles:
+        p = analytic.load_params("table3" if vehicle == "13dof" else "table3-unsuspended")
+        lin = analytic.model13(p) if vehicle == "13dof" else analytic.model3(p)
+        for kmh in speeds_kmh:
+            V = kmh / 3.6
+            specs, hfs = [], []
+            for name in terrains:
+                hf = synthesize(analytic.terrain(name), p, speed_mps=V, duration_s=duration_s,
+                                seed=seed, track_model="paper-mean")
+                for tires in ("bonded", "contact"):
+                    specs.append(RunSpec(build(p, vehicle=vehicle, tires=tires, hfield=hf,
+                                               speed_mps=V), hf, V, label=f"{name} {tires}"))
+                    hfs.append(hf)
+            results = simulate(specs, duration_s=duration_s, progress=progress)
+            for i, name in enumerate(terrains):
+                pair = results[2 * i:2 * i + 2]
+                res = dict(zip(("bonded", "contact"), pair))
+                comps = {t: compare(r, lin, hfs[2 * i], budget=False) for t, r in res.items()}
+                rows.append(envelope_row(name, kmh, vehicle, res, comps))
+            del results
+    return rows

@@ -48,7 +48,8 @@ __all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
 
 TIRE_MASS_KG = 20.0          # DESIGN.md: 20 kg tire bodies were best (5 and 50 kg worse)
 TIRE_INERTIA = 0.1           # kg·m², tire body (a slide only: it never rotates)
-SPHERE_RADIUS_M = 0.015      # DESIGN.md: 1-2 cm (0.5 cm bad)
+SPHERE_RADIUS_M = 0.03       # DESIGN.md: 1-2 cm fine on smooth ground, 0.5 cm bad; 1.5 cm fell
+                             # through the 4 mm prisms of plowed ground at 2 km/h on a landing (docs/engine.md)
 SOLIMP_D = 0.8               # constant over depth (docs/twin.md, 'Contact on the heightfield')
 CONTACT_TIMECONST_STEPS = 4  # contact solref time constant in integrator steps (ibid.)
 CARRIAGE_ARMATURE = 1e10     # DESIGN.md: 1e8 held speed to 1e-5 m/s; 1e10 with large tire forces

@@ -53,37 +53,37 @@
           </body>
         </body>
       </body>
-      <body name="tire1" pos="1.23 -1.81 -1.585">
+      <body name="tire1" pos="1.23 -1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire1_z" type="slide"/>
-        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire1_touch" size="0.03"/>
-        <site name="tire1_ground" pos="0 0 -0.015"/>
+        <geom name="tire1_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire1_touch" size="0.06"/>
+        <site name="tire1_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire2" pos="1.23 1.81 -1.585">
+      <body name="tire2" pos="1.23 1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire2_z" type="slide"/>
-        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire2_touch" size="0.03"/>
-        <site name="tire2_ground" pos="0 0 -0.015"/>
+        <geom name="tire2_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire2_touch" size="0.06"/>
+        <site name="tire2_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire3" pos="-1.9 -1.81 -1.585">
+      <body name="tire3" pos="-1.9 -1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire3_z" type="slide"/>
-        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire3_touch" size="0.03"/>
-        <site name="tire3_ground" pos="0 0 -0.015"/>
+        <geom name="tire3_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire3_touch" size="0.06"/>
+        <site name="tire3_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire4" pos="-1.9 1.81 -1.585">
+      <body name="tire4" pos="-1.9 1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire4_z" type="slide"/>
-        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire4_touch" size="0.03"/>
-        <site name="tire4_ground" pos="0 0 -0.015"/>
+        <geom name="tire4_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire4_touch" size="0.06"/>
+        <site name="tire4_ground" pos="0 0 -0.03"/>
       </body>
     </body>
   </worldbody>
