@@ -100,6 +100,19 @@ def _print_table(s, out) -> None:
     if s["contact_loss_fraction_per_tire"] is not None:
         print("engine contact mode, tire off the ground (per tire 1-4): "
               + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
+    for mode, f in s.get("findings", {}).items():
+        tip = f["rollover"]
+        print(f"{mode}: peak pitch {np.degrees(f['peak_pitch_rad']):.1f} deg, roll "
+              f"{np.degrees(f['peak_roll_rad']):.1f} deg; airborne per tire 1-4 "
+              + ", ".join(f"{v:.2f}" for v in f["airborne_s_per_tire"])
+              + f" s (all four {f['all_airborne_s']:.2f} s); "
+              + ("no tip-over" if tip is None else
+                 f"TIP-OVER ({tip['axis']}) at t = {tip['time_s']:.1f} s: "
+                 f"{np.degrees(tip['angle_rad']):.0f} deg past the static stability angle "
+                 f"{np.degrees(tip['limit_rad']):.0f} deg"))
+        if mode == "bonded":
+            print("bonded: engine tire springs pulling (per tire 1-4): "
+                  + ", ".join(f"{v:.1%}" for v in f["tensile_fraction_engine_per_tire"]))
     if not s["linear_model_valid"]:
         print("NOTE: the linear model is outside its validity here: its tire forces would pull "
               "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "

@@ -4,10 +4,11 @@ twin and the linear model (`run_twin`), the Pareto optimisation
 records made by the engine. docs/optimisation.md, docs/reproduction.md.
 """
 
-from . import _engine_record, _optimize, _reproduce, _twin
+from . import _engine_record, _envelope, _optimize, _reproduce, _twin
 from ._engine_record import *  # noqa: F401,F403
+from ._envelope import *       # noqa: F401,F403
 from ._optimize import *       # noqa: F401,F403
 from ._reproduce import *      # noqa: F401,F403
 from ._twin import *           # noqa: F401,F403
 
-__all__ = [name for mod in (_twin, _optimize, _reproduce, _engine_record) for name in mod.__all__]
+__all__ = [name for mod in (_twin, _envelope, _optimize, _reproduce, _engine_record) for name in mod.__all__]
