@@ -85,11 +85,13 @@ class TwinRun:
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
+            "findings": {t: _findings(r) for t, r in self.results.items()},
             "scenario": s.to_dict(),
             "units": {"rms": RIDE_UNITS, "fractions": "of the analysed time, 0-1",
                       "speed_kmh": "km/h", "duration_s": "s", "dt_s": "s",
                       "alpha": "m^3 (n in cycles/m)", "steps_per_s": "engine steps per wall second",
-                      "parameters": "SI (analytic.FIELDS)"},
+                      "parameters": "SI (analytic.FIELDS)",
+                      "findings": "angles rad, times s, energy ratio to the reference energy"},
         }
 
     def spectra_csv(self) -> str:
@@ -109,6 +111,16 @@ class TwinRun:
                 "= as Welch estimates it; band = 95 % confidence band\n")
         lines = [",".join(cols)] + [",".join(f"{v:.6e}" for v in row) for row in np.column_stack(data)]
         return head + "\n".join(lines) + "\n"
+
+
+def _findings(r) -> dict:
+    """Large physical motion of one run (RolloutResult.findings), JSON-ready."""
+    f = r.findings()
+    return {"peak_pitch_rad": f["peak_pitch_rad"], "peak_roll_rad": f["peak_roll_rad"],
+            "airborne_s_per_tire": f["airborne_s"], "all_airborne_s": f["all_airborne_s"],
+            "longest_flight_s_per_tire": f["longest_flight_s"], "rollover": f["rollover"],
+            "peak_energy_ratio": f["peak_energy_ratio"],
+            "tensile_fraction_engine_per_tire": r.tensile_fraction()}
 
 
 def run_twin(scenario: Scenario, *, progress: bool | None = None) -> TwinRun:
