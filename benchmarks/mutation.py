@@ -57,8 +57,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TEST_FILES = {
     "analytic/_models.py": ["tests/test_models.py", "tests/test_response.py",
                             "tests/test_ride_values.py", "tests/test_sensitivity.py"],
-    "analytic/_iso2631.py": ["tests/test_iso2631.py", "tests/test_exposure_values.py",
-                             "tests/test_records.py"],
+    "analytic/_iso2631.py": ["tests/test_iso2631_values.py", "tests/test_iso2631.py",
+                             "tests/test_exposure_values.py", "tests/test_records.py"],
     "analytic/_exposure.py": ["tests/test_exposure_values.py", "tests/test_records.py",
                               "tests/test_cli_numbers.py"],
     "analytic/_welch.py": ["tests/test_exposure_values.py", "tests/test_records.py",
@@ -67,7 +67,8 @@ TEST_FILES = {
                               "tests/test_cli_numbers.py"],
     "bridge/terrain/_heightfield.py": ["tests/test_heightfield_values.py",
                                        "tests/test_heightfield.py"],
-    "analytic/_batch.py": ["tests/test_sensitivity.py", "tests/test_ride_values.py"],
+    "analytic/_batch.py": ["tests/test_ride_values.py", "tests/test_sensitivity.py",
+                           "tests/test_optimize.py"],
 }
 ROOMS = ("analytic", "bridge", "viz", "mjcf")
 WEIGHTING_SWAP = {"Wk": "Wd", "Wd": "We", "We": "Wd", "Wc": "Wd", "Wj": "Wk", "Wf": "Wk"}

@@ -183,3 +183,12 @@ def test_compare_exposures_is_the_percent_change_of_every_number():
         assert c["axes"][ax]["crest_factor"] == pytest.approx(0.0, abs=1e-7)
     for k in ("a_v", "A8_eq19", "A8_eu"):
         assert c[k] == pytest.approx(50.0, abs=1e-7)
+
+
+def test_band_up_to_nyquist_is_accepted_and_beyond_refused(record):
+    # FS = 200 Hz: the band may reach the Nyquist frequency, 100 Hz, and no further;
+    # over 0.5-100 Hz the unweighted rms still is Parseval's A/sqrt 2 (every sine inside)
+    r = analytic.exposure(record, GEOM, band_hz=(0.5, FS / 2))
+    assert r.axes["z"].rms == pytest.approx(SINES["z"][1] / math.sqrt(2), rel=RT)
+    with pytest.raises(analytic.RecordError, match="Nyquist"):
+        analytic.exposure(record, GEOM, band_hz=(0.5, FS / 2 + 0.5))
