@@ -23,6 +23,9 @@ P13 = analytic.load_params("table3")
 M3 = analytic.model3(P3)
 M13 = analytic.model13(P13)
 HEADER = "time_s,acc1_x,acc2_y,acc3_z,acc4_z,acc5_z,acc6_z"
+# ISO 2631-1 Sec. 7.2 / Annex A: Wd fore-aft and lateral, Wk vertical (seat), We rotational;
+# typed here, not read from the module's AXIS_WEIGHTING (that would check it against itself)
+ISO_AXIS_WEIGHTING = {"x": "Wd", "y": "Wd", "z": "Wk", "pitch": "We", "roll": "We"}
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +145,7 @@ def test_exposure_rms_matches_linear_model(gauss_record):
     S = analytic.output_psd(M3, inp, rows)
     band = (f >= 0.5) & (f <= 20)
     for j, ax in enumerate(R.AXES):
-        for wname, key in ((None, "rms"), (R.AXIS_WEIGHTING[ax], "rms_weighted")):
+        for wname, key in ((None, "rms"), (ISO_AXIS_WEIGHTING[ax], "rms_weighted")):
             want = float(band_rms(f, S[:, j], weighting=wname))
             wj = S[band, j] * (1.0 if wname is None else
                                np.abs(analytic.weighting(wname, f[band])) ** 2)
@@ -164,7 +167,7 @@ def test_exposure_summary_consistency(gauss_record):
     assert e.A8_eu == pytest.approx(max(1.4 * awx, 1.4 * awy, awz) * math.sqrt(0.5), rel=1e-12)
     for k in R.AXES:
         yw = R.weighted_band_signal(R.motions(gauss_record, e.geometry)[:, R.MOTIONS.index(k)],
-                                    200.0, R.AXIS_WEIGHTING[k])
+                                    200.0, ISO_AXIS_WEIGHTING[k])
         # the time signal's ms is the whole record's periodogram over the band, the Welch
         # value a segment average of the same: agree within the 2 % of the test above
         assert np.sqrt(np.mean(yw**2)) == pytest.approx(ax[k].rms_weighted, rel=0.02)
