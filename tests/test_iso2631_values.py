@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from skidder import analytic
 
 
@@ -16,3 +18,10 @@ def test_nominal_bands_are_the_standards():
 def test_health_factors_are_the_standards():
     # ISO 2631-1 Sec. 7.2.3: k = 1.4, 1.4, 1 (health, seated); Sec. 8.2: 1, 1, 1 (comfort)
     assert dict(analytic.K_FACTORS) == {"health": (1.4, 1.4, 1.0), "comfort": (1.0, 1.0, 1.0)}
+
+
+def test_daily_exposure_defaults_to_the_papers_four_hours():
+    # the paper's Eq. (19) is evaluated at T_e = 4 h: A(8) = a sqrt(4/8)
+    # (round-off only: 1e-15)
+    assert analytic.a8_eq19(1.0) == pytest.approx(0.5 ** 0.5, rel=1e-15)
+    assert analytic.a8_eu(0.1, 0.2, 0.25) == pytest.approx(1.4 * 0.2 * 0.5 ** 0.5, rel=1e-15)

@@ -126,3 +126,14 @@ def test_batch_design_changes_equal_a_rebuilt_model():
 
 #: unweighted z (m/s²), theta, phi (rad/s²); weighted z, theta, phi
 PINNED = [2.940999, 1.699006, 1.759414, 1.651586, 0.9155412, 0.5884429]
+
+
+def test_element_names_are_the_appendixs_rows():
+    # Appendix I-1 ... I-8: four vertical and four lateral tires, and per rear link a
+    # vertical, lateral and torsional element above (s) and below (u) it
+    want = ([f"tire{i}" for i in range(1, 5)] + [f"tire{i}_y" for i in range(1, 5)]
+            + [f"susp{j}_{d}_{side}" for d in ("z", "y", "t") for side in ("s", "u")
+               for j in (3, 4)])
+    assert sorted(MODEL.elements) == sorted(want)
+    assert analytic.model3(analytic.load_params("table3-unsuspended")).elements == (
+        "tire1", "tire2", "tire3", "tire4")
