@@ -58,6 +58,10 @@ def test_period_band_and_grid_step(bare, params):
     P, k, *_ = expected_components(params.T)
     assert bare.meta["period_m"] == pytest.approx(P, rel=1e-15)
     assert (bare.meta["k_lo"], bare.meta["k_hi"]) == (k[0], k[-1])
+    assert bare.meta["n_components"] == k.size
+    assert bare.meta["rows_y_m"] == [-1.5 * params.T, -0.5 * params.T, 0.5 * params.T,
+                                     1.5 * params.T]
+    assert bare.meta["seed"] == SEED and bare.meta["alpha"] == ALPHA and bare.meta["beta"] == BETA
     # the step is the default 10 mm or finer, fitting the period a whole number of times
     N = bare.z_m.shape[1] - 1
     assert bare.dx_m == pytest.approx(P / N, rel=1e-15) and bare.dx_m <= 0.01
@@ -119,3 +123,19 @@ def test_lead_in_flat_ramp_and_length(params):
     N = bare.z_m.shape[1] - 1
     assert hf.z_m[0, i] == pytest.approx(w * bare.z_m[0, i % N], rel=1e-9, abs=1e-15)
     assert analytic.TerrainPSD(ALPHA, BETA).spatial(1.0) == ALPHA
+
+
+def test_wheel_phasors_at_a_start_position(bare, params):
+    # a wheel at x_f + V t sees Re[A e^{j(2 pi n (x_f + V t) + psi)}]: the phasor is
+    # A e^{j(psi + 2 pi n x_f)}; the rear wheels, WB behind, e^{-j 2 pi n WB} later
+    from skidder.bridge.terrain import wheel_phasors
+    _, k, n, amp, psi, chi = expected_components(params.T)
+    xf = 3.7
+    f, U = wheel_phasors(bare, V, wheelbase_m=params.WB, front_x_m=xf)
+    np.testing.assert_allclose(f, n * V, rtol=1e-15)
+    right = amp * np.exp(1j * (psi + 2 * np.pi * n * xf))
+    left = amp * np.exp(1j * (psi + 2 * np.pi * n * (xf - chi)))
+    rear = np.exp(-2j * np.pi * n * params.WB)
+    # exact expressions evaluated in another order: round-off of phases ~1e3 rad, 1e-12
+    for j, want in enumerate((right, left, right * rear, left * rear)):
+        np.testing.assert_allclose(U[:, j], want, rtol=0, atol=1e-11 * amp.max())

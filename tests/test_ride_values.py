@@ -137,3 +137,29 @@ def test_element_names_are_the_appendixs_rows():
     assert sorted(MODEL.elements) == sorted(want)
     assert analytic.model3(analytic.load_params("table3-unsuspended")).elements == (
         "tire1", "tire2", "tire3", "tire4")
+
+
+def test_rigid_equivalent_by_hand():
+    # axle (mur, Ir) at WB2 behind and h + h1 below the sprung cg, links (m3, I3 / m4, I4)
+    # at WB2 behind, h below, L1 + L0/2 to either side (docs/model.md, Fig. 2): the
+    # composite cg and the parallel-axis inertias written out
+    p = P
+    m = p.ms + p.mur + p.m3 + p.m4
+    cx = -p.WB2 * (p.mur + p.m3 + p.m4) / m
+    cy = (p.m3 - p.m4) * (p.L1 + p.L0 / 2) / m
+    cz = -(p.mur * (p.h + p.h1) + (p.m3 + p.m4) * p.h) / m
+    arm = p.L1 + p.L0 / 2
+    Ixx = (p.Ixx + p.Ir + p.I3 + p.I4 + p.ms * (cy**2 + cz**2)
+           + p.mur * (cy**2 + (p.h + p.h1 + cz) ** 2)
+           + p.m3 * ((arm - cy) ** 2 + (p.h + cz) ** 2) + p.m4 * ((arm + cy) ** 2 + (p.h + cz) ** 2))
+    Iyy = (p.Iyy + p.ms * (cx**2 + cz**2) + p.mur * ((p.WB2 + cx) ** 2 + (p.h + p.h1 + cz) ** 2)
+           + (p.m3 + p.m4) * ((p.WB2 + cx) ** 2 + (p.h + cz) ** 2))
+    r = analytic.rigid_equivalent(p)
+    # sums of a few products: round-off, 1e-12
+    assert r["ms"] == pytest.approx(m, rel=1e-12)
+    assert r["Ixx"] == pytest.approx(Ixx, rel=1e-12)
+    assert r["Iyy"] == pytest.approx(Iyy, rel=1e-12)
+    assert r["WB1"] == pytest.approx(p.WB1 - cx, rel=1e-12)
+    assert r["WB2"] == pytest.approx(p.WB2 + cx, rel=1e-12)
+    assert r["ly"] == pytest.approx(p.ly - cy, rel=1e-12, abs=1e-15)
+    assert r["cab_floor_z"] == pytest.approx(p.cab_floor_z - cz, rel=1e-12)
