@@ -139,3 +139,13 @@ def test_wheel_phasors_at_a_start_position(bare, params):
     # exact expressions evaluated in another order: round-off of phases ~1e3 rad, 1e-12
     for j, want in enumerate((right, left, right * rear, left * rear)):
         np.testing.assert_allclose(U[:, j], want, rtol=0, atol=1e-11 * amp.max())
+
+
+def test_analysis_starts_when_the_rear_wheels_have_settled(params):
+    from skidder.bridge.terrain import analysis_start_s
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                    seed=SEED)
+    x_rear0 = -params.WB2
+    # the rear wheels reach the ramp's end after (ramp_end - x_rear0)/V, then 10 s settle
+    assert analysis_start_s(hf, x_rear0, V) == pytest.approx(
+        (hf.meta["ramp_end_m"] - x_rear0) / V + 10.0, rel=1e-14)
