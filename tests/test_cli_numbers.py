@@ -204,8 +204,9 @@ def test_identify_cli_equals_the_api(id_file, capsys, argv, kwargs):
     assert got["model_as_welch_sees_it"] == api.smeared
     np.testing.assert_array_equal([p["G"] for p in got["per_frequency"]], api.G)
     np.testing.assert_array_equal([p["freq_hz"] for p in got["per_frequency"]], api.freq_hz)
-    # and it identifies the terrain the record was made from: 120 s gives dof ~ 60 per
-    # bin; at that length test_identify's 3-sigma bounds on beta are about 0.08
+    # and it is the terrain the record was made from: test_identify's 3-sigma bound on
+    # beta, 0.04 for 300 s, scales as 1/sqrt(duration) to 0.063 for 120 s; 0.15 only
+    # checks the right terrain came out (the exact comparison above is the test)
     assert got["beta"] == pytest.approx(TRUE.beta, abs=0.15)
 
 
