@@ -2,7 +2,7 @@
 
 Run by hand (not part of CI)::
 
-    python benchmarks/mutation.py                       # seeded sample, all targets
+    python benchmarks/mutation.py                       # seeded sample (120, seed 13), all targets
     python benchmarks/mutation.py --sample 0            # every mutant (hours on 2 cores)
     python benchmarks/mutation.py --only analytic/_exposure.py:12,analytic/_welch.py:3
     python benchmarks/mutation.py --list                # the mutants, no test runs
@@ -258,7 +258,7 @@ def run_tests(ctx, files, timeout_s) -> tuple[str, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--targets", nargs="*", default=list(TEST_FILES))
-    ap.add_argument("--sample", type=int, default=150, help="mutants to draw (0: all)")
+    ap.add_argument("--sample", type=int, default=120, help="mutants to draw (0: all)")
     ap.add_argument("--seed", type=int, default=13)
     ap.add_argument("--timeout", type=float, default=240.0, help="per mutant, s")
     ap.add_argument("--out", default="benchmarks/mutation-results.jsonl")
