@@ -192,3 +192,14 @@ def test_band_up_to_nyquist_is_accepted_and_beyond_refused(record):
     assert r.axes["z"].rms == pytest.approx(SINES["z"][1] / math.sqrt(2), rel=RT)
     with pytest.raises(analytic.RecordError, match="Nyquist"):
         analytic.exposure(record, GEOM, band_hz=(0.5, FS / 2 + 0.5))
+
+
+def test_as_dict_spectra_are_the_welch_psds(result):
+    # spectra=True adds each motion's Welch PSD; over the whole grid it integrates to the
+    # sine's mean square A²/2 (Parseval; the periodic Hann of a bin-centred sine: exact)
+    s = result.as_dict(spectra=True)["spectra"]
+    f = np.asarray(s["freq_hz"])
+    for ax, (_, a) in SINES.items():
+        ms = np.sum(np.asarray(s[ax])) * (f[1] - f[0])
+        assert ms == pytest.approx(a**2 / 2, rel=RT), ax
+    assert "spectra" not in result.as_dict()

@@ -79,6 +79,8 @@ def test_as_dict_carries_the_numbers(case):
     assert d["n_freq"] == F.size and d["speed_kmh"] == pytest.approx(5.0, rel=1e-15)
     pf = d["per_frequency"]
     assert [p["G"] for p in pf] == list(res.G)
+    assert [p["G_z_cg"] for p in pf] == list(res.G_channel[:, 0])
+    assert [p["G_pitch"] for p in pf] == list(res.G_channel[:, 1])
     assert [p["G_roll"] for p in pf] == list(res.G_channel[:, 2])
     assert [p["eps"] for p in pf] == list(res.eps)
 
@@ -92,3 +94,13 @@ def test_exact_measured_psd_gives_exact_terrain():
     assert res.beta == pytest.approx(TRUE.beta, rel=1e-9)
     assert res.r2 == pytest.approx(1.0, abs=1e-12)
     np.testing.assert_allclose(res.eps, 0.0, atol=1e-9)
+
+
+def test_band_may_start_at_the_first_welch_bin():
+    # the grid's first bin above 0 Hz is the lowest usable frequency: a band starting
+    # there is accepted, one starting below it refused
+    grid = np.arange(0, 801) * 0.125                     # 0 .. 100 Hz
+    idx = analytic.identification_frequencies(grid, n_freq=10, band_hz=(0.125, 25.0))
+    assert grid[idx[0]] == 0.125 and grid[idx[-1]] == 25.0 and idx.size == 10
+    with pytest.raises(analytic.IdentifyError, match="outside the record's Welch grid"):
+        analytic.identification_frequencies(grid, n_freq=10, band_hz=(0.1, 25.0))
