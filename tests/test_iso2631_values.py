@@ -25,3 +25,9 @@ def test_daily_exposure_defaults_to_the_papers_four_hours():
     # (round-off only: 1e-15)
     assert analytic.a8_eq19(1.0) == pytest.approx(0.5 ** 0.5, rel=1e-15)
     assert analytic.a8_eu(0.1, 0.2, 0.25) == pytest.approx(1.4 * 0.2 * 0.5 ** 0.5, rel=1e-15)
+
+
+def test_mtvv_of_a_one_sample_window_is_the_peak():
+    # a running rms over one sample is |x| itself: MTVV = max |x| (sqrt of a square: 1e-15)
+    x = [0.3, -1.7, 0.9, 1.2]
+    assert analytic.mtvv(x, 100.0, window_s=0.01) == pytest.approx(1.7, rel=1e-15)
