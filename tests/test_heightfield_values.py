@@ -149,3 +149,26 @@ def test_analysis_starts_when_the_rear_wheels_have_settled(params):
     # the rear wheels reach the ramp's end after (ramp_end - x_rear0)/V, then 10 s settle
     assert analysis_start_s(hf, x_rear0, V) == pytest.approx(
         (hf.meta["ramp_end_m"] - x_rear0) / V + 10.0, rel=1e-14)
+
+
+def test_wheel_path_on_a_slope_between_grid_points():
+    # on a uniform slope s the sphere centre sits r sqrt(1 + s²) above the line, at any
+    # x, not only at vertices: path = s x + r (sqrt(1 + s²) - 1); the polyline is the
+    # line exactly, so only round-off remains (1e-12)
+    from skidder.bridge.terrain import Heightfield
+    r, dx, s = 0.02, 0.01, 0.3
+    x = np.arange(400) * dx
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([s * x] * 4), {"track_rows": [0, 3]})
+    xc = np.linspace(1.0, 3.0, 101) + 0.0037          # off the grid
+    # elevations are stored as MuJoCo's float32-normalised data: the quantised line
+    # differs from s x by up to span 2^-24 = 7e-8 m
+    np.testing.assert_allclose(hf.wheel_path(xc, "right", r),
+                               s * xc + r * (np.sqrt(1 + s * s) - 1), atol=2e-7)
+
+
+def test_elevation_reaches_the_last_grid_point():
+    from skidder.bridge.terrain import Heightfield
+    z = np.tile(np.arange(5.0) * 0.1, (4, 1))
+    hf = Heightfield(0.0, 0.5, -1.5, 1.0, z)
+    # the grid's corner is inside it: elevation there is the vertex (float32 data: 1e-7)
+    assert hf.elevation(hf.x_end_m, hf.y_m[-1]) == pytest.approx(0.4, abs=1e-7)

@@ -139,11 +139,12 @@ def test_element_names_are_the_appendixs_rows():
         "tire1", "tire2", "tire3", "tire4")
 
 
-def test_rigid_equivalent_by_hand():
+@pytest.mark.parametrize("p", [P, P.replace(m3=1.5 * P.m3)], ids=["table3", "heavier-link3"])
+def test_rigid_equivalent_by_hand(p):
     # axle (mur, Ir) at WB2 behind and h + h1 below the sprung cg, links (m3, I3 / m4, I4)
     # at WB2 behind, h below, L1 + L0/2 to either side (docs/model.md, Fig. 2): the
-    # composite cg and the parallel-axis inertias written out
-    p = P
+    # composite cg and the parallel-axis inertias written out; a heavier link 3 moves
+    # the cg sideways (cy != 0), which the symmetric Table 3 cannot show
     m = p.ms + p.mur + p.m3 + p.m4
     cx = -p.WB2 * (p.mur + p.m3 + p.m4) / m
     cy = (p.m3 - p.m4) * (p.L1 + p.L0 / 2) / m
@@ -162,4 +163,6 @@ def test_rigid_equivalent_by_hand():
     assert r["WB1"] == pytest.approx(p.WB1 - cx, rel=1e-12)
     assert r["WB2"] == pytest.approx(p.WB2 + cx, rel=1e-12)
     assert r["ly"] == pytest.approx(p.ly - cy, rel=1e-12, abs=1e-15)
+    assert r["lx"] == pytest.approx(p.lx - cx, rel=1e-12)
+    assert r["acc_front_x"] == pytest.approx(p.acc_front_x - cx, rel=1e-12)
     assert r["cab_floor_z"] == pytest.approx(p.cab_floor_z - cz, rel=1e-12)
