@@ -172,3 +172,33 @@ def test_elevation_reaches_the_last_grid_point():
     hf = Heightfield(0.0, 0.5, -1.5, 1.0, z)
     # the grid's corner is inside it: elevation there is the vertex (float32 data: 1e-7)
     assert hf.elevation(hf.x_end_m, hf.y_m[-1]) == pytest.approx(0.4, abs=1e-7)
+
+
+def test_wheel_phasors_of_a_coherence_model(params):
+    # "paper-mean": left = gamma x right + sqrt(1 - gamma²) x an independent cosine with
+    # the second phases psi2 (the next draws of default_rng([seed, 1])), gamma = sinc(2 n T)
+    from skidder.bridge.terrain import wheel_phasors
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=DURATION,
+                    seed=SEED, lead_in=False, track_model="paper-mean")
+    _, k, n, amp, _, _ = expected_components(params.T)
+    rng = np.random.default_rng([SEED, 1])
+    psi, psi2 = rng.uniform(0, 2 * np.pi, k.size), rng.uniform(0, 2 * np.pi, k.size)
+    gamma = np.sinc(2 * n * params.T)
+    xf = 2.3
+    _, U = wheel_phasors(hf, V, wheelbase_m=params.WB, front_x_m=xf)
+    shift = np.exp(2j * np.pi * n * xf)
+    left = amp * shift * (gamma * np.exp(1j * psi) + np.sqrt(1 - gamma**2) * np.exp(1j * psi2))
+    np.testing.assert_allclose(U[:, 0], amp * shift * np.exp(1j * psi), rtol=0, atol=1e-11 * amp.max())
+    np.testing.assert_allclose(U[:, 1], left, rtol=0, atol=1e-11 * amp.max())
+
+
+def test_grid_step_and_band_limits(params):
+    psd = analytic.TerrainPSD(ALPHA, BETA)
+    # dx may be coarse up to n_top dx < 0.5: 2 cm at 5 km/h and 25 Hz is n dx = 0.36
+    hf = synthesize(psd, params, speed_mps=V, duration_s=DURATION, seed=SEED, lead_in=False,
+                    dx_m=0.02)
+    assert hf.dx_m <= 0.02
+    # a band reaching below the first component starts at k = 1 (no constant term)
+    hf = synthesize(psd, params, speed_mps=V, duration_s=DURATION, seed=SEED, lead_in=False,
+                    band_hz=(0.001, 25.0))
+    assert hf.meta["k_lo"] == 1
