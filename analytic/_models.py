@@ -151,6 +151,7 @@ def model13(p: Params) -> LinearModel:
         M, C, K (13, 13); CF, KF (13, 4); outputs seat_x/y/z, acc1_x ... acc6_z,
         theta, phi (displacements in m or rad per unit q).
     """
+    p.require("13dof", "model13 (the suspended 13-DOF model)")
     q = COORDS13
     H = p.h + p.h1 + p.R
     lo = p.L0 / 2
@@ -190,6 +191,7 @@ def model3(p: Params) -> LinearModel:
     roll stiffness; the Appendix's (-1)^(i+1) is used (docs/model.md).
     Uses ms, Ixx, Iyy as the whole vehicle's (see `rigid_equivalent`).
     """
+    p.require("3dof", "model3 (the unsuspended 3-DOF model)")
     q = COORDS3
     rows = [
         (f"tire{i + 1}",
@@ -208,6 +210,7 @@ def rigid_equivalent(p: Params) -> dict[str, float]:
     and vertical position re-referred to the composite cg. Returned as the
     overrides that ``table3-unsuspended.toml`` records.
     """
+    p.require("13dof", "rigid_equivalent (welding a suspended vehicle's axle)")
     parts = [  # mass, x ahead, y right, z up (relative to the sprung cg), Ixx own
         (p.ms, 0.0, 0.0, 0.0, p.Ixx),
         (p.mur, -p.WB2, 0.0, -(p.h + p.h1), p.Ir),

@@ -1,7 +1,10 @@
 """Vehicle parameter sets: TOML files with one provenance note per value.
 
-A file holds an optional ``base`` (the name of a shipped set or a path) and a
-``[values]`` table. Each value is a number or ``{value = .., note = ".."}``.
+A file holds an optional ``base`` (the name of a shipped set or a path), the
+``vehicle`` it describes ("13dof": suspended, or "3dof": unsuspended; inherited
+from the base, required without one) and a ``[values]`` table. Each value is a
+number or ``{value = .., note = ".."}``, inside the physical range of its field
+(`FIELDS`: "range").
 Fields follow the paper's symbols in SI units (kg, kg·m², N/m, N·s/m, N·m/rad,
 N·m·s/rad, m). See ``docs/model.md`` for every interpretation of Table 3.
 """
@@ -15,18 +18,31 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR"]
+__all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR", "VEHICLES"]
 
 PARAMS_DIR = Path(__file__).resolve().parent / "params"
+VEHICLES = ("13dof", "3dof")
 
 
 class ParameterError(ValueError):
     """A parameter file or value is invalid; the message names the field."""
 
 
-# kind: "pos" (> 0), "nonneg" (>= 0), "any" (finite)
+# Physical range per unit, wide enough for any wheeled vehicle from a toy to a
+# mining truck and narrow enough that the linear algebra stays in floating point:
+# a stiffness of 1e300 N/m (or a mass of 1e-300 kg) makes every mode frequency
+# overflow and every response underflow to 0, and would print rms 0.000.
+RANGES = {
+    "kg": (1e-3, 1e6), "kg*m^2": (1e-6, 1e8),
+    "N/m": (1e-6, 1e12), "N*m/rad": (1e-6, 1e12),
+    "N*s/m": (0.0, 1e8), "N*m*s/rad": (0.0, 1e8),
+    "m": (-100.0, 100.0),
+}
+
+
+# kind: "pos" (> 0), "nonneg" (>= 0), "any" (finite); each also inside RANGES[unit]
 def _f(unit: str, kind: str, doc: str):
-    return field(metadata={"unit": unit, "kind": kind, "doc": doc})
+    return field(metadata={"unit": unit, "kind": kind, "doc": doc, "range": RANGES[unit]})
 
 
 @dataclass(frozen=True)
@@ -77,6 +93,7 @@ class Params:
     L: float = _f("m", "pos", "longitudinal spacing of accelerometers 3 and 5")
     acc_front_x: float = _f("m", "any", "accelerometers 5, 6 ahead of the sprung-mass cg")
 
+    vehicle: str = "13dof"   # which model the set describes: "13dof" or "3dof"
     name: str = field(default="", compare=False)
     source: str = field(default="", compare=False)
     notes: dict = field(default_factory=dict, compare=False, repr=False)
@@ -87,7 +104,11 @@ class Params:
         return self.WB1 + self.WB2
 
     def replace(self, **changes) -> "Params":
-        """A copy with some values changed, validated like a loaded file."""
+        """A copy with some values changed, validated like a loaded file.
+
+        ``vehicle=`` re-labels the set (e.g. composite values for the 3-DOF model)."""
+        vehicle = changes.pop("vehicle", self.vehicle)
+        _check_vehicle(vehicle, "replace()")
         bad = set(changes) - set(FIELDS)
         if bad:
             name = sorted(bad)[0]
@@ -96,7 +117,17 @@ class Params:
             _check_value(k, v, "replace()")
         notes = dict(self.notes)
         notes.update({k: "set in code" for k in changes})
-        return dataclasses.replace(self, notes=notes, **{k: float(v) for k, v in changes.items()})
+        return dataclasses.replace(self, notes=notes, vehicle=vehicle,
+                                   **{k: float(v) for k, v in changes.items()})
+
+    def require(self, vehicle: str, what: str) -> None:
+        """Raise `ParameterError` unless this set describes ``vehicle``."""
+        if self.vehicle != vehicle:
+            hint = ("the unsuspended vehicle, e.g. table3-unsuspended" if vehicle == "3dof"
+                    else "the suspended vehicle, e.g. table3")
+            raise ParameterError(
+                f"params: {self.name or 'this set'!r} describes the {self.vehicle} vehicle "
+                f"(vehicle = {self.vehicle!r}); {what} needs a {vehicle} set ({hint})")
 
     def as_dict(self) -> dict[str, float]:
         """Numeric fields only, in SI units."""
@@ -119,6 +150,12 @@ def _unknown_msg(name: str, where: str) -> str:
     return f"{where}: unknown parameter {name!r}{hint}"
 
 
+def _check_vehicle(value, where: str) -> None:
+    if value not in VEHICLES:
+        raise ParameterError(f"{where}: vehicle = {value!r}; expected one of "
+                             + ", ".join(map(repr, VEHICLES)))
+
+
 def _check_value(name: str, value, where: str) -> None:
     kind = FIELDS[name]["kind"]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -130,6 +167,11 @@ def _check_value(name: str, value, where: str) -> None:
         raise ParameterError(f"{where}: {name} = {value!r} must be > 0 ({FIELDS[name]['unit']})")
     if kind == "nonneg" and value < 0:
         raise ParameterError(f"{where}: {name} = {value!r} must be >= 0 ({FIELDS[name]['unit']})")
+    lo, hi = FIELDS[name]["range"]
+    if not lo <= value <= hi:
+        raise ParameterError(
+            f"{where}: {name} = {value!r} {FIELDS[name]['unit']} is outside the physical range "
+            f"{lo:g} .. {hi:g} {FIELDS[name]['unit']} ({FIELDS[name]['doc']})")
 
 
 def _resolve(name_or_path: str | Path) -> Path:
@@ -154,14 +196,20 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
     if path.resolve() in chain:
         raise ParameterError(f"{where}: base chain loops back to {path.name!r}")
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a file saved by an editor that writes a byte-order mark reads too
+        doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{where}: not valid TOML: {exc}") from None
-    extra = set(doc) - {"base", "name", "description", "values"}
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{where}: not a UTF-8 text file (byte {exc.start}: "
+                             f"{exc.object[exc.start:exc.start + 1]!r}); expected TOML") from None
+    except OSError as exc:
+        raise ParameterError(f"{where}: cannot read: {exc.strerror}") from None
+    extra = set(doc) - {"base", "name", "description", "vehicle", "values"}
     if extra:
         raise ParameterError(
             f"{where}: unknown top-level key {sorted(extra)[0]!r}; expected base, name, "
-            "description, [values]")
+            "description, vehicle, [values]")
     values: dict = {}
     notes: dict = {}
     sources: list[str] = []
@@ -176,6 +224,9 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
         except ParameterError as exc:
             raise ParameterError(f"{where}: base {base!r}: {exc}") from None
         values, notes, sources = _read(base_path, chain + (path.resolve(),))
+    if "vehicle" in doc:
+        _check_vehicle(doc["vehicle"], where)
+        values["vehicle"] = doc["vehicle"]
     table = doc.get("values", {})
     if not isinstance(table, dict):
         raise ParameterError(f"{where}: [values] must be a table")
@@ -222,9 +273,13 @@ def load_params(name_or_path: str | Path = "table3") -> Params:
     """
     path = _resolve(name_or_path)
     values, notes, sources = _read(path, ())
+    if "vehicle" not in values:
+        raise ParameterError(f"{path.name}: vehicle: missing; a set without a base states the "
+                             "model it describes: vehicle = \"13dof\" or \"3dof\"")
+    vehicle = values.pop("vehicle")
     missing = [k for k in FIELDS if k not in values]
     if missing:
         raise ParameterError(
             f"{path.name}: missing parameter {missing[0]!r} ({FIELDS[missing[0]]['doc']}, "
             f"{FIELDS[missing[0]]['unit']})" + (f" and {len(missing) - 1} more" if len(missing) > 1 else ""))
-    return Params(**values, name=path.stem, source=" <- ".join(reversed(sources)), notes=notes)
+    return Params(**values, vehicle=vehicle, name=path.stem, source=" <- ".join(reversed(sources)), notes=notes)

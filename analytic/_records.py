@@ -471,6 +471,44 @@ def _assemble_columns(names, get, where, cmap: ColumnMap, lines, remove_mean, me
     return rec
 
 
+# Types of the meta keys that the readers of a record act on (the rest is
+# free-form provenance): a record whose meta says speed_mps = "fast" is refused
+# when read, not when a command later does arithmetic with it.
+META_KINDS = {
+    "speed_mps": "pos", "alpha": "pos", "beta": "pos", "duration_s": "pos", "dt_s": "pos",
+    "f_max_hz": "pos", "seed": "seed", "contact_loss_fraction": "fractions",
+    "terrain_band_hz": "band", "vehicle": "vehicle", "model": "vehicle",
+}
+
+
+def _check_meta(meta: dict, where: str) -> dict:
+    for key, kind in META_KINDS.items():
+        if key not in meta:
+            continue
+        v = meta[key]
+        num = isinstance(v, (int, float)) and not isinstance(v, bool)
+        if kind == "pos":
+            ok, want = num and math.isfinite(v) and v > 0, "a finite number > 0"
+        elif kind == "seed":
+            ok, want = isinstance(v, int) and not isinstance(v, bool) and v >= 0, \
+                "an integer >= 0"
+        elif kind == "fractions":
+            ok = isinstance(v, list) and len(v) > 0 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and 0 <= x <= 1
+                for x in v)
+            want = "a list of fractions in [0, 1]"
+        elif kind == "band":
+            ok = (isinstance(v, list) and len(v) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v) and 0 <= v[0] < v[1])
+            want = "[LO, HI] in Hz with 0 <= LO < HI"
+        else:
+            ok, want = v in ("13dof", "3dof"), "'13dof' or '3dof'"
+        if not ok:
+            raise RecordError(f"{where}: meta {key} = {json.dumps(v)}; expected {want}")
+    return meta
+
+
 def _is_number(cell: str) -> bool:
     try:
         float(cell)
@@ -482,11 +520,18 @@ def _is_number(cell: str) -> bool:
 def _read_csv(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
     where = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        # utf-8-sig: a spreadsheet's CSV starts with a byte-order mark; newlines
+        # are universal, so CRLF files read as LF ones
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise RecordError(f"{where}: file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordError(f"{where}: cannot read the record: {exc}") from None
+    except IsADirectoryError:
+        raise RecordError(f"{where}: is a directory; expected a record file") from None
+    except UnicodeDecodeError as exc:
+        raise RecordError(f"{where}: not a UTF-8 text file (byte {exc.start}); expected a CSV "
+                          "record") from None
+    except OSError as exc:
+        raise RecordError(f"{where}: cannot read the record: {exc.strerror}") from None
     raw = text.splitlines()
     meta = {}
     k = 0
@@ -502,6 +547,7 @@ def _read_csv(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
                 raise RecordError(f"{where}: line {k + 1}: the '# meta:' comment must be a JSON "
                                   "object")
         k += 1
+    _check_meta(meta, where)
     if k == len(raw):
         raise RecordError(f"{where}: no header line; expected "
                           f"{','.join([TIME_COLUMN, *CHANNELS])}")
@@ -541,14 +587,26 @@ def _read_npz(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
             arrays = {k: np.asarray(z[k]) for k in z.files}
     except FileNotFoundError:
         raise RecordError(f"{where}: file does not exist") from None
-    except (OSError, ValueError) as exc:
-        raise RecordError(f"{where}: not a readable .npz file: {exc}") from None
+    except IsADirectoryError:
+        raise RecordError(f"{where}: is a directory; expected a record file") from None
+    except OSError as exc:
+        raise RecordError(f"{where}: cannot read the record: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        # numpy's words for a pickled (object) array, a bad zip, a bad header
+        why = ("it holds object arrays (pickled), which are not read"
+               if "allow_pickle" in str(exc) else str(exc))
+        raise RecordError(f"{where}: not a readable .npz record: {why}") from None
+    except Exception as exc:   # zipfile.BadZipFile and friends: a corrupt file
+        raise RecordError(f"{where}: not a readable .npz record ({type(exc).__name__})") from None
     meta = {}
     if "meta_json" in arrays:
         try:
             meta = json.loads(str(arrays.pop("meta_json")))
         except json.JSONDecodeError:
             raise RecordError(f"{where}: meta_json is not valid JSON") from None
+        if not isinstance(meta, dict):
+            raise RecordError(f"{where}: meta_json must be a JSON object")
+        _check_meta(meta, where)
     if "fs_hz" in arrays:
         fs = arrays.pop("fs_hz")
         if fs.shape != () or not np.issubdtype(fs.dtype, np.number):
@@ -559,7 +617,11 @@ def _read_npz(path: Path, cmap: ColumnMap, remove_mean: bool) -> Record:
         cmap = _replace_map(cmap, fs_hz=fs)
     n = None
     for key, arr in arrays.items():
-        if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.number):
+        if np.issubdtype(arr.dtype, np.complexfloating):
+            raise RecordError(f"{where}: array {key!r} is complex ({arr.dtype}); expected real "
+                              "samples (its imaginary part would be lost)")
+        if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.floating)
+                                 or np.issubdtype(arr.dtype, np.integer)):
             raise RecordError(f"{where}: array {key!r} has shape {arr.shape} and dtype "
                               f"{arr.dtype}; expected a 1-D numeric array per column")
         if n is None:

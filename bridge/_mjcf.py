@@ -477,7 +477,7 @@ def _tire_dofs(m) -> np.ndarray:
     return np.array([m.joint(f"{t}_z").dofadr[0] for t in TIRE_BODIES], dtype=int)
 
 
-def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bonded",
+def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "bonded",
           hfield: Heightfield | None = None, speed_mps: float = 5 / 3.6,
           timestep_s: float = 1e-3, holddown_n=None) -> EngineModel:
     """Build the engine model of a parameter set.
@@ -485,7 +485,8 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
     Parameters
     ----------
     params : analytic.Params (the 3-DOF vehicle reads ms, Ixx, Iyy as the whole vehicle's)
-    vehicle : "13dof" (suspended) or "3dof" (unsuspended)
+    vehicle : "13dof" (suspended) or "3dof" (unsuspended); default (and it must be)
+        the one the parameter set describes, ``params.vehicle``
     tires : "bonded" (contact held closed by a constant downward force on each tire
         body, borne by the world: the linear model's assumption) or "contact"
         (honest one-sided contact)
@@ -502,8 +503,10 @@ def build(params: analytic.Params, *, vehicle: str = "13dof", tires: str = "bond
     """
     if not isinstance(params, analytic.Params):
         raise EngineError(f"params: expected analytic.Params, got {type(params).__name__}")
+    vehicle = params.vehicle if vehicle is None else vehicle
     if vehicle not in VEHICLES:
         raise EngineError(f"vehicle: {vehicle!r}; expected one of {', '.join(VEHICLES)}")
+    params.require(vehicle, f"the {vehicle} engine model")
     if tires not in TIRE_MODES:
         raise EngineError(f"tires: {tires!r}; expected one of {', '.join(TIRE_MODES)}")
     if not (np.isfinite(speed_mps) and speed_mps >= 0):
@@ -682,8 +685,7 @@ def _qmap(m, vehicle, qpos_design) -> np.ndarray:
 def write_mjcf(params_name: str, out_dir: str | Path) -> list[Path]:
     """Write the MJCF of a shipped parameter set, both tire modes, flat ground.
 
-    ``table3-unsuspended`` (any name containing "unsuspended") gives the 3-DOF
-    vehicle, others the 13-DOF one. Files: ``<name>.xml`` (bonded, the cross-check
+    The vehicle is the one the set describes (its ``vehicle``). Files: ``<name>.xml`` (bonded, the cross-check
     model) and ``<name>-contact.xml`` (one-sided contact).
 
     Returns
@@ -692,11 +694,10 @@ def write_mjcf(params_name: str, out_dir: str | Path) -> list[Path]:
     """
     from ._common import write_atomic
     p = analytic.load_params(params_name)
-    vehicle = "3dof" if "unsuspended" in params_name else "13dof"
     out_dir = Path(out_dir)
     written = []
     for tires, suffix in (("bonded", ""), ("contact", "-contact")):
-        em = build(p, vehicle=vehicle, tires=tires)
+        em = build(p, tires=tires)
         path = out_dir / f"{Path(params_name).stem}{suffix}.xml"
         write_atomic(path, em.spec.to_xml())
         path.chmod(0o644)

@@ -61,7 +61,7 @@ def test_stiff_suspension_approaches_the_welded_vehicle():
     zc = -(P13.mur * (P13.h + P13.h1) + (P13.m3 + P13.m4) * P13.h) / comp["ms"]
     z_terms = (P13.ms * zc**2 + P13.mur * (P13.h + P13.h1 + zc) ** 2
                + (P13.m3 + P13.m4) * (P13.h + zc) ** 2)
-    p3 = P13.replace(**{**comp, "Iyy": comp["Iyy"] - z_terms})
+    p3 = P13.replace(vehicle="3dof", **{**comp, "Iyy": comp["Iyy"] - z_terms})
     f13 = sorted(m.freq_hz for m in analytic.modes(model13(p)))[1:4]   # [0]: y_s, free
     f3 = sorted(m.freq_hz for m in analytic.modes(model3(p3)))
     # residual compliance of the stiffened suspension ~ K_tire / (1e6 k_susp) ~ 1e-6

@@ -67,7 +67,11 @@ BAD = [
     ('base = "nope"\n', "'nope' is neither a file nor a shipped set"),
     ('base = "tabel3"\n', "did you mean 'table3'"),
     ('base = 3\n', "base = 3 must be a set name or a path"),
-    ('[values]\nkz = 1.0\n', "missing parameter 'ms'"),
+    ('vehicle = "13dof"\n[values]\nkz = 1.0\n', "missing parameter 'ms'"),
+    ('[values]\nkz = 1.0\n', "vehicle: missing"),
+    ('base = "table3"\nvehicle = "4dof"\n', "vehicle = '4dof'; expected one of '13dof', '3dof'"),
+    ('base = "table3"\n[values]\nkz = 1e300\n', r"kz = 1e\+300 N/m is outside the physical range"),
+    ('base = "table3"\n[values]\nms = 1e-300\n', r"ms = 1e-300 kg is outside the physical range"),
     ('vaules = 1\n', "unknown top-level key 'vaules'"),
     ('values = 1\n', r"\[values\] must be a table"),
     ('base = "table3"\n[values\n', "not valid TOML"),
@@ -79,6 +83,27 @@ def test_validation_errors_name_the_field(tmp_path, text, match):
     f = tmp_path / "bad.toml"
     f.write_text(text)
     with pytest.raises(ParameterError, match=match):
+        load_params(f)
+
+
+def test_a_set_knows_its_vehicle(tmp_path):
+    assert load_params("table3").vehicle == "13dof"
+    assert load_params("table3-unsuspended").vehicle == "3dof"
+    mine = tmp_path / "my-unsuspended.toml"       # the name decides nothing
+    mine.write_text('base = "table3"\n')
+    assert load_params(mine).vehicle == "13dof"
+    with pytest.raises(ParameterError, match="describes the 13dof vehicle"):
+        analytic.model3(load_params(mine))
+    with pytest.raises(ParameterError, match="describes the 3dof vehicle"):
+        analytic.model13(load_params("table3-unsuspended"))
+
+
+def test_utf8_bom_and_unreadable_files(tmp_path):
+    f = tmp_path / "bom.toml"
+    f.write_bytes(b"\xef\xbb\xbfbase = 'table3'\r\n")
+    assert load_params(f).kz == load_params("table3").kz
+    f.write_bytes(bytes(range(256)))
+    with pytest.raises(ParameterError, match="not a UTF-8 text file"):
         load_params(f)
 
 
