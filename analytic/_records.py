@@ -972,6 +972,9 @@ def exposure(record: Record, geometry: Geometry, *, band_hz=(0.5, 20.0),
     lo, hi = (float(v) for v in band_hz)
     if not (0 < lo < hi):
         raise RecordError(f"band_hz = {band_hz!r}: expected 0 < low < high (Hz)")
+    if not (isinstance(exposure_h, (int, float)) and 0 < exposure_h <= 24):
+        raise RecordError(f"exposure_h = {exposure_h!r}: a daily exposure duration T_e must be "
+                          "in (0, 24] h")
     if hi > record.fs_hz / 2:
         raise RecordError(f"{record.source}: band up to {hi:g} Hz exceeds the Nyquist frequency "
                           f"{record.fs_hz / 2:g} Hz of a {record.fs_hz:g} Hz record")

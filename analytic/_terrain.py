@@ -27,6 +27,14 @@ class TerrainError(ValueError):
     """Bad terrain or excitation input; the message names the argument."""
 
 
+# Measured terrains (the paper's Table 1, ISO 8608's classes A-H, published road and
+# off-road surveys) have 1e-9 < alpha < 1e-2 m^3 and 1.5 < beta < 4; the range is
+# wider by decades, and narrow enough that G(n) and the responses stay finite
+TERRAIN_RANGE = {"alpha": (0.0, 1.0), "beta": (0.0, 6.0)}
+TERRAIN_RANGE_WHY = {"alpha": "m^3 at 1 cycle/m; ISO 8608 class H is 2.6e-3",
+                     "beta": "measured terrains have 1.5 to 4"}
+
+
 @dataclass(frozen=True)
 class TerrainPSD:
     """``G(n) = alpha n^-beta`` (Eq. 14), one-sided, m³ per cycles/m."""
@@ -40,6 +48,10 @@ class TerrainPSD:
             v = getattr(self, k)
             if not (np.isfinite(v) and v > 0):
                 raise TerrainError(f"terrain: {k} = {v!r} must be finite and > 0")
+            lo, hi = TERRAIN_RANGE[k]
+            if not lo < v <= hi:
+                raise TerrainError(f"terrain: {k} = {v!r} is outside the physical range "
+                                   f"{lo:g} < {k} <= {hi:g} ({TERRAIN_RANGE_WHY[k]})")
 
     def spatial(self, n_cpm) -> np.ndarray:
         """G(n), m³, for spatial frequency n in cycles/m (> 0)."""

@@ -77,7 +77,7 @@ def _cases() -> list[Case]:
         C("modes-unknown-option", ["modes", "--bogus"]),
         # ---- response
         C("response-seed-negative", ["response", "--seed", "-1"]),
-        C("response-seed-huge", ["response", "--seed", str(2**70)]),
+        C("response-seed-huge", ["response", "--terrain-seed", str(2**70)]),
         C("response-speed-nan", ["response", "--speed-kmh", "nan"]),
         C("response-speed-zero", ["response", "--speed-kmh", "0"]),
         C("response-speed-1e300", ["response", "--speed-kmh", "1e300"]),
@@ -92,7 +92,7 @@ def _cases() -> list[Case]:
         C("response-terrain-unknown", ["response", "--terrain", "moon"]),
         C("response-params-kz-1e300", ["response", "--params", "kz1e300.toml"], ("kz1e300.toml",)),
         C("response-params-ms-tiny", ["response", "--params", "ms-tiny.toml"], ("ms-tiny.toml",)),
-        C("response-params-3dof-for-13", ["response", "--params", "table3-unsuspended"]),
+        C("response-params-3dof-for-13", ["response", "--model", "13dof", "--params", "table3-unsuspended"]),
         C("response-plot-is-file", ["response", "--plot", "afile"], ("afile",), out_path=True),
         C("response-plot-readonly", ["response", "--plot", "ro"], ("ro",), nobody=True, out_path=True),
         C("response-plot-long", ["response", "--plot", LONG], out_path=True),
@@ -150,7 +150,7 @@ def _cases() -> list[Case]:
         C("exposure-fs-mismatch", ["exposure", rec, "--fs-hz", "50"], (rec,)),
         C("exposure-map-missing", ["exposure", rec, "--map", "nope.toml"], (rec,)),
         C("exposure-geometry-binary", ["exposure", rec, "--geometry", "bin.toml"], (rec, "bin.toml")),
-        C("exposure-params-3dof", ["exposure", rec, "--params", "table3-unsuspended"], (rec,)),
+        C("exposure-params-3dof", ["exposure", rec, "--params", "table3-unsuspended"], (rec,), valid=True),
         C("exposure-out-dir", ["exposure", rec, "--out", "adir"], (rec, "adir"), out_path=True),
         C("exposure-out-readonly", ["exposure", rec, "--out", "ro/e.json"], (rec, "ro"), nobody=True, out_path=True),
         C("exposure-out-long", ["exposure", rec, "--out", LONG + ".json"], (rec,), out_path=True),
@@ -160,7 +160,7 @@ def _cases() -> list[Case]:
         C("exposure-plot-file", ["exposure", rec, "--plot", "afile"], (rec, "afile"), out_path=True),
         C("exposure-bom-csv", ["exposure", "bom.csv"], ("bom.csv",), valid=True),
         C("exposure-crlf-csv", ["exposure", "crlf.csv"], ("crlf.csv",), valid=True),
-        C("exposure-json-shape", ["exposure", rec, "--json"], (rec,), valid=True, check="json-list"),
+        C("exposure-json-shape", ["exposure", rec, "--json"], (rec,), valid=True, check="json-records"),
         # ---- identify
         C("identify-params-13dof", ["identify", rec3, "--params", "table3"], (rec3,)),
         C("identify-params-file-13dof", ["identify", rec3, "--params", "my-unsuspended.toml"],
@@ -201,7 +201,7 @@ def _cases() -> list[Case]:
         C("rollout-dt-nan", ["rollout", "--dt-s", "nan"]),
         C("rollout-speed-1e6", ["rollout", "--speed-kmh", "1e6", "--duration-s", "16"]),
         C("rollout-speed-1e300", ["rollout", "--speed-kmh", "1e300", "--duration-s", "16"]),
-        C("rollout-params-3dof-for-13", ["rollout", "--params", "table3-unsuspended", "--duration-s", "16"]),
+        C("rollout-params-3dof-for-13", ["rollout", "--model", "13dof", "--params", "table3-unsuspended", "--duration-s", "16"]),
         C("rollout-params-kz-1e300", ["rollout", "--params", "kz1e300.toml", "--duration-s", "16"], ("kz1e300.toml",)),
         C("rollout-out-file", ["rollout", "--out", "afile"], ("afile",), out_path=True),
         C("rollout-out-readonly", ["rollout", "--out", "ro/o"], ("ro",), nobody=True, out_path=True),
@@ -354,12 +354,13 @@ def _snapshot(tmp: Path) -> set[str]:
 
 def _check(name: str, tmp: Path, stdout: str, t0: float, src: Path) -> str | None:
     """None if a valid input's result is right, else what is wrong."""
-    if name == "json-list":
+    if name == "json-records":
         try:
             doc = json.loads(stdout)
         except json.JSONDecodeError:
             return "stdout is not JSON"
-        return None if isinstance(doc, list) else f"--json gives a {type(doc).__name__}, not a list"
+        ok = isinstance(doc, dict) and isinstance(doc.get("records"), list)
+        return None if ok else "one record's --json is not {'records': [...]}, as two records' is"
     if name == "mjcf-cwd":
         changed = [p.name for p in (src / "mjcf").glob("*.xml") if p.stat().st_mtime > t0]
         if changed:

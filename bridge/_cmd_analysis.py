@@ -7,8 +7,13 @@ import sys
 import numpy as np
 
 import analytic
-from ._common import (add_params_args, add_terrain_args, band_from_args, load_vehicle,
-                      speed_from_args, terrain_from_args, to_json)
+from ._common import (UNITS_RIDE, CLIError, add_band_arg, add_out_args, add_params_args,
+                      add_terrain_args, band_from_args, load_vehicle, speed_from_args,
+                      terrain_from_args, to_json, warn_deprecated, write_atomic)
+from ._outpath import out_dir, out_file
+
+MODES_FILES = ("modes.json", "modes.png")
+RESPONSE_FILES = ("response.json", "spectra.png", "terrain_psd.png")
 
 FREQ_STEP_HZ = 0.01
 
@@ -23,8 +28,7 @@ def register(sub) -> None:
         "rate |lambda|/2pi in the frequency column. Coordinates in m and rad.")
     add_params_args(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--plot", metavar="FILE", default=None,
-                   help="also write a mode-shape figure (PNG or SVG by suffix)")
+    add_out_args(p, writes="modes.json", plot="the mode-shape figure modes.png", old_plot="file")
     p.set_defaults(func=run_modes)
 
     p = sub.add_parser(
@@ -36,27 +40,58 @@ def register(sub) -> None:
         "time the linear tire forces would be tensile (linear validity).")
     add_params_args(p)
     add_terrain_args(p)
-    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
-                   help="rms band, Hz (default 0.5 20)")
+    add_band_arg(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--plot", metavar="DIR", default=None,
-                   help="also write figures (spectra, terrain PSDs) into DIR")
+    add_out_args(p, writes="response.json", plot="the figures spectra.png and terrain_psd.png",
+                 old_plot="dir")
     p.set_defaults(func=run_response)
 
 
+def _plot_out(args, files, *, figure: str | None = None):
+    """(--out folder or None, figure file or None) checked before the work.
+
+    The deprecated ``--plot VALUE`` is a figure file (``figure`` given) or a folder."""
+    legacy = args.plot if isinstance(args.plot, str) else None
+    if legacy is not None:
+        if figure is not None:
+            warn_deprecated(args, "--plot FILE", f"--out DIR --plot (writes DIR/{figure})")
+            return (out_dir("--out", args.out, files=files) if args.out else None,
+                    out_file("--plot", legacy, suffixes=(".png", ".svg")))
+        warn_deprecated(args, "--plot DIR", "--out DIR --plot")
+        if args.out and args.out != legacy:
+            raise CLIError(f"--plot: {legacy!r} and --out {args.out!r} name two folders; "
+                           "give --out DIR --plot")
+        args.out = legacy
+    if args.plot and not args.out:
+        raise CLIError("--plot: needs --out DIR for the figures")
+    folder = out_dir("--out", args.out, files=files) if args.out else None
+    fig = folder / figure if (folder is not None and args.plot and figure) else None
+    return folder, fig
+
+
 def run_modes(args) -> int:
+    folder, fig = _plot_out(args, MODES_FILES, figure="modes.png")
     params, model = load_vehicle(args)
     ms = analytic.modes(model)
-    if args.plot:
+    doc = {"params": params.name, "params_vehicle": params.vehicle, "model": args.model,
+           "coords": list(model.coords),
+           "units": {"freq_hz": "Hz (a real eigenvalue: decay rate |lambda|/2pi)",
+                     "damping_ratio": "1", "shape": "m or rad per coordinate, unit norm",
+                     "energy": "1 (share of modal kinetic energy)"},
+           "modes": [{"freq_hz": m.freq_hz, "damping_ratio": m.damping_ratio,
+                      "overdamped": m.overdamped, "dominant": m.dominant,
+                      "shape": m.shape, "energy": m.energy}
+                     for m in ms]}
+    if fig is not None:
         from ._figures import modes_figure
-        print(f"wrote {modes_figure(model, ms, args.plot)}", file=sys.stderr)
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+        print(f"wrote {modes_figure(model, ms, fig)}", file=sys.stderr)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        write_atomic(folder / "modes.json", to_json(doc) + "\n")
     if args.json:
-        print(to_json({
-            "params": params.name, "model": args.model, "coords": list(model.coords),
-            "modes": [{"freq_hz": m.freq_hz, "damping_ratio": m.damping_ratio,
-                       "overdamped": m.overdamped, "dominant": m.dominant,
-                       "shape": m.shape, "energy": m.energy}
-                      for m in ms]}))
+        print(to_json(doc))
         return 0
     print(f"{args.model} modes, parameters {params.name}")
     print(f"{'#':>3} {'f (Hz)':>8} {'zeta':>7}  dominant (energy share)")
@@ -83,32 +118,36 @@ def response_summary(params, model, psd, speed, band, seed, track_model) -> dict
         "params": params.name, "params_source": params.source,
         "model": "13dof" if model.n == 13 else "3dof",
         "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
-        "speed_kmh": speed * 3.6, "seed": seed, "track_model": track_model,
+        "speed_kmh": speed * 3.6, "terrain_seed": seed, "track_model": track_model,
         "band_hz": list(band), "freq_step_hz": FREQ_STEP_HZ,
-        "rms": rms,
+        "rms": rms, "units": UNITS_RIDE,
         "tensile_fraction_linear": {w: float(x) for w, x in zip(analytic.WHEELS, tensile)},
         "_inputs": inputs,
     }
 
 
 def run_response(args) -> int:
+    folder, _ = _plot_out(args, RESPONSE_FILES)
     params, model = load_vehicle(args)
     psd = terrain_from_args(args)
     speed = speed_from_args(args)
     band = band_from_args(args)
-    out = response_summary(params, model, psd, speed, band, args.seed, args.track_model)
+    out = response_summary(params, model, psd, speed, band, args.terrain_seed, args.track_model)
     inputs = out.pop("_inputs")
-    if args.plot:
-        from ._figures import response_figures
-        out["figures"] = response_figures(params, model, inputs, args.plot)
-        print("wrote " + ", ".join(out["figures"]), file=sys.stderr)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        if args.plot:
+            from ._figures import response_figures
+            out["figures"] = response_figures(params, model, inputs, folder)
+            print("wrote " + ", ".join(out["figures"]), file=sys.stderr)
+        write_atomic(folder / "response.json", to_json(out) + "\n")
     if args.json:
         print(to_json(out))
         return 0
     rms = out["rms"]
     print(f"{out['model']} response, parameters {params.name}; terrain {psd.name} "
           f"(alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at {speed * 3.6:g} km/h; "
-          f"track model {args.track_model}, seed {args.seed}; band {band[0]:g}-{band[1]:g} Hz")
+          f"track model {args.track_model}, terrain seed {args.terrain_seed}; band {band[0]:g}-{band[1]:g} Hz")
     print(f"{'':10}{'z (m/s2)':>10}{'theta':>10}{'phi':>10}   (theta, phi in rad/s2)")
     for kind in ("unweighted", "weighted"):
         r = rms[kind]

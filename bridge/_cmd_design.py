@@ -15,8 +15,17 @@ from analytic._batch import RMS_CHANNELS, RMS_KINDS, design_inputs
 from analytic._params import FIELDS
 from analytic._sensitivity import OAT_NAMES, PAPER_TABLE5, compare_table5, one_at_a_time, sobol
 
-from ._common import (CLIError, add_params_args, add_terrain_args, band_from_args, speed_from_args,
+from ._common import (CLIError, add_band_arg, add_out_args, add_params_args, add_seed_arg,
+                      add_terrain_args, band_from_args, bounded, bounded_int, speed_from_args,
                       terrain_from_args, to_json, write_atomic)
+from ._outpath import out_dir, out_file
+
+# Limits that protect the machine: what a run would allocate and compute, checked
+# before it starts. A design evaluation holds n_freq (~200) complex 13x13 solves.
+MAX_EVALUATIONS = 2_000_000    # optimize: pop x gen; ~1e4 per second here: minutes
+MAX_POP = 20_000               # one generation's batch: pop x n_freq x 13 x 13 x 16 B ~ 10 GB
+MAX_SOBOL_DESIGNS = 1_000_000  # sensitivity --global: n (d + 2)
+MAX_BOOTSTRAP_VALUES = 50_000_000   # bootstrap x n x d resampled indices (8 B each)
 
 DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/design.md
 
@@ -24,9 +33,8 @@ DEFAULT_TRACK_MODEL = "paper-mean"   # why: analytic._batch.design_inputs, docs/
 def _add_input_args(p: argparse.ArgumentParser) -> None:
     """Vehicle, terrain and band options shared by both commands."""
     add_params_args(p, model=False)
-    add_terrain_args(p, seed_flag="--terrain-seed", track_default=DEFAULT_TRACK_MODEL)
-    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
-                   help="rms band, Hz (default 0.5 20)")
+    add_terrain_args(p, old_seed=False, track_default=DEFAULT_TRACK_MODEL)
+    add_band_arg(p)
 
 
 def register(sub) -> None:
@@ -38,21 +46,21 @@ def register(sub) -> None:
         "with the agreement of each trend's sign. With --global: first-order and total Sobol "
         "indices over the paper's bounds of X = {k_y, k_z, k_t, c_z} (Sec. 6.1).")
     _add_input_args(p)
-    p.add_argument("--step", type=float, default=0.5,
+    p.add_argument("--step", type=bounded("step", 0, 0.99), default=0.5,
                    help="relative step of the one-at-a-time variations (default 0.5 = +-50 %%)")
     p.add_argument("--vary", nargs="+", default=list(OAT_NAMES), metavar="NAME",
                    help="parameters to vary (default " + " ".join(OAT_NAMES) + "); any field "
                    "of the parameter set")
     p.add_argument("--global", dest="global_", action="store_true",
                    help="also compute Sobol indices over the paper's bounds")
-    p.add_argument("--n", type=int, default=None,
-                   help="with --global: Sobol base sample size, a power of 2; n*(d+2) designs "
-                   "(default 512)")
-    p.add_argument("--seed", type=int, default=None,
-                   help="with --global: seed of the Sobol' sequence (default 0)")
-    p.add_argument("--bootstrap", type=int, default=None,
-                   help="with --global: bootstrap resamples for 95 %% intervals of the indices "
-                   "(default 200; 0 none)")
+    p.add_argument("--n", type=bounded_int("n", 4, 2**20), default=None,
+                   help="with --global: Sobol base sample size, a power of 2; n*(d+2) designs, "
+                   f"at most {MAX_SOBOL_DESIGNS:g} (default 512)")
+    add_seed_arg(p, "sampler", default=None, old=True,
+                 help_extra="; with --global: the scrambled Sobol' sequence's (default 0)")
+    p.add_argument("--bootstrap", type=bounded_int("bootstrap", 0, 10**6), default=None,
+                   help="with --global: bootstrap resamples for 95 %% intervals of the indices, "
+                   f"bootstrap x n x d <= {MAX_BOOTSTRAP_VALUES:g} (default 200; 0 none)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_sensitivity)
 
@@ -66,10 +74,12 @@ def register(sub) -> None:
     _add_input_args(p)
     p.add_argument("--objective", choices=("weighted", "unweighted"), default="weighted",
                    help="weighted (ISO 2631-1 Wk, We) or unweighted rms (default weighted)")
-    p.add_argument("--pop", type=int, default=100, help="population size (default 100)")
-    p.add_argument("--gen", type=int, default=100,
+    p.add_argument("--pop", type=bounded_int("pop", 4, MAX_POP), default=100,
+                   help=f"population size, 4 .. {MAX_POP} (default 100); pop x gen <= "
+                   f"{MAX_EVALUATIONS:g} evaluations")
+    p.add_argument("--gen", type=bounded_int("gen", 1, MAX_EVALUATIONS), default=100,
                    help="number of generations in all, resumed ones included (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="NSGA-II seed (default 0)")
+    add_seed_arg(p, "sampler", old=True, help_extra="; NSGA-II's")
     p.add_argument("--weights", nargs=3, type=float, default=(0.6, 0.3, 0.1),
                    metavar=("K1", "K2", "K3"),
                    help="Eq. (20) weights of z, theta, phi, >= 0, sum 1 (default 0.6 0.3 0.1)")
@@ -78,33 +88,23 @@ def register(sub) -> None:
                    "generation (a pickle: resume only your own files)")
     p.add_argument("--resume", action="store_true", help="continue the run in --checkpoint FILE")
     p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
-    p.add_argument("--plot", action="store_true",
-                   help="write the Pareto front figure (like Fig. 10) into --out DIR")
-    p.add_argument("--out", default=None, metavar="DIR",
-                   help="write optimize.json (and with --plot pareto_front.png) into DIR")
+    add_out_args(p, writes="optimize.json", plot="the Pareto front figure pareto_front.png "
+                 "(like Fig. 10)")
     p.add_argument("--confirm-engine", action="store_true",
                    help="rerun nominal and optimum through the MuJoCo twin (bonded tires, "
                    "one seeded heightfield) and compare the rms changes with the analytic ones")
-    p.add_argument("--engine-duration-s", type=float, default=300.0,
-                   help="analysed seconds of each engine run (default 300; >= 16)")
+    p.add_argument("--engine-duration-s", type=bounded("duration", 16, 3600, unit="s",
+                                                       lo_open=False), default=300.0,
+                   help="analysed seconds of each engine run, 16 .. 3600 (default 300)")
     p.set_defaults(func=run_optimize)
 
 
 # ----------------------------------------------------------------------------- checks
-def _int_at_least(args, name: str, low: int) -> int:
-    v = getattr(args, name.lstrip("-").replace("-", "_"))
-    if v < low:
-        raise CLIError(f"{name}: {v!r} must be an integer >= {low}")
-    return v
-
-
 def _inputs(args):
     params = analytic.load_params(args.params or "table3")
     psd = terrain_from_args(args)
     speed = speed_from_args(args)
     band = band_from_args(args)
-    if args.terrain_seed < 0:
-        raise CLIError(f"--terrain-seed: {args.terrain_seed!r} must be an integer >= 0")
     inputs = design_inputs(params, psd, speed, track_model=args.track_model,
                            seed=args.terrain_seed, band_hz=band)
     settings = {"params": params.name, "params_source": params.source,
@@ -112,8 +112,16 @@ def _inputs(args):
                 "speed_kmh": speed * 3.6, "track_model": args.track_model,
                 "terrain_seed": args.terrain_seed, "band_hz": list(band),
                 "freq_grid": {"n_freq": int(inputs.freq_hz.size),
-                              "rule": "design_grid: step 2 % of f, at most 0.15 Hz"}}
+                              "rule": "design_grid: step 2 % of f, at most 0.15 Hz"},
+                "units": {"rms": "z m/s^2 (seat), theta and phi rad/s^2 (cab)",
+                          "speed_kmh": "km/h", "band_hz": "Hz", "alpha": "m^3 (G at 1 cycle/m)",
+                          "design": "ky, kz N/m; kt N*m/rad; cz N*s/m",
+                          "deflection": "m"}}
     return params, inputs, band, settings
+
+
+def _pow2_below(n: int) -> int:
+    return 1 << (n.bit_length() - 1)
 
 
 # ----------------------------------------------------------------------------- sensitivity
@@ -126,23 +134,30 @@ def run_sensitivity(args) -> int:
             raise CLIError(f"--vary: {name!r} is not a parameter (e.g. {', '.join(OAT_NAMES)})")
     if len(set(args.vary)) != len(args.vary):
         raise CLIError(f"--vary: {' '.join(args.vary)} repeats a parameter")
-    given = [o for o in ("n", "seed", "bootstrap") if getattr(args, o) is not None]
+    given = [o for o in ("n", "sampler_seed", "bootstrap") if getattr(args, o) is not None]
     if given and not args.global_:
-        raise CLIError(f"--{given[0]}: only used with --global (the Sobol indices)")
+        raise CLIError(f"--{given[0].replace('_', '-')}: only used with --global (the Sobol "
+                       "indices)")
     args.n = 512 if args.n is None else args.n
-    args.seed = 0 if args.seed is None else args.seed
+    args.sampler_seed = 0 if args.sampler_seed is None else args.sampler_seed
     args.bootstrap = 200 if args.bootstrap is None else args.bootstrap
     if args.global_:
         if args.n < 4 or args.n & (args.n - 1):
             raise CLIError(f"--n: {args.n!r} must be a power of 2, >= 4")
-        _int_at_least(args, "--seed", 0)
-        _int_at_least(args, "--bootstrap", 0)
+        d = 4
+        if args.n * (d + 2) > MAX_SOBOL_DESIGNS:
+            raise CLIError(f"--n: {args.n} gives {args.n * (d + 2):,} designs (n (d + 2), d = {d}); "
+                           f"at most {MAX_SOBOL_DESIGNS:,}: --n {_pow2_below(MAX_SOBOL_DESIGNS // (d + 2))}")
+        if args.bootstrap * args.n * d > MAX_BOOTSTRAP_VALUES:
+            raise CLIError(f"--bootstrap: {args.bootstrap} x n {args.n} x d {d} = "
+                           f"{args.bootstrap * args.n * d:,} resampled values; at most "
+                           f"{MAX_BOOTSTRAP_VALUES:,}")
     params, inputs, band, settings = _inputs(args)
     table = one_at_a_time(params, inputs, names=args.vary, step=step, band_hz=band)
     agreement = compare_table5(table) if step == 0.5 else None
     glob = None
     if args.global_:
-        glob = sobol(params, inputs, n=args.n, seed=args.seed, band_hz=band,
+        glob = sobol(params, inputs, n=args.n, seed=args.sampler_seed, band_hz=band,
                      bootstrap=args.bootstrap)
     if args.json:
         out = {**settings, "one_at_a_time": table.as_dict(), "paper_table5": PAPER_TABLE5,
@@ -165,6 +180,10 @@ def _print_table(table, settings, agreement) -> None:
     print(f"one-at-a-time +-{table.step:.0%}, parameters {settings['params']}; terrain "
           f"{settings['terrain']['name']} at {settings['speed_kmh']:g} km/h, track model "
           f"{settings['track_model']}; band {settings['band_hz'][0]:g}-{settings['band_hz'][1]:g} Hz")
+    if settings["track_model"] == DEFAULT_TRACK_MODEL:
+        print(f"(track model {DEFAULT_TRACK_MODEL}: the expectation over Eq. 10's cross-slope "
+              "draws; `skidder response` defaults to one seeded draw, --track-model paper, so "
+              "its nominal rms differ slightly)")
     print("rms: z m/s^2 (seat; weighted Wk), theta and phi rad/s^2 (weighted We); "
           "[paper's Table 5 in brackets]")
     print(f"{'':12}{'unweighted':>24}{'weighted':>24}")
@@ -203,33 +222,28 @@ def _print_sobol(glob) -> None:
 def run_optimize(args) -> int:
     from ._optimize import OptimizeError, check_weights, optimize
 
-    pop = _int_at_least(args, "--pop", 4)
-    gen = _int_at_least(args, "--gen", 1)
-    seed = _int_at_least(args, "--seed", 0)
+    pop, gen, seed = args.pop, args.gen, args.sampler_seed
+    if pop * gen > MAX_EVALUATIONS:
+        raise CLIError(f"--pop {pop} x --gen {gen} = {pop * gen:,} evaluations; at most "
+                       f"{MAX_EVALUATIONS:,} (about {MAX_EVALUATIONS / 1e4 / 60:.0f} min here)")
     try:
         weights = check_weights(args.weights)
     except OptimizeError as exc:
         raise CLIError("--" + str(exc)) from None
-    checkpoint = Path(args.checkpoint) if args.checkpoint else None
+    checkpoint = Path(args.checkpoint) if args.checkpoint is not None else None
     if args.resume and checkpoint is None:
         raise CLIError("--resume: needs --checkpoint FILE")
     if checkpoint is not None:
-        if checkpoint.is_dir():
-            raise CLIError(f"--checkpoint: {str(checkpoint)!r} is a directory; expected a file")
+        out_file("--checkpoint", checkpoint)
         if args.resume and not checkpoint.is_file():
             raise CLIError(f"--checkpoint: {str(checkpoint)!r} does not exist (nothing to resume)")
         if not args.resume and checkpoint.exists():
             raise CLIError(f"--checkpoint: {str(checkpoint)!r} exists; add --resume to continue "
                            "it, or remove it")
-    out_dir = Path(args.out) if args.out else None
-    if args.plot and out_dir is None:
+    if args.plot and args.out is None:
         raise CLIError("--plot: needs --out DIR for the figure")
-    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
-        raise CLIError(f"--out: {str(out_dir)!r} exists and is not a directory")
-    if args.confirm_engine and not (math.isfinite(args.engine_duration_s)
-                                    and args.engine_duration_s >= 16):
-        raise CLIError(f"--engine-duration-s: {args.engine_duration_s!r} must be >= 16 s "
-                       "(two 8 s Welch segments)")
+    folder = (out_dir("--out", args.out, files=("optimize.json", "pareto_front.png"))
+              if args.out is not None else None)
     params, inputs, band, settings = _inputs(args)
 
     progress = None
@@ -242,12 +256,6 @@ def run_optimize(args) -> int:
         res = optimize(params, inputs, objective=args.objective, pop=pop, gen=gen, seed=seed,
                        weights=weights, band_hz=band, checkpoint=checkpoint,
                        resume=args.resume, progress=progress)
-    except OptimizeError as exc:
-        msg = str(exc)
-        for opt in ("checkpoint", "gen", "pop", "seed", "weights", "objective"):
-            if msg.startswith(opt + ":"):
-                raise CLIError("--" + msg) from None
-        raise
     finally:
         if progress is not None:
             print(file=sys.stderr)
@@ -257,13 +265,13 @@ def run_optimize(args) -> int:
         out["engine"] = confirm_engine(params, res, terrain_from_args(args), speed_from_args(args),
                                        duration_s=args.engine_duration_s, seed=args.terrain_seed,
                                        track_model=args.track_model, band_hz=band)
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
         if args.plot:
-            path = out_dir / "pareto_front.png"
+            path = folder / "pareto_front.png"
             pareto_figure(res, path)
             out["figure"] = str(path)
-        write_atomic(out_dir / "optimize.json", to_json(out) + "\n")
+        write_atomic(folder / "optimize.json", to_json(out) + "\n")
     if args.json:
         print(to_json(out))
         return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 DEFAULT_SETS = ("table3", "table3-unsuspended")
 
@@ -14,21 +15,29 @@ def register(subparsers) -> None:
         "mjcf", help="write the MuJoCo models (MJCF) of parameter sets",
         description="Build the engine twin of each parameter set with mujoco.MjSpec and write "
         "<name>.xml (tires bonded: contact held closed, the cross-check model) and "
-        "<name>-contact.xml (one-sided contact), flat ground. A name containing "
-        "'unsuspended' gives the 3-DOF vehicle, others the 13-DOF one. Default: "
-        + ", ".join(DEFAULT_SETS) + " into mjcf/.")
+        "<name>-contact.xml (one-sided contact), flat ground. The vehicle is the one the set "
+        "describes (its vehicle = \"13dof\" or \"3dof\"). Default: "
+        + ", ".join(DEFAULT_SETS) + " into the current folder; it never writes inside the "
+        "installed package (regenerate the shipped models in a checkout with --out mjcf).")
     p.add_argument("names", nargs="*", default=list(DEFAULT_SETS), metavar="NAME",
                    help="parameter set names (default: " + " ".join(DEFAULT_SETS) + ")")
-    p.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder (default: the package's mjcf/ folder)")
+    p.add_argument("--out", default=".", metavar="DIR",
+                   help="write <name>.xml and <name>-contact.xml into DIR (checked before the "
+                   "work, created at the end; default: the current folder)")
     p.add_argument("--json", action="store_true", help="print the written paths as JSON")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjcf import MJCF_DIR
+    from analytic import load_params
+
     from ._mjcf import write_mjcf
-    out = args.out or MJCF_DIR
+    from ._outpath import out_dir
+    files = tuple(f"{Path(n).stem}{s}.xml" for n in args.names for s in ("", "-contact"))
+    out = out_dir("--out", args.out, files=files)
+    for name in args.names:
+        load_params(name)               # every set readable before the first file is written
+    out.mkdir(parents=True, exist_ok=True)
     written = []
     for name in args.names:
         written += [str(p) for p in write_mjcf(name, out)]

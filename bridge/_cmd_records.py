@@ -16,8 +16,12 @@ import numpy as np
 from analytic import _identify as ident
 from analytic import _records as rec
 from analytic import load_params, model3
-from ._common import (KMH, CLIError, add_terrain_args, speed_from_args, terrain_from_args,
-                      to_json, write_atomic)
+from ._common import (KMH, CLIError, add_band_arg, add_out_args, add_terrain_args, bounded,
+                      bounded_int, speed_from_args, terrain_from_args, to_json, warn_deprecated,
+                      write_atomic)
+from ._outpath import out_dir, out_file
+
+MIN_RECORD_S = 16.0    # two 8 s Welch segments: what exposure and identify need by default
 
 PLOT_FMIN_HZ = 0.25
 # terrain components of an engine record up to 27 Hz at the design speed: the
@@ -41,8 +45,6 @@ def _add_record_args(p: argparse.ArgumentParser) -> None:
                    help="Welch frequency resolution, Hz (default 0.125: 8 s segments)")
     p.add_argument("--overlap", type=float, default=0.75,
                    help="Welch segment overlap, fraction (default 0.75)")
-    p.add_argument("--out", metavar="FILE", default=None,
-                   help="also write the JSON result to FILE (atomically)")
 
 
 def register(sub) -> None:
@@ -61,13 +63,13 @@ def register(sub) -> None:
     geo.add_argument("--params", metavar="P", default=None,
                      help="take the geometry from a parameter set (default table3)")
     _add_record_args(p)
-    p.add_argument("--band-hz", nargs=2, type=float, default=(0.5, 20.0), metavar=("LO", "HI"),
-                   help="rms band, Hz (default 0.5 20)")
-    p.add_argument("--exposure-h", type=float, default=4.0,
-                   help="daily exposure duration T_e, hours (default 4, as the paper)")
+    add_band_arg(p)
+    p.add_argument("--exposure-h", type=bounded("exposure", 0, 24, unit="h",
+                                                why="a daily exposure"), default=4.0,
+                   help="daily exposure duration T_e, hours, in (0, 24] (default 4, as the paper)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--plot", metavar="DIR", default=None,
-                   help="also write the PSD figure DIR/exposure_psd.png")
+    add_out_args(p, writes="exposure.json", plot="the PSD figure exposure_psd.png",
+                 old_plot="dir")
     p.set_defaults(func=run_exposure)
 
     p = sub.add_parser(
@@ -81,20 +83,20 @@ def register(sub) -> None:
                    help="3-DOF parameter set with the instrument geometry (default "
                    "table3-unsuspended)")
     _add_record_args(p)
-    p.add_argument("--speed-kmh", type=float, default=None,
+    p.add_argument("--speed-kmh", type=bounded("speed", 0, 200, unit="km/h"), default=None,
                    help="forward speed of the record, km/h (default: the speed the record "
                    "states in its meta data, else 5)")
-    p.add_argument("--n-freq", type=int, default=150, help="number of frequencies (default 150)")
-    p.add_argument("--band-hz", nargs=2, type=float, default=(0.375, 25.0),
-                   metavar=("LO", "HI"), help="identification band, Hz (default 0.375 25)")
+    p.add_argument("--n-freq", type=bounded_int("n-freq", 3, 10_000), default=150,
+                   help="number of frequencies, 3 .. 10000 (default 150)")
+    add_band_arg(p, default=(0.375, 25.0), what="identification band")
     p.add_argument("--track-model", choices=ident.ID_TRACK_MODELS, default="paper-mean",
                    help="left/right relation of the model input (default paper-mean, the "
                    "expectation of Eq. 10's draws)")
     p.add_argument("--pointwise", action="store_true",
                    help="compare the model PSD pointwise, not as the Welch estimate sees it")
     p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
-    p.add_argument("--plot", metavar="FILE", default=None,
-                   help="also write the Fig. 6-like figure (PNG or SVG by suffix)")
+    add_out_args(p, writes="identify.json", plot="the Fig. 6-like figure identification.png",
+                 old_plot="file")
     p.set_defaults(func=run_identify)
 
     p = sub.add_parser(
@@ -103,19 +105,26 @@ def register(sub) -> None:
         description="Roll the MuJoCo twin over a synthesised heightfield at constant speed "
         "and write the six cab accelerometers of Fig. 5 (gravity removed, m/s^2) of the "
         "analysed window as a record for `skidder exposure` and `skidder identify`.")
-    p.add_argument("--model", choices=("3dof", "13dof"), default="3dof",
-                   help="unsuspended (3dof) or suspended (13dof) vehicle (default 3dof)")
+    p.add_argument("--model", choices=("3dof", "13dof"), default=None,
+                   help="unsuspended (3dof) or suspended (13dof) vehicle (default: the one "
+                   "--params describes, else 13dof, as every command; `skidder identify` "
+                   "needs a 3dof record)")
     p.add_argument("--params", metavar="P", default=None,
-                   help="parameter set (default table3-unsuspended for 3dof, table3 for 13dof)")
+                   help="parameter set (default table3, or table3-unsuspended for 3dof)")
     p.add_argument("--tires", choices=("contact", "bonded"), default="contact",
                    help="one-sided contact as in the field (default) or bonded (held closed, "
                    "the linear model's assumption)")
     add_terrain_args(p)
-    p.add_argument("--duration-s", type=float, default=300.0,
-                   help="analysed duration, s (default 300), after the engine's lead-in")
+    p.add_argument("--duration-s", type=bounded("duration", MIN_RECORD_S, 3600, unit="s",
+                                                lo_open=False,
+                                                why="two 8 s Welch segments at least"),
+                   default=300.0, help=f"analysed duration, s, {MIN_RECORD_S:g} .. 3600 "
+                   "(default 300), after the engine's lead-in")
     out = p.add_mutually_exclusive_group(required=True)
-    out.add_argument("--csv", metavar="FILE", default=None, help="write the record as CSV")
-    out.add_argument("--npz", metavar="FILE", default=None, help="write the record as .npz")
+    out.add_argument("--csv", metavar="FILE", default=None,
+                     help="write the record as CSV (a .csv name)")
+    out.add_argument("--npz", metavar="FILE", default=None,
+                     help="write the record as .npz (a .npz name)")
     p.set_defaults(func=run_record)
 
 
@@ -141,25 +150,50 @@ def _positive(value, option):
     return float(value)
 
 
+def _outputs(args, json_name: str, figure: str, *, legacy_plot: str):
+    """(json file or None, figure file or None, folder to create or None), checked first.
+
+    New: --out DIR [--plot]. Old, for one release: --out FILE.json, and --plot DIR
+    (exposure) or --plot FILE (identify)."""
+    json_path = fig = folder = None
+    if args.out is not None and Path(args.out).suffix.lower() == ".json":
+        warn_deprecated(args, "--out FILE.json", f"--out DIR (writes DIR/{json_name})")
+        json_path = out_file("--out", args.out)
+    elif args.out is not None:
+        folder = out_dir("--out", args.out, files=(json_name, figure))
+        json_path = folder / json_name
+    if isinstance(args.plot, str):
+        if legacy_plot == "dir":
+            warn_deprecated(args, "--plot DIR", "--out DIR --plot")
+            fig = out_dir("--plot", args.plot, files=(figure,)) / figure
+        else:
+            warn_deprecated(args, "--plot FILE", f"--out DIR --plot (writes DIR/{figure})")
+            fig = out_file("--plot", args.plot, suffixes=(".png", ".svg"))
+    elif args.plot:
+        if folder is None:
+            raise CLIError("--plot: needs --out DIR for the figure")
+        fig = folder / figure
+    return json_path, fig
+
+
 def run_exposure(args) -> int:
     if len(args.files) > 2:
         raise CLIError(f"FILE: {len(args.files)} files given; expected one or two")
-    _positive(args.exposure_h, "--exposure-h")
+    json_path, fig = _outputs(args, "exposure.json", "exposure_psd.png", legacy_plot="dir")
     geometry = _geometry(args)
     results = [rec.exposure(_read(f, args), geometry, band_hz=tuple(args.band_hz),
                             resolution_hz=args.resolution_hz, overlap=args.overlap,
                             exposure_h=args.exposure_h) for f in args.files]
-    if len(results) == 1:
-        out = results[0].as_dict()
-    else:
-        out = {"records": [r.as_dict() for r in results],
-               "change_percent": rec.compare_exposures(*results),
-               "change_note": "100 (B - A) / A, B the second file"}
-    if args.plot:
-        out["figure"] = str(_exposure_plot(results, args.files, args.plot))
+    # one shape for one record or two: the records always in a list
+    out = {"records": [dict(r.as_dict(), file=str(f)) for r, f in zip(results, args.files)],
+           "change_percent": rec.compare_exposures(*results) if len(results) == 2 else None,
+           "change_note": "100 (B - A) / A, B the second file; null for one file"}
+    if fig is not None:
+        out["figure"] = str(_exposure_plot(results, args.files, fig))
     text = to_json(out)
-    if args.out:
-        write_atomic(args.out, text + "\n")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(json_path, text + "\n")
     if args.json:
         print(text)
     else:
@@ -167,7 +201,7 @@ def run_exposure(args) -> int:
     return 0
 
 
-def _exposure_plot(results, files, outdir) -> Path:
+def _exposure_plot(results, files, path) -> Path:
     import viz
     f = results[0].welch.freq_hz
     # the PSDs above the band are of no interest here; cut at 1.5x its upper edge
@@ -184,8 +218,8 @@ def _exposure_plot(results, files, outdir) -> Path:
     spectra = {lab: {ax: np.interp(f[sel], r.welch.freq_hz, r.welch.psd[:, rec.MOTIONS.index(ax)])
                      for ax in rec.AXES}
                for lab, r in zip(labels, results)}
-    Path(outdir).mkdir(parents=True, exist_ok=True)
-    path = Path(outdir) / "exposure_psd.png"
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     viz.plot_spectra(f[sel], spectra, unit={ax: rec.AXIS_UNIT[ax].replace("^2", "²")
                                             for ax in rec.AXES},
                      title="seat (x, y, z) and cab (pitch, roll) acceleration PSDs", path=path)
@@ -250,13 +284,13 @@ def _record_warnings(record, speed_mps: float) -> list[str]:
 
 
 def run_identify(args) -> int:
-    if args.n_freq < 3:
-        raise CLIError(f"--n-freq: {args.n_freq} must be >= 3")
+    json_path, fig = _outputs(args, "identify.json", "identification.png", legacy_plot="file")
     params = load_params(args.params)
+    params.require("3dof", "identify (the paper's Sec. 4.1 fits the unsuspended 3-DOF model)")
     model = model3(params)
     record = _read(args.file, args)
     if args.speed_kmh is not None:
-        speed = _positive(args.speed_kmh, "--speed-kmh") * KMH
+        speed = args.speed_kmh * KMH
     else:
         speed = float(record.meta.get("speed_mps", 5.0 * KMH))
     warnings = _record_warnings(record, speed)
@@ -269,16 +303,19 @@ def run_identify(args) -> int:
     out["warnings"] = warnings
     for w in warnings:
         print(f"skidder identify: warning: {w}", file=sys.stderr)
-    if args.plot:
+    out["units"] = {"alpha": "m^3 (G at 1 cycle/m)", "beta": "1", "n_cpm": "cycles/m",
+                    "G": "m^3", "freq_hz": "Hz", "speed_kmh": "km/h"}
+    if fig is not None:
         import viz
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        fig.parent.mkdir(parents=True, exist_ok=True)
         viz.plot_identification(res.n_cpm, res.G, res.alpha, res.beta, res.r2,
                                 title=f"terrain identified from {Path(args.file).name}",
-                                path=args.plot)
-        out["figure"] = str(args.plot)
+                                path=fig)
+        out["figure"] = str(fig)
     text = to_json(out)
-    if args.out:
-        write_atomic(args.out, text + "\n")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(json_path, text + "\n")
     if args.json:
         print(text)
         return 0
@@ -316,23 +353,29 @@ def engine_record(params, *, vehicle: str, tires: str, psd, speed_mps: float, se
 
 
 def run_record(args) -> int:
+    from ._cmd_rollout import check_engine_run
+
+    path = (out_file("--csv", args.csv, suffixes=(".csv",)) if args.csv is not None
+            else out_file("--npz", args.npz, suffixes=(".npz",)))
     speed = speed_from_args(args)
     psd = terrain_from_args(args)
-    duration = _positive(args.duration_s, "--duration-s")
+    duration = args.duration_s
     name = args.params or ("table3-unsuspended" if args.model == "3dof" else "table3")
     params = load_params(name)
+    args.model = args.model or params.vehicle
+    if params.vehicle != args.model:
+        raise CLIError(f"--params: {params.name!r} describes the {params.vehicle} vehicle; "
+                       f"--model is {args.model} (drop --model, or give a {args.model} set)")
+    check_engine_run(params, args.model, speed, duration, 1e-3, 1)
     record = engine_record(params, vehicle=args.model, tires=args.tires, psd=psd,
-                           speed_mps=speed, seed=args.seed, track_model=args.track_model,
-                           duration_s=duration, progress=None)
-    if args.csv:
-        write_atomic(args.csv, rec.record_to_csv(record))
-        path = args.csv
-    else:
-        write_atomic(args.npz, rec.record_to_npz(record))
-        path = args.npz
+                           speed_mps=speed, seed=args.terrain_seed,
+                           track_model=args.track_model, duration_s=duration, progress=None)
+    write_atomic(path, rec.record_to_csv(record) if args.csv is not None
+                 else rec.record_to_npz(record))
     lost = record.meta["contact_loss_fraction"]
     print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.model} {name}, "
           f"tires {args.tires}, terrain {psd.name} (alpha {psd.alpha:.3g}, beta "
-          f"{psd.beta:.4g}) at {speed / KMH:g} km/h, seed {args.seed}; tires off the ground "
+          f"{psd.beta:.4g}) at {speed / KMH:g} km/h, terrain seed {args.terrain_seed}; tires "
+          "off the ground "
           + ", ".join(f"{x:.1%}" for x in lost))
     return 0

@@ -10,13 +10,42 @@ from pathlib import Path
 import numpy as np
 
 
-from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
-                      terrain_from_args, to_json, write_atomic)
+from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args, bounded,
+                      load_vehicle, speed_from_args, terrain_from_args, to_json, write_atomic)
 from ._compare import BAND_HZ, CHANNELS, WELCH_OVERLAP, WELCH_SEG_S, compare
-from ._heightfield import synthesize
+from ._heightfield import LEAD_RAMP_S, LEAD_SETTLE_S, default_dx, synthesize
+from ._outpath import out_dir
 from ._rollout import DEFAULT_DT_S, DEFAULT_DURATION_S, RunSpec, simulate
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+OUT_FILES = ("spectra.csv", "summary.json", "terrain.npz", "psd_comparison.png",
+             "psd_comparison.svg", "playback.html", "scene.npz")
+
+# Limits that protect the machine, checked against what the run would allocate
+# before it starts (the default run: ~1.8e5 heightfield cells, ~6e7 recorded values)
+MAX_HFIELD_CELLS = 50_000_000      # 4 track rows x columns, float64 + MuJoCo's float32
+MAX_RECORDED_VALUES = 500_000_000  # steps x channels per step x tire modes, float64: 4 GB
+# per step the rollout keeps q, qdot, qacc (nq each), the sensors and 4 tire heights;
+# nq <= 20 and about 40 sensor values for the 13-DOF twin: 110 bounds it
+CHANNELS_PER_STEP = 110
+
+
+def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, dt_s: float,
+                     n_runs: int) -> None:
+    """Refuse, before any work, a run whose heightfield or recorded series would not fit."""
+    lead_s = LEAD_RAMP_S + LEAD_SETTLE_S + 2 * (params.WB + 4.0) / speed_mps
+    length_m = speed_mps * (duration_s + lead_s) + params.WB + 6.0
+    cells = 4 * length_m / default_dx(speed_mps)
+    if not cells <= MAX_HFIELD_CELLS:
+        raise CLIError(f"--speed-kmh x --duration-s: the heightfield would have {cells:.3g} cells "
+                       f"({length_m:.3g} m at {default_dx(speed_mps) * 1e3:.3g} mm); at most "
+                       f"{MAX_HFIELD_CELLS:.3g}: drive slower or shorter")
+    values = n_runs * (duration_s + lead_s) / dt_s * CHANNELS_PER_STEP
+    if not values <= MAX_RECORDED_VALUES:
+        raise CLIError(f"--duration-s / --dt-s: {n_runs} run(s) x {(duration_s + lead_s) / dt_s:.3g} "
+                       f"steps x {CHANNELS_PER_STEP} channels = {values:.3g} recorded values "
+                       f"({values * 8 / 2**30:.3g} GiB); at most {MAX_RECORDED_VALUES:.3g}: a "
+                       "shorter run, a larger --dt-s or one --tires mode")
 
 
 def register(sub) -> None:
@@ -32,46 +61,45 @@ def register(sub) -> None:
         "where lift-off is measured.")
     add_params_args(p)
     add_terrain_args(p)
-    p.add_argument("--duration-s", type=float, default=DEFAULT_DURATION_S,
-                   help=f"analysed duration after the lead-in, s (default {DEFAULT_DURATION_S:g})")
-    p.add_argument("--dt-s", type=float, default=DEFAULT_DT_S,
-                   help=f"integrator time step, s (default {DEFAULT_DT_S:g})")
+    p.add_argument("--duration-s", type=bounded("duration", 2 * WELCH_SEG_S, 3600, unit="s",
+                                                lo_open=False,
+                                                why=f"two {WELCH_SEG_S:g} s Welch segments at least"),
+                   default=DEFAULT_DURATION_S,
+                   help=f"analysed duration after the lead-in, s, {2 * WELCH_SEG_S:g} .. 3600 "
+                   f"(default {DEFAULT_DURATION_S:g}); steps x channels <= "
+                   f"{MAX_RECORDED_VALUES:.3g}")
+    p.add_argument("--dt-s", type=bounded("dt", 1e-5, 0.005, unit="s", lo_open=False),
+                   default=DEFAULT_DT_S,
+                   help=f"integrator time step, s, 1e-5 .. 0.005 (default {DEFAULT_DT_S:g})")
     p.add_argument("--tires", choices=("bonded", "contact", "both"), default="both",
                    help="bonded (contact held closed), contact (one-sided) or both, run in "
                    "parallel threads (default both)")
-    p.add_argument("--out", default="skidder-out", metavar="DIR",
-                   help="output folder for spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
-                   "playback.html and scene.npz (for `skidder view`) (default ./skidder-out)")
+    add_out_args(p, writes="spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
+                 "playback.html and scene.npz (for `skidder view`)", default="skidder-out")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
-
-
-def _check(args) -> None:
-    if not (np.isfinite(args.duration_s) and args.duration_s >= 2 * WELCH_SEG_S):
-        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= {2 * WELCH_SEG_S:g} s "
-                       f"(two {WELCH_SEG_S:g} s Welch segments)")
-    if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= 0.005):
-        raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, 0.005] s")
 
 
 def run_rollout(args) -> int:
     from ._mjcf import build
 
-    _check(args)
+    out = out_dir("--out", args.out, files=OUT_FILES)
     params, lin = load_vehicle(args)
     psd = terrain_from_args(args)
     V = speed_from_args(args)
     modes = ("bonded", "contact") if args.tires == "both" else (args.tires,)
-    hf = synthesize(psd, params, speed_mps=V, duration_s=args.duration_s, seed=args.seed,
-                    track_model=args.track_model)
+    check_engine_run(params, args.model, V, args.duration_s, args.dt_s, len(modes))
+    hf = synthesize(psd, params, speed_mps=V, duration_s=args.duration_s,
+                    seed=args.terrain_seed, track_model=args.track_model)
     specs = [RunSpec(build(params, vehicle=args.model, tires=t, hfield=hf, speed_mps=V,
                            timestep_s=args.dt_s), hf, V, label=t) for t in modes]
     results = simulate(specs, duration_s=args.duration_s)
     comps = {t: compare(r, lin, hf) for t, r in zip(modes, results)}
-    out = Path(args.out)
     summary = _summary(args, params, psd, V, hf, comps)
     # everything is written into a staging folder first, then moved in: a failure
-    # part-way leaves the previous contents of --out, never a half-written set
+    # or an interrupt part-way leaves the previous contents of --out (or no --out
+    # at all), never a half-written set or an empty folder
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
     try:
@@ -82,6 +110,11 @@ def run_rollout(args) -> int:
                       engines={s.label: s.engine for s in specs}, hfield=hf, comparisons=comps)
         for f in sorted(stage.iterdir()):
             os.replace(f, out / f.name)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     if args.json:
@@ -124,7 +157,10 @@ def _summary(args, params, psd, V, hf, comps) -> dict:
         "tensile_fraction_linear_timeseries_per_tire": any_c.tensile_fraction_linear_timeseries,
         "linear_model_valid": valid,
         "steps_per_s": float(np.mean([c.steps_per_s for c in comps.values()])),
-        "seed": args.seed,
+        "terrain_seed": args.terrain_seed,
+        "units": {"rms": "z m/s^2 (seat), theta and phi rad/s^2 (cab)", "speed_kmh": "km/h",
+                  "duration_s": "s", "dt_s": "s", "band_hz": "Hz", "alpha": "m^3",
+                  "fractions": "1 (of the time)", "steps_per_s": "1/s (wall clock)"},
         "params": params.name, "params_source": params.source, "model": args.model,
         "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
         "track_model": args.track_model, "speed_kmh": V * 3.6, "duration_s": args.duration_s,
@@ -157,7 +193,8 @@ def _spectra_csv(comps) -> str:
 def _print_table(s, comps, out) -> None:
     print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
           f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
-          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, seed {s['seed']}")
+          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, terrain seed "
+          f"{s['terrain_seed']}")
     w = s["welch"]
     print(f"Welch: {w['segments']} segments of 8 s, nu = {w['nu']:.0f}, 95 % band "
           f"[{w['band_factors'][0]:.2f}, {w['band_factors'][1]:.2f}] x analytic; band "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ._common import CLIError
+from ._common import CLIError, bounded, bounded_int
 
 
 def register(subparsers) -> None:
@@ -19,13 +19,15 @@ def register(subparsers) -> None:
         "their real dimensions, animated at real-time speed. Listens on 127.0.0.1 only and prints "
         "the address; Ctrl-C stops it.")
     p.add_argument("dir", metavar="DIR", help="a `skidder rollout --out` folder")
-    p.add_argument("--port", type=int, default=7000,
+    p.add_argument("--port", type=bounded_int("port", 0, 65535), default=7000,
                    help="TCP port on 127.0.0.1 (default 7000; 0 picks a free one)")
-    p.add_argument("--exaggeration", type=float, default=1.0, metavar="X",
-                   help="factor on the vertical motion and the terrain relief, stated on screen "
-                   "(default 1: true scale)")
-    p.add_argument("--max-duration-s", type=float, default=MAX_PLAYBACK_S, metavar="S",
-                   help=f"show the first S seconds of the run (default {MAX_PLAYBACK_S:g})")
+    p.add_argument("--exaggeration", type=bounded("exaggeration", 0, 1000), default=1.0,
+                   metavar="X", help="factor on the vertical motion and the terrain relief, "
+                   "stated on screen, in (0, 1000] (default 1: true scale)")
+    p.add_argument("--max-duration-s", type=bounded("duration", 0, 3600, unit="s"),
+                   default=MAX_PLAYBACK_S, metavar="S",
+                   help=f"show the first S seconds of the run, in (0, 3600] (default "
+                   f"{MAX_PLAYBACK_S:g})")
     p.add_argument("--open", action="store_true", help="also open the address in the default browser")
     p.set_defaults(func=run)
 

@@ -5,6 +5,8 @@ Writes docs/reproduction.md (or prints it): every number in it is computed here.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from scipy import optimize
 
@@ -214,16 +216,28 @@ def register(sub) -> None:
         "Table 4 rms values beside ours for the printed reading of Table 3 and for each "
         "alternative reading, with the percentage deviation of each value.")
     p.add_argument("--params", default="table3", help="base parameter set (default table3)")
-    p.add_argument("--out", default=None, metavar="FILE",
-                   help="write the markdown report to FILE (default: print it)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write the markdown report DIR/reproduction.md (checked before the work; "
+                   "default: print it); in a checkout, --out docs regenerates the shipped one")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from ._common import warn_deprecated
+    from ._outpath import out_dir, out_file
+
+    path = None
+    if args.out is not None and Path(args.out).suffix.lower() == ".md":
+        warn_deprecated(args, "--out FILE.md", "--out DIR (writes DIR/reproduction.md)")
+        path = out_file("--out", args.out)
+    elif args.out is not None:
+        path = out_dir("--out", args.out, files=("reproduction.md",)) / "reproduction.md"
+    analytic.load_params(args.params).require("13dof", "reproduce (the paper's 13-DOF results)")
     md, data = build_report(args.params)
-    if args.out:
-        write_atomic(args.out, md)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, md)
     if args.json:
         print(to_json(data))
     elif not args.out:

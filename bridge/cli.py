@@ -64,13 +64,26 @@ def _ours(exc: BaseException) -> bool:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        # reported by the subcommand's parser, so that the message names it
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        for line in getattr(args, "deprecations", ()):
+            print(f"skidder {args.command}: warning: {line}", file=sys.stderr)
+        return rc
     except ValueError as exc:
         if not _ours(exc):
             raise
         print(f"skidder {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        # the file system refused what the up-front checks could not foresee (a disk
+        # filled, a folder removed meanwhile): one line, as for bad input
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"skidder {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"skidder {args.command}: interrupted", file=sys.stderr)

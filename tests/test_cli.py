@@ -39,14 +39,14 @@ def test_response_json_has_the_six_rms_values(capsys):
     # weighting only removes energy here: |Wk|, |We| <= ~1.04 over the band
     for ch in ("z", "theta", "phi"):
         assert d["rms"]["weighted"][ch] < 1.05 * d["rms"]["unweighted"][ch]
-    assert d["seed"] == 0 and d["terrain"]["name"] == "forestry"
+    assert d["terrain_seed"] == 0 and d["terrain"]["name"] == "forestry"
 
 
 def test_response_alpha_beta_and_seed_recorded(capsys):
     code, out, _ = run(capsys, "response", "--json", "--alpha", "2e-4", "--beta", "2",
-                       "--seed", "5", "--speed-kmh", "8")
+                       "--terrain-seed", "5", "--speed-kmh", "8")
     d = json.loads(out)
-    assert code == 0 and d["seed"] == 5 and d["terrain"]["alpha"] == 2e-4
+    assert code == 0 and d["terrain_seed"] == 5 and d["terrain"]["alpha"] == 2e-4
     assert d["speed_kmh"] == pytest.approx(8.0)
 
 
@@ -60,14 +60,14 @@ def test_response_rms_scales_with_sqrt_alpha(capsys):
 
 ERRORS = [
     (["response", "--params", "nope"], "'nope' is neither a file nor a shipped set"),
-    (["response", "--speed-kmh", "-3"], "--speed-kmh: -3.0 must be finite and > 0 km/h"),
-    (["response", "--speed-kmh", "nan"], "--speed-kmh: nan must be finite"),
+    (["response", "--speed-kmh", "-3"], r"--speed-kmh: -3 must be in \(0, 200\] km/h"),
+    (["response", "--speed-kmh", "nan"], r"--speed-kmh: nan must be in \(0, 200\]"),
     (["response", "--band-hz", "5", "1"], "--band-hz: 5.0 1.0 must satisfy 0 < LO < HI"),
     (["response", "--alpha", "1e-4"], "--beta: missing"),
     (["response", "--terrain", "mud"], "unknown name 'mud'"),
     (["response", "--terrain", "pasture", "--alpha", "1e-4", "--beta", "2"], "one or the other"),
-    (["response", "--alpha=-1e-4", "--beta", "2"], "alpha = -0.0001 must be finite and > 0"),
-    (["response", "--speed-kmh", "fast"], "argument --speed-kmh: invalid float value: 'fast'"),
+    (["response", "--alpha=-1e-4", "--beta", "2"], r"--alpha: -1e-4 must be in \(0, 1\] m\^3"),
+    (["response", "--speed-kmh", "fast"], "argument --speed-kmh: 'fast' is not a number"),
     (["modes", "--model", "5dof"], "argument --model: invalid choice: '5dof'"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ]

@@ -448,8 +448,9 @@ def test_cli_exposure_json(files, capsys):
     d, a, _ = files
     assert main(["exposure", str(a), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["axes"]) == set(R.AXES)
-    assert {"a_v", "A8_eq19", "A8_eu", "eu_class"} <= set(out)
+    assert len(out["records"]) == 1 and out["change_percent"] is None   # one shape, 1 or 2
+    assert set(out["records"][0]["axes"]) == set(R.AXES)
+    assert {"a_v", "A8_eq19", "A8_eu", "eu_class"} <= set(out["records"][0])
 
 
 def test_cli_exposure_two_files_table_and_plot(files, capsys):
@@ -470,7 +471,8 @@ def test_cli_exposure_geometry_file(files, capsys):
     with_file = json.loads(capsys.readouterr().out)
     assert main(["exposure", str(a), "--json", "--params", "table3-unsuspended"]) == 0
     with_params = json.loads(capsys.readouterr().out)
-    assert with_file["axes"] == with_params["axes"]   # same geometry, same arithmetic
+    # same geometry, same arithmetic
+    assert with_file["records"][0]["axes"] == with_params["records"][0]["axes"]
 
 
 def test_cli_error_is_one_line_and_writes_nothing(files, tmp_path, capsys):

@@ -49,7 +49,8 @@ def atomic_write(path, write: Callable[[Path], None]) -> Path:
     path = Path(path)
     if path.parent and not path.parent.is_dir():
         raise VizError(f"path: directory {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    # a short fixed prefix: the temporary name fits wherever the final name does
+    fd, tmp = tempfile.mkstemp(prefix=".~", suffix=path.suffix[-8:], dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
     try:
