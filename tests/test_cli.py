@@ -60,13 +60,13 @@ def test_response_rms_scales_with_sqrt_alpha(capsys):
 
 ERRORS = [
     (["response", "--params", "nope"], "'nope' is neither a file nor a shipped set"),
-    (["response", "--speed-kmh", "-3"], r"--speed-kmh: -3 must be in \(0, 200\] km/h"),
-    (["response", "--speed-kmh", "nan"], r"--speed-kmh: nan must be in \(0, 200\]"),
+    (["response", "--speed-kmh", "-3"], "--speed-kmh: -3 must be in (0, 200] km/h"),
+    (["response", "--speed-kmh", "nan"], "--speed-kmh: nan must be in (0, 200]"),
     (["response", "--band-hz", "5", "1"], "--band-hz: 5.0 1.0 must satisfy 0 < LO < HI"),
     (["response", "--alpha", "1e-4"], "--beta: missing"),
     (["response", "--terrain", "mud"], "unknown name 'mud'"),
     (["response", "--terrain", "pasture", "--alpha", "1e-4", "--beta", "2"], "one or the other"),
-    (["response", "--alpha=-1e-4", "--beta", "2"], r"--alpha: -1e-4 must be in \(0, 1\] m\^3"),
+    (["response", "--alpha=-1e-4", "--beta", "2"], "--alpha: -1e-4 must be in (0, 1] m^3"),
     (["response", "--speed-kmh", "fast"], "argument --speed-kmh: 'fast' is not a number"),
     (["modes", "--model", "5dof"], "argument --model: invalid choice: '5dof'"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),

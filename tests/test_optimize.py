@@ -172,7 +172,7 @@ def existing(tmp_path):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["optimize", "--pop", "2"], "--pop: 2 must be an integer >= 4"),
+    (["optimize", "--pop", "2"], "--pop: 2 must be an integer in 4 .. 20,000"),
     (["optimize", "--gen", "0"], "--gen: 0"),
     (["optimize", "--seed", "-1"], "--seed: -1"),
     (["optimize", "--weights", "0.5", "0.5", "0.5"], "--weights: .* sum to 1.5"),
@@ -180,25 +180,25 @@ def existing(tmp_path):
     (["optimize", "--resume"], "--resume: needs --checkpoint"),
     (["optimize", "--checkpoint", "{tmp}/none.ckpt", "--resume"], "--checkpoint: .* does not exist"),
     (["optimize", "--checkpoint", "{existing}"], "--checkpoint: .* exists; add --resume"),
-    (["optimize", "--checkpoint", "{tmp}"], "--checkpoint: .* is a directory"),
+    (["optimize", "--checkpoint", "{tmp}"], "--checkpoint: .* is a folder"),
     (["optimize", "--plot"], "--plot: needs --out"),
-    (["optimize", "--out", "{existing}"], "--out: .* not a directory"),
-    (["optimize", "--speed-kmh", "0"], "--speed-kmh: 0.0 must be finite and > 0"),
+    (["optimize", "--out", "{existing}"], "--out: .* is a file; expected a folder"),
+    (["optimize", "--speed-kmh", "0"], "--speed-kmh: 0 must be in"),
     (["optimize", "--band-hz", "5", "1"], "--band-hz"),
     (["optimize", "--alpha", "1e-4"], "--beta: missing"),
     (["optimize", "--terrain-seed", "-2"], "--terrain-seed"),
     (["optimize", "--params", "nosuchset"], "params: 'nosuchset' is neither"),
-    (["sensitivity", "--step", "0"], "--step: 0.0 must be in"),
+    (["sensitivity", "--step", "0"], "--step: 0 must be in"),
     (["sensitivity", "--step", "1.5"], "--step: 1.5"),
     (["sensitivity", "--vary", "kz", "zz"], "--vary: 'zz' is not a parameter"),
     (["sensitivity", "--vary", "kz", "kz"], "--vary: .* repeats"),
     (["sensitivity", "--global", "--n", "100"], "--n: 100 must be a power of 2"),
-    (["sensitivity", "--seed", "3"], "--seed: only used with --global"),
+    (["sensitivity", "--seed", "3"], "--sampler-seed: only used with --global"),
     (["optimize", "--weights", "0.5", "0.5", "0.5"], "0.5 0.5 0.5 sum to 1.5"),
     (["sensitivity", "--global", "--bootstrap", "-1"], "--bootstrap: -1"),
-    (["optimize", "--confirm-engine", "--engine-duration-s", "5"], "--engine-duration-s: 5.0"),
+    (["optimize", "--confirm-engine", "--engine-duration-s", "5"], "--engine-duration-s: 5 must be in"),
     (["optimize", "--objective", "comfort"], "invalid choice"),
-    (["optimize", "--pop", "ten"], "invalid int value"),
+    (["optimize", "--pop", "ten"], "'ten' is not an integer"),
 ], ids=lambda v: "-".join(v) if isinstance(v, list) else None)
 def test_cli_errors_are_one_line_exit_2(argv, match, capsys, tmp_path, existing):
     argv = [a.format(tmp=tmp_path, existing=existing) for a in argv]
@@ -218,7 +218,7 @@ def test_cli_checkpoint_mismatch_names_the_option(capsys, tmp_path):
     assert _cli(["optimize", "--pop", "8", "--gen", "2", "--checkpoint", ck], capsys)[0] == 0
     code, _, err = _cli(["optimize", "--pop", "10", "--gen", "2", "--checkpoint", ck,
                          "--resume"], capsys)
-    assert code == 2 and err.startswith("skidder optimize: error: --checkpoint:")
+    assert code == 2 and err.startswith("skidder optimize: error: checkpoint:")
 
 
 def test_cli_optimize_json_and_files(capsys, tmp_path):
