@@ -340,9 +340,16 @@ def _setup(name: str, tmp: Path, fix: Path) -> None:
 DROP_CAPS = ["setpriv", "--bounding-set", "-dac_override,-dac_read_search,-fowner"]
 
 
+def _interruptible():
+    # a shell's background job starts with SIGINT ignored, and Python then installs
+    # no KeyboardInterrupt handler: restore the default so SIGINT acts as Ctrl-C
+    os.setsid()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _limits(mem_gb: float, nobody: bool):
     def pre():
-        os.setsid()
+        _interruptible()
         lim = int(mem_gb * 2**30)
         resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
     return pre
@@ -425,7 +432,7 @@ def run_interrupt(cli: list[str], env: dict, delay_s: float, argv: list[str]) ->
     tmp = Path(tempfile.mkdtemp(prefix="skidder-int-"))
     try:
         proc = subprocess.Popen(cli + argv, cwd=tmp, env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, preexec_fn=os.setsid)
+                                stderr=subprocess.PIPE, text=True, preexec_fn=_interruptible)
         time.sleep(delay_s)
         if proc.poll() is not None:
             return dict(id=f"interrupt-{argv[0]}-{delay_s:g}s", outcome="finished-first")
