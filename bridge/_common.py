@@ -207,13 +207,15 @@ def speed_from_args(args) -> float:
 
 
 MAX_BAND_HZ = 200.0     # the models' and ISO 2631-1's range (its band-limiting ends at 100 Hz)
+MIN_BAND_HZ = 0.01      # below, G(n) = alpha n^-beta at 5 km/h exceeds any terrain's relief
 
 
 def add_band_arg(p: argparse.ArgumentParser, default=(0.5, 20.0), what: str = "rms band") -> None:
     """--band-hz LO HI."""
-    p.add_argument("--band-hz", nargs=2, type=bounded("band", 0, MAX_BAND_HZ, unit="Hz"),
+    p.add_argument("--band-hz", nargs=2, type=bounded("band", MIN_BAND_HZ, MAX_BAND_HZ, unit="Hz",
+                                                      lo_open=False),
                    default=default, metavar=("LO", "HI"),
-                   help=f"{what}, Hz, 0 < LO < HI <= {MAX_BAND_HZ:g} (default "
+                   help=f"{what}, Hz, {MIN_BAND_HZ:g} <= LO < HI <= {MAX_BAND_HZ:g} (default "
                    f"{default[0]:g} {default[1]:g})")
 
 

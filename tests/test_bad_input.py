@@ -56,7 +56,8 @@ BAD = [
     # ---- numbers: non-finite, out of range, huge (allocations checked up front)
     (["response", "--speed-kmh", "1e300"], r"--speed-kmh: 1e300 must be in \(0, 200\] km/h"),
     (["response", "--speed-kmh", "0"], r"--speed-kmh: 0 must be in \(0, 200\]"),
-    (["response", "--band-hz", "0.5", "1e12"], r"--band-hz: 1e12 must be in \(0, 200\] Hz"),
+    (["response", "--band-hz", "0.5", "1e12"], r"--band-hz: 1e12 must be in \[0\.01, 200\] Hz"),
+    (["response", "--band-hz", "1e-300", "20"], r"--band-hz: 1e-300 must be in \[0\.01, 200\] Hz"),
     (["response", "--band-hz", "20", "1"], r"--band-hz: 20.0 1.0 must satisfy 0 < LO < HI"),
     (["response", "--alpha", "1e300", "--beta", "2"], r"--alpha: 1e300 must be in \(0, 1\]"),
     (["response", "--alpha", "1e-4", "--beta", "1e6"], r"--beta: 1e6 must be in \(0, 6\]"),
