@@ -11,8 +11,6 @@ import argparse
 import importlib
 import sys
 
-from skidder.analytic import SkidderError
-
 # each registers its subcommands; all are imported at start-up, so none imports
 # mujoco at module level (`skidder modes` must not pay for the engine)
 COMMAND_MODULES = (
@@ -62,12 +60,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        # everything heavy is imported here, inside the try: Ctrl-C at any moment is clean
+        from skidder.analytic import SkidderError
+        parser = build_parser()
+    except KeyboardInterrupt:           # Ctrl-C while the command modules load
+        words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+        print(f"skidder{' ' + words[0] if words else ''}: interrupted", file=sys.stderr)
+        return 130
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        # reported by the subcommand's parser, so that the message names it
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        rc = int(args.func(args) or 0)
+        for line in getattr(args, "deprecations", ()):
+            print(f"skidder {args.command}: warning: {line}", file=sys.stderr)
+        return rc
     except SkidderError as exc:
         print(f"skidder {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        # the file system refused what the up-front checks could not foresee (a disk
+        # filled, a folder removed meanwhile): one line, as for bad input
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"skidder {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"skidder {args.command}: interrupted", file=sys.stderr)

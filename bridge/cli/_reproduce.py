@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from skidder.bridge.io import to_json, write_atomic
+from pathlib import Path
+
+from skidder import analytic
+from skidder.bridge.io import out_dir, out_file, to_json, write_atomic
+
+from ._common import warn_deprecated
 
 
 def register(sub) -> None:
@@ -12,8 +17,9 @@ def register(sub) -> None:
         "Table 4 rms values beside ours for the printed reading of Table 3 and for each "
         "alternative reading, with the percentage deviation of each value.")
     p.add_argument("--params", default="table3", help="base parameter set (default table3)")
-    p.add_argument("--out", default=None, metavar="FILE",
-                   help="write the markdown report to FILE (default: print it)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write the markdown report DIR/reproduction.md (checked before the work; "
+                   "default: print it); in a checkout, --out docs regenerates the shipped one")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
     p.set_defaults(func=run)
 
@@ -21,9 +27,17 @@ def register(sub) -> None:
 def run(args) -> int:
     from skidder.bridge.studies import build_report   # studies load the engine: not at start-up
 
+    path = None
+    if args.out is not None and Path(args.out).suffix.lower() == ".md":
+        warn_deprecated(args, "--out FILE.md", "--out DIR (writes DIR/reproduction.md)")
+        path = out_file("--out", args.out)
+    elif args.out is not None:
+        path = out_dir("--out", args.out, files=("reproduction.md",)) / "reproduction.md"
+    analytic.load_params(args.params).require("13dof", "reproduce (the paper's 13-DOF results)")
     md, data = build_report(args.params)
-    if args.out:
-        write_atomic(args.out, md)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, md)
     if args.json:
         print(to_json(data))
     elif not args.out:

@@ -6,6 +6,7 @@ in it is computed here (``skidder reproduce``).
 
 from __future__ import annotations
 
+
 import numpy as np
 from scipy import optimize
 

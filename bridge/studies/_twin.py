@@ -76,7 +76,7 @@ class TwinRun:
             "tensile_fraction_linear_timeseries_per_tire": any_c.tensile_fraction_linear_timeseries,
             "linear_model_valid": valid,
             "steps_per_s": float(np.mean([c.steps_per_s for c in comps.values()])),
-            "seed": s.seed,
+            "terrain_seed": s.seed,
             "params": s.params_name, "params_source": s.params_source, "model": s.vehicle,
             "terrain": {"name": s.terrain, "alpha": s.alpha, "beta": s.beta},
             "track_model": s.track_model, "speed_kmh": s.speed_kmh, "duration_s": s.duration_s,
