@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "bridge._cmd_engine_models",
     "bridge._cmd_rollout",
     "bridge._cmd_view",
+    "bridge._cmd_explore",
 )
 
 DESCRIPTION = """\

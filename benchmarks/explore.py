@@ -1,0 +1,108 @@
+"""Latency of the live explorer, measured in a real browser.
+
+From a slider change (the k_z slider's model value set in the page, as a drag
+sets it) to the page showing the updated figures: the server's answer applied
+(the hidden stamp Div, written after the spectra and the tables, names the new
+k_z) and two animation frames later, so the canvases have been repainted.
+Prints the median and 95th percentile over N changes; the targets are a median
+<= 100 ms and a p95 <= 250 ms.
+
+    python benchmarks/explore.py [--n 200] [--port 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--no-first-run", "--disable-quic",
+         # software compositing: see the module docstring
+         "--disable-gpu"]
+
+READY_JS = """() => { const d = window.Bokeh && Bokeh.documents[0];
+  const s = d && d.get_model_by_name('stamp'); return !!(s && s.data.json[0].length > 0) }"""
+
+# one change: resolve when the stamp names the new value, then two frames
+CHANGE_JS = """async ([name, value]) => {
+  const doc = Bokeh.documents[0];
+  const stamp = doc.get_model_by_name('stamp');
+  const slider = doc.get_model_by_name(name);
+  const t0 = performance.now();
+  await new Promise((resolve) => {
+    const check = () => { if (JSON.parse(stamp.data.json[0]).values[name] === value) resolve(); };
+    stamp.change.connect(check);
+    slider.value = value;
+  });
+  const t1 = performance.now();
+  await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+  return [t1 - t0, performance.now() - t0];
+}"""
+
+
+def start_server(port: int = 0):
+    sys.path.insert(0, str(ROOT / "tests"))
+    from _proc import served_address
+
+    proc = subprocess.Popen([sys.executable, "-m", "bridge.cli", "explore", "--port", str(port)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    url, _ = served_address(proc, 60)
+    return proc, url
+
+
+def measure(url: str, n: int, *, name: str = "kz", seed: int = 0) -> np.ndarray:
+    """(n, 2) ms: to the answer applied, and to the repaint after it."""
+    from playwright.sync_api import sync_playwright
+
+    rng = np.random.default_rng(seed)
+    with tempfile.TemporaryDirectory() as profile, sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            profile, executable_path=shutil.which("chromium"), headless=True, args=FLAGS,
+            viewport={"width": 1400, "height": 1100})
+        try:
+            page = ctx.new_page()
+            page.goto(url)
+            page.wait_for_function(READY_JS, timeout=60_000)
+            lo, hi = page.evaluate(f"[Bokeh.documents[0].get_model_by_name('{name}').start, "
+                                   f"Bokeh.documents[0].get_model_by_name('{name}').end]")
+            vals = np.round(rng.uniform(lo, hi, n + 5) / 1000) * 1000
+            out = [page.evaluate(CHANGE_JS, [name, float(v)]) for v in vals]
+        finally:
+            ctx.close()
+    return np.array(out[5:])          # the first few warm caches and JIT
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=200, help="slider changes to time (default 200)")
+    ap.add_argument("--port", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the k_z values (default 0)")
+    args = ap.parse_args(argv)
+    proc, url = start_server(args.port)
+    try:
+        t = measure(url, args.n, seed=args.seed)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(10)
+    for j, what in enumerate(("answer applied", "figures repainted")):
+        med, p95 = np.median(t[:, j]), np.percentile(t[:, j], 95)
+        print(f"slider change -> {what:18}: median {med:6.1f} ms, p95 {p95:6.1f} ms, "
+              f"max {t[:, j].max():6.1f} ms  (n = {len(t)}, cpus {os.cpu_count()})")
+    med, p95 = np.median(t[:, 1]), np.percentile(t[:, 1], 95)
+    ok = med <= 100 and p95 <= 250
+    print(f"target median <= 100 ms, p95 <= 250 ms: {'met' if ok else 'NOT met'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

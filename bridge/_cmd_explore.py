@@ -1,0 +1,62 @@
+"""``skidder explore``: the live design explorer in the browser (docs/explorer.md)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ._common import CLIError
+
+
+def register(subparsers) -> None:
+    """Add the ``explore`` subcommand."""
+    import analytic
+
+    from .explorer import DEFAULT_ENGINE_DURATION_S, DEFAULT_PORT
+
+    names = list(analytic.TERRAIN_PRESETS) + [f"iso-{c}" for c in analytic.ISO8608_CLASSES]
+    p = subparsers.add_parser(
+        "explore", help="live design explorer in the browser (127.0.0.1 only)",
+        description="Serve a page with sliders for the suspension (k_y, k_z, k_t, c_y, c_z, c_t), "
+        "tires (K_T, C_T), speed and terrain; every move updates the seat z, pitch and roll "
+        "acceleration PSDs (m/s^2, rad/s^2 per Hz) against the loaded set, the Table 4 rms "
+        "(unweighted and ISO 2631-1 weighted), a_v and A(8) with the EU class, the modes and "
+        "the linear model's validity (fraction of time the tire forces would pull). A button "
+        "checks the design on the MuJoCo twin in the background, with a 3-D playback; another "
+        "exports it as a parameter set for --params. Listens on 127.0.0.1 only and prints the "
+        "address; Ctrl-C or SIGTERM stops it.")
+    p.add_argument("--params", default="table3", metavar="P",
+                   help="parameter set to start from: a shipped name (" + ", ".join(analytic.shipped_sets())
+                   + ") or a TOML file (default table3)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT,
+                   help=f"TCP port on 127.0.0.1 (default {DEFAULT_PORT}; 0 picks a free one)")
+    p.add_argument("--pareto", default=None, metavar="FILE",
+                   help="optimize.json written by `skidder optimize --out DIR`: show the design's "
+                   "point against that Pareto front")
+    p.add_argument("--terrain", default="forestry", metavar="NAME",
+                   help="starting terrain: " + ", ".join(names) + " (default forestry)")
+    p.add_argument("--speed-kmh", type=float, default=5.0, help="starting speed, km/h (default 5)")
+    p.add_argument("--exposure-h", type=float, default=8.0,
+                   help="daily exposure for A(8), hours (default 8)")
+    p.add_argument("--engine-duration-s", type=float, default=DEFAULT_ENGINE_DURATION_S, metavar="S",
+                   help=f"analysed seconds of an engine check (default {DEFAULT_ENGINE_DURATION_S:g}; "
+                   ">= 16, two Welch segments)")
+    p.add_argument("--open", action="store_true", help="also open the address in the default browser")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .explorer import serve
+
+    if not 0 <= args.port <= 65535:
+        raise CLIError(f"--port: {args.port} must be in 0..65535")
+    if not (math.isfinite(args.engine_duration_s) and args.engine_duration_s >= 16):
+        raise CLIError(f"--engine-duration-s: {args.engine_duration_s!r} must be >= 16 s "
+                       "(two 8 s Welch segments)")
+    for opt, v in (("--speed-kmh", args.speed_kmh), ("--exposure-h", args.exposure_h)):
+        if not (math.isfinite(v) and v > 0):
+            raise CLIError(f"{opt}: {v!r} must be finite and > 0")
+    serve(args.params, port=args.port, pareto=args.pareto, terrain=args.terrain,
+          speed_kmh=args.speed_kmh, exposure_h=args.exposure_h,
+          engine_duration_s=args.engine_duration_s, open_browser=args.open)
+    return 0

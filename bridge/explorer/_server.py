@@ -1,0 +1,209 @@
+"""The explorer's server: Bokeh on Tornado, bound to 127.0.0.1 only.
+
+The listening socket is bound here (IPv4 loopback, nothing else) and handed to
+Bokeh's Tornado application, whose websocket origin allow-list is then exactly
+``127.0.0.1:PORT`` and ``localhost:PORT``; BokehJS is served by this server
+(resources mode "server"), so the page needs no network. Engine checks run as
+worker processes (`EngineJob`); their playback pages are served from
+``/engine/<id>/playback.html`` by the same server. See docs/explorer.md.
+"""
+
+from __future__ import annotations
+
+import errno
+import shutil
+import signal
+import socket
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+import analytic
+
+from ._design import CONTROLS, KMH, ExplorerError, load_pareto
+from ._engine import DEFAULT_ENGINE_DURATION_S, EngineJob
+
+__all__ = ["ExplorerApp", "serve", "HOST", "DEFAULT_PORT"]
+
+HOST = "127.0.0.1"
+DEFAULT_PORT = 5006
+
+
+class ExplorerApp:
+    """Everything the sessions share: the loaded set, the front, the engine jobs, the server.
+
+    Parameters
+    ----------
+    params : a shipped set's name or a TOML path (as --params)
+    port : TCP port on 127.0.0.1; 0 picks a free one (see `port`)
+    pareto : optional optimize.json path
+    terrain, speed_kmh, exposure_h : the conditions the page starts with
+    engine_duration_s : analysed seconds of an engine check
+
+    Raises
+    ------
+    ExplorerError, analytic.ParameterError
+        The port is taken, or a bad parameter set / front file; the message names it.
+    """
+
+    def __init__(self, params: str = "table3", *, port: int = DEFAULT_PORT, pareto=None,
+                 terrain: str = "forestry", speed_kmh: float = 5.0, exposure_h: float = 8.0,
+                 engine_duration_s: float = DEFAULT_ENGINE_DURATION_S):
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise ExplorerError(f"--port: {port!r} must be an integer 0..65535")
+        self.params = analytic.load_params(params)
+        p = Path(params)
+        # a shipped name stays a name; a file becomes an absolute path, so the
+        # export loads wherever it is saved
+        self.base = str(p.resolve()) if (p.suffix == ".toml" or p.exists() or "/" in params) else params
+        self.initial_terrain = analytic.terrain(terrain)
+        self.initial_speed_mps = CONTROLS["speed_kmh"].check(float(speed_kmh)) * KMH
+        self.exposure_h = CONTROLS["exposure_h"].check(float(exposure_h))
+        self.engine_duration_s = float(engine_duration_s)
+        self.pareto = load_pareto(pareto) if pareto is not None else None
+        values = {n: getattr(self.params, n) for n in CONTROLS if hasattr(self.params, n)}
+        self.controls = {n: (c.widened(values[n]) if n in values else c) for n, c in CONTROLS.items()}
+        self.jobs: dict[str, EngineJob] = {}
+        self._jobs_lock = threading.Lock()
+        self._work = Path(tempfile.mkdtemp(prefix="skidder-explore-"))
+        self._closed = False
+        try:
+            self._sockets = _bind(port)
+        except BaseException:
+            shutil.rmtree(self._work, ignore_errors=True)
+            raise
+        self.port = self._sockets[0].getsockname()[1]
+        self._server = None
+
+    @property
+    def url(self) -> str:
+        return f"http://{HOST}:{self.port}/"
+
+    # ---- engine jobs (called from session callbacks on the server loop)
+    def start_job(self, job_id: str, design_toml: str, spec: dict, on_update) -> EngineJob:
+        job = EngineJob(self._work / job_id, design_toml, spec, on_update)
+        with self._jobs_lock:
+            self.jobs[job_id] = job
+        return job
+
+    def make_document(self, doc):
+        from ._app import ExplorerPage
+        ExplorerPage(doc, self)
+
+    # ---- server
+    def start(self, io_loop=None):
+        """Install the server on ``io_loop`` (default: the current one); does not block."""
+        from bokeh.application import Application
+        from bokeh.application.handlers.function import FunctionHandler
+        from bokeh.server.server import BaseServer
+        from bokeh.server.tornado import BokehTornado
+        from bokeh.settings import settings
+        from tornado.httpserver import HTTPServer
+        from tornado.ioloop import IOLoop
+
+        settings.resources.set_value("server")      # BokehJS from this server, never a CDN
+        io_loop = io_loop or IOLoop.current()
+        hosts = [f"{HOST}:{self.port}", f"localhost:{self.port}"]
+        app = BokehTornado(
+            {"/": Application(FunctionHandler(self.make_document))},
+            extra_websocket_origins=hosts,
+            extra_patterns=[(r"/engine/([0-9a-f]+)/playback\.html", _playback_handler(),
+                             {"explorer": self, "hosts": set(hosts)})],
+            absolute_url=self.url,
+            # a closed tab's session (and its engine job) goes within ~10 s
+            check_unused_sessions_milliseconds=2000, unused_session_lifetime_milliseconds=5000)
+        http = HTTPServer(app, xheaders=False)
+        http.add_sockets(self._sockets)
+        self._server = BaseServer(io_loop, app, http)
+        self._server.start()
+
+    def close(self):
+        """Cancel every engine job (their processes end), stop serving, remove the work folder."""
+        if self._closed:
+            return
+        self._closed = True
+        with self._jobs_lock:
+            jobs = list(self.jobs.values())
+        for j in jobs:
+            j.cancel()
+        if self._server is not None:
+            self._server.stop(wait=False)
+        for s in self._sockets:
+            s.close()
+        shutil.rmtree(self._work, ignore_errors=True)
+
+
+def _bind(port: int):
+    import tornado.netutil
+    try:
+        return tornado.netutil.bind_sockets(port, address=HOST, family=socket.AF_INET)
+    except OSError as exc:
+        if exc.errno == errno.EADDRINUSE:
+            raise ExplorerError(f"--port: {port} on {HOST} is already in use; choose another with "
+                                "--port N, or --port 0 for any free one") from None
+        raise ExplorerError(f"--port: {port} on {HOST} cannot be bound: {exc.strerror}") from None
+
+
+def _playback_handler():
+    import tornado.web
+
+    class PlaybackHandler(tornado.web.RequestHandler):
+        """An engine check's playback.html (self-contained: meshcat's JS inlined)."""
+
+        def initialize(self, explorer, hosts):
+            self.explorer, self.hosts = explorer, hosts
+
+        def prepare(self):
+            # a page elsewhere cannot reach the server by DNS rebinding
+            if self.request.host not in self.hosts:
+                raise tornado.web.HTTPError(403)
+
+        def get(self, job_id):
+            job = self.explorer.jobs.get(job_id)
+            if job is None or not job.playback_path.is_file():
+                raise tornado.web.HTTPError(404)
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.write(job.playback_path.read_bytes())
+
+    return PlaybackHandler
+
+
+def serve(params: str = "table3", *, port: int = DEFAULT_PORT, pareto=None, stream=None,
+          open_browser: bool = False, **kw) -> None:
+    """Serve the explorer until Ctrl-C or SIGTERM, then stop cleanly (engine jobs included).
+
+    Prints the address to ``stream`` (default stdout) once listening.
+    """
+    from tornado.ioloop import IOLoop
+
+    stream = sys.stdout if stream is None else stream
+    explorer = ExplorerApp(params, port=port, pareto=pareto, **kw)
+    loop = IOLoop.current()
+    in_main = threading.current_thread() is threading.main_thread()
+    old = {}
+
+    def stop(*_):
+        loop.add_callback_from_signal(loop.stop)
+
+    try:
+        explorer.start(loop)
+        if in_main:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                old[sig] = signal.signal(sig, stop)
+        print(f"skidder explore: {explorer.url}  (127.0.0.1 only; Ctrl-C to stop)", file=stream,
+              flush=True)
+        if open_browser:
+            import webbrowser
+            webbrowser.open(explorer.url, new=2)
+        loop.start()
+    finally:
+        if in_main:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)     # a second Ctrl-C must not cut it short
+        try:
+            explorer.close()
+        finally:
+            for sig, h in old.items():
+                signal.signal(sig, h)
+        print("skidder explore: stopped", file=stream, flush=True)
