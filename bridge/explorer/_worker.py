@@ -26,6 +26,8 @@ MODES = ("bonded", "contact")
 # the share of the progress bar each phase fills
 PHASES = {"terrain": 0.0, "build": 0.05, "rollout": 0.10, "compare": 0.85, "playback": 0.92}
 
+PLOT_MAX_HZ = 30.0
+
 _out_lock = threading.Lock()
 
 
@@ -121,9 +123,11 @@ def run(job_dir: Path) -> dict:
         d = {}
         for m, c in comps.items():
             cc = c.channels[ch]
-            d.update(freq_hz=cc.freq_hz.tolist(), psd_analytic_welch=cc.psd_analytic.tolist(),
+            keep = cc.freq_hz <= PLOT_MAX_HZ          # the page's axis; the rms are over BAND_HZ
+            d.update(freq_hz=cc.freq_hz[keep].tolist(),
+                     psd_analytic_welch=cc.psd_analytic[keep].tolist(),
                      rms_analytic_welch=cc.rms_analytic)
-            d[f"psd_{m}"] = cc.psd_engine.tolist()
+            d[f"psd_{m}"] = cc.psd_engine[keep].tolist()
             d[f"rms_{m}"] = cc.rms_engine
             d[f"in_band_{m}"] = cc.in_band_fraction
         out["channels"][ch] = d
@@ -153,4 +157,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    # not sys.exit: the interpreter's shutdown would wait on the stdin watcher's read
+    os._exit(code)
