@@ -131,7 +131,7 @@ class ExplorerPage:
         for c in CH:
             label, unit, punit = CHANNEL_LABELS[c]
             kw = dict(x_range=x_range) if x_range is not None else {}
-            f = figure(height=230, width=680, x_axis_type="log", y_axis_type="log",
+            f = figure(height=230, width=600, x_axis_type="log", y_axis_type="log",
                        title=f"{label} acceleration PSD, {punit}", x_axis_label="frequency (Hz)",
                        tools="pan,wheel_zoom,box_zoom,reset,save", name=f"fig_{c}", **kw)
             x_range = f.x_range
@@ -151,7 +151,7 @@ class ExplorerPage:
 
         # ---- numbers
         # one Div for every number: each Div that changes costs BokehJS a layout pass
-        self.numbers = Div(text="", name="numbers", width=680)
+        self.numbers = Div(text="", name="numbers", width=560)
 
         # ---- Pareto front
         self.pareto_figs = []
@@ -194,8 +194,9 @@ class ExplorerPage:
             Div(text="<b>Conditions</b>"), row(self.terrain_select, self.track_select, self.seed_input),
             *rows["conditions"], self.vehicle_group, row(self.reset_button, self.export_button),
             self.status, self.export_text)
-        right = column(*self.figs, row(self.engine_button, self.cancel_button), self.engine_div,
-                       *([row(*self.pareto_figs)] if self.pareto_figs else []), self.numbers)
+        right = column(row(column(*self.figs), column(
+            self.numbers, row(self.engine_button, self.cancel_button), self.engine_div,
+            *([row(*self.pareto_figs)] if self.pareto_figs else []))))
         doc.add_root(column(head, row(left, right)))
         doc.add_root(self.stamp)
         doc.title = f"skidder explore: {self.loaded.name}"

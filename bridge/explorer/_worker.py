@@ -26,7 +26,9 @@ MODES = ("bonded", "contact")
 # the share of the progress bar each phase fills
 PHASES = {"terrain": 0.0, "build": 0.05, "rollout": 0.10, "compare": 0.85, "playback": 0.92}
 
-PLOT_MAX_HZ = 30.0
+# the heightfield's cosines end at 25 Hz (bridge._heightfield.SYNTH_BAND_HZ) and Hann
+# leakage from that edge shows above ~22 Hz: plot the compared band only
+PLOT_MAX_HZ = 20.0
 
 _out_lock = threading.Lock()
 
@@ -123,7 +125,7 @@ def run(job_dir: Path) -> dict:
         d = {}
         for m, c in comps.items():
             cc = c.channels[ch]
-            keep = cc.freq_hz <= PLOT_MAX_HZ          # the page's axis; the rms are over BAND_HZ
+            keep = (cc.freq_hz >= BAND_HZ[0]) & (cc.freq_hz <= PLOT_MAX_HZ)   # rms: over BAND_HZ
             d.update(freq_hz=cc.freq_hz[keep].tolist(),
                      psd_analytic_welch=cc.psd_analytic[keep].tolist(),
                      rms_analytic_welch=cc.rms_analytic)
