@@ -13,6 +13,7 @@ Usage: python benchmarks/rollout.py [--duration-s 30]
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import mujoco
