@@ -100,15 +100,18 @@ def weighted_band_signal(x, fs_hz: float, weighting_name: str | None, *,
 class AxisExposure:
     """One axis: rms, rms_weighted over the band from the Welch PSD (m/s² or rad/s²);
     vdv (m/s^1.75), mtvv (1 s running rms) and crest_factor of the weighted,
-    band-limited signal."""
+    band-limited signal. An axis without motion in the band (``dead``: a channel
+    constant, e.g. a single-axis shaker test) has rms, VDV and MTVV 0 and no crest
+    factor (None: peak over rms is 0/0)."""
 
     rms: float
     rms_weighted: float
     vdv: float
     mtvv: float
-    crest_factor: float
+    crest_factor: float | None
     weighting: str
     unit: str
+    dead: bool = False
 
 
 @dataclass(frozen=True)
@@ -137,6 +140,7 @@ class Exposure:
     vdv_day: float
     eu_class_vdv: str
     mean_removed: dict | None = None
+    warnings: tuple = ()
 
     def as_dict(self, *, spectra: bool = False) -> dict:
         """JSON-ready: ``{"axes": {axis: {"rms", "rms_weighted", "vdv", "crest_factor", ..}},
@@ -145,7 +149,7 @@ class Exposure:
             "file": self.source,
             "axes": {k: {"rms": a.rms, "rms_weighted": a.rms_weighted, "vdv": a.vdv,
                          "crest_factor": a.crest_factor, "mtvv": a.mtvv,
-                         "weighting": a.weighting, "unit": a.unit}
+                         "weighting": a.weighting, "unit": a.unit, "dead": a.dead}
                      for k, a in self.axes.items()},
             "a_v": self.a_v, "A8_eq19": self.A8_eq19, "A8_eu": self.A8_eu,
             "eu_class": self.eu_class, "vdv_day": self.vdv_day,
@@ -159,6 +163,7 @@ class Exposure:
                          "seat_height": self.geometry.seat_height, "lx": self.geometry.lx,
                          "ly": self.geometry.ly, "source": self.geometry.source},
             "mean_removed": self.mean_removed,
+            "warnings": list(self.warnings),
         }
         if spectra:
             out["spectra"] = {"freq_hz": self.welch.freq_hz,
@@ -196,14 +201,24 @@ def exposure(record: Record, geometry: Geometry, *, band_hz=(0.5, 20.0),
     if lo < wp.freq_hz[1]:
         raise RecordError(f"band_hz: low edge {lo:g} Hz is below the first Welch bin "
                           f"{wp.freq_hz[1]:g} Hz")
-    axes = {}
+    axes, dead = {}, []
+    scale = max(float(np.max(np.abs(y[:, MOTIONS.index(a)] - y[:, MOTIONS.index(a)].mean())))
+                for a in AXES)
+    if scale == 0.0:
+        raise RecordError(f"{record.source}: no axis moves (every channel constant); "
+                          "expected a record of motion")
     for ax in AXES:
         j = MOTIONS.index(ax)
         wname = AXIS_WEIGHTING[ax]
         yw = weighted_band_signal(y[:, j], record.fs_hz, wname, band_hz=(lo, hi))
-        if not np.any(yw):
-            raise RecordError(f"{record.source}: axis {ax} has no motion in {lo:g}-{hi:g} Hz; "
-                              "crest factor undefined (a channel constant?)")
+        # no motion in the band: every sample of the band-limited signal is round-off of
+        # the mean removal, 1e-12 of the largest axis's peak at most
+        if np.max(np.abs(yw)) <= 1e-12 * scale:
+            dead.append(ax)
+            axes[ax] = AxisExposure(rms=0.0, rms_weighted=0.0, vdv=0.0, mtvv=0.0,
+                                    crest_factor=None, weighting=wname, unit=AXIS_UNIT[ax],
+                                    dead=True)
+            continue
         axes[ax] = AxisExposure(
             rms=float(band_rms(wp.freq_hz, wp.psd[:, j], band_hz=(lo, hi))),
             rms_weighted=float(band_rms(wp.freq_hz, wp.psd[:, j], band_hz=(lo, hi),
@@ -223,7 +238,10 @@ def exposure(record: Record, geometry: Geometry, *, band_hz=(0.5, 20.0),
         band_hz=(lo, hi), exposure_h=float(exposure_h), geometry=geometry, welch=wp,
         axes=axes, a_v=av, A8_eq19=float(a8_eq19(av, exposure_h=exposure_h)), A8_eu=a8e,
         eu_class=eu_class(a8=a8e), vdv_day=vday, eu_class_vdv=eu_class(vdv=vday),
-        mean_removed=record.mean_removed)
+        mean_removed=record.mean_removed,
+        warnings=tuple(f"axis {ax} has no motion in {lo:g}-{hi:g} Hz (a constant channel?): "
+                       "its rms, VDV and MTVV are 0 and its crest factor undefined (null)"
+                       for ax in dead))
 
 
 def compare_exposures(a: Exposure, b: Exposure) -> dict:
@@ -232,10 +250,11 @@ def compare_exposures(a: Exposure, b: Exposure) -> dict:
     Returns
     -------
     {"axes": {axis: {"rms", "rms_weighted", "vdv", "crest_factor"}}, "a_v", "A8_eq19",
-    "A8_eu"}, percent (None where a is 0).
+    "A8_eu"}, percent (None where a is 0 or either value is undefined: a dead axis's
+    crest factor).
     """
     def pct(x, y):
-        return None if x == 0 else 100.0 * (y - x) / x
+        return None if x is None or y is None or x == 0 else 100.0 * (y - x) / x
     keys = ("rms", "rms_weighted", "vdv", "crest_factor")
     out = {"axes": {ax: {k: pct(getattr(a.axes[ax], k), getattr(b.axes[ax], k)) for k in keys}
                     for ax in AXES}}

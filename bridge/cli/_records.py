@@ -181,6 +181,9 @@ def run_exposure(args) -> int:
     results = [analytic.exposure(_read(f, args), geometry, band_hz=tuple(args.band_hz),
                             resolution_hz=args.resolution_hz, overlap=args.overlap,
                             exposure_h=args.exposure_h) for f in args.files]
+    for f, r in zip(args.files, results):
+        for w in r.warnings:
+            print(f"skidder exposure: warning: {f}: {w}", file=sys.stderr)
     # one shape for one record or two: the records always in a list
     out = {"records": [dict(r.as_dict(), file=str(f)) for r, f in zip(results, args.files)],
            "change_percent": analytic.compare_exposures(*results) if len(results) == 2 else None,
@@ -238,8 +241,9 @@ def _exposure_table(results, files) -> str:
         lines.append(f"{'axis':<6}{'rms':>9}{'w. rms':>9}{'VDV':>9}{'MTVV':>9}{'crest':>8}")
         for ax in analytic.AXES:
             a = r.axes[ax]
+            crest = f"{a.crest_factor:8.2f}" if a.crest_factor is not None else f"{'-':>8}"
             lines.append(f"{ax:<6}{a.rms:9.3f}{a.rms_weighted:9.3f}{a.vdv:9.3f}{a.mtvv:9.3f}"
-                         f"{a.crest_factor:8.2f}")
+                         f"{crest}" + ("   (no motion)" if a.dead else ""))
         lines.append(f"a_v {r.a_v:.3f} m/s2; A(8) Eq. 19 {r.A8_eq19:.3f}, EU {r.A8_eu:.3f} "
                      f"m/s2 (T_e {r.exposure_h:g} h): {r.eu_class}; daily VDV "
                      f"{r.vdv_day:.2f} m/s1.75: {r.eu_class_vdv}")
