@@ -39,6 +39,12 @@ class ScenarioError(SkidderError):
     """A scenario field is invalid; the message names the field, the value and what is expected."""
 
 
+def _num(name: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"params.{name}: {v!r}; expected a number")
+    return float(v)
+
+
 def _params_tuple(p: analytic.Params) -> tuple[tuple[str, float], ...]:
     return tuple((k, float(v)) for k, v in p.as_dict().items())
 
@@ -78,7 +84,10 @@ class Scenario:
     params_source: str = field(default="", compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "param_values", tuple((str(k), float(v)) for k, v in self.param_values))
+        # canonical order (analytic.FIELDS): equal values make equal scenarios
+        order = {k: i for i, k in enumerate(analytic.FIELDS)}
+        pv = sorted(((str(k), v) for k, v in self.param_values), key=lambda kv: order.get(kv[0], len(order)))
+        object.__setattr__(self, "param_values", tuple((k, _num(k, v)) for k, v in pv))
         object.__setattr__(self, "tires", tuple(self.tires))
         self._check()
 

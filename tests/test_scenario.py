@@ -1,0 +1,106 @@
+"""The Scenario: one typed, frozen, serialisable unit of engine work."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pickle
+
+import pytest
+
+from skidder import analytic
+from skidder.bridge.scenario import Scenario, ScenarioError
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return Scenario.create("table3", vehicle="13dof", terrain="pasture", speed_mps=10 / 3.6,
+                           duration_s=120.0, dt_s=5e-4, seed=7, track_model="isotropic",
+                           tires="contact")
+
+
+def test_round_trips_exactly_through_json_and_toml(scenario):
+    assert Scenario.from_json(scenario.to_json()) == scenario
+    assert Scenario.from_toml(scenario.to_toml()) == scenario
+    # float repr round-trips bit for bit: the parameters too
+    back = Scenario.from_toml(scenario.to_toml())
+    assert back.param_values == scenario.param_values
+    assert back.params == scenario.params
+
+
+def test_pickles_cheaply_and_carries_no_engine_object(scenario):
+    blob = pickle.dumps(scenario)
+    # ~55 floats and a dozen short strings: a few kB, nothing of MuJoCo's
+    assert len(blob) < 4096
+    assert b"mujoco" not in blob
+    assert pickle.loads(blob) == scenario
+
+
+def test_carries_every_parameter_value(scenario):
+    p = analytic.load_params("table3")
+    assert dict(scenario.param_values) == p.as_dict()
+    assert scenario.params.vehicle == "13dof"
+    assert scenario.terrain_psd.alpha == analytic.terrain("pasture").alpha
+
+
+def test_key_is_stable_and_sees_every_field(scenario):
+    assert scenario.key == Scenario.from_json(scenario.to_json()).key
+    # provenance text does not change the result, so not the key
+    assert dataclasses.replace(scenario, params_source="elsewhere").key == scenario.key
+    changed = {"seed": 8, "speed_mps": 3.0, "duration_s": 60.0, "dt_s": 1e-3,
+               "track_model": "paper", "tires": ("bonded",), "beta": 2.0, "alpha": 2e-4,
+               "terrain": "custom"}
+    keys = {scenario.replace(**{k: v}).key for k, v in changed.items()}
+    assert len(keys) == len(changed) and scenario.key not in keys
+    stiffer = dict(scenario.param_values, kz=2e5)
+    assert scenario.replace(param_values=tuple(stiffer.items())).key != scenario.key
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"vehicle": "6dof"}, "vehicle: '6dof'"),
+    ({"speed_mps": 0.0}, "speed_mps: 0.0"),
+    ({"speed_mps": float("nan")}, "speed_mps: nan"),
+    ({"duration_s": 10.0}, r"duration_s: 10.0; expected >= 16 s"),
+    ({"dt_s": 0.01}, r"dt_s: 0.01; expected in \(0, 0.005\] s"),
+    ({"seed": -1}, "seed: -1; expected an integer >= 0"),
+    ({"seed": 1.5}, "seed: 1.5"),
+    ({"track_model": "wavy"}, "track_model: 'wavy'"),
+    ({"tires": ("bonded", "bonded")}, "tires"),
+    ({"tires": ("glued",)}, "tires"),
+    ({"alpha": -1.0}, "alpha: -1.0"),
+    ({"param_values": (("kz", 1.0),)}, "param_values"),
+], ids=["vehicle", "speed-0", "speed-nan", "duration", "dt", "seed-neg", "seed-float", "track",
+        "tires-twice", "tires-unknown", "alpha", "params-missing"])
+def test_bad_fields_name_themselves(scenario, change, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario.replace(**change)
+
+
+def test_a_set_for_the_other_vehicle_is_refused():
+    with pytest.raises(analytic.ParameterError, match="3dof"):
+        Scenario.create("table3", vehicle="3dof")
+
+
+def test_from_dict_refuses_unknown_fields_and_formats(scenario):
+    d = scenario.to_dict()
+    with pytest.raises(ScenarioError, match="speed_kmh: unknown scenario field"):
+        Scenario.from_dict(dict(d, speed_kmh=5.0))
+    with pytest.raises(ScenarioError, match="format"):
+        Scenario.from_dict(dict(d, format="skidder-scenario/0"))
+    with pytest.raises(ScenarioError, match="params.kz"):
+        Scenario.from_dict(dict(d, params=dict(d["params"], kz="stiff")))
+    with pytest.raises(ScenarioError, match="scenario JSON"):
+        Scenario.from_json("{")
+
+
+@pytest.mark.engine
+def test_every_rollout_output_records_its_scenario(tmp_path):
+    from skidder.bridge.display import write_rollout_outputs
+    from skidder.bridge.studies import run_twin
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, tires="bonded", seed=3)
+    run = run_twin(s, progress=False)
+    write_rollout_outputs(run, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert Scenario.from_dict(summary["scenario"]) == s
+    assert summary["terrain_seed"] == 3 and summary["model"] == "3dof"
