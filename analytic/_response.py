@@ -103,7 +103,8 @@ def frf(model: LinearModel | ModalForm, freq_hz) -> np.ndarray:
     # (..., f, 2n, 4): modal participation of each wheel input
     g = (mf.P[..., None, :, :] + s[:, None, None] * mf.Q[..., None, :, :])
     g = g / (s[:, None] - mf.lam[..., None, :])[..., None]
-    return np.einsum("...qk,...fkw->...fqw", mf.U, g)
+    # a batched matmul, not einsum: ~10x faster on the 1e5-bin grids of the level-3 filter
+    return mf.U[..., None, :, :] @ g
 
 
 def frf_solve(model: LinearModel, freq_hz) -> np.ndarray:

@@ -149,7 +149,7 @@ class LinearFilter:
         for i in range(1, f.size, chunk):     # f = 0 stays 0: inputs start from rest
             fi = f[i:i + chunk]
             H = analytic.frf(model, fi)
-            self.G[i:i + chunk] = (np.einsum("oq,fqw->fow", rows, H)
+            self.G[i:i + chunk] = ((rows @ H)
                                    * ((2j * np.pi * fi)[:, None, None] ** derivative))
             self.T[i:i + chunk] = analytic.element_transfer(model, fi, TIRES, H=H)
 
@@ -244,6 +244,28 @@ class Comparison:
     speed_mps: float
 
 
+_FILTERS: dict = {}     # the last few LinearFilters, by the arithmetic that decides them
+
+
+def _linear_filter(model, n_samples: int, dt_s: float, rows) -> "LinearFilter":
+    """A `LinearFilter`, reused when the same model, record length, step and rows recur
+    (both tire modes of a scenario, the seeds of a campaign): its frequency grid of
+    ~1e5 bins costs about as much as a short rollout. Keyed by the bytes of every array
+    it reads, so a reuse does identical arithmetic."""
+    import hashlib
+    h = hashlib.sha256()
+    for name in ("M", "C", "K", "CF", "KF", "a", "b", "k", "c"):
+        h.update(np.ascontiguousarray(getattr(model, name), dtype=float).tobytes())
+    h.update(np.ascontiguousarray(rows, dtype=float).tobytes())
+    h.update(repr((tuple(model.elements), tuple(model.coords))).encode())
+    key = (h.hexdigest(), int(n_samples), float(dt_s))
+    lf = _FILTERS.pop(key, None) or LinearFilter(model, n_samples, dt_s, rows)
+    _FILTERS[key] = lf
+    while len(_FILTERS) > 2:            # ~25 MB each at 1e5 bins
+        _FILTERS.pop(next(iter(_FILTERS)))
+    return lf
+
+
 def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield, *,
             band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S, budget: bool = True) -> Comparison:
     """Levels 3 and 4 for one rollout (docs/twin.md).
@@ -286,7 +308,7 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
 
     # level 3: same realisation
     bp_e = bandpass(y_eng, dt, band_hz)[w]
-    lf = LinearFilter(model, result.time_s.size, dt, rows)
+    lf = _linear_filter(model, result.time_s.size, dt, rows)
     y_lin = lf.outputs(result.wheel_path_m)
     err = nrms_error(bp_e, bandpass(y_lin, dt, band_hz)[w])
     budgets = [{} for _ in RIDE_CHANNELS]
