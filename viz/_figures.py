@@ -28,6 +28,7 @@ __all__ = [
     "plot_modes",
     "plot_pareto",
     "plot_identification",
+    "plot_validity_map",
 ]
 
 _FORMATS = {".png": "png", ".svg": "svg"}
@@ -426,3 +427,61 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
     ax.plot(nn, alpha * nn ** (-beta), color="tab:red", lw=1.8,
             label=f"fit G(n) = α n$^{{-β}}$: α = {alpha:.3g} m³, β = {beta:.3g}, r² = {r2:.4g}")
     return _terrain_axes(fig, ax, title)
+
+
+def plot_validity_map(x, x_label: str, y_labels: Sequence[str], panels: Mapping, *,
+                      level: float | None = None, y_label: str = "terrain",
+                      title: str | None = None) -> Figure:
+    """Cells of a grid coloured by a value, with its interval written in each cell and
+    the contour where the value passes ``level`` (e.g. a model's relative error).
+
+    Parameters
+    ----------
+    x : (n_x,) array, the column coordinates (e.g. speed, km/h), increasing
+    x_label : axis label with unit
+    y_labels : n_y row labels, ordered (e.g. terrains by roughness)
+    panels : {title: {"mean": (n_y, n_x), "lo": (n_y, n_x), "hi": (n_y, n_x)}}; NaN = no data;
+        "lo"/"hi" optional; values shown as percentages
+    level : contour level (drawn where the grid has at least 2 x 2 cells)
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per entry of ``panels``.
+    """
+    xs = as_array("x", x, ndim=1)
+    ny = len(y_labels)
+    if not panels:
+        raise VizError("panels: expected at least one panel")
+    fig = Figure(figsize=(1.2 + 3.2 * len(panels) + 0.35 * xs.size, 1.6 + 0.45 * ny + 1.2),
+                 layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (name, p) in zip(axes, panels.items()):
+        m = as_array(f"panels[{name!r}]['mean']", p["mean"], shape=(ny, xs.size))
+        lo, hi = p.get("lo"), p.get("hi")
+        vmax = max(float(np.nanmax(m)) if np.isfinite(m).any() else 0.0,
+                   2 * (level or 0.0), 1e-6)
+        im = ax.imshow(m, origin="lower", aspect="auto", cmap="viridis", vmin=0.0, vmax=vmax,
+                       extent=(-0.5, xs.size - 0.5, -0.5, ny - 0.5))
+        fig.colorbar(im, ax=ax, shrink=0.8, format=lambda v, _: f"{v:.0%}")
+        for i in range(ny):
+            for j in range(xs.size):
+                if not np.isfinite(m[i, j]):
+                    continue
+                txt = f"{m[i, j]:.0%}"
+                if lo is not None and hi is not None and np.isfinite(lo[i][j]) and hi[i][j] > lo[i][j]:
+                    txt += f"\n[{lo[i][j]:.0%}, {hi[i][j]:.0%}]"
+                ax.text(j, i, txt, ha="center", va="center", fontsize="x-small",
+                        color="white" if m[i, j] < 0.6 * vmax else "black")
+        if level is not None and ny >= 2 and xs.size >= 2 and np.isfinite(m).all():
+            cs = ax.contour(np.arange(xs.size), np.arange(ny), m, levels=[level], colors="red",
+                            linewidths=1.5)
+            ax.clabel(cs, fmt=lambda v: f"{v:.0%}", fontsize="x-small")
+        ax.set_xticks(range(xs.size), [f"{v:g}" for v in xs])
+        ax.set_yticks(range(ny), [str(s) for s in y_labels])
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(y_label)
+        ax.set_title(str(name), fontsize="medium")
+    if title:
+        fig.suptitle(title)
+    return fig

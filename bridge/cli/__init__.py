@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "skidder.bridge.cli._mjcf",
     "skidder.bridge.cli._rollout",
     "skidder.bridge.cli._view",
+    "skidder.bridge.cli._campaign",
 )
 
 DESCRIPTION = """\

@@ -1,0 +1,195 @@
+"""Answers from a campaign table: the validity map, paired design changes, Table 4's spread.
+
+Pure numbers (numpy, scipy.stats); the figures are made from these arrays by
+skidder.bridge.display. Intervals are Student-t 95 % intervals of a mean over the
+seeds (n - 1 degrees of freedom): the seeds are independent terrain realisations
+(`run_seed`), so the runs of one cell are independent draws.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from skidder import analytic
+from skidder.analytic import RIDE_CHANNELS
+
+from ._spec import run_seed
+
+__all__ = ["campaign_report", "mean_ci", "paired_change", "VALIDITY_THRESHOLD", "TABLE4_DRAWS"]
+
+VALIDITY_THRESHOLD = 0.10   # the linear model "holds" while its band-rms error stays below 10 %
+TABLE4_DRAWS = 64           # Eq. 10 draws per cell for the analytic spread (milliseconds each)
+CHANNELS = tuple(RIDE_CHANNELS)
+
+
+def mean_ci(x, level: float = 0.95) -> tuple[float, float, float]:
+    """(mean, lo, hi): the Student-t interval of the mean of independent draws ``x``;
+    lo = hi = mean for one draw (no spread is known), NaNs for none."""
+    from scipy import stats
+    x = np.asarray([v for v in x if v is not None and math.isfinite(v)], float)
+    if x.size == 0:
+        return (math.nan, math.nan, math.nan)
+    m = float(x.mean())
+    if x.size == 1:
+        return (m, m, m)
+    h = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    return (m, m - h, m + h)
+
+
+def paired_change(design, nominal) -> tuple[float, float, float, int]:
+    """Mean relative change design/nominal - 1 over paired draws (the same terrain
+    realisation for both), its 95 % interval, and the number of pairs."""
+    d = [a / b - 1 for a, b in zip(design, nominal)
+         if a is not None and b is not None and math.isfinite(a) and math.isfinite(b) and b != 0]
+    m, lo, hi = mean_ci(d)
+    return m, lo, hi, len(d)
+
+
+def _group_key(r):
+    return (r["vehicle"], r["params_set"], r["tires"])
+
+
+def _validity(rows) -> list[dict]:
+    ok = [r for r in rows if not r.get("error") and r.get(f"rms_contact_{CHANNELS[0]}") is not None
+          and r["design"] == "nominal"]
+    groups: dict = {}
+    for r in ok:
+        groups.setdefault(_group_key(r), []).append(r)
+    maps = []
+    for (vehicle, pset, tires), rs in sorted(groups.items()):
+        speeds = sorted({round(r["speed_kmh"], 9) for r in rs})
+        terr = sorted({(r["alpha"], r["beta"], r["terrain"]) for r in rs})
+        nt, nv = len(terr), len(speeds)
+        cell: dict = {}
+        for r in rs:
+            ti = terr.index((r["alpha"], r["beta"], r["terrain"]))
+            cell.setdefault((ti, speeds.index(round(r["speed_kmh"], 9))), []).append(r)
+        out = {"vehicle": vehicle, "params_set": pset, "tires": tires, "speeds_kmh": speeds,
+               "terrains": [t[2] for t in terr], "alpha": [t[0] for t in terr],
+               "beta": [t[1] for t in terr], "n_seeds": np.zeros((nt, nv), int).tolist(),
+               "threshold": VALIDITY_THRESHOLD, "channels": {}, "liftoff": {}}
+        n = np.zeros((nt, nv), int)
+        for ch in CHANNELS:
+            arr = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
+            bonded = np.full((nt, nv), np.nan)
+            for (ti, vi), cs in cell.items():
+                errs = [abs(c[f"rms_contact_{ch}"] / c[f"rms_analytic_{ch}"] - 1) for c in cs]
+                arr["mean"][ti, vi], arr["lo"][ti, vi], arr["hi"][ti, vi] = mean_ci(errs)
+                b = [abs(c[f"rms_bonded_{ch}"] / c[f"rms_analytic_{ch}"] - 1) for c in cs
+                     if c.get(f"rms_bonded_{ch}") is not None]
+                bonded[ti, vi] = mean_ci(b)[0]
+                n[ti, vi] = len(cs)
+            out["channels"][ch] = {**{k: v.tolist() for k, v in arr.items()},
+                                   "bonded_mean": bonded.tolist(),
+                                   "holds": (arr["mean"] < VALIDITY_THRESHOLD).tolist()}
+        lift = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
+        for (ti, vi), cs in cell.items():
+            lift["mean"][ti, vi], lift["lo"][ti, vi], lift["hi"][ti, vi] = mean_ci(
+                [c["liftoff_contact_max"] for c in cs])
+        out["liftoff"] = {k: v.tolist() for k, v in lift.items()}
+        out["n_seeds"] = n.tolist()
+        maps.append(out)
+    return maps
+
+
+OBJECTIVES = tuple((kind, ch) for kind in ("weighted", "unweighted") for ch in CHANNELS)
+
+
+def _col(kind, src, ch):
+    return f"{'wrms' if kind == 'weighted' else 'rms'}_{src}_{ch}"
+
+
+def _designs(rows) -> list[dict]:
+    ok = [r for r in rows if not r.get("error")]
+    cells: dict = {}
+    for r in ok:
+        k = _group_key(r) + (r["terrain"], r["alpha"], r["beta"], round(r["speed_kmh"], 9))
+        cells.setdefault(k, {}).setdefault(r["design"], {})[r["replicate"]] = r
+    out = []
+    for (vehicle, pset, tires, terrain, alpha, beta, speed), by_design in sorted(
+            cells.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        nominal = by_design.get("nominal")
+        if nominal is None:
+            continue
+        for d in sorted(by_design):
+            if d == "nominal":
+                continue
+            reps = sorted(set(by_design[d]) & set(nominal))
+            entry = {"design": d, "vehicle": vehicle, "params_set": pset, "tires": tires,
+                     "terrain": terrain, "alpha": alpha, "beta": beta, "speed_kmh": speed,
+                     "replicates": reps,
+                     "design_values": json.loads(by_design[d][reps[0]]["design_values"]) if reps else {},
+                     "change": {}}
+            for kind, ch in OBJECTIVES:
+                e = entry["change"].setdefault(kind, {}).setdefault(ch, {})
+                for src in ("analytic", "bonded", "contact"):
+                    dv = [by_design[d][r].get(_col(kind, src, ch)) for r in reps]
+                    nv = [nominal[r].get(_col(kind, src, ch)) for r in reps]
+                    m, lo, hi, npair = paired_change(dv, nv)
+                    e[src] = {"mean": m, "lo": lo, "hi": hi, "n": npair}
+            out.append(entry)
+    return out
+
+
+def _table4(rows, campaign_seed: int, draws: int) -> list[dict]:
+    """Analytic ride rms (`analytic.ride_rms`, exact PSD) over ``draws`` Eq. 10 cross-slope
+    draws per (vehicle, parameter set, design, terrain, speed) cell of the campaign; the
+    draws' seeds are the campaign's own at that cell (replicates 0..draws-1), so they
+    include the realisations the engine drove."""
+    from skidder.bridge.scenario import Scenario
+
+    cells: dict = {}
+    for r in rows:
+        k = (r["vehicle"], r["params_set"], r["design"], r["terrain"], r["alpha"], r["beta"],
+             round(r["speed_kmh"], 9))
+        cells.setdefault(k, r)
+    out = []
+    for k, r in sorted(cells.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        s = Scenario.from_json(r["scenario"])
+        model, p, psd = s.linear_model(), s.params, s.terrain_psd
+        vals = {kind: {ch: [] for ch in CHANNELS} for kind in ("unweighted", "weighted")}
+        for j in range(draws):
+            seed = run_seed(campaign_seed, (r["coord_terrain"], r["coord_speed"], j))
+            inp = analytic.design_inputs(p, psd, s.speed_mps, track_model="paper", seed=seed)
+            rr = analytic.ride_rms(model, inp)
+            for kind in vals:
+                for ch in CHANNELS:
+                    vals[kind][ch].append(rr[kind][ch])
+        entry = {"vehicle": k[0], "params_set": k[1], "design": k[2], "terrain": k[3],
+                 "alpha": k[4], "beta": k[5], "speed_kmh": k[6], "draws": draws, "rms": {}}
+        for kind in vals:
+            for ch in CHANNELS:
+                v = np.asarray(vals[kind][ch])
+                entry["rms"].setdefault(kind, {})[ch] = {
+                    "mean": float(v.mean()), "std": float(v.std(ddof=1)),
+                    "p2_5": float(np.percentile(v, 2.5)), "p97_5": float(np.percentile(v, 97.5)),
+                    "values": v.tolist()}
+        out.append(entry)
+    return out
+
+
+def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
+                    table4_draws: int = TABLE4_DRAWS) -> dict:
+    """The summary of a campaign table (JSON-ready).
+
+    validity_map : per (vehicle, parameter set, tire modes), on the terrain x speed grid of
+        the nominal design: the contact run's band-rms error |rms_contact/rms_analytic - 1|
+        per channel (mean over seeds and its 95 % interval), the bonded run's, the
+        worst tire's lift-off fraction, and whether the error stays below 10 %
+    designs : per design other than the nominal and per cell, the paired relative change
+        design/nominal - 1 over seeds of each objective (weighted and unweighted rms of
+        z, theta, phi), from the contact and bonded engine runs and from the analytic
+        reference over the same heightfields, with 95 % intervals
+    table4_spread : analytic ride rms over Eq. 10 draws per cell (mean, std, 2.5-97.5 %)
+    """
+    return {"n_runs": len(rows), "n_errors": sum(1 for r in rows if r.get("error")),
+            "errors": [{"run": r["run"], "error": r["error"]} for r in rows if r.get("error")],
+            "validity_map": _validity(rows), "designs": _designs(rows),
+            "table4_spread": _table4(rows, campaign_seed, table4_draws),
+            "units": {"rms": {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"},
+                      "errors, changes and fractions": "relative, 0-1",
+                      "speed_kmh": "km/h", "alpha": "m^3 (n in cycles/m)"},
+            "intervals": "Student-t 95 % of the mean over seeds (paired over seeds for designs)"}

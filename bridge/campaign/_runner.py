@@ -1,0 +1,231 @@
+"""Run a campaign on dask.distributed: ship Scenarios, stream rows, lose nothing.
+
+Each run is one task: the worker gets the `Scenario` (a few hundred bytes; no MuJoCo
+object is ever pickled, docs/campaigns.md), builds the engine models itself, runs the
+tire modes one after the other on one thread (a worker is one core), and returns one
+flat row. The client writes rows in completed batches (`_table.write_batch`); a
+worker killed mid-run costs that run a retry (the scheduler reassigns it); a run
+that fails numerically (`EngineError`) is a row with its error.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from skidder.analytic import RIDE_CHANNELS, SkidderError
+from skidder.bridge.io import to_json, write_atomic
+
+from ._spec import CampaignRun, CampaignSpec
+from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
+
+__all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "comparable"]
+
+TIRES = ("tire1", "tire2", "tire3", "tire4")
+RMS_KINDS = ("unweighted", "weighted")
+
+
+def _versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    import mujoco
+    import numpy
+    try:
+        sk = version("skidder")
+    except PackageNotFoundError:
+        sk = "(not installed)"
+    return {"skidder_version": sk, "mujoco_version": mujoco.__version__,
+            "numpy_version": numpy.__version__, "python_version": platform.python_version()}
+
+
+def _band_rms(c, which: str, kind: str, wname: str) -> float:
+    from skidder.analytic import band_rms
+    from skidder.bridge.compare import BAND_HZ
+    return float(band_rms(c.freq_hz, getattr(c, f"psd_{which}"), band_hz=BAND_HZ,
+                          weighting=wname if kind == "weighted" else None))
+
+
+def _outputs(twins: dict) -> dict:
+    """Flat outputs from {tire mode: TwinRun} (each run with that one mode)."""
+    row = {}
+    any_run = next(iter(twins.values()))
+    ref = any_run.comparisons[next(iter(any_run.comparisons))]
+    for ch, (_, wname) in RIDE_CHANNELS.items():
+        for kind in RMS_KINDS:
+            pre = "rms" if kind == "unweighted" else "wrms"
+            row[f"{pre}_analytic_{ch}"] = _band_rms(ref.channels[ch], "analytic", kind, wname)
+            for mode in ("bonded", "contact"):
+                c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
+                row[f"{pre}_{mode}_{ch}"] = _band_rms(c, "engine", kind, wname) if c else None
+        for mode in ("bonded", "contact"):
+            c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
+            row[f"ratio_{mode}_{ch}"] = float(c.ratio) if c else None
+            row[f"in_band_{mode}_{ch}"] = float(c.in_band_fraction) if c else None
+            row[f"nrms_error_{mode}_{ch}"] = float(c.nrms_error) if c else None
+    for mode in ("bonded", "contact"):
+        comp = twins[mode].comparisons[mode] if mode in twins else None
+        for i, t in enumerate(TIRES):
+            row[f"liftoff_{mode}_{t}"] = float(comp.contact_loss_fraction[i]) if comp else None
+        row[f"liftoff_{mode}_max"] = float(max(comp.contact_loss_fraction)) if comp else None
+    for i, t in enumerate(TIRES):
+        row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i])
+    row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear))
+    return row
+
+
+def run_one(scenario, labels: dict | None = None) -> dict:
+    """Run one scenario (on a worker) and return its flat result row.
+
+    The tire modes run one after another on one thread: a worker is one core. An
+    `EngineError` (NaN, divergence, a wheel off its track) becomes the row's
+    ``error``; the outputs are then None.
+    """
+    from skidder.bridge.engine import EngineError
+    from skidder.bridge.studies import run_twin
+
+    t0 = time.perf_counter()
+    s = scenario
+    row = {"key": s.key, **_inputs(s), **_versions(), "error": None}
+    twins, engine_s, steps_per_s = {}, 0.0, []
+    try:
+        for mode in s.tires:
+            tw = run_twin(s.replace(tires=(mode,)), progress=False)
+            comp, res = tw.comparisons[mode], tw.results[mode]
+            engine_s += res.time_s.size / comp.steps_per_s
+            steps_per_s.append(comp.steps_per_s)
+            twins[mode] = tw
+        row.update(_outputs(twins))
+    except EngineError as exc:
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s if twins else None,
+               steps_per_s=(sum(steps_per_s) / len(steps_per_s)) if steps_per_s else None,
+               worker=f"{platform.node()}:{os.getpid()}")
+    return row
+
+
+def _inputs(s) -> dict:
+    return {"vehicle": s.vehicle, "params_name": s.params_name, "terrain": s.terrain,
+            "alpha": s.alpha, "beta": s.beta, "speed_kmh": s.speed_kmh, "speed_mps": s.speed_mps,
+            "duration_s": s.duration_s, "dt_s": s.dt_s, "seed": s.seed,
+            "track_model": s.track_model, "tires": "+".join(s.tires),
+            "scenario": s.to_json()}
+
+
+def _labelled(run: CampaignRun, result: dict, campaign: str) -> dict:
+    return {"run": run.index, "campaign": campaign, "design": run.design,
+            "params_set": run.params_set, "coord_terrain": run.coords[0],
+            "coord_speed": run.coords[1], "replicate": run.replicate,
+            "design_values": to_json(dict(run.design_values)), **result}
+
+
+class CampaignResult:
+    """What `run_campaign` did: ``rows`` (the table, in run order), ``ran`` (runs made now),
+    ``skipped`` (found finished), ``errors`` (rows with an error), ``path``, ``wall_s``."""
+
+    def __init__(self, rows, ran, skipped, path, wall_s, complete):
+        self.rows, self.ran, self.skipped, self.path = rows, ran, skipped, path
+        self.wall_s, self.complete = wall_s, complete
+        self.errors = sum(1 for r in rows if r.get("error"))
+
+
+def local_cluster(n_workers: int | None = None):
+    """An embedded LocalCluster: worker processes, one thread each, on 127.0.0.1, no dashboard."""
+    import logging
+
+    from dask.distributed import LocalCluster
+    n = n_workers or os.cpu_count() or 1
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address=None, silence_logs=logging.ERROR)
+
+
+def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None = None,
+                 n_workers: int | None = None, batch_size: int | None = None,
+                 flush_s: float = 30.0, progress: bool = True, on_row=None,
+                 retries: int = 1, timeout_s: float = 60.0) -> CampaignResult:
+    """Run every unfinished run of ``spec`` and write ``out/campaign.parquet``.
+
+    Parameters
+    ----------
+    scheduler : address of a running dask scheduler (``tcp://host:port``); default an
+        embedded `local_cluster` that is closed afterwards
+    n_workers : workers of the embedded cluster (default one per core)
+    batch_size : rows per Parquet part (default 2 x workers); a part is also written
+        when ``flush_s`` seconds have passed since the last
+    on_row : called with each finished row (e.g. to stop: raise KeyboardInterrupt)
+    retries : task retries on an exception other than EngineError; a killed worker's
+        run is reassigned by the scheduler in any case
+    timeout_s : bounded wait to connect to the scheduler, s
+
+    Ctrl-C (KeyboardInterrupt) writes the finished rows, cancels the rest, closes the
+    embedded cluster (no worker or scheduler process remains) and re-raises.
+    """
+    from dask.distributed import Client, as_completed
+
+    out = Path(out)
+    t_start = time.perf_counter()
+    runs = spec.runs()
+    write_atomic(out / "campaign.json", to_json({
+        "name": spec.name, "seed": spec.seed, "n_runs": len(runs), "spec": spec.source,
+        "seeds": "numpy.random.SeedSequence(entropy=campaign seed, spawn_key=(terrain, speed, "
+                 "replicate)).generate_state(1, uint64) >> 1"}) + "\n")
+    done = read_results(out)
+    todo: dict[str, object] = {}
+    for r in runs:
+        if r.scenario.key not in done:
+            todo.setdefault(r.scenario.key, r.scenario)
+    skipped = len({r.scenario.key for r in runs}) - len(todo)
+    cluster = None
+    client = None
+    complete = False
+    buf: list[dict] = []
+    last = time.monotonic()
+    bar = None
+    futures = []
+    try:
+        if todo:
+            if scheduler is None:
+                cluster = local_cluster(n_workers)
+                client = Client(cluster, timeout=timeout_s)
+            else:
+                client = Client(scheduler, timeout=timeout_s)
+            nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+            bs = batch_size or 2 * nw
+            if progress:
+                from tqdm import tqdm
+                bar = tqdm(total=len(todo), unit="run", file=sys.stderr, desc=spec.name,
+                           dynamic_ncols=True)
+            futures = [client.submit(run_one, sc, key=f"skidder-run-{k}", pure=False,
+                                     retries=retries) for k, sc in todo.items()]
+            for fut in as_completed(futures):
+                row = fut.result()
+                done[row["key"]] = row
+                buf.append(row)
+                if bar is not None:
+                    bar.update(1)
+                if on_row is not None:
+                    on_row(row)
+                if len(buf) >= bs or time.monotonic() - last > flush_s:
+                    write_batch(out, buf)
+                    buf, last = [], time.monotonic()
+        complete = True
+    finally:
+        write_batch(out, buf)           # finished runs are kept, whatever stopped us
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            if not complete and futures:
+                client.cancel(futures, force=True)
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    rows = [_labelled(r, done[r.scenario.key], spec.name) for r in runs]
+    path = write_table(out, rows)
+    return CampaignResult(rows, len(todo), skipped, path, time.perf_counter() - t_start, complete)
+
+
+def comparable(rows: list[dict]) -> list[dict]:
+    """Rows without the `TIMING_COLUMNS` (for comparing two tables of one campaign)."""
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
