@@ -91,7 +91,11 @@ FORBIDDEN = {
     "skidder.bridge.compare": {"mujoco", "skidder.viz"} | {
         f"skidder.bridge.{r}" for r in ("engine", "studies", "display", "cli")},
     "skidder.bridge.studies": {"skidder.viz", "skidder.bridge.display", "skidder.bridge.cli"},
-    "skidder.bridge.display": {"mujoco", "skidder.bridge.studies", "skidder.bridge.cli"},
+    "skidder.bridge.display": {"mujoco", "skidder.bridge.studies", "skidder.bridge.campaign",
+                               "skidder.bridge.cli"},
+    # the campaign runner ships Scenarios and reads results; figures are display's
+    "skidder.bridge.campaign": {"skidder.viz", "matplotlib"} | {
+        f"skidder.bridge.{r}" for r in ("terrain", "engine", "compare", "display", "cli")},
 }
 
 
@@ -138,10 +142,11 @@ def test_every_source_file_belongs_to_a_room():
     rooms = {_room(_module_name(p)) for p in SOURCES}
     assert rooms == {"skidder.analytic", "skidder.viz", "skidder.mjcf", "skidder.bridge"} | {
         f"skidder.bridge.{r}" for r in ("io", "scenario", "terrain", "engine", "compare",
-                                        "studies", "display", "cli")}
+                                        "studies", "campaign", "display", "cli")}
 
 
-@pytest.mark.parametrize("command", [["modes"], ["response"], ["--help"]], ids=" ".join)
+@pytest.mark.parametrize("command", [["modes"], ["response"], ["--help"], ["campaign", "--help"]],
+                         ids=" ".join)
 def test_analysis_commands_do_not_load_the_engine(command):
     code = ("import sys\nfrom skidder.bridge.cli import main\n"
             f"try:\n    main({command!r})\nexcept SystemExit:\n    pass\n"
@@ -164,7 +169,8 @@ def test_the_package_is_installed_not_read_from_the_checkout():
 @pytest.mark.parametrize("package", ["skidder.analytic", "skidder.viz", "skidder.bridge.io",
                                      "skidder.bridge.scenario", "skidder.bridge.terrain",
                                      "skidder.bridge.engine", "skidder.bridge.compare",
-                                     "skidder.bridge.studies", "skidder.bridge.display"])
+                                     "skidder.bridge.studies", "skidder.bridge.campaign",
+                                     "skidder.bridge.display"])
 def test_public_names_are_listed_and_exist(package):
     mod = importlib.import_module(package)
     assert mod.__all__, f"{package} lists no public names"

@@ -31,35 +31,42 @@ RMS_KINDS = ("unweighted", "weighted")
 def _versions() -> dict:
     from importlib.metadata import PackageNotFoundError, version
 
-    import mujoco
     import numpy
-    try:
-        sk = version("skidder")
-    except PackageNotFoundError:
-        sk = "(not installed)"
-    return {"skidder_version": sk, "mujoco_version": mujoco.__version__,
+
+    def ver(*names):
+        for n in names:
+            try:
+                return version(n)
+            except PackageNotFoundError:
+                pass
+        return "(not installed)"
+    return {"skidder_version": ver("skidder"), "mujoco_version": ver("mujoco", "mujoco-core"),
             "numpy_version": numpy.__version__, "python_version": platform.python_version()}
 
 
-def _band_rms(c, which: str, kind: str, wname: str) -> float:
+def _band_rms(c, which: str, kind: str, wname: str, band_hz) -> float:
     from skidder.analytic import band_rms
-    from skidder.bridge.compare import BAND_HZ
-    return float(band_rms(c.freq_hz, getattr(c, f"psd_{which}"), band_hz=BAND_HZ,
+    return float(band_rms(c.freq_hz, getattr(c, f"psd_{which}"), band_hz=tuple(band_hz),
                           weighting=wname if kind == "weighted" else None))
 
 
 def _outputs(twins: dict) -> dict:
     """Flat outputs from {tire mode: TwinRun} (each run with that one mode)."""
     row = {}
-    any_run = next(iter(twins.values()))
-    ref = any_run.comparisons[next(iter(any_run.comparisons))]
+    if twins:
+        any_run = next(iter(twins.values()))
+        band = any_run.summary()["band_hz"]
+        ref = any_run.comparisons[next(iter(any_run.comparisons))]
+    else:                # a failed run: the same columns, all None (Parquet needs one schema)
+        ref = band = None
     for ch, (_, wname) in RIDE_CHANNELS.items():
         for kind in RMS_KINDS:
             pre = "rms" if kind == "unweighted" else "wrms"
-            row[f"{pre}_analytic_{ch}"] = _band_rms(ref.channels[ch], "analytic", kind, wname)
+            row[f"{pre}_analytic_{ch}"] = (_band_rms(ref.channels[ch], "analytic", kind, wname, band)
+                                           if ref else None)
             for mode in ("bonded", "contact"):
                 c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
-                row[f"{pre}_{mode}_{ch}"] = _band_rms(c, "engine", kind, wname) if c else None
+                row[f"{pre}_{mode}_{ch}"] = _band_rms(c, "engine", kind, wname, band) if c else None
         for mode in ("bonded", "contact"):
             c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
             row[f"ratio_{mode}_{ch}"] = float(c.ratio) if c else None
@@ -71,8 +78,8 @@ def _outputs(twins: dict) -> dict:
             row[f"liftoff_{mode}_{t}"] = float(comp.contact_loss_fraction[i]) if comp else None
         row[f"liftoff_{mode}_max"] = float(max(comp.contact_loss_fraction)) if comp else None
     for i, t in enumerate(TIRES):
-        row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i])
-    row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear))
+        row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i]) if ref else None
+    row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear)) if ref else None
     return row
 
 
@@ -80,10 +87,10 @@ def run_one(scenario, labels: dict | None = None) -> dict:
     """Run one scenario (on a worker) and return its flat result row.
 
     The tire modes run one after another on one thread: a worker is one core. An
-    `EngineError` (NaN, divergence, a wheel off its track) becomes the row's
-    ``error``; the outputs are then None.
+    error of ours (an `EngineError`: NaN, divergence, a wheel off its track; or a
+    comparison that cannot be made) becomes the row's ``error``, its type first; the
+    outputs are then None. Anything else is a bug and fails the task.
     """
-    from skidder.bridge.engine import EngineError
     from skidder.bridge.studies import run_twin
 
     t0 = time.perf_counter()
@@ -98,8 +105,9 @@ def run_one(scenario, labels: dict | None = None) -> dict:
             steps_per_s.append(comp.steps_per_s)
             twins[mode] = tw
         row.update(_outputs(twins))
-    except EngineError as exc:
-        row["error"] = f"{type(exc).__name__}: {exc}"
+    except SkidderError as exc:     # EngineError and its kin: a finding about this run
+        twins = {}
+        row.update(_outputs({}), error=f"{type(exc).__name__}: {exc}")
     row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s if twins else None,
                steps_per_s=(sum(steps_per_s) / len(steps_per_s)) if steps_per_s else None,
                worker=f"{platform.node()}:{os.getpid()}")
