@@ -141,6 +141,8 @@ def _table4(rows, campaign_seed: int, draws: int) -> list[dict]:
     include the realisations the engine drove."""
     from skidder.bridge.scenario import Scenario
 
+    if draws < 2:
+        return []
     cells: dict = {}
     for r in rows:
         k = (r["vehicle"], r["params_set"], r["design"], r["terrain"], r["alpha"], r["beta"],

@@ -22,7 +22,8 @@ from skidder.bridge.io import to_json, write_atomic
 from ._spec import CampaignRun, CampaignSpec
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
-__all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "comparable"]
+__all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "comparable",
+           "confirm_designs"]
 
 TIRES = ("tire1", "tire2", "tire3", "tire4")
 RMS_KINDS = ("unweighted", "weighted")
@@ -237,3 +238,56 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
 def comparable(rows: list[dict]) -> list[dict]:
     """Rows without the `TIMING_COLUMNS` (for comparing two tables of one campaign)."""
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+
+
+def confirm_designs(params, result, psd, speeds_kmh, *, seeds: int = 4, duration_s: float = 300.0,
+                    campaign_seed: int = 0, track_model: str = "paper", out=None,
+                    scheduler: str | None = None, n_workers: int | None = None,
+                    progress: bool = True) -> dict:
+    """The nominal and the compromise of an optimisation (`ParetoResult`) on the engine:
+    ``seeds`` terrain realisations x ``speeds_kmh``, bonded and contact tires, paired over
+    seeds (both designs drive each realisation). Returns the campaign report's design
+    changes with 95 % intervals, and, for the keys `studies.confirm_engine` wrote,
+    ``change[kind][ch]`` = {"engine": bonded mean change, "analytic": the analytic
+    reference's over the same heightfields, "engine_contact": contact's}, pooled over
+    speeds as the mean of the cells.
+    """
+    import dataclasses
+    import tempfile
+
+    import numpy as np
+
+    from ._report import campaign_report
+    from ._spec import spec_from_dict
+
+    raw = {"campaign": {"name": "confirm-engine", "seed": int(campaign_seed),
+                        "duration_s": float(duration_s), "speeds_kmh": [float(v) for v in speeds_kmh],
+                        "seeds": int(seeds), "vehicles": ["13dof"], "tires": ["both"],
+                        "track_model": track_model},
+           "terrains": [{"name": psd.name or "custom", "alpha": float(psd.alpha),
+                         "beta": float(psd.beta)}]}
+    spec = spec_from_dict(raw)
+    designs = (("nominal", tuple(zip(result.names, map(float, result.nominal_X)))),
+               ("compromise", tuple(zip(result.names, map(float, result.compromise_X)))))
+    spec = dataclasses.replace(spec, params=(("given", params),), designs=designs)
+    with tempfile.TemporaryDirectory(prefix="skidder-confirm-") as tmp:
+        res = run_campaign(spec, out or tmp, scheduler=scheduler, n_workers=n_workers,
+                           progress=progress)
+        rows = res.rows
+    rep = campaign_report(rows, campaign_seed=campaign_seed, table4_draws=0)
+    cells = rep["designs"]
+    change = {}
+    for kind in RMS_KINDS:
+        change[kind] = {}
+        for ch in RIDE_CHANNELS:
+            src = {s: [c["change"][kind][ch][s]["mean"] for c in cells] for s in
+                   ("bonded", "analytic", "contact")}
+            change[kind][ch] = {"engine": float(np.mean(src["bonded"])),
+                                "analytic": float(np.mean(src["analytic"])),
+                                "engine_contact": float(np.mean(src["contact"]))}
+    return {"duration_s": duration_s, "seed": campaign_seed, "seeds": seeds,
+            "speeds_kmh": list(speeds_kmh), "track_model": track_model,
+            "tires": "bonded and contact", "band_hz": [0.5, 20.0],   # the comparison's BAND_HZ
+            "change": change, "cells": cells, "n_errors": rep["n_errors"],
+            "errors": rep["errors"], "wall_s": res.wall_s,
+            "intervals": rep["intervals"]}

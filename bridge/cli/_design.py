@@ -83,8 +83,11 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write optimize.json (and with --plot pareto_front.png) into DIR")
     p.add_argument("--confirm-engine", action="store_true",
-                   help="rerun nominal and optimum through the MuJoCo twin (bonded tires, "
-                   "one seeded heightfield) and compare the rms changes with the analytic ones")
+                   help="rerun nominal and optimum through the MuJoCo twin as a campaign "
+                   "(--engine-seeds heightfields, bonded and contact tires, on dask) and report "
+                   "the paired rms changes with 95 %% intervals next to the analytic ones")
+    p.add_argument("--engine-seeds", type=int, default=4,
+                   help="terrain realisations for --confirm-engine (default 4; >= 2 for an interval)")
     p.add_argument("--engine-duration-s", type=float, default=300.0,
                    help="analysed seconds of each engine run (default 300; >= 16)")
     p.set_defaults(func=run_optimize)
@@ -137,6 +140,8 @@ def run_sensitivity(args) -> int:
             raise CLIError(f"--n: {args.n!r} must be a power of 2, >= 4")
         _int_at_least(args, "--seed", 0)
         _int_at_least(args, "--bootstrap", 0)
+    if args.confirm_engine and args.engine_seeds < 1:
+        raise CLIError(f"--engine-seeds: {args.engine_seeds} must be >= 1")
     params, inputs, band, settings = _inputs(args)
     table = one_at_a_time(params, inputs, names=args.vary, step=step, band_hz=band)
     agreement = compare_table5(table) if step == 0.5 else None
@@ -253,10 +258,12 @@ def run_optimize(args) -> int:
             print(file=sys.stderr)
     out = {**res.as_dict(), **settings}
     if args.confirm_engine:
-        from skidder.bridge.studies import confirm_engine
-        out["engine"] = confirm_engine(params, res, terrain_from_args(args), speed_from_args(args),
-                                       duration_s=args.engine_duration_s, seed=args.terrain_seed,
-                                       track_model=args.track_model, band_hz=band)
+        from skidder.bridge.campaign import confirm_designs
+        out["engine"] = confirm_designs(params, res, terrain_from_args(args),
+                                        [speed_from_args(args) * 3.6],
+                                        seeds=args.engine_seeds, duration_s=args.engine_duration_s,
+                                        campaign_seed=args.terrain_seed,
+                                        track_model=args.track_model)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         if args.plot:
@@ -270,12 +277,16 @@ def run_optimize(args) -> int:
     _print_optimum(res, settings)
     if "engine" in out:
         e = out["engine"]
-        print(f"engine twin (bonded tires, {e['duration_s']:g} s, seed {e['seed']}): "
-              f"change nominal -> optimum, engine vs analytic (same heightfield)")
-        for kind in RMS_KINDS:
-            print(f"  {kind:10} " + "   ".join(
-                f"{c} {e['change'][kind][c]['engine']:+.1%} vs {e['change'][kind][c]['analytic']:+.1%}"
-                for c in RMS_CHANNELS))
+        print(f"engine twin ({e['seeds']} heightfields x {e['duration_s']:g} s, campaign seed "
+              f"{e['seed']}): change nominal -> optimum, paired over seeds [95 % CI]")
+        for cell in e["cells"]:
+            print(f"  {cell['terrain']} {cell['speed_kmh']:g} km/h")
+            for kind in RMS_KINDS:
+                for c in RMS_CHANNELS:
+                    d = cell["change"][kind][c]
+                    print(f"    {kind:10} {c:6} " + "   ".join(
+                        f"{src} {d[src]['mean']:+.1%} [{d[src]['lo']:+.1%}, {d[src]['hi']:+.1%}]"
+                        for src in ("analytic", "bonded", "contact") if d[src]["n"]))
     return 0
 
 
