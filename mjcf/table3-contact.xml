@@ -53,37 +53,37 @@
           </body>
         </body>
       </body>
-      <body name="tire1" pos="1.23 -1.81 -1.585">
+      <body name="tire1" pos="1.23 -1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire1_z" type="slide"/>
-        <geom name="tire1_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire1_touch" size="0.03"/>
-        <site name="tire1_ground" pos="0 0 -0.015"/>
+        <geom name="tire1_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire1_touch" size="0.06"/>
+        <site name="tire1_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire2" pos="1.23 1.81 -1.585">
+      <body name="tire2" pos="1.23 1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire2_z" type="slide"/>
-        <geom name="tire2_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire2_touch" size="0.03"/>
-        <site name="tire2_ground" pos="0 0 -0.015"/>
+        <geom name="tire2_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire2_touch" size="0.06"/>
+        <site name="tire2_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire3" pos="-1.9 -1.81 -1.585">
+      <body name="tire3" pos="-1.9 -1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire3_z" type="slide"/>
-        <geom name="tire3_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire3_touch" size="0.03"/>
-        <site name="tire3_ground" pos="0 0 -0.015"/>
+        <geom name="tire3_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire3_touch" size="0.06"/>
+        <site name="tire3_ground" pos="0 0 -0.03"/>
       </body>
-      <body name="tire4" pos="-1.9 1.81 -1.585">
+      <body name="tire4" pos="-1.9 1.81 -1.57">
         <inertial pos="0 0 0" mass="20" diaginertia="0.1 0.1 0.1"/>
         <joint name="tire4_z" type="slide"/>
-        <geom name="tire4_sphere" size="0.015" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
-        <geom size="0.8 0.25" pos="0 0 0.785" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
-        <site name="tire4_touch" size="0.03"/>
-        <site name="tire4_ground" pos="0 0 -0.015"/>
+        <geom name="tire4_sphere" size="0.03" conaffinity="0" condim="1" solref="0.004" solimp="0.8 0.8" rgba="0.1 0.1 0.1 1"/>
+        <geom size="0.8 0.25" pos="0 0 0.77" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.15 0.15 0.15 0.6"/>
+        <site name="tire4_touch" size="0.06"/>
+        <site name="tire4_ground" pos="0 0 -0.03"/>
       </body>
     </body>
   </worldbody>
@@ -97,7 +97,7 @@
       <joint joint="bush4u_z" coef="1"/>
       <joint joint="bush4u_t" coef="-0.16"/>
     </fixed>
-    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.20425e-18">
+    <fixed name="bush4s_y" stiffness="185000" damping="4000" springlength="1.13685e-18">
       <joint joint="bush3s_y" coef="1"/>
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush4u_y" coef="1"/>
@@ -139,15 +139,15 @@
       <joint joint="bush3u_t" coef="2.47"/>
       <joint joint="tire4_z" coef="-1"/>
     </fixed>
-    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire1_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="1.3159e-18">
+    <fixed name="tire2_y" stiffness="256200" damping="1800" springlength="-3.72606e-19">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
     </fixed>
-    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="0">
+    <fixed name="tire3_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>
@@ -155,7 +155,7 @@
       <joint joint="bush3u_y" coef="1"/>
       <joint joint="bush3u_t" coef="1.1"/>
     </fixed>
-    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-1.73472e-18">
+    <fixed name="tire4_y" stiffness="316200" damping="1800" springlength="-5.20417e-18">
       <joint joint="sprung_y" coef="1"/>
       <joint joint="sprung_roll" coef="1.6"/>
       <joint joint="bush3s_y" coef="1"/>

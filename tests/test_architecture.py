@@ -92,11 +92,13 @@ FORBIDDEN = {
         f"skidder.bridge.{r}" for r in ("engine", "studies", "display", "cli")},
     "skidder.bridge.studies": {"skidder.viz", "skidder.bridge.display", "skidder.bridge.cli"},
     "skidder.bridge.display": {"mujoco", "skidder.bridge.studies", "skidder.bridge.campaign",
-                               "skidder.bridge.cli"},
+                               "skidder.bridge.cli", "skidder.bridge.explorer"},
     # the campaign runner ships Scenarios and reads results; figures are display's
-    "skidder.bridge.campaign": {"skidder.viz", "matplotlib"} | {
+    "skidder.bridge.campaign": {"skidder.viz", "matplotlib", "skidder.bridge.explorer"} | {
         f"skidder.bridge.{r}" for r in ("terrain", "engine", "compare", "display", "cli")},
 }
+# the explorer is a front end beside the command line: only the command line imports it
+FRONT_ENDS = ("skidder.bridge.cli", "skidder.bridge.explorer")
 
 
 def _violations():
@@ -108,6 +110,8 @@ def _violations():
             where = f"{path.relative_to(REPO)}:{line}"
             if there == "skidder.bridge.cli" and me != "skidder.bridge.cli":
                 bad.append(f"{where}: {me} imports the command line ({target}); nothing may")
+            if there == "skidder.bridge.explorer" and me not in FRONT_ENDS:
+                bad.append(f"{where}: {me} imports the explorer ({target}); only the CLI may")
             top = target.split(".")[0]      # third parties by their top-level package
             for f in FORBIDDEN.get(me, ()):
                 if top == f or there == f or there.startswith(f + "."):
@@ -142,7 +146,7 @@ def test_every_source_file_belongs_to_a_room():
     rooms = {_room(_module_name(p)) for p in SOURCES}
     assert rooms == {"skidder.analytic", "skidder.viz", "skidder.mjcf", "skidder.bridge"} | {
         f"skidder.bridge.{r}" for r in ("io", "scenario", "terrain", "engine", "compare",
-                                        "studies", "campaign", "display", "cli")}
+                                        "studies", "campaign", "display", "explorer", "cli")}
 
 
 @pytest.mark.parametrize("command", [["modes"], ["response"], ["--help"], ["campaign", "--help"]],

@@ -78,10 +78,29 @@ def _outputs(twins: dict) -> dict:
         for i, t in enumerate(TIRES):
             row[f"liftoff_{mode}_{t}"] = float(comp.contact_loss_fraction[i]) if comp else None
         row[f"liftoff_{mode}_max"] = float(max(comp.contact_loss_fraction)) if comp else None
+    # the engine's findings: large physical motion, reported, never an error
+    for mode in ("bonded", "contact"):
+        f = twins[mode].summary().get("findings", {}).get(mode) if mode in twins else None
+        f = f or {}
+        roll = f.get("rollover")
+        row[f"peak_pitch_rad_{mode}"] = _num(f.get("peak_pitch_rad"))
+        row[f"peak_roll_rad_{mode}"] = _num(f.get("peak_roll_rad"))
+        row[f"all_airborne_s_{mode}"] = _num(f.get("all_airborne_s"))
+        row[f"peak_energy_ratio_{mode}"] = _num(f.get("peak_energy_ratio"))
+        air = f.get("airborne_s_per_tire")
+        for i, t in enumerate(TIRES):
+            row[f"airborne_s_{mode}_{t}"] = _num(air[i]) if air is not None else None
+        row[f"rollover_{mode}"] = (roll is not None) if f else None
+        row[f"rollover_axis_{mode}"] = roll.get("axis") if roll else None
+        row[f"rollover_time_s_{mode}"] = _num(roll.get("time_s")) if roll else None
     for i, t in enumerate(TIRES):
         row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i]) if ref else None
     row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear)) if ref else None
     return row
+
+
+def _num(v):
+    return None if v is None else float(v)
 
 
 def run_one(scenario, labels: dict | None = None) -> dict:

@@ -2,18 +2,47 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
+from skidder.bridge.io import out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, MAX_DT_S, MIN_DURATION_S,
                                      Scenario)
+from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, default_dx
 
-from ._common import (CLIError, add_params_args, add_terrain_args, load_vehicle, speed_from_args,
-                      terrain_from_args, to_json)
+from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args, bounded,
+                      load_vehicle, speed_from_args, terrain_from_args, to_json)
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+OUT_FILES = ("spectra.csv", "summary.json", "terrain.npz", "psd_comparison.png",
+             "psd_comparison.svg", "playback.html", "scene.npz")
+
+# Limits that protect the machine, checked against what the run would allocate
+# before it starts (the default run: ~1.8e5 heightfield cells, ~6e7 recorded values)
+MAX_HFIELD_CELLS = 50_000_000      # 4 track rows x columns, float64 + MuJoCo's float32
+MAX_RECORDED_VALUES = 500_000_000  # steps x channels per step x tire modes, float64: 4 GB
+# per step the rollout keeps q, qdot, qacc (nq each), the sensors and 4 tire heights;
+# nq <= 20 and about 40 sensor values for the 13-DOF twin: 110 bounds it
+CHANNELS_PER_STEP = 110
+
+
+def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, dt_s: float,
+                     n_runs: int) -> None:
+    """Refuse, before any work, a run whose heightfield or recorded series would not fit."""
+    lead_s = LEAD_RAMP_S + LEAD_SETTLE_S + 2 * (params.WB + 4.0) / speed_mps
+    length_m = speed_mps * (duration_s + lead_s) + params.WB + 6.0
+    cells = 4 * length_m / default_dx(speed_mps)
+    if not cells <= MAX_HFIELD_CELLS:
+        raise CLIError(f"--speed-kmh x --duration-s: the heightfield would have {cells:.3g} cells "
+                       f"({length_m:.3g} m at {default_dx(speed_mps) * 1e3:.3g} mm); at most "
+                       f"{MAX_HFIELD_CELLS:.3g}: drive slower or shorter")
+    values = n_runs * (duration_s + lead_s) / dt_s * CHANNELS_PER_STEP
+    if not values <= MAX_RECORDED_VALUES:
+        raise CLIError(f"--duration-s / --dt-s: {n_runs} run(s) x {(duration_s + lead_s) / dt_s:.3g} "
+                       f"steps x {CHANNELS_PER_STEP} channels = {values:.3g} recorded values "
+                       f"({values * 8 / 2**30:.3g} GiB); at most {MAX_RECORDED_VALUES:.3g}: a "
+                       "shorter run, a larger --dt-s or one --tires mode")
 
 
 def register(sub) -> None:
@@ -29,16 +58,21 @@ def register(sub) -> None:
         "where lift-off is measured.")
     add_params_args(p)
     add_terrain_args(p)
-    p.add_argument("--duration-s", type=float, default=DEFAULT_DURATION_S,
-                   help=f"analysed duration after the lead-in, s (default {DEFAULT_DURATION_S:g})")
-    p.add_argument("--dt-s", type=float, default=DEFAULT_DT_S,
-                   help=f"integrator time step, s (default {DEFAULT_DT_S:g})")
+    p.add_argument("--duration-s", type=bounded("duration", MIN_DURATION_S, 3600, unit="s",
+                                                lo_open=False,
+                                                why=f"two {WELCH_SEG_S:g} s Welch segments at least"),
+                   default=DEFAULT_DURATION_S,
+                   help=f"analysed duration after the lead-in, s, {MIN_DURATION_S:g} .. 3600 "
+                   f"(default {DEFAULT_DURATION_S:g}); steps x channels <= "
+                   f"{MAX_RECORDED_VALUES:.3g}")
+    p.add_argument("--dt-s", type=bounded("dt", 1e-5, MAX_DT_S, unit="s", lo_open=False),
+                   default=DEFAULT_DT_S,
+                   help=f"integrator time step, s, 1e-5 .. {MAX_DT_S:g} (default {DEFAULT_DT_S:g})")
     p.add_argument("--tires", choices=("bonded", "contact", "both"), default="both",
                    help="bonded (contact held closed), contact (one-sided) or both, run in "
                    "parallel threads (default both)")
-    p.add_argument("--out", default="skidder-out", metavar="DIR",
-                   help="output folder for spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
-                   "playback.html and scene.npz (for `skidder view`) (default ./skidder-out)")
+    add_out_args(p, writes="spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
+                 "playback.html and scene.npz (for `skidder view`)", default="skidder-out")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
 
@@ -51,9 +85,12 @@ def scenario_from_args(args) -> Scenario:
     if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= MAX_DT_S):
         raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, {MAX_DT_S:g}] s")
     params, _ = load_vehicle(args)
+    speed = speed_from_args(args)
+    check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
+                     2 if args.tires == "both" else 1)
     return Scenario.create(params, vehicle=args.model, terrain=terrain_from_args(args),
-                           speed_mps=speed_from_args(args), duration_s=args.duration_s,
-                           dt_s=args.dt_s, seed=args.seed, track_model=args.track_model,
+                           speed_mps=speed, duration_s=args.duration_s,
+                           dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
                            tires=args.tires)
 
 
@@ -61,9 +98,9 @@ def run_rollout(args) -> int:
     from skidder.bridge.display import write_rollout_outputs
     from skidder.bridge.studies import run_twin
 
+    out = out_dir("--out", args.out, files=OUT_FILES)     # before any work
     scenario = scenario_from_args(args)
     run = run_twin(scenario)
-    out = Path(args.out)
     write_rollout_outputs(run, out)
     summary = run.summary()
     if args.json:
@@ -76,7 +113,8 @@ def run_rollout(args) -> int:
 def _print_table(s, out) -> None:
     print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
           f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
-          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, seed {s['seed']}")
+          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, terrain seed "
+          f"{s['terrain_seed']}")
     w = s["welch"]
     print(f"Welch: {w['segments']} segments of 8 s, nu = {w['nu']:.0f}, 95 % band "
           f"[{w['band_factors'][0]:.2f}, {w['band_factors'][1]:.2f}] x analytic; band "
@@ -100,6 +138,19 @@ def _print_table(s, out) -> None:
     if s["contact_loss_fraction_per_tire"] is not None:
         print("engine contact mode, tire off the ground (per tire 1-4): "
               + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
+    for mode, f in s.get("findings", {}).items():
+        tip = f["rollover"]
+        print(f"{mode}: peak pitch {np.degrees(f['peak_pitch_rad']):.1f} deg, roll "
+              f"{np.degrees(f['peak_roll_rad']):.1f} deg; airborne per tire 1-4 "
+              + ", ".join(f"{v:.2f}" for v in f["airborne_s_per_tire"])
+              + f" s (all four {f['all_airborne_s']:.2f} s); "
+              + ("no tip-over" if tip is None else
+                 f"TIP-OVER ({tip['axis']}) at t = {tip['time_s']:.1f} s: "
+                 f"{np.degrees(tip['angle_rad']):.0f} deg past the static stability angle "
+                 f"{np.degrees(tip['limit_rad']):.0f} deg"))
+        if mode == "bonded":
+            print("bonded: engine tire springs pulling (per tire 1-4): "
+                  + ", ".join(f"{v:.1%}" for v in f["tensile_fraction_engine_per_tire"]))
     if not s["linear_model_valid"]:
         print("NOTE: the linear model is outside its validity here: its tire forces would pull "
               "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "

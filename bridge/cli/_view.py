@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 import math
 
-from skidder.bridge.display import MAX_PLAYBACK_S, SCENE_FILE, load_rollout_scene
+from ._common import CLIError, bounded, bounded_int
 
-from ._common import CLIError
+# skidder.bridge.display's SCENE_FILE and MAX_PLAYBACK_S, written here so that the
+# command line starts without loading matplotlib (tests/test_cli.py keeps them equal)
+SCENE_FILE = "scene.npz"
+MAX_PLAYBACK_S = 120.0
 
 
 def register(subparsers) -> None:
@@ -19,19 +22,22 @@ def register(subparsers) -> None:
         "their real dimensions, animated at real-time speed. Listens on 127.0.0.1 only and prints "
         "the address; Ctrl-C stops it.")
     p.add_argument("dir", metavar="DIR", help="a `skidder rollout --out` folder")
-    p.add_argument("--port", type=int, default=7000,
+    p.add_argument("--port", type=bounded_int("port", 0, 65535), default=7000,
                    help="TCP port on 127.0.0.1 (default 7000; 0 picks a free one)")
-    p.add_argument("--exaggeration", type=float, default=1.0, metavar="X",
-                   help="factor on the vertical motion and the terrain relief, stated on screen "
-                   "(default 1: true scale)")
-    p.add_argument("--max-duration-s", type=float, default=MAX_PLAYBACK_S, metavar="S",
-                   help=f"show the first S seconds of the run (default {MAX_PLAYBACK_S:g})")
+    p.add_argument("--exaggeration", type=bounded("exaggeration", 0, 1000), default=1.0,
+                   metavar="X", help="factor on the vertical motion and the terrain relief, "
+                   "stated on screen, in (0, 1000] (default 1: true scale)")
+    p.add_argument("--max-duration-s", type=bounded("duration", 0, 3600, unit="s"),
+                   default=MAX_PLAYBACK_S, metavar="S",
+                   help=f"show the first S seconds of the run, in (0, 3600] (default "
+                   f"{MAX_PLAYBACK_S:g})")
     p.add_argument("--open", action="store_true", help="also open the address in the default browser")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from skidder import viz
+    from skidder.bridge.display import load_rollout_scene
 
     if not 0 <= args.port <= 65535:
         raise CLIError(f"--port: {args.port} must be in 0..65535")

@@ -28,7 +28,7 @@ __all__ = ["CompareError", "WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ",
            "hann_kernel", "analytic_welch",
            "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
-           "tensile_fraction_components"]
+           "tensile_fraction_components", "band_rms_interval"]
 
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
@@ -338,3 +338,25 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
     return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
                       tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V)
+
+
+# ----------------------------------------------------------------- envelope
+def band_rms_interval(comparison: "Comparison", channel: str, *, q: float = 0.95,
+                      enbw_bins: float = 1.5) -> tuple[float, float]:
+    """The two-sided q interval of engine/analytic band rms from Welch statistics.
+
+    The band power is a sum of Welch bins, each chi² with nu dof; bins closer than
+    Hann's equivalent noise bandwidth (1.5 bins) are not independent, and a peaked
+    spectrum puts its power into few of them: N_eff = (sum S)² / sum S² bins of the
+    analytic PSD, so the band power has about nu_b = nu N_eff / 1.5 dof
+    (Satterthwaite) and the rms ratio lies in sqrt(chi²_{nu_b}(q) / nu_b). For sums
+    of cosines with fixed amplitudes the scatter is smaller: conservative.
+    """
+    ch = comparison.channels[channel]
+    sel = (ch.freq_hz >= BAND_HZ[0] - 1e-9) & (ch.freq_hz <= BAND_HZ[1] + 1e-9)
+    S = ch.psd_analytic[sel]
+    n_eff = S.sum() ** 2 / np.sum(S ** 2)
+    nu_b = comparison.nu * n_eff / enbw_bins
+    a = (1 - q) / 2
+    return (float(np.sqrt(stats.chi2.ppf(a, nu_b) / nu_b)),
+            float(np.sqrt(stats.chi2.ppf(1 - a, nu_b) / nu_b)))

@@ -26,7 +26,7 @@ __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MOD
            "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
-VEHICLES = ("13dof", "3dof")
+VEHICLES = analytic.VEHICLES
 TIRE_MODES = ("bonded", "contact")
 DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
 DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
@@ -99,6 +99,7 @@ class Scenario:
         if not isinstance(params, analytic.Params):
             raise ScenarioError(f"params: expected analytic.Params or a set name, got "
                                 f"{type(params).__name__}")
+        params.require(vehicle, f"a {vehicle} scenario")
         psd = terrain if isinstance(terrain, analytic.TerrainPSD) else analytic.terrain(terrain or "forestry")
         if isinstance(tires, str):
             tires = TIRE_MODES if tires == "both" else (tires,)
@@ -116,8 +117,8 @@ class Scenario:
     @property
     def params(self) -> analytic.Params:
         """The vehicle as an `analytic.Params` (the same values, whatever machine builds it)."""
-        return analytic.Params(**dict(self.param_values), name=self.params_name,
-                               source=self.params_source or "scenario")
+        return analytic.Params(**dict(self.param_values), vehicle=self.vehicle,
+                               name=self.params_name, source=self.params_source or "scenario")
 
     @property
     def terrain_psd(self) -> analytic.TerrainPSD:
