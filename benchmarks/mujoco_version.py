@@ -19,7 +19,6 @@ import time
 
 import mujoco
 import mujoco.rollout
-import numpy as np
 
 from skidder.bridge.engine import build, initial_state
 from skidder.bridge.scenario import Scenario

@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "skidder.bridge.cli._rollout",
     "skidder.bridge.cli._view",
     "skidder.bridge.cli._explore",
+    "skidder.bridge.cli._campaign",
 )
 
 DESCRIPTION = """\

@@ -91,8 +91,12 @@ def register(sub) -> None:
     add_out_args(p, writes="optimize.json", plot="the Pareto front figure pareto_front.png "
                  "(like Fig. 10)")
     p.add_argument("--confirm-engine", action="store_true",
-                   help="rerun nominal and optimum through the MuJoCo twin (bonded tires, "
-                   "one seeded heightfield) and compare the rms changes with the analytic ones")
+                   help="rerun nominal and optimum through the MuJoCo twin as a campaign "
+                   "(--engine-seeds heightfields, bonded and contact tires, on dask) and report "
+                   "the paired rms changes with 95 %% intervals next to the analytic ones")
+    p.add_argument("--engine-seeds", type=bounded_int("engine-seeds", 1, 1000), default=4,
+                   help="terrain realisations for --confirm-engine, 1 .. 1000 (default 4; >= 2 "
+                   "for an interval)")
     p.add_argument("--engine-duration-s", type=bounded("duration", 16, 3600, unit="s",
                                                        lo_open=False), default=300.0,
                    help="analysed seconds of each engine run, 16 .. 3600 (default 300)")
@@ -261,10 +265,12 @@ def run_optimize(args) -> int:
             print(file=sys.stderr)
     out = {**res.as_dict(), **settings}
     if args.confirm_engine:
-        from skidder.bridge.studies import confirm_engine
-        out["engine"] = confirm_engine(params, res, terrain_from_args(args), speed_from_args(args),
-                                       duration_s=args.engine_duration_s, seed=args.terrain_seed,
-                                       track_model=args.track_model, band_hz=band)
+        from skidder.bridge.campaign import confirm_designs
+        out["engine"] = confirm_designs(params, res, terrain_from_args(args),
+                                        [speed_from_args(args) * 3.6],
+                                        seeds=args.engine_seeds, duration_s=args.engine_duration_s,
+                                        campaign_seed=args.terrain_seed,
+                                        track_model=args.track_model)
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
         if args.plot:
@@ -278,12 +284,16 @@ def run_optimize(args) -> int:
     _print_optimum(res, settings)
     if "engine" in out:
         e = out["engine"]
-        print(f"engine twin (bonded tires, {e['duration_s']:g} s, seed {e['seed']}): "
-              f"change nominal -> optimum, engine vs analytic (same heightfield)")
-        for kind in RMS_KINDS:
-            print(f"  {kind:10} " + "   ".join(
-                f"{c} {e['change'][kind][c]['engine']:+.1%} vs {e['change'][kind][c]['analytic']:+.1%}"
-                for c in RMS_CHANNELS))
+        print(f"engine twin ({e['seeds']} heightfields x {e['duration_s']:g} s, campaign seed "
+              f"{e['seed']}): change nominal -> optimum, paired over seeds [95 % CI]")
+        for cell in e["cells"]:
+            print(f"  {cell['terrain']} {cell['speed_kmh']:g} km/h")
+            for kind in RMS_KINDS:
+                for c in RMS_CHANNELS:
+                    d = cell["change"][kind][c]
+                    print(f"    {kind:10} {c:6} " + "   ".join(
+                        f"{src} {d[src]['mean']:+.1%} [{d[src]['lo']:+.1%}, {d[src]['hi']:+.1%}]"
+                        for src in ("analytic", "bonded", "contact") if d[src]["n"]))
     return 0
 
 
