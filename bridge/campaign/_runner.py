@@ -56,7 +56,7 @@ def _outputs(twins: dict) -> dict:
     row = {}
     if twins:
         any_run = next(iter(twins.values()))
-        band = any_run.summary()["band_hz"]
+        band = any_run.band_hz
         ref = any_run.comparisons[next(iter(any_run.comparisons))]
     else:                # a failed run: the same columns, all None (Parquet needs one schema)
         ref = band = None
@@ -80,7 +80,7 @@ def _outputs(twins: dict) -> dict:
         row[f"liftoff_{mode}_max"] = float(max(comp.contact_loss_fraction)) if comp else None
     # the engine's findings: large physical motion, reported, never an error
     for mode in ("bonded", "contact"):
-        f = twins[mode].summary().get("findings", {}).get(mode) if mode in twins else None
+        f = twins[mode].findings().get(mode) if mode in twins else None
         f = f or {}
         roll = f.get("rollover")
         row[f"peak_pitch_rad_{mode}"] = _num(f.get("peak_pitch_rad"))

@@ -85,7 +85,7 @@ class TwinRun:
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
-            "findings": {t: _findings(r) for t, r in self.results.items()},
+            "findings": self.findings(),
             "scenario": s.to_dict(),
             "units": {"rms": RIDE_UNITS, "fractions": "of the analysed time, 0-1",
                       "speed_kmh": "km/h", "duration_s": "s", "dt_s": "s",
@@ -93,6 +93,15 @@ class TwinRun:
                       "parameters": "SI (analytic.FIELDS)",
                       "findings": "angles rad, times s, energy ratio to the reference energy"},
         }
+
+    @property
+    def band_hz(self) -> tuple[float, float]:
+        """The band of the band rms and the in-band fractions, Hz."""
+        return BAND_HZ
+
+    def findings(self) -> dict:
+        """{tire mode: large physical motion of its run (peaks, airborne time, tip-over)}."""
+        return {t: _findings(r) for t, r in self.results.items()}
 
     def spectra_csv(self) -> str:
         """The Welch PSDs, analytic (as Welch sees it), its 95 % band and each engine run."""
