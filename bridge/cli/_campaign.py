@@ -17,7 +17,7 @@ def register(sub) -> None:
         "run them on dask.distributed (an embedded LocalCluster on 127.0.0.1, one "
         "single-threaded worker per core, or --scheduler ADDRESS), write the tidy Parquet "
         "table OUT/campaign.parquet in completed batches (a rerun skips finished runs), then "
-        "the report: validity map, paired design changes with 95 %% intervals, Table 4's "
+        "the report: validity map, paired design changes with 95 % intervals, Table 4's "
         "spread over the Eq. 10 draws. `skidder campaign report OUT` redoes the report from a "
         "table. docs/campaigns.md.")
     p.add_argument("spec", metavar="SPEC.toml|report", help="campaign file, or `report`")
