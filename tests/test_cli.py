@@ -41,14 +41,14 @@ def test_response_json_has_the_six_rms_values(capsys):
     # tests/_sines.iso_w); the values themselves: tests/test_cli_numbers.py
     for ch, peak in (("z", 1.0545), ("theta", 0.9495), ("phi", 0.9495)):
         assert d["rms"]["weighted"][ch] <= peak * d["rms"]["unweighted"][ch]
-    assert d["seed"] == 0 and d["terrain"]["name"] == "forestry"
+    assert d["terrain_seed"] == 0 and d["terrain"]["name"] == "forestry"
 
 
 def test_response_alpha_beta_and_seed_recorded(capsys):
     code, out, _ = run(capsys, "response", "--json", "--alpha", "2e-4", "--beta", "2",
-                       "--seed", "5", "--speed-kmh", "8")
+                       "--terrain-seed", "5", "--speed-kmh", "8")
     d = json.loads(out)
-    assert code == 0 and d["seed"] == 5 and d["terrain"]["alpha"] == 2e-4
+    assert code == 0 and d["terrain_seed"] == 5 and d["terrain"]["alpha"] == 2e-4
     assert d["speed_kmh"] == pytest.approx(8.0)
 
 
@@ -62,14 +62,14 @@ def test_response_rms_scales_with_sqrt_alpha(capsys):
 
 ERRORS = [
     (["response", "--params", "nope"], "'nope' is neither a file nor a shipped set"),
-    (["response", "--speed-kmh", "-3"], "--speed-kmh: -3.0 must be finite and > 0 km/h"),
-    (["response", "--speed-kmh", "nan"], "--speed-kmh: nan must be finite"),
+    (["response", "--speed-kmh", "-3"], "--speed-kmh: -3 must be in (0, 200] km/h"),
+    (["response", "--speed-kmh", "nan"], "--speed-kmh: nan must be in (0, 200]"),
     (["response", "--band-hz", "5", "1"], "--band-hz: 5.0 1.0 must satisfy 0 < LO < HI"),
     (["response", "--alpha", "1e-4"], "--beta: missing"),
     (["response", "--terrain", "mud"], "unknown name 'mud'"),
     (["response", "--terrain", "pasture", "--alpha", "1e-4", "--beta", "2"], "one or the other"),
-    (["response", "--alpha=-1e-4", "--beta", "2"], "alpha = -0.0001 must be finite and > 0"),
-    (["response", "--speed-kmh", "fast"], "argument --speed-kmh: invalid float value: 'fast'"),
+    (["response", "--alpha=-1e-4", "--beta", "2"], "--alpha: -1e-4 must be in (0, 1] m^3"),
+    (["response", "--speed-kmh", "fast"], "argument --speed-kmh: 'fast' is not a number"),
     (["modes", "--model", "5dof"], "argument --model: invalid choice: '5dof'"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ]
@@ -150,3 +150,16 @@ def test_identify_warns_about_what_the_record_says():
     w = " | ".join(_record_warnings(r, 5 / 3.6))
     assert "13dof vehicle" in w and "off the ground up to 10%" in w and "states 10 km/h" in w
     assert _record_warnings(rec.record_from_array(acc, fs_hz=100.0, source="t"), 5 / 3.6) == []
+
+
+def test_view_help_constants_match_the_display_room():
+    from skidder.bridge import display
+    from skidder.bridge.cli import _view
+    assert (_view.SCENE_FILE, _view.MAX_PLAYBACK_S) == (display.SCENE_FILE, display.MAX_PLAYBACK_S)
+
+
+def test_start_up_loads_neither_the_engine_nor_matplotlib():
+    code = ("import sys\nfrom skidder.bridge.cli import build_parser\nbuild_parser()\n"
+            "print(sorted(m for m in ('mujoco', 'matplotlib', 'meshcat') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "[]", r.stderr[-2000:]

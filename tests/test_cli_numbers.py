@@ -50,10 +50,15 @@ def d(tmp_path_factory):
     return d
 
 
-def exposure_json(capsys, *argv):
+def exposure_json(capsys, *argv, whole=False):
+    """The JSON of `skidder exposure`: the one record's dict (``whole``: everything)."""
     code, out, err = run(capsys, "exposure", *argv, "--json")
     assert code == 0, err
-    return json.loads(out)
+    out = json.loads(out)
+    if whole:
+        return out
+    assert len(out["records"]) == 1 and out["change_percent"] is None
+    return out["records"][0]
 
 
 def assert_numbers(got, exp, rel):
@@ -78,6 +83,7 @@ def test_exposure_cli_equals_closed_forms_and_the_api(d, capsys):
     assert_numbers(got, expected(exposure_h=2.5), RT_CSV)
     api = analytic.exposure(analytic.read_record(d / "sines.csv"), GEOM, exposure_h=2.5).as_dict()
     api = json.loads(json.dumps(api, default=float))
+    assert got["file"] == str(d / "sines.csv")
     for k in ("a_v", "A8_eq19", "A8_eu", "vdv_day", "eu_class", "eu_class_vdv", "exposure_h"):
         assert got[k] == api[k], k                    # same arithmetic on the same file: exact
     assert got["axes"] == api["axes"]
@@ -138,13 +144,13 @@ def test_exposure_band_hz_selects_the_sines(d, capsys):
     assert got["axes"]["y"]["rms"] == pytest.approx(SINES["y"][1] / math.sqrt(2), rel=RT_CSV)
 
 
-def test_exposure_out_file_is_what_json_prints(d, capsys, tmp_path):
-    out = tmp_path / "e.json"
+def test_exposure_out_dir_holds_what_json_prints(d, capsys, tmp_path):
+    out = tmp_path / "e"
     code, text, _ = run(capsys, "exposure", d / "sines.csv", "--geometry", d / "geom.toml",
                         "--out", out)
     assert code == 0
-    saved = json.loads(out.read_text())
-    assert_numbers(saved, expected(), RT_CSV)
+    saved = json.loads((out / "exposure.json").read_text())
+    assert_numbers(saved["records"][0], expected(), RT_CSV)
     # the table prints the same numbers, rounded as its format says
     e = expected()
     assert f"a_v {e['a_v']:.3f} m/s2" in text
@@ -155,7 +161,8 @@ def test_exposure_out_file_is_what_json_prints(d, capsys, tmp_path):
 
 
 def test_exposure_two_files_change_percent(d, capsys):
-    got = exposure_json(capsys, d / "sines.csv", d / "louder.csv", "--geometry", d / "geom.toml")
+    got = exposure_json(capsys, d / "sines.csv", d / "louder.csv", "--geometry", d / "geom.toml",
+                        whole=True)
     ch = got["change_percent"]
     # the second record is the first x 1.5: +50 % on every amplitude-linear number
     for ax in SINES:

@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, TimeoutError as FuturesTimeout
 from dataclasses import dataclass, field
 
 import mujoco
@@ -38,7 +38,9 @@ __all__ = ["RolloutResult", "RunSpec", "simulate", "initial_state",
            "POSE_STRIDE_S", "ENERGY_LIMIT"]
 
 POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 ms
-CHUNK_S = 5.0               # simulated seconds per native call (progress, early stop)
+# simulated seconds per native call (progress, early stop): an interrupt waits for the
+# call in flight, ~0.05-0.2 s of wall time for 2 s on this machine
+CHUNK_S = 2.0
 PROGRESS_MIN_STEPS = 50_000  # no bar for runs shorter than ~1 s of wall time
 
 # Numerical failure, told from honest motion by energy: the vehicle's energy in q,
@@ -504,7 +506,18 @@ def _signature(m: mujoco.MjModel) -> tuple:
             mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
 
 
-def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> None:
+def _wait(future, poll_s: float = 0.1):
+    """``future.result()`` that wakes every poll_s: a Ctrl-C delivered to one of MuJoCo's
+    native threads is acted on by the main thread at its next wake, not at the end."""
+    while True:
+        try:
+            return future.result(timeout=poll_s)
+        except FuturesTimeout:
+            continue
+
+
+def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
+               stop: threading.Event | None = None) -> None:
     """Advance runs that share a size signature through one native thread pool.
 
     Pipelined: while MuJoCo computes chunk i+1 (the native call releases the GIL),
@@ -554,7 +567,7 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
         k = min(chunk_steps, nstep)
         job = launch(np.stack([r.prev for r in runs]), 0, k, bufs[which])
         while True:
-            wall, st, sd = job.result()
+            wall, st, sd = _wait(job)
             nxt = done + k
             if nxt < nstep:                       # start the next chunk at once
                 k2 = min(chunk_steps, nstep - nxt)
@@ -569,6 +582,9 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock) -> N
             done = nxt
             if done >= nstep:
                 break
+            if stop is not None and stop.is_set():   # another group failed or Ctrl-C
+                _wait(job)
+                return
             k = k2
 
 
@@ -626,11 +642,16 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         if len(glist) == 1:
             _run_group(glist[0], per[0], int(round(chunk_s / dt)), bar, lock)
         else:
+            stop = threading.Event()
             with ThreadPoolExecutor(max_workers=len(glist)) as ex:
-                futs = [ex.submit(_run_group, g, n, int(round(chunk_s / dt)), bar, lock)
+                futs = [ex.submit(_run_group, g, n, int(round(chunk_s / dt)), bar, lock, stop)
                         for g, n in zip(glist, per)]
-                for f in futs:
-                    f.result()
+                try:
+                    for f in futs:
+                        _wait(f)
+                except BaseException:
+                    stop.set()      # the other groups end after their chunk in flight
+                    raise
     finally:
         if bar is not None:
             bar.close()

@@ -39,7 +39,8 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
         raise OutputError(f"{path}: its folder {str(path.parent)!r} is not a directory") from None
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    # a short fixed prefix: the temporary name fits wherever the final name does
+    fd, tmp = tempfile.mkstemp(prefix=".~", suffix=path.suffix[-8:], dir=path.parent)
     tmp = Path(tmp)
     try:
         with os.fdopen(fd, "wb") as f:
@@ -94,8 +95,10 @@ def load_npz(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
 def staged_folder(out_dir: str | Path):
     """Write a set of files together: yield a staging folder inside ``out_dir``; on
     success move every file in (each ``os.replace`` is atomic), on any error or
-    interrupt remove the stage. The folder never holds a half-written set."""
+    interrupt remove the stage (and ``out_dir`` itself if this call created it). The
+    folder never holds a half-written set."""
     out = Path(out_dir)
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
@@ -105,5 +108,10 @@ def staged_folder(out_dir: str | Path):
         yield stage
         for f in sorted(stage.iterdir()):
             os.replace(f, out / f.name)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        if created:             # an interrupted first run leaves no empty folder behind
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     finally:
         shutil.rmtree(stage, ignore_errors=True)

@@ -26,7 +26,7 @@ __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MOD
            "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
-VEHICLES = ("13dof", "3dof")
+VEHICLES = analytic.VEHICLES
 TIRE_MODES = ("bonded", "contact")
 DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
 DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
@@ -37,6 +37,12 @@ MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser s
 
 class ScenarioError(SkidderError):
     """A scenario field is invalid; the message names the field, the value and what is expected."""
+
+
+def _num(name: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"params.{name}: {v!r}; expected a number")
+    return float(v)
 
 
 def _params_tuple(p: analytic.Params) -> tuple[tuple[str, float], ...]:
@@ -78,7 +84,10 @@ class Scenario:
     params_source: str = field(default="", compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "param_values", tuple((str(k), float(v)) for k, v in self.param_values))
+        # canonical order (analytic.FIELDS): equal values make equal scenarios
+        order = {k: i for i, k in enumerate(analytic.FIELDS)}
+        pv = sorted(((str(k), v) for k, v in self.param_values), key=lambda kv: order.get(kv[0], len(order)))
+        object.__setattr__(self, "param_values", tuple((k, _num(k, v)) for k, v in pv))
         object.__setattr__(self, "tires", tuple(self.tires))
         self._check()
 
@@ -99,6 +108,7 @@ class Scenario:
         if not isinstance(params, analytic.Params):
             raise ScenarioError(f"params: expected analytic.Params or a set name, got "
                                 f"{type(params).__name__}")
+        params.require(vehicle, f"a {vehicle} scenario")
         psd = terrain if isinstance(terrain, analytic.TerrainPSD) else analytic.terrain(terrain or "forestry")
         if isinstance(tires, str):
             tires = TIRE_MODES if tires == "both" else (tires,)
@@ -116,8 +126,8 @@ class Scenario:
     @property
     def params(self) -> analytic.Params:
         """The vehicle as an `analytic.Params` (the same values, whatever machine builds it)."""
-        return analytic.Params(**dict(self.param_values), name=self.params_name,
-                               source=self.params_source or "scenario")
+        return analytic.Params(**dict(self.param_values), vehicle=self.vehicle,
+                               name=self.params_name, source=self.params_source or "scenario")
 
     @property
     def terrain_psd(self) -> analytic.TerrainPSD:
