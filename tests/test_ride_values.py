@@ -166,3 +166,17 @@ def test_rigid_equivalent_by_hand(p):
     assert r["lx"] == pytest.approx(p.lx - cx, rel=1e-12)
     assert r["acc_front_x"] == pytest.approx(p.acc_front_x - cx, rel=1e-12)
     assert r["cab_floor_z"] == pytest.approx(p.cab_floor_z - cz, rel=1e-12)
+
+
+@pytest.mark.parametrize("max_step, n_log, n_lin", [(0.15, 137, 84), (0.0101, 1, 1931)],
+                         ids=["defaults", "knee-next-to-lo"])
+def test_design_grid_point_count_by_hand(max_step, n_log, n_lin):
+    # steps of 2 % of f up to the knee max_step/0.02 (7.5 Hz; 0.505 Hz), then max_step:
+    # n_log = ceil(ln(knee/0.5) / ln 1.02) (ln 15/ln 1.02 = 136.8; ln 1.01/ln 1.02 = 0.50),
+    # n_lin = ceil((20 - knee)/max_step) (83.3; 1930.2) -> 222 and 1933 points
+    f = analytic.design_grid((0.5, 20.0), rel_step=0.02, max_step_hz=max_step)
+    knee = max_step / 0.02
+    assert f.size == n_log + 1 + n_lin
+    assert f[0] == 0.5 and f[-1] == pytest.approx(20.0, rel=1e-15)
+    assert f[n_log] == pytest.approx(knee, rel=1e-14)
+    np.testing.assert_allclose(f[1:n_log + 1] / f[:n_log], (knee / 0.5) ** (1 / n_log), rtol=1e-12)
