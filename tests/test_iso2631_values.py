@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from skidder import analytic
@@ -31,3 +32,12 @@ def test_mtvv_of_a_one_sample_window_is_the_peak():
     # a running rms over one sample is |x| itself: MTVV = max |x| (sqrt of a square: 1e-15)
     x = [0.3, -1.7, 0.9, 1.2]
     assert analytic.mtvv(x, 100.0, window_s=0.01) == pytest.approx(1.7, rel=1e-15)
+
+
+def test_sos_deviation_band_must_stay_below_nyquist():
+    # the digital low-pass has its zeros at z = -1: at the Nyquist frequency the
+    # deviation is infinite, so a band reaching it is refused; just below it is finite
+    # (large: 138 dB at 499 Hz, the zeros' neighbourhood)
+    assert np.isfinite(analytic.sos_deviation_db("Wk", 1000.0, band_hz=(0.5, 499.0)))
+    with pytest.raises(analytic.ISOError, match="Nyquist"):
+        analytic.sos_deviation_db("Wk", 1000.0, band_hz=(0.5, 500.0))
