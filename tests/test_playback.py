@@ -301,6 +301,9 @@ def test_view_serves_and_stops_cleanly_on_ctrl_c(out_dir):
 def test_view_option_errors(out_dir, capsys, args, match):
     from skidder.bridge.cli import main
 
-    assert main(["view", str(out_dir), *args]) == 2
+    # bounded options are refused while parsing (argparse exits 2), before any work
+    with pytest.raises(SystemExit) as exc:
+        main(["view", str(out_dir), *args])
+    assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert match in err and err.count("\n") == 1
+    assert match in err and err.count("\n") == 1 and err.startswith("skidder view: error:")
