@@ -81,8 +81,10 @@ class RolloutResult:
     tire_force_n (n_t, 4): ground force on wheels 1-4, N, compression positive:
     contact mode the touch sensors (0 when lost); bonded the tire spring's force
     on its prescribed ground point (negative where the linear tire would pull).
-    contact_lost (n_t, 4) bool: contact mode, tire force <= 0 (the tire left the
-    ground); bonded, never (the ground point cannot be left).
+    contact_lost (n_t, 4) bool: contact mode, tire force <= 0 for at least
+    FLIGHT_MIN_STEPS steps (the tire left the ground; shorter losses are the contact
+    passing a prism edge, counted as ``findings()["contact_chatter_fraction"]``);
+    bonded, never (the ground point cannot be left).
     wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m.
     wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
     (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
@@ -137,12 +139,31 @@ class RolloutResult:
 
         peak_pitch_rad, peak_roll_rad: max |theta_s|, |phi_s|; airborne_s (4,): time
         each wheel is off the ground; all_airborne_s: time all four are;
-        longest_flight_s (4,); rollover: None or {"axis", "time_s", "angle_rad",
+        longest_flight_s (4,); contact_chatter_fraction (4,): analysed time in contact
+        losses too short to be flights (numerical, reported apart); rollover: None or {"axis", "time_s", "angle_rad",
         "limit_rad"} the first time the sprung mass tips past its static stability
         angle (roll atan(T/H), pitch atan(WB1/H) nose down, atan(WB2/H) nose up, H
         the cg height, T the wheel arm); peak_energy_ratio: max E / E_ref (ENERGY_LIMIT).
         """
         return dict(self.meta.get("findings", {}))
+
+
+# A loss of contact shorter than the contact's own time constant (solref 4 dt) plus a
+# step is the solver passing a prism edge, not a flight: on iso-B at 15 km/h (13-DOF,
+# linear tire forces never tensile) all 1239 losses of a rear tire lasted one step.
+FLIGHT_MIN_STEPS = 5
+
+
+def _flights(lost: np.ndarray, min_steps: int) -> np.ndarray:
+    """``lost`` (n, k) bool with the runs shorter than min_steps cleared."""
+    out = np.zeros_like(lost)
+    for i in range(lost.shape[1]):
+        x = np.concatenate([[0], lost[:, i].astype(np.int8), [0]])
+        edges = np.flatnonzero(np.diff(x))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a >= min_steps:
+                out[a:b, i] = True
+    return out
 
 
 # ---------------------------------------------------------------- model facts
@@ -472,10 +493,13 @@ class _Run:
             rate = np.column_stack([sensors[f"tire{i}_defl_rate"] for i in range(1, 5)])
             F = em.tire_static_n - (p.KT * (defl - em.tire_defl_design) + p.CT * rate)
             lost = np.zeros(F.shape, dtype=bool)
+            chatter = np.zeros(4)
         else:
             F = np.column_stack([sensors[nm] if sensors[nm].ndim == 1 else sensors[nm][:, 0]
                                  for nm in self.force_names])
-            lost = F <= 0.0
+            raw = F <= 0.0
+            lost = _flights(raw, FLIGHT_MIN_STEPS)
+            chatter = (raw & ~lost)[int(round(self.t_start / self.dt)):].mean(axis=0)
         airborne = lost.sum(axis=0) * self.dt
         flight = np.zeros(4)
         for i in range(4):
@@ -488,6 +512,7 @@ class _Run:
         findings = {"peak_pitch_rad": float(self.peak[0]), "peak_roll_rad": float(self.peak[1]),
                     "airborne_s": airborne, "all_airborne_s": float(lost.all(axis=1).sum() * self.dt),
                     "longest_flight_s": flight, "rollover": roll,
+                    "contact_chatter_fraction": chatter,
                     "peak_energy_ratio": self.E_peak}
         names = tuple(m.body(i).name for i in range(1, m.nbody))
         return RolloutResult(

@@ -129,6 +129,7 @@ def _findings(r) -> dict:
             "airborne_s_per_tire": f["airborne_s"], "all_airborne_s": f["all_airborne_s"],
             "longest_flight_s_per_tire": f["longest_flight_s"], "rollover": f["rollover"],
             "peak_energy_ratio": f["peak_energy_ratio"],
+            "contact_chatter_fraction_per_tire": f.get("contact_chatter_fraction"),
             "tensile_fraction_engine_per_tire": r.tensile_fraction()}
 
 
