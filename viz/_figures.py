@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from ._util import VizError, as_array
 
 __all__ = [
+    "plot_passage",
     "figure_format",
     "figure_bytes",
     "plot_psd_comparison",
@@ -426,3 +427,67 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
     ax.plot(nn, alpha * nn ** (-beta), color="tab:red", lw=1.8,
             label=f"fit G(n) = α n$^{{-β}}$: α = {alpha:.3g} m³, β = {beta:.3g}, r² = {r2:.4g}")
     return _terrain_axes(fig, ax, title)
+
+
+def plot_passage(time_s, series: Mapping, *, channels: Sequence[str] = ("z", "theta", "phi"),
+                 units: Mapping | None = None, airborne: Sequence | None = None,
+                 metrics: Mapping | None = None, title: str | None = None) -> Figure:
+    """An obstacle passage measured several ways, one panel per channel, the sources side by side.
+
+    Parameters
+    ----------
+    time_s : (n,) array, s
+    series : mapping source -> (n, n_channel) array, e.g. {"contact": ..., "bonded": ...,
+        "linear": ...}: accelerations in ``units`` (seat z m/s², pitch and roll rad/s²)
+    channels : names of the columns
+    units : mapping channel -> unit text (default m/s² for z, rad/s² otherwise)
+    airborne : optional (n_wheel,) sequence of [t0, t1] intervals per wheel; drawn as bars
+        in a last panel (wheels 1-4: front right, front left, rear right, rear left)
+    metrics : optional mapping source -> channel -> {"peak", "vdv"}: written in the legend
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    t = as_array("time_s", time_s, ndim=1)
+    if not isinstance(series, Mapping) or not series:
+        raise VizError("series: expected a non-empty mapping source -> (n, n_channel) array")
+    data = {}
+    for k, v in series.items():
+        a = np.asarray(v, float)
+        if a.ndim != 2 or a.shape != (t.size, len(channels)):
+            raise VizError(f"series[{k!r}]: shape {a.shape}; expected ({t.size}, {len(channels)})")
+        data[k] = a
+    units = dict(units or {})
+    n_pan = len(channels) + (1 if airborne is not None else 0)
+    fig = Figure(figsize=(9.0, 2.2 * n_pan + 0.6))
+    axes = fig.subplots(n_pan, 1, sharex=True, squeeze=False)[:, 0]
+    styles = itertools.cycle([("C3", "-", 1.3), ("C0", "--", 1.1), ("k", ":", 1.3), ("C2", "-.", 1.0)])
+    for (src, a), (color, ls, lw) in zip(data.items(), styles):
+        for j, ch in enumerate(channels):
+            lab = src
+            if metrics and src in metrics and ch in metrics[src]:
+                mm = metrics[src][ch]
+                lab = f"{src}: peak {mm['peak']:.3g}, VDV {mm['vdv']:.3g}"
+            axes[j].plot(t, a[:, j], color=color, ls=ls, lw=lw, label=lab)
+    for j, ch in enumerate(channels):
+        u = units.get(ch, "m/s²" if ch == "z" else "rad/s²")
+        axes[j].set_ylabel(f"{ch} ({u})")
+        axes[j].grid(True, alpha=0.3)
+        axes[j].legend(fontsize=7, loc="upper right")
+    if airborne is not None:
+        ax = axes[-1]
+        for i, iv in enumerate(airborne):
+            for t0, t1 in iv:
+                ax.broken_barh([(t0, t1 - t0)], (i + 0.6, 0.8), color="C3")
+        ax.set_yticks(range(1, len(airborne) + 1))
+        ax.set_yticklabels([f"wheel {i}" for i in range(1, len(airborne) + 1)], fontsize=7)
+        ax.set_ylim(0.4, len(airborne) + 0.6)
+        ax.set_ylabel("airborne")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig

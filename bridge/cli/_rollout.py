@@ -7,8 +7,9 @@ import numpy as np
 
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import out_dir
-from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, MAX_DT_S, MIN_DURATION_S,
-                                     Scenario)
+from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
+                                     MAX_DT_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
+                                     parse_obstacle)
 from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, default_dx
 
 from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args, bounded,
@@ -73,6 +74,21 @@ def register(sub) -> None:
                    "parallel threads (default both)")
     add_out_args(p, writes="spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
                  "playback.html and scene.npz (for `skidder view`)", default="skidder-out")
+    p.add_argument("--obstacle", action="append", default=[], metavar="SPEC",
+                   help="a discrete obstacle, repeatable; x is the distance from the front axle "
+                   "at the analysis start, m: log:x=40,d=0.3[,angle=10] (across both tracks; "
+                   "angle of its axis to the lateral, deg), stump:x=60,h=0.2,l=0.4,side=left, "
+                   "rock:x=60,h=0.1,l=0.5,side=right (smooth bump), "
+                   "ditch:x=80,depth=0.15,w=0.6[,tracks=both|left|right]; with --terrain flat "
+                   "on otherwise flat ground (docs/obstacles.md)")
+    p.add_argument("--tire-shape", choices=TIRE_SHAPES, default="point",
+                   help="point: the paper's point contact (a 3 cm sphere); disc: a wheel of the "
+                   "parameter set's radius R, as the rolling-disc effective profile under both "
+                   "the engine's and the linear model's wheels (default point)")
+    p.add_argument("--elements", choices=ELEMENTS, default="linear",
+                   help="linear: tire springs and the closing bushing as fixed tendons at the "
+                   "design pose (the exact twin); geometric: contact runs carry each wheel on "
+                   "its frame or axle, the tire spring in a slide along that body (default linear)")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
 
@@ -88,17 +104,27 @@ def scenario_from_args(args) -> Scenario:
     speed = speed_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
                      2 if args.tires == "both" else 1)
-    return Scenario.create(params, vehicle=args.model, terrain=terrain_from_args(args),
+    obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
+    if args.terrain == "flat":
+        if args.alpha is not None or args.beta is not None:
+            raise CLIError("--terrain flat: takes no --alpha/--beta")
+        psd = FLAT_TERRAIN
+    else:
+        psd = terrain_from_args(args)
+    return Scenario.create(params, vehicle=args.model, terrain=psd,
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
-                           tires=args.tires)
+                           tires=args.tires, obstacles=obstacles, tire_shape=args.tire_shape,
+                           elements=args.elements)
 
 
 def run_rollout(args) -> int:
     from skidder.bridge.display import write_rollout_outputs
     from skidder.bridge.studies import run_twin
 
-    out = out_dir("--out", args.out, files=OUT_FILES)     # before any work
+    files = OUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
+                              for e in ("png", "svg", "csv"))
+    out = out_dir("--out", args.out, files=files)     # before any work
     scenario = scenario_from_args(args)
     run = run_twin(scenario)
     write_rollout_outputs(run, out)
@@ -151,6 +177,20 @@ def _print_table(s, out) -> None:
         if mode == "bonded":
             print("bonded: engine tire springs pulling (per tire 1-4): "
                   + ", ".join(f"{v:.1%}" for v in f["tensile_fraction_engine_per_tire"]))
+    for i, ps in enumerate(s.get("passages", []), start=1):
+        m, e = ps["metrics"], ps["linear_error_vs_contact"]
+        print(f"passage {i}: {ps['obstacle']['spec']}, wheels on it {ps['t_first_s']:.2f}-"
+              f"{ps['t_last_s']:.2f} s")
+        for ch in ("z", "theta", "phi"):
+            unit = UNITS[ch]
+            print(f"  {ch:6} peak " + " / ".join(f"{src} {m[src][ch]['peak']:.3g}" for src in m)
+                  + f" {unit}; VDV " + " / ".join(f"{m[src][ch]['vdv']:.3g}" for src in m)
+                  + (f"; linear error vs contact: peak {e[ch]['peak']:+.1%}, VDV {e[ch]['vdv']:+.1%}"
+                     if e else ""))
+        print("  airborne per wheel 1-4: " + ", ".join(f"{a:.3f}" for a in ps["airborne_s_per_wheel"])
+              + " s; linear model " + {True: "usable", False: "NOT usable", None: "(no contact run)"}[
+                  ps["linear_usable"]] + f" (|error| <= {ps['linear_usable_threshold']:.0%} on "
+              + ", ".join(ps["excited_channels"]) + ", no lift-off)")
     if not s["linear_model_valid"]:
         print("NOTE: the linear model is outside its validity here: its tire forces would pull "
               "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from skidder import viz
 from skidder.bridge.io import staged_folder, to_json, write_atomic
+
+from ._figures import save_figure
 
 from ._playback import figures, save_rollout_scene, write_playback
 
-__all__ = ["write_rollout_outputs", "ROLLOUT_FILES"]
+__all__ = ["write_rollout_outputs", "ROLLOUT_FILES", "passage_figure"]
 
 ROLLOUT_FILES = ("spectra.csv", "summary.json", "terrain.npz", "psd_comparison.png",
                  "psd_comparison.svg", "playback.html", "scene.npz")
@@ -21,6 +24,8 @@ def write_rollout_outputs(run, out_dir) -> list[Path]:
     failure part-way leaves the previous contents of ``out_dir``, never a
     half-written set. The playback and scene show the one-sided-contact run when
     there is one, otherwise the bonded run (`skidder view DIR` replays scene.npz).
+    With obstacles, also passage{i}.png/.svg (the three sources side by side) and
+    passage{i}.csv (their time histories) per obstacle.
     """
     with staged_folder(out_dir) as stage:
         write_atomic(stage / "spectra.csv", run.spectra_csv())
@@ -30,4 +35,21 @@ def write_rollout_outputs(run, out_dir) -> list[Path]:
         write_playback(run.results[mode], run.engines[mode], run.hfield, stage)
         save_rollout_scene(run.results[mode], run.engines[mode], run.hfield, stage)
         figures(run.results, run.comparisons, stage)
-    return [Path(out_dir) / f for f in ROLLOUT_FILES]
+        names = list(ROLLOUT_FILES)
+        for i, ps in enumerate(getattr(run, "passages", ()), start=1):
+            fig_png = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
+                                     f"({run.scenario.vehicle}, {run.scenario.speed_kmh:.3g} km/h, "
+                                     f"tires {run.scenario.tire_shape})")
+            save_figure(fig_png, stage / f"passage{i}.png")
+            fig_svg = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']}")
+            save_figure(fig_svg, stage / f"passage{i}.svg")
+            write_atomic(stage / f"passage{i}.csv", ps.csv())
+            names += [f"passage{i}.png", f"passage{i}.svg", f"passage{i}.csv"]
+    return [Path(out_dir) / f for f in names]
+
+
+def passage_figure(passage, *, title=None):
+    """The three sources of one obstacle passage side by side (viz.plot_passage), with the
+    contact run's airborne intervals."""
+    return viz.plot_passage(passage.time_s, passage.series, metrics=passage.metrics,
+                            airborne=passage.airborne, title=title)

@@ -43,7 +43,7 @@ from skidder.analytic import GRAVITY as G, output_points
 
 from skidder.bridge.terrain import Heightfield
 
-__all__ = ["EngineModel", "EngineError", "build", "write_mjcf",
+__all__ = ["EngineModel", "EngineError", "build", "write_mjcf", "ELEMENTS",
            "TIRE_MASS_KG", "SPHERE_RADIUS_M", "SOLIMP_D", "CONTACT_TIMECONST_STEPS",
            "GROUND_ARMATURE", "GROUND_FOLLOW_HZ", "ground_schedule"]
 
@@ -62,6 +62,11 @@ GROUND_FOLLOW_HZ = 0.5       # drift correction; far below the vehicle modes (> 
 
 VEHICLES = ("13dof", "3dof")
 TIRE_MODES = ("bonded", "contact")
+# "linear": fixed tendons at the design pose (exactly linear, level 1); "geometric": each
+# tire body rides its wheel's attachment body on a slide along that body's own z, the tire
+# spring-damper in that slide joint, so wheels move with the frame and axle in the true
+# kinematics (docs/obstacles.md, 'Elements along the real geometry')
+ELEMENTS = ("linear", "geometric")
 TIRE_BODIES = ("tire1", "tire2", "tire3", "tire4")   # front right, front left, rear right, rear left
 
 
@@ -232,7 +237,7 @@ def _contact_params(geom, timestep_s):
     geom.solimp = [SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0]
 
 
-def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes):
+def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
     spec = mujoco.MjSpec()
     spec.modelname = f"skidder_{p.name or 'custom'}_{vehicle}_{tires}"
     spec.compiler.degree = False
@@ -318,9 +323,17 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes):
 
     for i, (x, y) in enumerate(geo["wheel_xy"]):
         name = TIRE_BODIES[i]
-        tb = _add_body(carriage, name, (x, y, -H + SPHERE_RADIUS_M), TIRE_MASS_KG,
-                       (TIRE_INERTIA,) * 3)
-        tz = _add_joint(tb, f"{name}_z", "slide", "z")
+        if elements == "geometric":
+            # the wheel rides its attachment body (front: frame, rear: axle) on a slide
+            # along that body's z; the tire spring-damper lives in the slide joint
+            body, pos = attach[i]
+            tb = _add_body(body, name, np.add(pos, (0.0, 0.0, SPHERE_RADIUS_M)), TIRE_MASS_KG,
+                           (TIRE_INERTIA,) * 3)
+            tz = _add_joint(tb, f"{name}_z", "slide", "z", k=p.KT, c=p.CT)
+        else:
+            tb = _add_body(carriage, name, (x, y, -H + SPHERE_RADIUS_M), TIRE_MASS_KG,
+                           (TIRE_INERTIA,) * 3)
+            tz = _add_joint(tb, f"{name}_z", "slide", "z")
         bonded = tires == "bonded"
         if bonded:
             tz.armature = GROUND_ARMATURE
@@ -420,8 +433,11 @@ def _add_fixed(spec, m, name, coef, k, c):
     return t
 
 
-def _add_tendons(spec, p, vehicle):
-    """Tendons from the engine's own site Jacobians at qpos0 (the design pose)."""
+def _add_tendons(spec, p, vehicle, elements="linear"):
+    """Tendons from the engine's own site Jacobians at qpos0 (the design pose).
+
+    Geometric elements: the tire tendons are only the deflection sensors (minus the
+    tire slide, no stiffness); the spring-damper is the slide joint's."""
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
@@ -437,7 +453,12 @@ def _add_tendons(spec, p, vehicle):
         jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
         coef = jp[2].copy()
         coef[m.joint(f"{TIRE_BODIES[i]}_z").dofadr[0]] = -1.0     # minus the tire body (ground)
-        _add_fixed(spec, m, f"tire{i + 1}", coef, p.KT, p.CT)
+        if elements == "geometric":
+            coef[:] = 0.0
+            coef[m.joint(f"{TIRE_BODIES[i]}_z").dofadr[0]] = -1.0
+            _add_fixed(spec, m, f"tire{i + 1}", coef, 0.0, 0.0)
+        else:
+            _add_fixed(spec, m, f"tire{i + 1}", coef, p.KT, p.CT)
     if vehicle == "13dof":
         for i in range(4):
             jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
@@ -502,7 +523,7 @@ def _tire_dofs(m) -> np.ndarray:
 
 def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "bonded",
           hfield: Heightfield | None = None, speed_mps: float = 5 / 3.6,
-          timestep_s: float = 1e-3) -> EngineModel:
+          timestep_s: float = 1e-3, elements: str = "linear") -> EngineModel:
     """Build the engine model of a parameter set.
 
     Parameters
@@ -518,6 +539,11 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
     speed_mps : carriage speed V, m/s (initial velocity of keyframe "design")
     timestep_s : integrator step, s (implicitfast); the contact time constant is
         CONTACT_TIMECONST_STEPS dt
+    elements : "linear" (fixed tendons at the design pose: exactly the analytic
+        structure) or "geometric" (contact only: each wheel rides its frame or axle on
+        a slide along that body's z carrying the tire spring-damper, so the wheels
+        move with the bodies; the bushing closure and the lateral tire springs stay
+        the linearised tendons; docs/obstacles.md)
 
     Returns
     -------
@@ -531,14 +557,19 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
     params.require(vehicle, f"the {vehicle} engine model")
     if tires not in TIRE_MODES:
         raise EngineError(f"tires: {tires!r}; expected one of {', '.join(TIRE_MODES)}")
+    if elements not in ELEMENTS:
+        raise EngineError(f"elements: {elements!r}; expected one of {', '.join(ELEMENTS)}")
+    if elements == "geometric" and tires != "contact":
+        raise EngineError("elements: 'geometric' needs tires='contact' (a bonded ground point "
+                          "is prescribed in world z; its tire spring stays the linear tendon)")
     if not (np.isfinite(speed_mps) and speed_mps >= 0):
         raise EngineError(f"speed_mps: {speed_mps!r} must be finite and >= 0 m/s")
     if not (np.isfinite(timestep_s) and 0 < timestep_s <= 0.01):
         raise EngineError(f"timestep_s: {timestep_s!r} must be in (0, 0.01] s")
     p = params
     shapes: dict = {}
-    spec = _skeleton(p, vehicle, tires, hfield, timestep_s, shapes)
-    _add_tendons(spec, p, vehicle)
+    spec = _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements)
+    _add_tendons(spec, p, vehicle, elements)
     A = GROUND_ARMATURE + TIRE_MASS_KG
     acts = []
     if tires == "bonded":
@@ -555,12 +586,15 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
             acts.append(a)
     _add_sensors(spec)
     m = spec.compile()
-    if hfield is None:
+    if hfield is None and elements == "geometric":
+        qpos_design, tire_static, defl = _preload_geometric(
+            spec, m, p, vehicle=vehicle, speed_mps=speed_mps, timestep_s=timestep_s)
+    elif hfield is None:
         qpos_design, tire_static, defl = _preload(spec, m, tires)
     else:
         qpos_design, tire_static, defl = _preload_from_flat(
             spec, m, hfield, p, vehicle=vehicle, tires=tires, speed_mps=speed_mps,
-            timestep_s=timestep_s)
+            timestep_s=timestep_s, elements=elements)
     support = np.zeros(4)
     if acts:
         # the static load on each ground point at the design pose: tire spring preload
@@ -642,6 +676,37 @@ def _preload(spec, m, tires="contact"):
         spec.tendon(m.tendon(t).name).springlength = [L, L]
     defl = Jt[tire_t] @ qpos[:m.nv] if m.nq == m.nv else None
     return qpos, tire_static, np.array(_v6(defl))
+
+
+def _preload_geometric(spec, m, p, **kw):
+    """Geometric elements: the linear model's equilibrium, the tire springs moved into slides.
+
+    The vehicle joints' rest values and the bushing / lateral tendons are the linear
+    contact model's; each tire slide starts at that model's sinkage s0 (the design pose
+    has zero vehicle angles, so the body's z is the world's) and its spring rest value is
+    s0 - F_static / K_T, so the slide pushes the wheel down with the static tire load and
+    the frame or axle up with it, at the same point as the linear tendon did.
+    """
+    ref = build(p, tires="contact", elements="linear", hfield=None, **kw)
+    rm = ref.model
+    qpos = np.zeros(m.nq)
+    for j in range(rm.njnt):
+        name = rm.joint(j).name
+        qpos[m.joint(name).qposadr[0]] = ref.qpos_design[rm.jnt_qposadr[j]]
+        if not name.startswith("tire"):
+            spec.joint(name).springref = float(rm.qpos_spring[rm.jnt_qposadr[j]])
+    for t in range(rm.ntendon):
+        name = rm.tendon(t).name
+        if name in ("tire1", "tire2", "tire3", "tire4"):
+            continue
+        L = float(rm.tendon_lengthspring[t, 0])
+        spec.tendon(name).springlength = [L, L]
+    defl = np.zeros(4)
+    for i, name in enumerate(TIRE_BODIES):
+        s0 = float(qpos[m.joint(f"{name}_z").qposadr[0]])
+        spec.joint(f"{name}_z").springref = s0 - float(ref.tire_static_n[i]) / p.KT
+        defl[i] = -s0
+    return qpos, ref.tire_static_n, defl
 
 
 def _preload_from_flat(spec, m, hf, p, **kw):

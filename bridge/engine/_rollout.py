@@ -260,10 +260,14 @@ class _Run:
         # (the carriage holds V exactly: no contact acts on it in this mode)
         self.bonded = em.tires == "bonded"
         self.ctrl_seq = None
+        # disc tires (docs/obstacles.md): the grid carries the rolling-disc profile of
+        # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
+        # point follows that same traced profile, not the grid itself
+        self.disc = hf.meta.get("disc_radius_m") is not None
         if self.bonded:
             tk = np.arange(self.nstep + 1) * self.dt
             xk = wx[None, :] + self.V * tk[:, None]
-            z0 = hf.elevation(xk, np.broadcast_to(wy, xk.shape))
+            z0 = self._ground(hf, xk, np.broadcast_to(wy, xk.shape))
             self.ctrl_seq = np.ascontiguousarray(ground_schedule(em, z0, self.dt))
         # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
@@ -327,6 +331,13 @@ class _Run:
         self.wall = 0.0
         self._kin_next = 0
         self.ymax = 0.5 * hf.dy_m - self.r
+
+    def _ground(self, hf, x, y):
+        """Bonded: the elevation each ground point follows (n, 4), m."""
+        if not self.disc:
+            return hf.elevation(x, y)
+        return np.column_stack([hf.wheel_path(x[:, i], "right" if i % 2 == 0 else "left", self.r)
+                                for i in range(4)])
 
     def _check_start(self, hf, wx, wy):
         T = hf.meta.get("half_track_m")
@@ -449,7 +460,7 @@ class _Run:
         corr = CubicSpline(tk[inner], self.szk[inner] - self.tz[self.kin_idx[inner]], axis=0)(t)
         tz = self.tz + corr
         if self.bonded:      # the ground points follow the surface under the wheel points
-            path = hf.elevation(wx, wy)
+            path = self._ground(hf, wx, wy)
         else:
             path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
                                                   self.r) for i in range(4)])

@@ -1,9 +1,11 @@
-"""skidder.bridge.scenario: the one unit of engine work, a frozen serialisable `Scenario`.
+"""skidder.bridge.scenario: the one unit of engine work, a frozen serialisable `Scenario`,
+and the obstacle SPEC language it stores (`parse_obstacle`).
 
 Imports skidder.analytic only: the command line builds one without loading the engine.
 """
 
-from . import _scenario
+from . import _obstacles, _scenario
+from ._obstacles import *  # noqa: F401,F403
 from ._scenario import *  # noqa: F401,F403
 
-__all__ = list(_scenario.__all__)
+__all__ = list(_scenario.__all__) + list(_obstacles.__all__)

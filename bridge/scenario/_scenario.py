@@ -23,11 +23,17 @@ from skidder import analytic
 from skidder.analytic import SkidderError
 
 __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
-           "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
+           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
 TIRE_MODES = ("bonded", "contact")
+TIRE_SHAPES = ("point", "disc")       # docs/obstacles.md, 'Tires with a size'
+ELEMENTS = ("linear", "geometric")    # docs/obstacles.md, 'Elements along the real geometry'
+# "flat": the terrain PSD scaled so far down (1e-10 of forestry's alpha: 1e-5 of its
+# relief, sub-micrometre) that the ground is flat for any obstacle, while the spectral
+# comparison still has a (tiny) reference to divide by
+FLAT_TERRAIN = analytic.TerrainPSD(1.0e-14, 1.7528, "flat")
 DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
 DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
 DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
@@ -61,6 +67,12 @@ class Scenario:
     seed : terrain seed (cosine phases and the Eq. 10 cross-slope draws), >= 0
     track_model : left/right relation, one of `analytic.TRACK_MODELS`
     tires : tire modes run side by side, from ("bonded", "contact")
+    obstacles : canonical SPEC texts of the discrete obstacles (skidder.bridge.terrain
+        `parse_obstacle`; x from the front axle at the analysis start), laid in order
+    tire_shape : "point" (the paper's point contact) or "disc" (a wheel of radius R:
+        the rolling-disc effective profile under the engine's and the linear model's wheels)
+    elements : "linear" (fixed tendons at the design pose: the level-1 twin) or
+        "geometric" (contact runs: tire springs as slides of the real wheel kinematics)
     """
 
     params_name: str
@@ -75,11 +87,17 @@ class Scenario:
     seed: int = 0
     track_model: str = "paper"
     tires: tuple = TIRE_MODES
+    obstacles: tuple = ()
+    tire_shape: str = "point"
+    elements: str = "linear"
     params_source: str = field(default="", compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "param_values", tuple((str(k), float(v)) for k, v in self.param_values))
         object.__setattr__(self, "tires", tuple(self.tires))
+        if isinstance(self.obstacles, str):
+            object.__setattr__(self, "obstacles", (self.obstacles,))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
         self._check()
 
     # ----------------------------------------------------------- construction
@@ -88,7 +106,8 @@ class Scenario:
                terrain: analytic.TerrainPSD | str | None = None, speed_mps: float = 5 / 3.6,
                duration_s: float = DEFAULT_DURATION_S, dt_s: float = DEFAULT_DT_S,
                seed: int = 0, track_model: str = "paper",
-               tires: tuple | list | str = TIRE_MODES) -> "Scenario":
+               tires: tuple | list | str = TIRE_MODES, obstacles=(), tire_shape: str = "point",
+               elements: str = "linear") -> "Scenario":
         """A Scenario from a parameter set (object, shipped name or TOML path; default the
         vehicle's shipped set) and a terrain (a `TerrainPSD` or a preset name; default
         forestry)."""
@@ -100,14 +119,18 @@ class Scenario:
             raise ScenarioError(f"params: expected analytic.Params or a set name, got "
                                 f"{type(params).__name__}")
         params.require(vehicle, f"a {vehicle} scenario")
-        psd = terrain if isinstance(terrain, analytic.TerrainPSD) else analytic.terrain(terrain or "forestry")
+        if isinstance(terrain, analytic.TerrainPSD):
+            psd = terrain
+        else:
+            psd = FLAT_TERRAIN if terrain == "flat" else analytic.terrain(terrain or "forestry")
         if isinstance(tires, str):
             tires = TIRE_MODES if tires == "both" else (tires,)
         return cls(params_name=params.name, params_source=params.source,
                    param_values=_params_tuple(params), vehicle=vehicle,
                    terrain=psd.name or "custom", alpha=float(psd.alpha), beta=float(psd.beta),
                    speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
-                   seed=seed, track_model=track_model, tires=tuple(tires))
+                   seed=seed, track_model=track_model, tires=tuple(tires),
+                   obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements)
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed, checked like a new one."""
@@ -170,6 +193,31 @@ class Scenario:
         if not self.tires or len(set(self.tires)) != len(self.tires) or \
                 any(t not in TIRE_MODES for t in self.tires):
             fail("tires", self.tires, "one or both of " + ", ".join(TIRE_MODES) + ", each once")
+        if self.tire_shape not in TIRE_SHAPES:
+            fail("tire_shape", self.tire_shape, "one of " + ", ".join(TIRE_SHAPES))
+        if self.elements not in ELEMENTS:
+            fail("elements", self.elements, "one of " + ", ".join(ELEMENTS))
+        from ._obstacles import ObstacleError, parse_obstacle
+        canon = []
+        for i, o in enumerate(self.obstacles):
+            try:
+                canon.append(parse_obstacle(o).spec)
+            except ObstacleError as exc:
+                raise ScenarioError(f"obstacles[{i}]: {exc}") from None
+        object.__setattr__(self, "obstacles", tuple(canon))
+        if canon:
+            # the rear wheels must leave the farthest obstacle (x from the front axle at
+            # the analysis start) with time for the passage's decay (studies: TAIL_S = 5 s)
+            p = self.params
+            obs = [parse_obstacle(o) for o in canon]
+            far = max(o.x + 0.5 * o.length_m()                   # + an angled log's shift
+                      + (p.T * abs(math.tan(math.radians(o.get("angle")))) if o.kind == "log" else 0.0)
+                      for o in obs)
+            need = (far + p.WB + p.R) / self.speed_mps + 5.0
+            if self.duration_s < need:
+                fail("duration_s", self.duration_s, f">= {need:.1f} s for the obstacles (the rear "
+                     f"wheels leave the farthest, {far:.1f} m ahead, at {need - 5:.1f} s; 5 s "
+                     "of decay after)")
 
     # ------------------------------------------------------------ round trips
     def to_dict(self) -> dict:
@@ -179,7 +227,8 @@ class Scenario:
                 "terrain": self.terrain, "alpha": self.alpha, "beta": self.beta,
                 "speed_mps": self.speed_mps, "duration_s": self.duration_s, "dt_s": self.dt_s,
                 "seed": self.seed, "track_model": self.track_model, "tires": list(self.tires),
-                "params": dict(self.param_values)}
+                "obstacles": list(self.obstacles), "tire_shape": self.tire_shape,
+                "elements": self.elements, "params": dict(self.param_values)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenario":
@@ -231,9 +280,14 @@ class Scenario:
 
     @property
     def key(self) -> str:
-        """A stable hash of everything that decides the result (not the provenance text)."""
+        """A stable hash of everything that decides the result (not the provenance text).
+        A scenario without obstacles, point tires and linear elements hashes as before
+        those fields existed (campaign keys stay valid)."""
         d = self.to_dict()
         d.pop("params_source")
+        for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
+            if d[k] == default:
+                d.pop(k)
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

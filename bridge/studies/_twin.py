@@ -15,11 +15,19 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, compare
-from skidder.bridge.engine import RunSpec, build, simulate
+from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
 from skidder.bridge.scenario import Scenario
-from skidder.bridge.terrain import synthesize
 
-__all__ = ["TwinRun", "run_twin", "RIDE_UNITS"]
+from ._passage import PASSAGE_UNITS, passage_analysis
+from skidder.bridge.terrain import (default_dx, disc_profile_heightfield,
+                                    lay_obstacles, min_feature_m, synthesize)
+
+__all__ = ["TwinRun", "run_twin", "RIDE_UNITS", "scenario_heightfield", "obstacle_origin_m",
+           "CELLS_PER_FEATURE"]
+
+# the shortest obstacle spans at least this many grid cells along the path (a 0.1 m
+# log: 5 mm cells; its circular top is then within (dx/2)²/(2 r) = 0.1 mm of the circle)
+CELLS_PER_FEATURE = 20
 
 RIDE_UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
 
@@ -29,6 +37,7 @@ class TwinRun:
     """A finished scenario: its inputs, the engine models and results, the comparisons.
 
     engines, results, comparisons : {tire mode: EngineModel | RolloutResult | Comparison}
+    passages : the obstacle passages (skidder.bridge.studies.Passage), empty without obstacles
     """
 
     scenario: Scenario
@@ -37,6 +46,7 @@ class TwinRun:
     engines: dict
     results: dict
     comparisons: dict
+    passages: tuple = ()
 
     def summary(self) -> dict:
         """JSON-ready summary: per-channel band rms (analytic, bonded, contact), ratios,
@@ -86,12 +96,15 @@ class TwinRun:
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
             "findings": {t: _findings(r) for t, r in self.results.items()},
+            "obstacles": list(s.obstacles), "tire_shape": s.tire_shape, "elements": s.elements,
+            "passages": [ps.summary(s.params.T) for ps in self.passages],
             "scenario": s.to_dict(),
             "units": {"rms": RIDE_UNITS, "fractions": "of the analysed time, 0-1",
                       "speed_kmh": "km/h", "duration_s": "s", "dt_s": "s",
                       "alpha": "m^3 (n in cycles/m)", "steps_per_s": "engine steps per wall second",
                       "parameters": "SI (analytic.FIELDS)",
-                      "findings": "angles rad, times s, energy ratio to the reference energy"},
+                      "findings": "angles rad, times s, energy ratio to the reference energy",
+                      "passages": PASSAGE_UNITS},
         }
 
     def spectra_csv(self) -> str:
@@ -134,12 +147,47 @@ def run_twin(scenario: Scenario, *, progress: bool | None = None) -> TwinRun:
     s = scenario
     params = s.params
     lin = s.linear_model()
-    hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
-                    seed=s.seed, track_model=s.track_model)
+    hf = scenario_heightfield(s)
+    # geometric elements are a contact-model option: a bonded ground point is prescribed
+    # in world z and keeps the linear tire tendon
     specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
-                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+                           timestep_s=s.dt_s,
+                           elements=s.elements if t == "contact" else "linear"),
+                     hf, s.speed_mps, label=t) for t in s.tires]
     results = simulate(specs, duration_s=s.duration_s, progress=progress)
     comps = {t: compare(r, lin, hf) for t, r in zip(s.tires, results)}
+    res = dict(zip(s.tires, results))
+    passages = tuple(passage_analysis(res, lin, hf)) if s.obstacles else ()
     return TwinRun(scenario=s, model=lin, hfield=hf,
                    engines={sp.label: sp.engine for sp in specs},
-                   results=dict(zip(s.tires, results)), comparisons=comps)
+                   results=res, comparisons=comps, passages=passages)
+
+
+def obstacle_origin_m(params, speed_mps: float, hf_meta: dict) -> float:
+    """World x of obstacle distance 0: the front axle at the analysis start, m.
+
+    The analysis starts LEAD_SETTLE_S after the rear wheels (x = -WB2 at t = 0) reach
+    the end of the lead-in ramp (skidder.bridge.terrain.analysis_start_s)."""
+    t0 = (hf_meta["ramp_end_m"] + params.WB2) / speed_mps + hf_meta["lead_settle_s"]
+    return params.WB1 + speed_mps * t0
+
+
+def scenario_heightfield(s: Scenario):
+    """The heightfield a scenario's wheels run on: the synthesised two-track terrain
+    (grid fine enough for its obstacles), its obstacles, and for disc tires the
+    rolling-disc profile of radius R - r under the engine's contact sphere of radius r
+    (so that the sphere traces the R-disc's profile; docs/obstacles.md)."""
+    params = s.params
+    dx = None
+    if s.obstacles:
+        dx = min(default_dx(s.speed_mps), min_feature_m(s.obstacles) / CELLS_PER_FEATURE)
+    hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
+                    seed=s.seed, track_model=s.track_model, dx_m=dx)
+    if s.obstacles:
+        hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps,
+                                                                         hf.meta))
+    if s.tire_shape == "disc":
+        hf = disc_profile_heightfield(hf, params.R - SPHERE_RADIUS_M)
+        hf.meta["tire_shape"] = "disc"
+        hf.meta["wheel_radius_m"] = params.R
+    return hf

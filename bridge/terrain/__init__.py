@@ -1,10 +1,12 @@
-"""skidder.bridge.terrain: two-track heightfields synthesised from a terrain PSD (numpy only).
+"""skidder.bridge.terrain: two-track heightfields synthesised from a terrain PSD, discrete
+obstacles laid on them and the rolling-disc tire profile (numpy only).
 
 The same cosines and cross-slope draws as the analytic input, laid on MuJoCo's
 heightfield grid, with the traversed wheel path. docs/twin.md, 'Terrain'.
 """
 
-from . import _heightfield
+from . import _heightfield, _obstacles
 from ._heightfield import *  # noqa: F401,F403
+from ._obstacles import *  # noqa: F401,F403
 
-__all__ = list(_heightfield.__all__)
+__all__ = list(_heightfield.__all__) + list(_obstacles.__all__)

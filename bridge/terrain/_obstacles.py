@@ -1,0 +1,152 @@
+"""Discrete obstacles on a two-track heightfield, and the rolling-disc tire profile (numpy).
+
+Obstacles (docs/obstacles.md): a log across both tracks, a stump or a rock under
+one track, a ditch or rut under one or both tracks, each at a distance along the
+path. ``x`` is measured from where the **front axle** is at the start of the
+analysed window (`analysis_start_s`), so an obstacle at x = 5 m is reached by the
+front wheels 5 m / V after the analysis starts, on the flat or rough ground the
+synthesis made there. The obstacle's section at each track line is extruded
+across that track's ribbon (rows 0-1 right, 2-3 left), so the wheels see exactly
+the section under their track and no lateral slope (as the synthesis' ribbons).
+
+The SPEC language and the `Obstacle` type are skidder.bridge.scenario's
+(`parse_obstacle`): a Scenario stores obstacles as canonical SPEC texts.
+
+Rolling disc (`rolling_disc`): the profile the centre of a disc of radius rho
+rolled over a profile z follows is the upper envelope of circles, D(x) =
+max_s [z(s) + sqrt(rho² - (x - s)²)]; the disc's effective ground profile is
+D - rho. A wheel of radius R cannot follow a feature shorter than its footprint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from skidder.bridge.scenario import Obstacle, ObstacleError, parse_obstacle
+
+__all__ = ["obstacle_heights", "lay_obstacles", "rolling_disc", "disc_profile_heightfield", "min_feature_m"]
+
+
+def obstacle_heights(ob: Obstacle, x_m, track: str, half_track_m: float,
+                     x_origin_m: float) -> np.ndarray:
+    """The obstacle's height above the local ground along one track line, m (nan: not there).
+
+    x_m (n,) grid x, m; track "right" (y = -T) or "left" (y = +T); x_origin_m the
+    world x of the obstacle's distance 0 (the front axle at the analysis start).
+    A ditch returns negative heights (the trench floor below the ground).
+    """
+    x = np.asarray(x_m, float)
+    out = np.full(x.shape, np.nan)
+    if track not in ob.tracks():
+        return out
+    y = -half_track_m if track == "right" else half_track_m
+    if ob.kind == "log":
+        a = 0.5 * ob.get("d")
+        ang = math.radians(ob.get("angle"))
+        # axis through (x, 0) at angle to the y axis: at the track it crosses x + y tan(angle);
+        # the vertical section along x is an ellipse with semi-axes a / cos(angle), a
+        xc = x_origin_m + ob.x + y * math.tan(ang)
+        u = (x - xc) * math.cos(ang) / a
+        inside = np.abs(u) <= 1.0
+        out[inside] = a + a * np.sqrt(1.0 - u[inside] ** 2)
+        return out
+    xc = x_origin_m + ob.x
+    if ob.kind == "ditch":
+        half = 0.5 * ob.get("w")
+        out[np.abs(x - xc) <= half] = -ob.get("depth")
+        return out
+    half = 0.5 * ob.get("l")
+    inside = np.abs(x - xc) <= half
+    if ob.kind == "stump":
+        out[inside] = ob.get("h")
+    else:   # rock: a smooth (1 - cos) bump
+        out[inside] = ob.get("h") * (0.5 + 0.5 * np.cos(np.pi * (x[inside] - xc) / half))
+    return out
+
+
+def min_feature_m(obstacles) -> float:
+    """The shortest obstacle extent along the path, m (inf without obstacles)."""
+    return min((parse_obstacle(o).length_m() for o in obstacles), default=math.inf)
+
+
+def lay_obstacles(hf, obstacles, *, x_origin_m: float):
+    """A copy of a two-track heightfield with the obstacles laid on its track ribbons.
+
+    Logs, stumps and rocks rest on the ground at their centre (their top is the
+    ground height there plus the section); ditches cut their depth below the local
+    ground. Where obstacles overlap the highest (for ditches, the lowest) wins.
+    meta gains ``obstacles`` (their dicts) and ``obstacle_origin_m``.
+    """
+    from ._heightfield import Heightfield, HeightfieldError
+    obs = [parse_obstacle(o) for o in obstacles]
+    rows = hf.meta.get("track_rows")
+    if rows is None:
+        raise HeightfieldError("obstacles: this heightfield has no two-track layout")
+    T = float(hf.meta["half_track_m"])
+    z = np.array(hf.z_m, float)
+    x = hf.x_m
+    ribbons = {"right": (0, 1), "left": (2, 3)}
+    for ob in obs:
+        for track in ob.tracks():
+            r0, _ = ribbons[track]
+            prof = z[r0].copy()
+            h = obstacle_heights(ob, x, track, T, x_origin_m)
+            sel = np.isfinite(h)
+            if not np.any(sel):
+                raise HeightfieldError(f"{ob.kind}.x: {ob.x:g} m lies outside the terrain "
+                                       f"(grid x {hf.x0_m:.1f} .. {hf.x_end_m:.1f} m)")
+            idx = np.flatnonzero(sel)
+            base = prof[idx[len(idx) // 2]]
+            if ob.kind == "ditch":
+                new = np.where(sel, np.minimum(prof, prof + np.nan_to_num(h)), prof)
+            else:
+                new = np.where(sel, np.maximum(prof, base + np.nan_to_num(h)), prof)
+            for r in ribbons[track]:
+                z[r] = new
+    meta = dict(hf.meta)
+    meta["obstacles"] = [o.as_dict() for o in obs]
+    meta["obstacle_origin_m"] = float(x_origin_m)
+    return Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, meta)
+
+
+def rolling_disc(z_m, dx_m: float, radius_m: float) -> np.ndarray:
+    """The effective profile of a disc of radius rho rolled over a sampled profile, m.
+
+    D(x_i) - rho with D(x_i) = max over samples j within rho of z_j + sqrt(rho² - (x_j - x_i)²):
+    the height of the disc's lowest point when it rests on the profile above x_i.
+    The samples stand for the polyline; between two samples the polyline can lie
+    above the circles through them by at most dx²/(8 rho) (0.4 µm for dx = 5 mm,
+    rho = 0.77 m). The ends are padded with their first and last values.
+
+    z_m (n,) elevations at spacing dx_m, m; radius_m > 0. Returns (n,) m.
+    """
+    z = np.asarray(z_m, float)
+    rho = float(radius_m)
+    if not (math.isfinite(rho) and rho > 0):
+        raise ObstacleError(f"radius_m: {radius_m!r}; expected a finite radius > 0 m")
+    m = int(math.floor(rho / dx_m))
+    pad = np.concatenate([np.full(m, z[0]), z, np.full(m, z[-1])])
+    best = z + rho
+    n = z.size
+    for j in range(1, m + 1):
+        cap = math.sqrt(max(rho * rho - (j * dx_m) ** 2, 0.0))
+        best = np.maximum(best, np.maximum(pad[m + j:m + j + n], pad[m - j:m - j + n]) + cap)
+    return best - rho
+
+
+def disc_profile_heightfield(hf, radius_m: float):
+    """A copy of a two-track heightfield whose track ribbons carry the rolling-disc profile
+    of radius ``radius_m`` (meta gains ``disc_radius_m``); docs/obstacles.md says why the
+    engine lays R - r under its contact sphere of radius r."""
+    from ._heightfield import Heightfield
+    z = np.array(hf.z_m, float)
+    for rows in ((0, 1), (2, 3)):
+        prof = rolling_disc(z[rows[0]], hf.dx_m, radius_m)
+        for r in rows:
+            z[r] = prof
+    meta = dict(hf.meta)
+    meta["disc_radius_m"] = float(radius_m)
+    return Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, meta)
