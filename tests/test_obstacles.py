@@ -1,0 +1,250 @@
+"""Discrete obstacles, tires with a size, geometric elements and the passage measures.
+
+docs/obstacles.md derives each tolerance used here.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from skidder import analytic
+from skidder.bridge.scenario import Obstacle, ObstacleError, Scenario, ScenarioError, parse_obstacle
+from skidder.bridge.terrain import lay_obstacles, obstacle_heights, rolling_disc, synthesize
+
+
+# ------------------------------------------------------------------ SPEC language
+@pytest.mark.parametrize("text, match", [
+    ("log:x=5", r"log\.d: missing"),
+    ("log:x=5,d=-0.3", r"log\.d: -0\.3; expected"),
+    ("log:x=5,d=0.3,angle=75", r"log\.angle: 75; expected -60 <= angle <= 60 deg"),
+    ("log:x=5,d=abc", r"log\.d: 'abc'; expected a number \(m\)"),
+    ("log:x=5,d=0.3,diameter=2", r"log\.diameter: unknown field; expected one of x, d, angle"),
+    ("log:x=5,d=0.3,d=0.2", r"log\.d: given twice"),
+    ("stump:x=60,h=0.2,l=0.4,side=up", r"stump\.side: 'up'; expected one of left, right"),
+    ("stump:x=60,h=0.2,l=0.4", r"stump\.side: missing"),
+    ("ditch:x=80,depth=0.15,w=0.6,tracks=all", r"ditch\.tracks: 'all'; expected one of both"),
+    ("tree:x=1,h=2", r"kind 'tree'; expected one of log, stump, rock, ditch"),
+    ("x=40,d=0.3", r"expected KIND:FIELD=VALUE"),
+    ("log:x=nan,d=0.3", r"log\.x: nan; expected"),
+], ids=["missing", "negative", "angle", "not-a-number", "unknown", "twice", "side", "no-side",
+        "tracks", "kind", "no-kind", "nan"])
+def test_bad_spec_names_the_field(text, match):
+    with pytest.raises(ObstacleError, match=match):
+        parse_obstacle(text)
+
+
+def test_spec_round_trips_and_scenario_carries_it():
+    specs = ["log:x=40,d=0.3,angle=10", "stump:x=60,h=0.2,l=0.4,side=left",
+             "rock:x=61,h=0.1,l=0.5,side=right", "ditch:x=80,depth=0.15,w=0.6"]
+    for t in specs:
+        o = parse_obstacle(t)
+        assert isinstance(o, Obstacle) and parse_obstacle(o.spec) == o
+    s = Scenario.create(terrain="flat", obstacles=specs, tire_shape="disc", duration_s=90)
+    for back in (Scenario.from_toml(s.to_toml()), Scenario.from_json(s.to_json())):
+        assert back.to_dict() == s.to_dict() and back.key == s.key
+    assert s.obstacles[3] == "ditch:x=80.0,depth=0.15,w=0.6,tracks=both"
+    # obstacles, tire shape and elements are part of the key; the defaults hash as before
+    assert s.replace(obstacles=specs[:1]).key != s.key
+    assert s.replace(tire_shape="point").key != s.key
+    plain = Scenario.create()
+    d = plain.to_dict()
+    for k in ("obstacles", "tire_shape", "elements", "params_source"):
+        d.pop(k)
+    import hashlib
+    import json
+    assert plain.key == hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    with pytest.raises(ScenarioError, match=r"obstacles\[0\]: log\.d"):
+        Scenario.create(obstacles=["log:x=1,d=9"])
+    with pytest.raises(ScenarioError, match=r"duration_s: 16.0; expected >= .* for the obstacles"):
+        Scenario.create(terrain="flat", obstacles=["log:x=40,d=0.3"], duration_s=16)
+
+
+def test_cli_refuses_a_bad_obstacle_in_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "skidder.bridge.cli", "rollout", "--terrain", "flat",
+                        "--obstacle", "stump:x=3,h=0.2,l=0.4,side=middle", "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "stump.side: 'middle'" in lines[0], r.stderr
+
+
+# ------------------------------------------------------------------ geometry
+def _flat(params, dx=0.005, duration_s=16.0):
+    return synthesize(Scenario.create(terrain="flat").terrain_psd, params, speed_mps=5 / 3.6,
+                      duration_s=duration_s, dx_m=dx)
+
+
+def test_obstacles_on_the_tracks():
+    p = analytic.load_params("table3")
+    hf = _flat(p)
+    x0 = 30.0
+    out = lay_obstacles(hf, ["log:x=1,d=0.3,angle=20", "stump:x=3,h=0.2,l=0.4,side=left",
+                             "ditch:x=5,depth=0.1,w=0.6,tracks=right"], x_origin_m=x0)
+    z = out.z_m
+    xr = x0 + 1 - p.T * np.tan(np.radians(20))     # the angled log crosses the right track first
+    xl = x0 + 1 + p.T * np.tan(np.radians(20))
+    i_r, i_l = np.argmin(abs(hf.x_m - xr)), np.argmin(abs(hf.x_m - xl))
+    # the flat ground is sub-micrometre (FLAT_TERRAIN): the top of a log is its diameter,
+    # less the drop of the circle at the nearest vertex, <= dx/2 off the axis: (dx/2)²/(2a)
+    top = 0.3 - (hf.dx_m / 2) ** 2 / (2 * 0.15) - 1e-6
+    assert top <= z[0, i_r] <= 0.3 + 1e-6 and top <= z[3, i_l] <= 0.3 + 1e-6
+    # its section along x is an ellipse: half-length a / cos(angle) at each track
+    on = np.flatnonzero(z[0] > 0.01)
+    on = on[hf.x_m[on] < x0 + 2]
+    assert (on[-1] - on[0]) * hf.dx_m == pytest.approx(0.3 / np.cos(np.radians(20)), abs=2 * hf.dx_m)
+    i = np.argmin(abs(hf.x_m - (x0 + 3)))
+    assert z[2, i] == pytest.approx(0.2, abs=1e-5) and abs(z[0, i]) < 1e-5     # stump: left only
+    i = np.argmin(abs(hf.x_m - (x0 + 5)))
+    assert z[0, i] == pytest.approx(-0.1, abs=1e-5) and abs(z[3, i]) < 1e-5    # rut: right only
+    assert z[0, i] == z[1, i] and z[2, i] == z[3, i]       # each ribbon flat across y
+    assert out.meta["obstacles"][0]["kind"] == "log"
+
+
+def test_rolling_disc_over_a_log_is_the_circle_of_radius_R_plus_r():
+    """The disc's centre over a cylinder of radius a follows the circle of radius R + a about
+    the cylinder's axis wherever it rests on the log. Tolerance: the envelope is a maximum
+    over the grid's vertices, so it misses the true contact point, <= dx/2 away, by
+    f''(dx/2)²/2 with f = log profile + disc circle: |f''| = (1/a + 1/R) / cos³(slope), and
+    the steepest contact, where the disc also touches the ground, has
+    cos(slope) = (R - a)/(R + a)."""
+    R, a, dx = 0.8, 0.15, 0.005
+    x = np.arange(-2, 2, dx)
+    prof = np.nan_to_num(obstacle_heights(parse_obstacle("log:x=0,d=0.3"), x, "right", 1.0, 0.0))
+    centre = rolling_disc(prof, dx, R) + R
+    reach = 2 * np.sqrt(R * a)                  # the disc touches ground and log at once here
+    on = np.abs(x) < 0.98 * reach
+    circle = a + np.sqrt((R + a) ** 2 - x[on] ** 2)
+    tol = (dx / 2) ** 2 / 2 * (1 / a + 1 / R) / ((R - a) / (R + a)) ** 3
+    assert np.max(np.abs(centre[on] - circle)) <= tol
+    off = np.abs(x) > 1.02 * reach
+    assert np.max(np.abs(centre[off] - R)) < 1e-12         # on the ground beyond it
+
+
+def test_linear_peaks_scale_with_a_small_obstacle():
+    """The linear model is linear: the same bump twice as high gives twice the response,
+    to the FFT's round-off."""
+    from skidder.bridge.compare import LinearFilter, channel_rows
+    p = analytic.load_params("table3")
+    model = analytic.model13(p)
+    dt, V = 2e-3, 5 / 3.6
+    t = np.arange(0, 20, dt)
+    ob = [parse_obstacle(f"rock:x=0,h={h},l=0.5,side=left") for h in (0.01, 0.02)]
+    lf = LinearFilter(model, t.size, dt, channel_rows(model))
+    peaks = []
+    for o in ob:
+        # front wheels 3 m before the bump at t = 0, rear wheels WB behind them
+        xw = V * t[:, None] - 3.0 - np.array([0.0, 0.0, p.WB, p.WB])[None]
+        z0 = np.column_stack([np.nan_to_num(obstacle_heights(o, xw[:, i], "right" if i % 2 == 0 else "left",
+                                                             p.T, 0.0)) for i in range(4)])
+        peaks.append(np.max(np.abs(lf.outputs(z0)), axis=0))
+    np.testing.assert_allclose(peaks[1], 2 * peaks[0], rtol=1e-9)
+    assert np.all(peaks[0] > 0)          # a one-sided bump excites z, pitch and roll
+
+
+# ------------------------------------------------------------------ engine
+@pytest.fixture(scope="module")
+def bump_run():
+    from skidder.bridge.studies import run_twin
+    s = Scenario.create(terrain="flat", obstacles=["rock:x=2,h=0.01,l=1.0,side=left"],
+                        duration_s=16, tires=("bonded",))
+    return run_twin(s, progress=False)
+
+
+@pytest.mark.engine
+def test_small_bump_linear_and_bonded_agree(bump_run):
+    """A 1 cm, 1 m smooth bump under one track: bonded engine and linear model agree.
+
+    Differences, each bounded: implicitfast shifts each mode by -zeta w dt / 2 and changes
+    the response near a peak by ~ w dt / 2 (0.6 % at 2 Hz, 1 % at 3.1 Hz, the roll mode);
+    the first-order qmap and K_geo move the low modes by <= 0.7 % (docs/engine.md, level 2),
+    which shifts the phase of a decaying oscillation by ~ 0.7 % x cycles in the window
+    (~ 10 at 2 Hz over 5 s: 0.07 rad); 4 % bounds their sum on peak and VDV."""
+    ps = bump_run.passages[0]
+    e = ps.linear_error("bonded")
+    for ch in ("z", "theta", "phi"):
+        assert abs(e[ch]["peak"]) < 0.04, (ch, e)
+        assert abs(e[ch]["vdv"]) < 0.04, (ch, e)
+    s = bump_run.summary()["passages"][0]
+    assert s["metrics"]["bonded"]["z"]["vdv"] > 0 and s["excited_channels"] == ["z", "theta", "phi"]
+    assert all(not iv for iv in s["airborne_intervals_s_per_wheel"])   # bonded: no contact run
+    assert bump_run.summary()["units"]["passages"]["vdv"]["z"] == "m/s^1.75"
+
+
+@pytest.mark.engine
+def test_passage_figure_and_files(bump_run, tmp_path):
+    from skidder.bridge.display import write_rollout_outputs
+    files = write_rollout_outputs(bump_run, tmp_path / "out")
+    names = {f.name for f in files}
+    assert {"passage1.png", "passage1.svg", "passage1.csv"} <= names
+    assert (tmp_path / "out" / "passage1.png").read_bytes()[:4] == b"\x89PNG"
+    head = (tmp_path / "out" / "passage1.csv").read_text().splitlines()[1]
+    assert head.startswith("time_s,z_bonded,theta_bonded,phi_bonded,z_linear")
+
+
+@pytest.mark.engine
+@pytest.mark.slow
+def test_engine_wheel_centre_over_a_log_follows_the_circle():
+    """Exact check: at crawling speed (1 km/h) the contact-mode disc wheel's centre over a
+    log of radius a follows the circle of radius R + a about its axis.
+
+    The engine's sphere (radius r) rides the grid's rolling-disc profile of radius R - r,
+    so its centre traces the R-disc's centre minus (R - r). Measured from the engine: the
+    sphere bottom (tire_z_m, with the contact penetration) + R, corrected by the
+    penetration along the surface normal, c F / cos(slope) (constant impedance: depth
+    linear in force; c the engine's own compliance measured on the flat ground before
+    the log; slope of the circle at the wheel). Tolerance: the grid's vertex term (as the
+    numpy check, dx = 2 mm here), the tire body's inertia at 1 km/h that the quasi-static
+    correction ignores (< 0.5 g on 20 kg: 100 N x c ~ 1 µm), and 0.05 mm for the scatter
+    of MuJoCo's per-prism contact depth (measured 0.04 mm; docs/twin.md, 'Contact on the
+    heightfield'): 1/40 of the grid step.
+    """
+    from skidder.bridge.studies import run_twin
+    a = 0.1
+    s = Scenario.create(terrain="flat", obstacles=[f"log:x=0.5,d={2 * a}"], speed_mps=1 / 3.6,
+                        duration_s=24, tires=("contact",), tire_shape="disc")
+    run = run_twin(s, progress=False)
+    r = run.results["contact"]
+    p = s.params
+    xc = run.hfield.meta["obstacle_origin_m"] + 0.5
+    u = r.wheel_x_m[:, 0] - xc
+    reach = 2 * np.sqrt(p.R * a)
+    F, tz = r.tire_force_n[:, 0], r.tire_z_m[:, 0]
+    flat = (u < -reach - 0.1) & (r.time_s > 5)
+    c = np.median((r.wheel_path_m[flat, 0] - tz[flat]) / F[flat])
+    on = np.abs(u) < 0.95 * reach
+    cos_slope = np.sqrt((p.R + a) ** 2 - u[on] ** 2) / (p.R + a)
+    centre = tz[on] + c * F[on] / cos_slope + p.R
+    circle = a + np.sqrt((p.R + a) ** 2 - u[on] ** 2)
+    dx = run.hfield.dx_m
+    tol = (dx / 2) ** 2 / 2 * (1 / a + 1 / p.R) / ((p.R - a) / (p.R + a)) ** 3 + 1e-6 + 5e-5
+    err = centre - circle
+    assert np.max(np.abs(err)) <= tol, (np.max(np.abs(err)), tol)
+    # and the wheel really climbed it: the centre rose by the log's diameter
+    assert np.max(centre) - p.R == pytest.approx(2 * a, abs=tol)
+
+
+@pytest.mark.engine
+def test_geometric_elements_start_in_equilibrium():
+    """Geometric elements: the wheels ride their frame and axle; at the design pose the
+    tire slides carry the static loads, so the vehicle joints are in equilibrium to
+    round-off and the tire bodies' residual is the contact impedance's change with the new
+    tree's inverse weight (< 3 m/s² on a 20 kg body: < 0.03 mm of settling)."""
+    import mujoco
+    from skidder.bridge.engine import EngineError, build
+    p = analytic.load_params("table3")
+    em = build(p, tires="contact", elements="geometric")
+    m, d = em.model, mujoco.MjData(em.model)
+    d.qpos[:] = em.qpos_design
+    mujoco.mj_forward(m, d)
+    tire = [m.joint(f"tire{i}_z").dofadr[0] for i in range(1, 5)]
+    veh = np.setdiff1d(np.arange(m.nv), tire + [m.joint("carriage_x").dofadr[0]])
+    assert np.max(np.abs(d.qacc[veh])) < 1e-6
+    assert np.max(np.abs(d.qacc[tire])) < 3.0
+    assert m.body("tire3").parentid == m.body("axle").id         # the rear wheels ride the axle
+    assert m.body("tire1").parentid == m.body("sprung").id       # the front wheels the frame
+    with pytest.raises(EngineError, match="elements: 'geometric' needs tires='contact'"):
+        build(p, tires="bonded", elements="geometric")
