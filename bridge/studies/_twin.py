@@ -95,7 +95,7 @@ class TwinRun:
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
-            "findings": {t: _findings(r) for t, r in self.results.items()},
+            "findings": self.findings(),
             "obstacles": list(s.obstacles), "tire_shape": s.tire_shape, "elements": s.elements,
             "passages": [ps.summary(s.params.T) for ps in self.passages],
             "scenario": s.to_dict(),
@@ -106,6 +106,15 @@ class TwinRun:
                       "findings": "angles rad, times s, energy ratio to the reference energy",
                       "passages": PASSAGE_UNITS},
         }
+
+    @property
+    def band_hz(self) -> tuple[float, float]:
+        """The band of the band rms and the in-band fractions, Hz."""
+        return BAND_HZ
+
+    def findings(self) -> dict:
+        """{tire mode: large physical motion of its run (peaks, airborne time, tip-over)}."""
+        return {t: _findings(r) for t, r in self.results.items()}
 
     def spectra_csv(self) -> str:
         """The Welch PSDs, analytic (as Welch sees it), its 95 % band and each engine run."""
