@@ -141,7 +141,7 @@ def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
     assert s["linear_model_valid"] is False
     for ch in ("z", "theta", "phi"):
         assert {"rms_analytic", "rms_engine_contact", "ratio_contact"} <= set(s["channels"][ch])
-    assert {"steps_per_s", "seed", "parameters"} <= set(s)
+    assert {"steps_per_s", "terrain_seed", "parameters"} <= set(s)   # renamed (README)
     assert (tmp_path / "spectra.csv").is_file() and (tmp_path / "terrain.npz").is_file()
 
 
