@@ -12,7 +12,6 @@ import argparse
 import json
 import time
 
-import numpy as np
 
 from skidder.bridge.scenario import Scenario
 from skidder.bridge.studies import run_twin

@@ -21,7 +21,6 @@ D - rho. A wheel of radius R cannot follow a feature shorter than its footprint.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
