@@ -278,7 +278,7 @@ def _cli():
 
 @pytest.mark.slow
 @pytest.mark.engine
-@pytest.mark.parametrize("delay_s", [1.0, 2.5, 6.0])
+@pytest.mark.parametrize("delay_s", [1.0, 1.8, 2.5, 3.5, 6.0])   # import, build, rollout
 def test_interrupt_acts_within_a_second_and_leaves_no_folder(delay_s, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     proc = subprocess.Popen(_cli() + ["rollout", "--duration-s", "60", "--out", "o"],

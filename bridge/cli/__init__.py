@@ -66,7 +66,9 @@ def main(argv=None) -> int:
         # everything heavy is imported here, inside the try: Ctrl-C at any moment is clean
         from skidder.analytic import SkidderError
         parser = build_parser()
-    except KeyboardInterrupt:           # Ctrl-C while the command modules load
+    except (KeyboardInterrupt, ImportError) as exc:   # Ctrl-C while the modules load
+        if not _interrupted(exc):
+            raise
         words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
         print(f"skidder{' ' + words[0] if words else ''}: interrupted", file=sys.stderr)
         return 130
@@ -89,7 +91,21 @@ def main(argv=None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"skidder {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ImportError) as exc:
+        if not _interrupted(exc):
+            raise
         print(f"skidder {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """A KeyboardInterrupt, or an ImportError caused by one: a C extension (mujoco's
+    pybind11 module) interrupted in its initialisation re-raises Ctrl-C that way."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
