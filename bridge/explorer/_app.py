@@ -20,6 +20,7 @@ from functools import partial
 import numpy as np
 
 from skidder import analytic
+from skidder.analytic import SkidderError
 from ._design import (BAND_HZ, KMH, PARAM_CONTROLS, TENSILE_WARN, TERRAIN_CHOICES,
                       Design, ExplorerError, evaluate, export_toml, pareto_point, parse_value)
 from ._engine import EngineJob
@@ -116,7 +117,7 @@ class ExplorerPage:
             const a = document.createElement("a");
             a.href = URL.createObjectURL(blob); a.download = "explored.toml";
             document.body.appendChild(a); a.click(); a.remove();"""))
-        self.status = Div(text="", name="status", width=420)
+        self.status = Div(text="", name="status", width=420, height=40)
         # not a Div: a data source changes without a layout pass
         self.stamp = ColumnDataSource(dict(json=[""]), name="stamp")
 
@@ -150,7 +151,9 @@ class ExplorerPage:
 
         # ---- numbers
         # one Div for every number: each Div that changes costs BokehJS a layout pass
-        self.numbers = Div(text="", name="numbers", width=560)
+        # and a fixed size lets BokehJS skip re-measuring the page when its text changes
+        self.numbers = Div(text="", name="numbers", width=560, height=700,
+                           styles={"overflow-y": "auto"})
 
         # ---- Pareto front
         self.pareto_figs = []
@@ -341,9 +344,18 @@ class ExplorerPage:
         try:
             design = self.design()
             ev = evaluate(design)
-        except ValueError as exc:         # ParameterError, TerrainError, ExplorerError
+        except SkidderError as exc:       # ParameterError, TerrainError, ExplorerError
             self._message(f"refused: {exc}", error=True)
             return
+        # one patch message for the whole update, not one per property: the browser
+        # then applies and lays out once
+        self.doc.hold("combine")
+        try:
+            self._show(design, ev)
+        finally:
+            self.doc.unhold()
+
+    def _show(self, design, ev):
         key = dataclasses.replace(design, params=self.loaded)
         if key != self._ref_key:
             self._ref_key, self._ref = key, evaluate(key)
