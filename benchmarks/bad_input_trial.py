@@ -228,11 +228,9 @@ def _cases() -> list[Case]:
 def _make_records(fix: Path, src: Path) -> None:
     code = (
         "import sys\n"
-        "try:\n from skidder import analytic as a\n"
-        "except ImportError:\n import analytic as a\n"
+        "from skidder import analytic as a\n"
         "from pathlib import Path\n"
-        "import importlib\n"
-        "recs = importlib.import_module(a.__name__ + '._records')\n"
+        "recs = a\n"
         "psd = a.terrain('forestry')\n"
         "for name, m in (('rec13', a.model13(a.load_params('table3'))),\n"
         "                ('rec3', a.model3(a.load_params('table3-unsuspended')))):\n"

@@ -309,3 +309,13 @@ def test_view_option_errors(out_dir, capsys, args, match):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert match in err and err.count("\n") == 1 and err.startswith("skidder view: error:")
+
+
+def test_view_of_a_corrupt_scene_is_one_line_exit_2(tmp_path, capsys):
+    # a truncated zip: numpy raises zipfile.BadZipFile, which is not an OSError
+    from skidder.bridge.cli import main
+
+    (tmp_path / "scene.npz").write_bytes(b"PK\x03\x04" + b"truncated" * 4)
+    assert main(["view", str(tmp_path), "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "not a skidder rollout scene (BadZipFile" in err and err.count("\n") == 1

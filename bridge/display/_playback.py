@@ -15,6 +15,8 @@ and ``psd_comparison.png``/``.svg`` (`figures`, cf. the paper's Fig. 9).
 
 from __future__ import annotations
 
+import zipfile
+
 import json
 import math
 from collections.abc import Mapping
@@ -416,7 +418,7 @@ def load_rollout_scene(out_dir) -> RolloutScene:
                 title=str(f["title"]), meta=json.loads(str(f["meta"])))
     except SceneError:
         raise
-    except (KeyError, ValueError, OSError, IndexError) as exc:
+    except (KeyError, ValueError, OSError, IndexError, zipfile.BadZipFile) as exc:
         raise SceneError(f"{path}: not a skidder rollout scene ({type(exc).__name__}: {exc})") from None
 
 

@@ -37,6 +37,8 @@ only, meets one cell row (cheap collisions), and sees no lateral slope.
 
 from __future__ import annotations
 
+import zipfile
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -241,7 +243,7 @@ class Heightfield:
         try:
             arrays, meta = load_npz(path)
             z, grid = arrays["z_m"], arrays["grid"]
-        except (KeyError, ValueError, OSError) as exc:
+        except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
             raise HeightfieldError(f"heightfield: {str(path)!r} is not a skidder heightfield "
                                    f"(.npz with z_m, grid, meta): {exc}") from None
         x0, dx, y0, dy = (float(v) for v in grid)
