@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 # each registers its subcommands; all are imported at start-up, so none imports
 # mujoco at module level (`skidder modes` must not pay for the engine)
@@ -61,17 +63,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _CtrlC:
+    """Ctrl-C as our own SIGINT handler sees it. Libraries that catch the
+    KeyboardInterrupt of an interrupted import turn it into something else (mujoco's
+    pybind11 module: ImportError; trimesh's optional imports: a TypeError later); the
+    flag still says what happened, so the command ends as interrupted either way."""
+
+    def __init__(self):
+        self.seen = False
+        self._old = None
+
+    def _handler(self, signum, frame):
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
 def main(argv=None) -> int:
-    try:
-        # everything heavy is imported here, inside the try: Ctrl-C at any moment is clean
-        from skidder.analytic import SkidderError
-        parser = build_parser()
-    except (KeyboardInterrupt, ImportError) as exc:   # Ctrl-C while the modules load
-        if not _interrupted(exc):
-            raise
-        words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
-        print(f"skidder{' ' + words[0] if words else ''}: interrupted", file=sys.stderr)
-        return 130
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    with _CtrlC() as ctrl_c:
+        try:
+            return _main(argv, ctrl_c)
+        except BaseException as exc:
+            if not (ctrl_c.seen or _interrupted(exc)) or isinstance(exc, SystemExit):
+                raise
+            print(f"skidder{' ' + words[0] if words else ''}: interrupted", file=sys.stderr)
+            return 130
+
+
+def _main(argv, ctrl_c) -> int:
+    # everything heavy is imported here, under the handler: Ctrl-C at any moment is clean
+    from skidder.analytic import SkidderError
+
+    parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:
         # reported by the subcommand's parser, so that the message names it
@@ -83,24 +115,23 @@ def main(argv=None) -> int:
             print(f"skidder {args.command}: warning: {line}", file=sys.stderr)
         return rc
     except SkidderError as exc:
+        if ctrl_c.seen:
+            raise
         print(f"skidder {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
+        if ctrl_c.seen:
+            raise
         # the file system refused what the up-front checks could not foresee (a disk
         # filled, a folder removed meanwhile): one line, as for bad input
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"skidder {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ImportError) as exc:
-        if not _interrupted(exc):
-            raise
-        print(f"skidder {args.command}: interrupted", file=sys.stderr)
-        return 130
 
 
 def _interrupted(exc: BaseException) -> bool:
-    """A KeyboardInterrupt, or an ImportError caused by one: a C extension (mujoco's
-    pybind11 module) interrupted in its initialisation re-raises Ctrl-C that way."""
+    """A KeyboardInterrupt, or an exception caused by one (a C extension interrupted
+    in its initialisation re-raises Ctrl-C as an ImportError)."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         if isinstance(exc, KeyboardInterrupt):
@@ -108,4 +139,3 @@ def _interrupted(exc: BaseException) -> bool:
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
     return False
-
