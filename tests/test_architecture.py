@@ -166,8 +166,11 @@ def test_the_package_is_installed_not_read_from_the_checkout():
     for top in ("analytic", "bridge", "viz", "mjcf"):
         for d in site.getsitepackages():
             assert not (Path(d) / top).exists(), f"{d}/{top} installed at the top level"
-    assert skidder.analytic.__name__ == "skidder.analytic"
-    assert skidder.viz.__name__ == "skidder.viz"
+    # and a generic top-level name is not what the package answers to: if one imports
+    # at all, it is the checkout's folder on the current directory, not an install
+    for top in ("analytic", "bridge", "viz"):
+        spec = importlib.util.find_spec(top)
+        assert spec is None or Path(spec.origin).resolve().parent.parent == REPO, spec
 
 
 @pytest.mark.parametrize("package", ["skidder.analytic", "skidder.viz", "skidder.bridge.io",

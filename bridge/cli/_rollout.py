@@ -16,8 +16,6 @@ from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args,
                       load_vehicle, speed_from_args, terrain_from_args, to_json)
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
-OUT_FILES = ("spectra.csv", "summary.json", "terrain.npz", "psd_comparison.png",
-             "psd_comparison.svg", "playback.html", "scene.npz")
 
 # Limits that protect the machine, checked against what the run would allocate
 # before it starts (the default run: ~1.8e5 heightfield cells, ~6e7 recorded values)
@@ -94,12 +92,8 @@ def register(sub) -> None:
 
 
 def scenario_from_args(args) -> Scenario:
-    """The Scenario the rollout options describe (checked: bad values name their option)."""
-    if not (np.isfinite(args.duration_s) and args.duration_s >= MIN_DURATION_S):
-        raise CLIError(f"--duration-s: {args.duration_s!r} must be >= {MIN_DURATION_S:g} s "
-                       f"(two {WELCH_SEG_S:g} s Welch segments)")
-    if not (np.isfinite(args.dt_s) and 0 < args.dt_s <= MAX_DT_S):
-        raise CLIError(f"--dt-s: {args.dt_s!r} must be in (0, {MAX_DT_S:g}] s")
+    """The Scenario the rollout options describe (duration and step were bounded while
+    parsing; the machine's limits are checked here, before any work)."""
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
@@ -119,16 +113,16 @@ def scenario_from_args(args) -> Scenario:
 
 
 def run_rollout(args) -> int:
-    from skidder.bridge.display import write_rollout_outputs
+    from skidder.bridge.display import ROLLOUT_FILES, write_rollout_outputs
     from skidder.bridge.studies import run_twin
 
-    files = OUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
-                              for e in ("png", "svg", "csv"))
+    files = ROLLOUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
+                                  for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files)     # before any work
     scenario = scenario_from_args(args)
     run = run_twin(scenario)
-    write_rollout_outputs(run, out)
     summary = run.summary()
+    write_rollout_outputs(run, out, summary=summary)
     if args.json:
         print(to_json(summary))
     else:

@@ -17,7 +17,7 @@ ROLLOUT_FILES = ("spectra.csv", "summary.json", "terrain.npz", "psd_comparison.p
                  "psd_comparison.svg", "playback.html", "scene.npz")
 
 
-def write_rollout_outputs(run, out_dir) -> list[Path]:
+def write_rollout_outputs(run, out_dir, *, summary: dict | None = None) -> list[Path]:
     """Write `ROLLOUT_FILES` of a `studies.TwinRun` into ``out_dir``.
 
     Everything goes into a staging folder first and is moved in at the end: a
@@ -25,11 +25,13 @@ def write_rollout_outputs(run, out_dir) -> list[Path]:
     half-written set. The playback and scene show the one-sided-contact run when
     there is one, otherwise the bonded run (`skidder view DIR` replays scene.npz).
     With obstacles, also passage{i}.png/.svg (the three sources side by side) and
-    passage{i}.csv (their time histories) per obstacle.
+    passage{i}.csv (their time histories) per obstacle. ``summary``: the run's
+    `summary()` when the caller has it already (it is not cheap: findings, tensile).
     """
+    summary = run.summary() if summary is None else summary
     with staged_folder(out_dir) as stage:
         write_atomic(stage / "spectra.csv", run.spectra_csv())
-        write_atomic(stage / "summary.json", to_json(run.summary()) + "\n")
+        write_atomic(stage / "summary.json", to_json(summary) + "\n")
         run.hfield.save(stage / "terrain.npz")
         mode = "contact" if "contact" in run.results else "bonded"
         write_playback(run.results[mode], run.engines[mode], run.hfield, stage)
@@ -37,12 +39,12 @@ def write_rollout_outputs(run, out_dir) -> list[Path]:
         figures(run.results, run.comparisons, stage)
         names = list(ROLLOUT_FILES)
         for i, ps in enumerate(getattr(run, "passages", ()), start=1):
-            fig_png = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
-                                     f"({run.scenario.vehicle}, {run.scenario.speed_kmh:.3g} km/h, "
-                                     f"tires {run.scenario.tire_shape})")
-            save_figure(fig_png, stage / f"passage{i}.png")
-            fig_svg = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']}")
-            save_figure(fig_svg, stage / f"passage{i}.svg")
+            fig = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
+                                 f"({run.scenario.vehicle}, {run.scenario.speed_kmh:.3g} km/h, "
+                                 f"tires {run.scenario.tire_shape})")
+            svg = viz.figure_bytes(fig, "svg")
+            save_figure(fig, stage / f"passage{i}.png")
+            write_atomic(stage / f"passage{i}.svg", svg)
             write_atomic(stage / f"passage{i}.csv", ps.csv())
             names += [f"passage{i}.png", f"passage{i}.svg", f"passage{i}.csv"]
     return [Path(out_dir) / f for f in names]

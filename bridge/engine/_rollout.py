@@ -154,13 +154,17 @@ class RolloutResult:
 FLIGHT_MIN_STEPS = 5
 
 
+def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, ends) of the True runs of a 1-D bool array, ends exclusive."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return edges[::2], edges[1::2]
+
+
 def _flights(lost: np.ndarray, min_steps: int) -> np.ndarray:
     """``lost`` (n, k) bool with the runs shorter than min_steps cleared."""
     out = np.zeros_like(lost)
     for i in range(lost.shape[1]):
-        x = np.concatenate([[0], lost[:, i].astype(np.int8), [0]])
-        edges = np.flatnonzero(np.diff(x))
-        for a, b in zip(edges[::2], edges[1::2]):
+        for a, b in zip(*_runs(lost[:, i])):
             if b - a >= min_steps:
                 out[a:b, i] = True
     return out
@@ -514,10 +518,9 @@ class _Run:
         airborne = lost.sum(axis=0) * self.dt
         flight = np.zeros(4)
         for i in range(4):
-            x = np.concatenate([[0], lost[:, i].astype(np.int8), [0]])
-            edges = np.flatnonzero(np.diff(x))
-            if edges.size:
-                flight[i] = np.max(edges[1::2] - edges[::2]) * self.dt
+            starts, ends = _runs(lost[:, i])
+            if starts.size:
+                flight[i] = np.max(ends - starts) * self.dt
         roll = None if self.rollover is None else {k: v for k, v in self.rollover.items()
                                                    if k != "step"}
         findings = {"peak_pitch_rad": float(self.peak[0]), "peak_roll_rad": float(self.peak[1]),

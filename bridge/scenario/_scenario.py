@@ -257,9 +257,6 @@ class Scenario:
         for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s"):
             if k in kw and isinstance(kw[k], int) and not isinstance(kw[k], bool):
                 kw[k] = float(kw[k])      # TOML and JSON may write 5.0 as 5
-        for k, v in params.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ScenarioError(f"params.{k}: {v!r}; expected a number")
         return cls(param_values=tuple(params.items()), **kw)
 
     def to_json(self) -> str:
