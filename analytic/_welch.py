@@ -15,7 +15,8 @@ from scipy import signal, stats
 
 from ._errors import RecordError
 
-__all__ = ["WelchPSD", "welch_psd", "welch_dof", "welch_band", "welch_expectation", "welch_segments"]
+__all__ = ["WelchPSD", "welch_psd", "welch_dof", "welch_band", "welch_expectation", "welch_segments",
+           "WelchStream"]
 
 
 # --------------------------------------------------------------------------
@@ -119,6 +120,65 @@ def welch_psd(x, fs_hz: float, *, resolution_hz: float = 0.125, overlap: float =
     K = welch_segments(n, nperseg, noverlap)
     return WelchPSD(freq_hz=f, psd=p, fs_hz=float(fs_hz), nperseg=nperseg, noverlap=noverlap,
                     n_segments=K, dof=welch_dof(K, nperseg, noverlap))
+
+
+class WelchStream:
+    """`welch_psd` of a record that arrives in pieces, in memory bounded by one segment.
+
+    ``push`` chunks of any length (time-major, (n,) or (n, n_channel)); ``result`` gives
+    the `WelchPSD` that `welch_psd` would give on the whole record: the same segments
+    (starting at sample 0, every nperseg - noverlap samples, an incomplete last one
+    dropped), Hann window, mean removed per segment, one-sided density, averaged.
+    Written here because scipy.signal.welch and ShortTimeFFT take whole records: a
+    one-hour engine run at 1 kHz would need its full series in memory.
+    """
+
+    def __init__(self, fs_hz: float, n_channel: int, *, resolution_hz: float = 0.125,
+                 overlap: float = 0.75, where: str = "record"):
+        self.fs = float(fs_hz)
+        self.where = where
+        self.nperseg, self.noverlap = _segment(fs_hz, resolution_hz, overlap, where)
+        self.step = self.nperseg - self.noverlap
+        self.win = signal.get_window("hann", self.nperseg)
+        # density scaling, one-sided: x2 except DC and (even nperseg) Nyquist
+        self.scale = np.full(self.nperseg // 2 + 1, 2.0 / (self.fs * np.sum(self.win ** 2)))
+        self.scale[0] /= 2
+        if self.nperseg % 2 == 0:
+            self.scale[-1] /= 2
+        self.buf = np.empty((0, int(n_channel)))
+        self.sum = np.zeros((self.nperseg // 2 + 1, int(n_channel)))
+        self.n_samples = 0
+        self.n_segments = 0
+
+    def push(self, x) -> None:
+        """Append samples (n,) or (n, n_channel)."""
+        x = np.asarray(x, dtype=float)
+        x = x[:, None] if x.ndim == 1 else x
+        if x.shape[1] != self.buf.shape[1]:
+            raise RecordError(f"{self.where}: {x.shape[1]} channels pushed, expected {self.buf.shape[1]}")
+        self.n_samples += x.shape[0]
+        buf = np.concatenate([self.buf, x]) if self.buf.size else x
+        k = 0 if buf.shape[0] < self.nperseg else 1 + (buf.shape[0] - self.nperseg) // self.step
+        if k:
+            seg = np.lib.stride_tricks.sliding_window_view(buf, self.nperseg, axis=0)[::self.step][:k]
+            seg = seg - seg.mean(axis=-1, keepdims=True)           # (k, n_channel, nperseg)
+            X = np.fft.rfft(seg * self.win, axis=-1)
+            self.sum += np.sum(X.real ** 2 + X.imag ** 2, axis=0).T
+            self.n_segments += k
+        self.buf = buf[k * self.step:].copy()
+
+    def result(self) -> WelchPSD:
+        """The Welch estimate of everything pushed so far."""
+        if self.n_segments == 0:
+            raise RecordError(f"{self.where}: {self.n_samples / self.fs:.4g} s is too short for a "
+                              f"{self.fs / self.nperseg:g} Hz resolution: one Welch segment needs "
+                              f"{self.nperseg / self.fs:g} s ({self.nperseg} samples, got {self.n_samples})")
+        f = np.fft.rfftfreq(self.nperseg, 1.0 / self.fs)
+        psd = self.sum / self.n_segments * self.scale[:, None]
+        K = self.n_segments
+        return WelchPSD(freq_hz=f, psd=psd, fs_hz=self.fs, nperseg=self.nperseg,
+                        noverlap=self.noverlap, n_segments=K,
+                        dof=welch_dof(K, self.nperseg, self.noverlap))
 
 
 def welch_expectation(psd_fn, freq_hz, fs_hz: float, nperseg: int, *, half_width_bins: int = 8,

@@ -205,6 +205,33 @@
     <tendonvel tendon="tire4" name="tire4_defl_rate"/>
     <framepos objtype="site" objname="tire4_ground" name="path4"/>
     <jointvel joint="carriage_x" name="carriage_v"/>
+    <framepos objtype="xbody" objname="carriage" name="kin_pos_carriage"/>
+    <framequat objtype="xbody" objname="carriage" name="kin_quat_carriage"/>
+    <framepos objtype="xbody" objname="sprung" name="kin_pos_sprung"/>
+    <framequat objtype="xbody" objname="sprung" name="kin_quat_sprung"/>
+    <framepos objtype="xbody" objname="link_right" name="kin_pos_link_right"/>
+    <framequat objtype="xbody" objname="link_right" name="kin_quat_link_right"/>
+    <framepos objtype="xbody" objname="axle" name="kin_pos_axle"/>
+    <framequat objtype="xbody" objname="axle" name="kin_quat_axle"/>
+    <framepos objtype="xbody" objname="link_left" name="kin_pos_link_left"/>
+    <framequat objtype="xbody" objname="link_left" name="kin_quat_link_left"/>
+    <framepos objtype="xbody" objname="tire1" name="kin_pos_tire1"/>
+    <framequat objtype="xbody" objname="tire1" name="kin_quat_tire1"/>
+    <framepos objtype="xbody" objname="tire2" name="kin_pos_tire2"/>
+    <framequat objtype="xbody" objname="tire2" name="kin_quat_tire2"/>
+    <framepos objtype="xbody" objname="tire3" name="kin_pos_tire3"/>
+    <framequat objtype="xbody" objname="tire3" name="kin_quat_tire3"/>
+    <framepos objtype="xbody" objname="tire4" name="kin_pos_tire4"/>
+    <framequat objtype="xbody" objname="tire4" name="kin_quat_tire4"/>
+    <framepos objtype="geom" objname="tire1_sphere" name="kin_centre1"/>
+    <framepos objtype="geom" objname="tire2_sphere" name="kin_centre2"/>
+    <framepos objtype="geom" objname="tire3_sphere" name="kin_centre3"/>
+    <framepos objtype="geom" objname="tire4_sphere" name="kin_centre4"/>
+    <framequat objtype="site" objname="seat" name="kin_quat_site_seat"/>
+    <framequat objtype="site" objname="acc_rear_left" name="kin_quat_site_acc_rear_left"/>
+    <framequat objtype="site" objname="acc_under_seat" name="kin_quat_site_acc_under_seat"/>
+    <framequat objtype="site" objname="acc_front_left" name="kin_quat_site_acc_front_left"/>
+    <framequat objtype="site" objname="acc_front_right" name="kin_quat_site_acc_front_right"/>
   </sensor>
 
   <keyframe>

@@ -52,7 +52,7 @@ def _band_rms(c, which: str, kind: str, wname: str, band_hz) -> float:
 
 
 def _outputs(twins: dict) -> dict:
-    """Flat outputs from {tire mode: TwinRun} (each run with that one mode)."""
+    """Flat outputs from {tire mode: the TwinRun that holds that mode}."""
     row = {}
     if twins:
         any_run = next(iter(twins.values()))
@@ -106,7 +106,8 @@ def _num(v):
 def run_one(scenario, labels: dict | None = None) -> dict:
     """Run one scenario (on a worker) and return its flat result row.
 
-    The tire modes run one after another on one thread: a worker is one core. An
+    The tire modes run one after another on one core (a worker is one core), over one
+    heightfield. An
     error of ours (an `EngineError`: NaN, divergence, a wheel off its track; or a
     comparison that cannot be made) becomes the row's ``error``, its type first; the
     outputs are then None. Anything else is a bug and fails the task.
@@ -118,11 +119,11 @@ def run_one(scenario, labels: dict | None = None) -> dict:
     row = {"key": s.key, **_inputs(s), **_versions(), "error": None}
     twins, engine_s, steps_per_s = {}, 0.0, []
     try:
+        # one heightfield, both tire modes one after the other on this worker's core
+        tw = run_twin(s, progress=False, nthread=1)
         for mode in s.tires:
-            tw = run_twin(s.replace(tires=(mode,)), progress=False)
-            comp, res = tw.comparisons[mode], tw.results[mode]
-            engine_s += res.time_s.size / comp.steps_per_s
-            steps_per_s.append(comp.steps_per_s)
+            engine_s += tw.results[mode].meta["wall_s"]
+            steps_per_s.append(tw.comparisons[mode].steps_per_s)
             twins[mode] = tw
         row.update(_outputs(twins))
     except SkidderError as exc:     # EngineError and its kin: a finding about this run

@@ -8,6 +8,7 @@ import numpy as np
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
+                                     RECORD_S,
                                      MAX_DT_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
                                      parse_obstacle)
 from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, default_dx
@@ -16,6 +17,7 @@ from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args,
                       load_vehicle, speed_from_args, terrain_from_args, to_json)
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
+MAX_DURATION_S = 28_800.0     # an 8 h working shift, the A(8) reference duration
 
 # Limits that protect the machine, checked against what the run would allocate
 # before it starts (the default run: ~1.8e5 heightfield cells, ~6e7 recorded values)
@@ -27,8 +29,9 @@ CHANNELS_PER_STEP = 110
 
 
 def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, dt_s: float,
-                     n_runs: int) -> None:
-    """Refuse, before any work, a run whose heightfield or recorded series would not fit."""
+                     n_runs: int, record_s: float | None = None) -> None:
+    """Refuse, before any work, a run whose heightfield or recorded series would not fit
+    (record_s: the analysed seconds kept at full rate; None: all of duration_s)."""
     lead_s = LEAD_RAMP_S + LEAD_SETTLE_S + 2 * (params.WB + 4.0) / speed_mps
     length_m = speed_mps * (duration_s + lead_s) + params.WB + 6.0
     cells = 4 * length_m / default_dx(speed_mps)
@@ -36,12 +39,13 @@ def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, 
         raise CLIError(f"--speed-kmh x --duration-s: the heightfield would have {cells:.3g} cells "
                        f"({length_m:.3g} m at {default_dx(speed_mps) * 1e3:.3g} mm); at most "
                        f"{MAX_HFIELD_CELLS:.3g}: drive slower or shorter")
-    values = n_runs * (duration_s + lead_s) / dt_s * CHANNELS_PER_STEP
+    kept_s = duration_s if record_s is None else min(record_s, duration_s)
+    values = n_runs * (kept_s + lead_s) / dt_s * CHANNELS_PER_STEP
     if not values <= MAX_RECORDED_VALUES:
-        raise CLIError(f"--duration-s / --dt-s: {n_runs} run(s) x {(duration_s + lead_s) / dt_s:.3g} "
+        raise CLIError(f"--record-s / --dt-s: {n_runs} run(s) x {(kept_s + lead_s) / dt_s:.3g} "
                        f"steps x {CHANNELS_PER_STEP} channels = {values:.3g} recorded values "
                        f"({values * 8 / 2**30:.3g} GiB); at most {MAX_RECORDED_VALUES:.3g}: a "
-                       "shorter run, a larger --dt-s or one --tires mode")
+                       "shorter record, a larger --dt-s or one --tires mode")
 
 
 def register(sub) -> None:
@@ -57,13 +61,20 @@ def register(sub) -> None:
         "where lift-off is measured.")
     add_params_args(p)
     add_terrain_args(p)
-    p.add_argument("--duration-s", type=bounded("duration", MIN_DURATION_S, 3600, unit="s",
-                                                lo_open=False,
+    p.add_argument("--duration-s", type=bounded("duration", MIN_DURATION_S, MAX_DURATION_S,
+                                                unit="s", lo_open=False,
                                                 why=f"two {WELCH_SEG_S:g} s Welch segments at least"),
                    default=DEFAULT_DURATION_S,
-                   help=f"analysed duration after the lead-in, s, {MIN_DURATION_S:g} .. 3600 "
-                   f"(default {DEFAULT_DURATION_S:g}); steps x channels <= "
-                   f"{MAX_RECORDED_VALUES:.3g}")
+                   help=f"analysed duration after the lead-in, s, {MIN_DURATION_S:g} .. "
+                   f"{MAX_DURATION_S:g} (an 8 h shift; default {DEFAULT_DURATION_S:g}). The spectra, "
+                   "rms, lift-off and findings cover all of it in memory that does not grow with it")
+    p.add_argument("--record-s", type=bounded("record", 1.0, MAX_DURATION_S, unit="s",
+                                              lo_open=False),
+                   default=RECORD_S,
+                   help=f"analysed seconds kept at full rate, s (default {RECORD_S:g}): the "
+                   "same-realisation check (L3 err), the time-domain tensile fraction and the "
+                   "playback use them; with --obstacle the whole run is kept (the passages); "
+                   f"steps x channels kept <= {MAX_RECORDED_VALUES:.3g}")
     p.add_argument("--dt-s", type=bounded("dt", 1e-5, MAX_DT_S, unit="s", lo_open=False),
                    default=DEFAULT_DT_S,
                    help=f"integrator time step, s, 1e-5 .. {MAX_DT_S:g} (default {DEFAULT_DT_S:g})")
@@ -97,7 +108,7 @@ def scenario_from_args(args) -> Scenario:
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
-                     2 if args.tires == "both" else 1)
+                     2 if args.tires == "both" else 1, None if args.obstacle else args.record_s)
     obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
     if args.terrain == "flat":
         if args.alpha is not None or args.beta is not None:
@@ -120,7 +131,7 @@ def run_rollout(args) -> int:
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files)     # before any work
     scenario = scenario_from_args(args)
-    run = run_twin(scenario)
+    run = run_twin(scenario, record_s=args.record_s)
     summary = run.summary()
     write_rollout_outputs(run, out, summary=summary)
     if args.json:
@@ -151,7 +162,8 @@ def _print_table(s, out) -> None:
               f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
     tens = np.asarray(s["tensile_fraction_linear_per_tire"])
     print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed signals, "
-          "bonded run against the linear model on the traversed path)")
+          "bonded run against the linear model on the traversed path, over the first "
+          f"{s['record_s']:g} s analysed)")
     print("tires 1-4: front right, front left, rear right, rear left")
     print("linear tire forces tensile (Gaussian, per tire 1-4): "
           + ", ".join(f"{v:.1%}" for v in tens))

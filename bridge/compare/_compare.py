@@ -80,6 +80,11 @@ def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,
     fk = np.asarray(comp_freq_hz, float)
     P = np.asarray(power, float)
     out = np.zeros((f.size,) + P.shape[1:])
+    # bins per block so that a block's kernel matrix stays ~4e5 entries (~40 MB of
+    # temporaries): an hour's heightfield has ~3e4 cosines within reach of a bin
+    span = max(float(fk[-1] - fk[0]), 1e-12) if fk.size > 1 else 1.0
+    in_reach = max(1.0, 2 * reach_hz * fk.size / span)
+    chunk = int(np.clip(4e5 // in_reach, 1, chunk))
     for i in range(0, f.size, chunk):
         fb = f[i:i + chunk, None]
         a = np.searchsorted(fk, fb[0, 0] - reach_hz)
@@ -100,11 +105,20 @@ def channel_rows(model: analytic.LinearModel) -> np.ndarray:
     return np.array([model.output_row(r) for r, _ in analytic.RIDE_CHANNELS.values()])
 
 
+# frf solves (n, n_q, n_q) complex systems: frequency blocks of this many keep that ~10 MB
+# (an hour's heightfield has ~9e4 cosines: 240 MB in one block)
+FREQ_BLOCK = 4096
+
+
 def component_response(model, freq_hz, U, rows, *, derivative: int = 2) -> np.ndarray:
     """Complex amplitudes (n_k, n_out) of outputs rows·q^(derivative) to wheel phasors U (n_k, 4)."""
-    H = analytic.frf(model, freq_hz)                               # (n_k, n_q, 4)
-    Y = np.einsum("oq,kqw,kw->ko", np.asarray(rows, float), H, U)
-    return Y * ((2j * np.pi * np.asarray(freq_hz))[:, None] ** derivative)
+    f = np.asarray(freq_hz, float)
+    rows = np.asarray(rows, float)
+    Y = np.empty((f.size, rows.shape[0]), dtype=complex)
+    for i in range(0, f.size, FREQ_BLOCK):
+        H = analytic.frf(model, f[i:i + FREQ_BLOCK])                    # (n, n_q, 4)
+        Y[i:i + FREQ_BLOCK] = np.einsum("oq,kqw,kw->ko", rows, H, U[i:i + FREQ_BLOCK])
+    return Y * ((2j * np.pi * f)[:, None] ** derivative)
 
 
 TIRES = tuple(f"tire{i}" for i in range(1, 5))
@@ -122,7 +136,8 @@ def tensile_fraction_components(model, hf: Heightfield, speed_mps: float) -> np.
     engine is driven with, not a wider band); W_i = analytic.static_tire_loads.
     """
     f, U = wheel_phasors(hf, speed_mps, wheelbase_m=model.params.WB)
-    F = np.einsum("kiw,kw->ki", _tire_transfer(model, f), U)
+    F = np.concatenate([np.einsum("kiw,kw->ki", _tire_transfer(model, f[i:i + FREQ_BLOCK]),
+                                  U[i:i + FREQ_BLOCK]) for i in range(0, f.size, FREQ_BLOCK)])
     sigma = np.sqrt(np.sum(np.abs(F) ** 2, axis=0) / 2)
     return stats.norm.cdf(-analytic.static_tire_loads(model) / sigma)
 
@@ -139,7 +154,7 @@ class LinearFilter:
     """
 
     def __init__(self, model, n_samples: int, dt_s: float, rows, *, derivative: int = 2,
-                 pad_s: float = 60.0, chunk: int = 32768):
+                 pad_s: float = 60.0, chunk: int = FREQ_BLOCK):
         self.n = int(n_samples)
         self.dt = float(dt_s)
         self.npad = sfft.next_fast_len(int(self.n + round(pad_s / dt_s)), real=True)
@@ -243,6 +258,7 @@ class Comparison:
     tires: str
     vehicle: str
     speed_mps: float
+    record_s: float = float("nan")   # analysed seconds of the record (level 3, tensile_*_timeseries)
 
 
 _FILTERS: dict = {}     # the last few LinearFilters, by the arithmetic that decides them
@@ -280,6 +296,9 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     against the analytic PSD as Welch estimates it (the heightfield's cosines, the
     same cross-slope draws, through the linear model; the Hann kernel), the 95 %
     band from the effective degrees of freedom, band rms of both.
+    Level 4 takes the result's ``ride_welch`` (accumulated over the whole window while
+    the run went). Level 3 and the time-domain tensile fraction use the record (the
+    analysed part of it: `Comparison.record_s`).
     Level 3: the normalised rms error of the band-passed engine signals against the
     linear model driven by the wheel paths the engine traversed (`wheel_path_m`);
     with ``budget`` also against the surface without enveloping and against the
@@ -291,8 +310,13 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     w = result.window
     rows = channel_rows(model)
     y_eng = engine_channels(result, model)
-    wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
-                   where="engine rollout")
+    wp = getattr(result, "ride_welch", None)      # accumulated over the whole window
+    if wp is None or wp.nperseg != int(round(fs * seg_s)) or wp.noverlap != int(round(WELCH_OVERLAP * wp.nperseg)):
+        if not getattr(result, "recorded_all", True):
+            raise CompareError(f"engine rollout: its Welch estimate is not the {seg_s:g} s one asked "
+                               "for, and its record is partial; rerun without record_s")
+        wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
+                       where="engine rollout")
     f_b, P_e, nper, K, nu = wp.freq_hz, wp.psd, wp.nperseg, wp.n_segments, wp.dof
     lo_f, hi_f = welch_band(nu)
     V = result.speed_mps
@@ -343,7 +367,8 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     F_lin = lf.tire_forces(result.wheel_path_m)[w]
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
     return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
-                      tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V)
+                      tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V,
+                      record_s=float((result.time_s.size - w.start) * dt))
 
 
 # ----------------------------------------------------------------- envelope

@@ -99,6 +99,10 @@ class EngineModel:
         CT defl_rate. ``tire{i}_touch`` N: contact normal force. ``path{i}_z`` m:
         world z of the sphere bottom (the traversed, sphere-dilated wheel path,
         less the contact penetration).
+    kinematic_sensors : name -> (adr, dim) of the sensors the rollout reads the
+        kinematics from (sensor names ``kin_`` + name): ``pos_{body}``, ``quat_{body}``
+        (w, x, y, z) body frames; ``centre{i}`` tire sphere centres; ``quat_site_{site}``
+        the accelerometer sites' frames. Not part of ``sensors``.
     tire_bodies : body names of wheels 1..4 (front right, front left, rear right, rear left)
     body_shapes : body name -> list of (kind, size, pos, axis): "box" half sizes or
         "cylinder" (radius, half length) along axis "x"/"y"/"z", pos in the body frame, m
@@ -130,6 +134,7 @@ class EngineModel:
     ground_mass_kg: float
     speed_mps: float
     params: analytic.Params = field(repr=False)
+    kinematic_sensors: dict = field(default_factory=dict)
 
     def sensor(self, data: mujoco.MjData | np.ndarray, name: str) -> np.ndarray:
         """The values of one named sensor from an MjData or a sensordata array (..., nsensordata)."""
@@ -375,16 +380,18 @@ def _add_sensor_sites(sprung, p):
     sprung.add_site(name="cab", pos=_v6((p.lx, 0.0, p.cab_floor_z)))
 
 
+ACCELEROMETER_SITES = ("seat", "acc_rear_left", "acc_under_seat", "acc_front_left", "acc_front_right")
+KIN_PREFIX = "kin_"
+
+
 def _add_sensors(spec):
     S = mujoco.mjtSensor
     site = mujoco.mjtObj.mjOBJ_SITE
     def add(name, kind, obj, objtype=site, **kw):
         spec.add_sensor(name=name, type=kind, objtype=objtype, objname=obj, **kw)
-    add("seat_acc", S.mjSENS_ACCELEROMETER, "seat")
-    add("acc_rear_left", S.mjSENS_ACCELEROMETER, "acc_rear_left")
-    add("acc_under_seat", S.mjSENS_ACCELEROMETER, "acc_under_seat")
-    add("acc_front_left", S.mjSENS_ACCELEROMETER, "acc_front_left")
-    add("acc_front_right", S.mjSENS_ACCELEROMETER, "acc_front_right")
+    for name, s in zip(("seat_acc", "acc_rear_left", "acc_under_seat", "acc_front_left",
+                        "acc_front_right"), ACCELEROMETER_SITES):
+        add(name, S.mjSENS_ACCELEROMETER, s)
     add("cab_angacc", S.mjSENS_FRAMEANGACC, "cab")
     add("cab_gyro", S.mjSENS_GYRO, "cab")
     for i, name in enumerate(TIRE_BODIES, start=1):
@@ -393,12 +400,30 @@ def _add_sensors(spec):
         add(f"tire{i}_defl_rate", S.mjSENS_TENDONVEL, f"tire{i}", objtype=mujoco.mjtObj.mjOBJ_TENDON)
         add(f"path{i}", S.mjSENS_FRAMEPOS, f"{name}_ground")
     add("carriage_v", S.mjSENS_JOINTVEL, "carriage_x", objtype=mujoco.mjtObj.mjOBJ_JOINT)
+    # kinematics inside the native rollout (KIN_PREFIX; EngineModel.kinematic_sensors):
+    # body poses for playback, the sphere centres (wheel x, y, bottom z) and the
+    # accelerometer sites' orientations (gravity removal), every step, exact
+    O = mujoco.mjtObj
+    for b in spec.bodies[1:]:
+        add(f"{KIN_PREFIX}pos_{b.name}", S.mjSENS_FRAMEPOS, b.name, objtype=O.mjOBJ_XBODY)
+        add(f"{KIN_PREFIX}quat_{b.name}", S.mjSENS_FRAMEQUAT, b.name, objtype=O.mjOBJ_XBODY)
+    for i, name in enumerate(TIRE_BODIES, start=1):
+        add(f"{KIN_PREFIX}centre{i}", S.mjSENS_FRAMEPOS, f"{name}_sphere", objtype=O.mjOBJ_GEOM)
+    for s in ACCELEROMETER_SITES:
+        add(f"{KIN_PREFIX}quat_site_{s}", S.mjSENS_FRAMEQUAT, s)
+
+
+def _kinematic_table(m) -> dict:
+    """The KIN_PREFIX sensors, name (prefix removed) -> (adr, dim)."""
+    return {m.sensor(i).name[len(KIN_PREFIX):]: (int(m.sensor_adr[i]), int(m.sensor_dim[i]))
+            for i in range(m.nsensor) if m.sensor(i).name.startswith(KIN_PREFIX)}
 
 
 def _sensor_table(m) -> dict:
     out = {}
     for i in range(m.nsensor):
-        out[m.sensor(i).name] = (int(m.sensor_adr[i]), int(m.sensor_dim[i]))
+        if not m.sensor(i).name.startswith(KIN_PREFIX):
+            out[m.sensor(i).name] = (int(m.sensor_adr[i]), int(m.sensor_dim[i]))
     def comp(src, k, name):
         adr, _ = out[src]
         out[name] = (adr + k, 1)
@@ -618,7 +643,8 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
         spec=spec, model=m, vehicle=vehicle, tires=tires,
         coords=analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3,
         qmap=qmap, vmap=qmap.copy(), qpos_design=qpos_design, qvel_design=qvel_design,
-        sensors=_sensor_table(m), tire_bodies=TIRE_BODIES, body_shapes=shapes,
+        sensors=_sensor_table(m), kinematic_sensors=_kinematic_table(m),
+        tire_bodies=TIRE_BODIES, body_shapes=shapes,
         ground_support_n=support, tire_static_n=tire_static, tire_defl_design=defl,
         ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p)
 

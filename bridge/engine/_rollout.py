@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import mujoco
 import mujoco.rollout
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
@@ -72,6 +72,13 @@ class RunSpec:
 class RolloutResult:
     """Time-major outputs of one run (n_t samples at t_n = n dt, from t = 0).
 
+    The series are the run's record: its first n_t of ``total_steps`` samples (all of
+    them unless `simulate` was given ``record_s``). What covers the whole analysed
+    window, accumulated while the run went: ``ride_welch`` (analytic.WelchPSD of the
+    ride channels z, theta, phi: the seat accelerometer's z, gravity removed, and the
+    step accelerations of theta_s, phi_s; None under one Welch segment),
+    `contact_loss_fraction`, `tensile_fraction`, `findings`.
+
     time_s (n_t,); dt_s; analysis_start_s: first time of the analysed window, s.
     q (n_t, n_q): analytic coordinates, qmap @ (qpos - qpos_design), m / rad;
     qdot, qacc (n_t, n_q): their rates, m/s / rad/s, m/s² / rad/s² (qacc is the
@@ -85,14 +92,16 @@ class RolloutResult:
     FLIGHT_MIN_STEPS steps (the tire left the ground; shorter losses are the contact
     passing a prism edge, counted as ``findings()["contact_chatter_fraction"]``);
     bonded, never (the ground point cannot be left).
-    wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m.
+    wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m (the engine's own, every step).
     wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
     (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
     the wheel point (Heightfield.elevation), which the ground points follow.
     tire_z_m (n_t, 4): sphere-bottom elevation (sphere centre z - r), m (includes the
     contact penetration).
     pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
-    (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S.
+    (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S of the record.
+    Every kinematic quantity comes out of the native rollout itself, as sensors
+    (EngineModel.kinematic_sensors): no pose is recomputed in Python.
     """
 
     time_s: np.ndarray
@@ -119,19 +128,32 @@ class RolloutResult:
     steps_per_s: float
     label: str = ""
     meta: dict = field(default_factory=dict)
+    total_steps: int = 0
+    ride_welch: object = None
+    loss_fraction: np.ndarray | None = None
+    tensile_fraction_window: np.ndarray | None = None
 
     @property
     def window(self) -> slice:
-        """Samples of the analysed window."""
+        """Samples of the analysed window that the record holds."""
         return slice(int(round(self.analysis_start_s / self.dt_s)), self.time_s.size)
 
+    @property
+    def recorded_all(self) -> bool:
+        """Whether the record holds the whole run (else its first part only)."""
+        return self.time_s.size >= self.total_steps
+
     def contact_loss_fraction(self) -> np.ndarray:
-        """(4,) fraction of analysed samples each tire is off the ground."""
+        """(4,) fraction of the analysed time each tire is off the ground (whole window)."""
+        if self.loss_fraction is not None:
+            return np.asarray(self.loss_fraction, float)
         return self.contact_lost[self.window].mean(axis=0)
 
     def tensile_fraction(self) -> np.ndarray:
-        """(4,) fraction of analysed samples the engine's tire force pulls (bonded only;
-        0 in contact mode, whose contact cannot pull)."""
+        """(4,) fraction of the analysed time the engine's tire force pulls (bonded only;
+        0 in contact mode, whose contact cannot pull; whole window)."""
+        if self.tensile_fraction_window is not None:
+            return np.asarray(self.tensile_fraction_window, float)
         return (self.tire_force_n[self.window] < 0.0).mean(axis=0)
 
     def findings(self) -> dict:
@@ -233,21 +255,22 @@ def _layout(m: mujoco.MjModel) -> tuple[int, int, int]:
 
 
 def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a @ b.T without BLAS (numpy's own single-threaded loop).
-
-    The per-chunk mapping runs while the native rollout computes the next chunk.
-    OpenBLAS would use its thread pool for these products and its threads spin
-    after each call, taking the cores from MuJoCo's threads (measured: the chunk
-    bookkeeping cost 2-4x more CPU time with BLAS on this 2-core machine).
-    """
-    return np.einsum("ij,kj->ik", a, b, optimize=False)
+    """a @ b.T. For a chunk (2,000 x 18 by 18 x 13) OpenBLAS stays on one thread and takes
+    ~1/5 of numpy's own einsum loop (benchmarks/rollout.py prints the CPU time per step)."""
+    return a @ b.T
 
 
 # ------------------------------------------------------------------ the run
 class _Run:
-    """Buffers and per-chunk processing of one run."""
+    """Buffers and per-chunk processing of one run.
 
-    def __init__(self, spec: RunSpec, duration_s: float):
+    What the run measures over its whole analysed window is accumulated chunk by chunk
+    (the ride channels' Welch sums, lift-off and tensile counts, flights, peaks,
+    energy); the full-rate series are kept for the record only, the first ``n_rec``
+    steps. Past the record, memory does not grow with the simulated time.
+    """
+
+    def __init__(self, spec: RunSpec, duration_s: float, record_s: float | None = None):
         em = spec.engine
         self.spec, self.em, self.m = spec, em, em.model
         m = self.m
@@ -257,23 +280,35 @@ class _Run:
         if m.nq != m.nv:
             raise EngineError("engine: the twin has hinge and slide joints only (nq == nv); "
                               f"got nq = {m.nq}, nv = {m.nv}")
+        kin = getattr(em, "kinematic_sensors", None) or {}
+        if "centre1" not in kin:
+            raise EngineError("engine: the model has no kinematic sensors (build it with "
+                              "skidder.bridge.engine.build)")
         self.dt = float(m.opt.timestep)
         self.V = float(spec.speed_mps)
         self.state0, self.ctrl = initial_state(em, self.V)
-        self.sphere, self.r = _sphere_geoms(m, em.tire_bodies)
+        _, self.r = _sphere_geoms(m, em.tire_bodies)
         self.force_names = _tire_force_sensors(em)
         hf = spec.hfield
         d = mujoco.MjData(m)
         mujoco.mj_setState(m, d, self.state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)       # for the Jacobians below
-        wx = d.geom_xpos[self.sphere, 0].copy()
-        wy = d.geom_xpos[self.sphere, 1].copy()
+        mujoco.mj_forward(m, d)
+        self.centre_idx = np.array([np.arange(kin[f"centre{i}"][0], kin[f"centre{i}"][0] + 3)
+                                    for i in range(1, 5)])                      # (4, 3)
+        c0 = d.sensordata[self.centre_idx]
+        wx, wy = c0[:, 0].copy(), c0[:, 1].copy()
         self._check_start(hf, wx, wy)
         x_rear0 = float(min(wx[2], wx[3]))
         self.t_start = analysis_start_s(hf, x_rear0, self.V)
         self.total_s = self.t_start + duration_s
         self.nstep = int(round(self.total_s / self.dt))
+        self.n0 = int(round(self.t_start / self.dt))
+        if record_s is None:
+            self.n_rec = self.nstep
+        else:
+            if not (np.isfinite(record_s) and record_s > 0):
+                raise EngineError(f"record_s: {record_s!r} must be finite and > 0 s")
+            self.n_rec = min(self.nstep, int(round((self.t_start + record_s) / self.dt)))
         x_need = float(max(wx)) + self.V * self.total_s + self.r
         x_have = hf.x_end_m - (np.ceil(self.r / hf.dx_m) + 1) * hf.dx_m
         if x_need > x_have:
@@ -282,18 +317,13 @@ class _Run:
                 f"wheels reach x = {x_need:.2f} m, the grid ends at {hf.x_end_m:.2f} m; "
                 f"synthesize it with duration_s >= {duration_s + (x_need - x_have) / self.V:.1f}")
         # bonded: the ground points' schedule along the surface under each wheel point
-        # (the carriage holds V exactly: no contact acts on it in this mode)
+        # (the carriage holds V exactly: no contact acts on it in this mode), made per chunk
         self.bonded = em.tires == "bonded"
-        self.ctrl_seq = None
         # disc tires (docs/obstacles.md): the grid carries the rolling-disc profile of
         # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
         # point follows that same traced profile, not the grid itself
         self.disc = hf.meta.get("disc_radius_m") is not None
-        if self.bonded:
-            tk = np.arange(self.nstep + 1) * self.dt
-            xk = wx[None, :] + self.V * tk[:, None]
-            z0 = self._ground(hf, xk, np.broadcast_to(wy, xk.shape))
-            self.ctrl_seq = np.ascontiguousarray(ground_schedule(em, z0, self.dt))
+        self.wx0, self.wy0 = wx, wy
         # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
         lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
@@ -312,49 +342,55 @@ class _Run:
                     "pitch_up": np.arctan2(p.WB2, H)}
         self.peak = np.zeros(2)
         self.rollover = None
-        # Jacobians at the design pose: the sphere-centre height is linear in qpos to
-        # first order (second-order error ~ angle² x lever, < 0.1 mm)
-        self.z0 = d.geom_xpos[self.sphere, 2].copy()
-        self.Jz = np.zeros((4, m.nv))
-        jp = np.zeros((3, m.nv))
-        for i, g in enumerate(self.sphere):
-            mujoco.mj_jacGeom(m, d, jp, None, g)
-            self.Jz[i] = jp[2]
         self.qpos_design = np.asarray(em.qpos_design, float)
         self.qmap = np.asarray(em.qmap, float)
         self.vmap = np.asarray(em.vmap, float)
-        # accelerometer components: (name, sensor id, component, site id)
-        self.sensor_items = []
-        for name, (adr, dim) in em.sensors.items():
-            sid = int(np.searchsorted(m.sensor_adr, adr, side="right") - 1)
-            comp = adr - int(m.sensor_adr[sid])
-            grav = (m.sensor_type[sid] == mujoco.mjtSensor.mjSENS_ACCELEROMETER)
-            site = int(m.sensor_objid[sid]) if grav else -1
-            self.sensor_items.append((name, adr, dim, comp, site))
-        self.sites = sorted({s for *_, s in self.sensor_items if s >= 0})
-        self.data = mujoco.MjData(m)
+        # the sensors proper come first in sensordata, the kinematic ones after them
+        self.nphys = min(adr for adr, _ in kin.values())
+        if max(adr + dim for adr, dim in em.sensors.values()) > self.nphys:
+            raise EngineError("engine: kinematic sensors must follow the model's own sensors")
+        # accelerometers read gravity: (adr, index of their site among self.sites)
+        self.sites, self.acc = [], []
+        for i in range(m.nsensor):
+            if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_ACCELEROMETER:
+                site = m.site(int(m.sensor_objid[i])).name
+                if site not in self.sites:
+                    self.sites.append(site)
+                self.acc.append((int(m.sensor_adr[i]), self.sites.index(site)))
+        self.site_quat = np.array([np.arange(kin[f"quat_site_{s}"][0], kin[f"quat_site_{s}"][0] + 4)
+                                   for s in self.sites]).reshape(len(self.sites), 4)
+        self.gravity_up = -np.asarray(m.opt.gravity, float)    # what an accelerometer at rest reads
+        self.seat_z = em.sensors["seat_z"][0] if "seat_z" in em.sensors else None
+        self.names = tuple(m.body(i).name for i in range(1, m.nbody))
+        self.pose_pos = np.array([np.arange(kin[f"pos_{b}"][0], kin[f"pos_{b}"][0] + 3) for b in self.names])
+        self.pose_quat = np.array([np.arange(kin[f"quat_{b}"][0], kin[f"quat_{b}"][0] + 4) for b in self.names])
+        if self.bonded:
+            p = em.params
+            self.defl = np.array([em.sensors[f"tire{i}_defl"][0] for i in range(1, 5)])
+            self.rate = np.array([em.sensors[f"tire{i}_defl_rate"][0] for i in range(1, 5)])
+        else:
+            self.touch = np.array([em.sensors[nm][0] for nm in self.force_names])
+        # the record: full-rate series of the first n_rec steps
         self.stride = max(1, int(round(POSE_STRIDE_S / self.dt)))
-        n = self.nstep
+        n = self.n_rec
         nq = self.qmap.shape[0]
         self.q = np.empty((n, nq))
         self.qdot = np.empty((n, nq))
         self.qacc = np.empty((n, nq))
-        self.sens = np.empty((n, m.nsensordata))
-        self.tz = np.empty((n, 4))
-        self.kin_idx = np.arange(0, n + 1, self.stride)
-        if self.kin_idx[-1] != n:
-            self.kin_idx = np.append(self.kin_idx, n)
-        nb = m.nbody - 1
-        nk = self.kin_idx.size
-        self.bpos = np.empty((nk, nb, 3))
-        self.bquat = np.empty((nk, nb, 4))
-        self.wxy = np.empty((nk, 4, 2))
-        self.szk = np.empty((nk, 4))
-        self.smat = np.empty((nk, len(self.sites), 3, 3))
+        self.sens = np.empty((n, self.nphys))
+        self.centre = np.empty((n, 4, 3))
+        self.F = np.empty((n, 4))
+        self.lost = np.zeros((n, 4), dtype=bool)
+        self.pose_idx = np.arange(0, n, self.stride)
+        self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
+        self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
+        # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
+        self.welch = analytic.WelchStream(1.0 / self.dt, 3, where="engine rollout")
+        self.tensile = np.zeros(4)
+        self.fl = _FlightCounter(self.n0, self.n_rec)
         self.done = 0
         self.prev = self.state0.copy()
         self.wall = 0.0
-        self._kin_next = 0
         self.ymax = 0.5 * hf.dy_m - self.r
 
     def _ground(self, hf, x, y):
@@ -363,6 +399,15 @@ class _Run:
             return hf.elevation(x, y)
         return np.column_stack([hf.wheel_path(x[:, i], "right" if i % 2 == 0 else "left", self.r)
                                 for i in range(4)])
+
+    def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
+        """Bonded: the ground schedule's controls of steps i0 .. i0 + k - 1 (k, 4)."""
+        a = max(i0 - 1, 0)                       # the second difference needs z0_{i0 - 1}
+        tk = np.arange(a, i0 + k + 1) * self.dt
+        xk = self.wx0[None, :] + self.V * tk[:, None]
+        z0 = self._ground(self.spec.hfield, xk, np.broadcast_to(self.wy0, xk.shape))
+        u = ground_schedule(self.em, z0, self.dt)
+        return u[i0 - a:]
 
     def _check_start(self, hf, wx, wy):
         T = hf.meta.get("half_track_m")
@@ -378,65 +423,84 @@ class _Run:
             raise EngineError(f"terrain: the wheels start at y = {np.round(wy, 4).tolist()} m, "
                               f"not on the tracks y = -T, +T = {-T}, {T} m")
 
+    def _diverged(self, i0, bad, why):
+        last = self._state_text(self._last_q) if self._last_q is not None else "the initial one"
+        return EngineError(
+            f"engine: diverged{why} near t = {(i0 + bad) * self.dt:.3f} s; last "
+            f"{'finite ' if 'NaN' in why else ''}state {last} (m, rad). Try a smaller "
+            f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
+
+    _last_q = None
+
     def chunk(self, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
-        """Store the outputs of one native call (state, sens: (nstep, ...))."""
+        """Process the outputs of one native call (state, sens: (nstep, ...))."""
         m = self.m
         _, iq, iv = _layout(m)
         i0 = self.done
         i1 = i0 + nstep
-        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(sens))):
-            bad = int(np.argmax(~np.isfinite(state).all(axis=1)))
-            raise EngineError(
-                f"engine: diverged (NaN) near t = {(i0 + bad) * self.dt:.3f} s; last finite state "
-                f"{self._state_text(i0 - 1) if i0 else 'the initial one'} (m, rad). Try a smaller "
-                f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
+        dt = self.dt
+        if not np.isfinite(state.sum() + sens.sum()):          # NaN and inf propagate
+            bad = int(np.argmax(~(np.isfinite(state).all(axis=1) & np.isfinite(sens).all(axis=1))))
+            raise self._diverged(i0, bad, " (NaN)")
         t = state[:, 0]
-        expect = (i0 + 1 + np.arange(nstep)) * self.dt
-        if np.any(np.abs(t - expect) > 0.5 * self.dt):
-            bad = int(np.argmax(np.abs(t - expect) > 0.5 * self.dt))
-            raise EngineError(
-                f"engine: diverged near t = {(i0 + bad) * self.dt:.3f} s (MuJoCo stopped the "
-                f"rollout: bad accelerations); last state "
-                f"{self._state_text(i0 - 1) if i0 else 'the initial one'} (m, rad). Try a smaller "
-                f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
-        pre = np.empty_like(state[:, :iv])                     # states before each step
-        pre[0] = self.prev[:iv]
-        pre[1:] = state[:-1, :iv]
-        qpos = pre[:, 1:iq]
-        qv_pre = pre[:, iq:iv]
+        expect = (i0 + 1 + np.arange(nstep)) * dt
+        if np.any(np.abs(t - expect) > 0.5 * dt):
+            bad = int(np.argmax(np.abs(t - expect) > 0.5 * dt))
+            raise self._diverged(i0, bad, " (MuJoCo stopped the rollout: bad accelerations)")
         qv_post = state[:, iq:iv]
-        dq = qpos - self.qpos_design
-        self.q[i0:i1] = _mm(dq, self.qmap)
-        self.qdot[i0:i1] = _mm(qv_pre, self.vmap)
-        self.qacc[i0:i1] = _mm((qv_post - qv_pre) / self.dt, self.vmap)
-        self.sens[i0:i1] = sens
-        # hinge and slide joints only (nq == nv, checked in __init__): qpos differences are dq
-        self.tz[i0:i1] = self.z0 + _mm(dq, self.Jz) - self.r
-        # kinematics at the pose samples that fall in [i0, i1]
-        d = self.data
-        while self._kin_next < self.kin_idx.size and self.kin_idx[self._kin_next] <= i1:
-            k = self.kin_idx[self._kin_next]
-            row = self.prev if k == i0 else (state[k - i0 - 1])
-            mujoco.mj_setState(m, d, row, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-            mujoco.mj_kinematics(m, d)
-            self.bpos[self._kin_next] = d.xpos[1:]
-            self.bquat[self._kin_next] = d.xquat[1:]
-            self.wxy[self._kin_next] = d.geom_xpos[self.sphere, :2]
-            self.szk[self._kin_next] = d.geom_xpos[self.sphere, 2] - self.r
-            if self.sites:
-                self.smat[self._kin_next] = d.site_xmat[self.sites].reshape(-1, 3, 3)
-            self._kin_next += 1
-        self._check_motion(i0, i1)
+        qpos_pre = np.concatenate([self.prev[None, 1:iq], state[:-1, 1:iq]])
+        qv_pre = np.concatenate([self.prev[None, iq:iv], qv_post[:-1]])
+        q = _mm(qpos_pre - self.qpos_design, self.qmap)
+        qdot = _mm(qv_pre, self.vmap)
+        qacc = _mm((qv_post - qv_pre) / dt, self.vmap)
+        # gravity as each accelerometer site reads it, R^T (-g), from the site's exact frame
+        phys = sens[:, :self.nphys].copy()
+        if self.sites:
+            quat = sens[:, self.site_quat].reshape(-1, 4)
+            g = Rotation.from_quat(quat, scalar_first=True).apply(self.gravity_up, inverse=True)
+            g = g.reshape(nstep, len(self.sites), 3)
+            for adr, s in self.acc:
+                phys[:, adr:adr + 3] -= g[:, s]
+        centre = sens[:, self.centre_idx]                                      # (k, 4, 3)
+        if self.bonded:
+            # the tire spring on its ground point, compression positive: static minus the
+            # dynamic force (tension positive, docs/engine.md 'Sensors')
+            p = self.em.params
+            F = self.em.tire_static_n - (p.KT * (phys[:, self.defl] - self.em.tire_defl_design)
+                                         + p.CT * phys[:, self.rate])
+        else:
+            F = phys[:, self.touch]
+        self._check_motion(i0, i1, q, qdot, centre)
+        # the analysed window, accumulated
+        a = min(max(self.n0 - i0, 0), nstep)
+        if a < nstep:
+            if self.seat_z is not None:
+                self.welch.push(np.column_stack([phys[a:, self.seat_z], qacc[a:, self.i_angle[0]],
+                                                 qacc[a:, self.i_angle[1]]]))
+            self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
+        self.fl.push(i0, (F <= 0.0) if not self.bonded else np.zeros(F.shape, dtype=bool), self.lost)
+        # the record
+        r = min(i1, self.n_rec) - i0
+        if r > 0:
+            self.q[i0:i0 + r] = q[:r]
+            self.qdot[i0:i0 + r] = qdot[:r]
+            self.qacc[i0:i0 + r] = qacc[:r]
+            self.sens[i0:i0 + r] = phys[:r]
+            self.centre[i0:i0 + r] = centre[:r]
+            self.F[i0:i0 + r] = F[:r]
+            j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
+            rows = self.pose_idx[j0:j1] - i0
+            self.bpos[j0:j1] = sens[rows][:, self.pose_pos]
+            self.bquat[j0:j1] = sens[rows][:, self.pose_quat]
+        self._last_q = q[-1]
         self.prev = state[-1].copy()
         self.done = i1
 
-    def _state_text(self, i) -> str:
-        q = self.q[i]
+    def _state_text(self, q) -> str:
         top = np.argsort(-np.abs(q))[:4]
         return ", ".join(f"{self.coords[j]} = {q[j]:.3g}" for j in top)
 
-    def _check_motion(self, i0, i1):
-        q, qd = self.q[i0:i1], self.qdot[i0:i1]
+    def _check_motion(self, i0, i1, q, qd, centre):
         E = 0.5 * np.sum(_mm(qd, self.Mq) * qd, axis=1) + 0.5 * np.sum(_mm(q, self.Kq) * q, axis=1)
         ratio = E / self.E_ref
         self.E_peak = max(self.E_peak, float(ratio.max()))
@@ -446,7 +510,7 @@ class _Run:
             raise EngineError(
                 f"engine: diverged near t = {t:.3f} s: the vehicle's energy {E[j]:.3g} J is "
                 f"{ratio[j]:.3g} x what gravity and the ground can supply ({self.E_ref:.3g} J; "
-                f"limit {ENERGY_LIMIT:g} x): numerical, not physical; state {self._state_text(i0 + j)}"
+                f"limit {ENERGY_LIMIT:g} x): numerical, not physical; state {self._state_text(q[j])}"
                 f" (m, rad). Try a smaller time step (--dt-s / timestep_s {self.dt / 2:g}) "
                 "or a finer terrain grid")
         ang = np.abs(q[:, list(self.i_angle)])
@@ -462,82 +526,116 @@ class _Run:
                     self.rollover = {"axis": axis, "step": int(i0 + over[0]),
                                      "time_s": float((i0 + over[0]) * self.dt),
                                      "angle_rad": float(x[over[0]]), "limit_rad": float(lim)}
-        k1 = self._kin_next
-        if k1:
-            wy = self.wxy[:k1, :, 1]
-            T = self.spec.hfield.meta["half_track_m"]
-            off = np.abs(wy - np.array([-T, T, -T, T])).max()
-            if off > self.ymax:
-                raise EngineError(f"engine: a wheel left its track ribbon near t = "
-                                  f"{i1 * self.dt:.1f} s (lateral offset {off:.3f} m, "
-                                  f"ribbon half-width {self.ymax:.3f} m): the vehicle left the terrain")
+        T = self.spec.hfield.meta["half_track_m"]
+        off = np.abs(centre[:, :, 1] - np.array([-T, T, -T, T])).max(axis=1)
+        if off.max() > self.ymax:
+            j = int(np.argmax(off > self.ymax))
+            raise EngineError(f"engine: a wheel left its track ribbon near t = "
+                              f"{(i0 + j) * self.dt:.1f} s (lateral offset {off[j]:.3f} m, "
+                              f"ribbon half-width {self.ymax:.3f} m): the vehicle left the terrain")
 
     def result(self) -> RolloutResult:
         m, em, hf = self.m, self.em, self.spec.hfield
-        n = self.nstep
+        self.fl.finish(self.lost)
+        n = self.n_rec
         t = np.arange(n) * self.dt
-        tk = self.kin_idx * self.dt
-        wxy = CubicSpline(tk, self.wxy.reshape(tk.size, -1), axis=0)(t).reshape(n, 4, 2)
-        wx, wy = wxy[..., 0], wxy[..., 1]
-        # sphere bottoms: Jacobian-linear between the pose samples, exact at them
-        # (the spline carries the second-order difference, which is slow)
-        inner = self.kin_idx < n
-        corr = CubicSpline(tk[inner], self.szk[inner] - self.tz[self.kin_idx[inner]], axis=0)(t)
-        tz = self.tz + corr
+        wx, wy = self.centre[..., 0], self.centre[..., 1]
+        tz = self.centre[..., 2] - self.r
         if self.bonded:      # the ground points follow the surface under the wheel points
             path = self._ground(hf, wx, wy)
         else:
             path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
                                                   self.r) for i in range(4)])
-        sensors = {}
-        if self.sites:
-            # gravity (as an accelerometer reads it, -g) in each site frame
-            g = -np.asarray(m.opt.gravity, float)
-            gs = np.einsum("ksji,j->ksi", self.smat, g)          # R^T g per site
-            gs = CubicSpline(tk, gs.reshape(tk.size, -1), axis=0)(t).reshape(n, len(self.sites), 3)
-        for name, adr, dim, comp, site in self.sensor_items:
-            v = self.sens[:, adr:adr + dim].copy()
-            if site >= 0:
-                v -= gs[:, self.sites.index(site), comp:comp + dim]
-            sensors[name] = v[:, 0] if dim == 1 else v
-        if self.bonded:
-            # the tire spring on its ground point, compression positive: static minus the
-            # dynamic force (tension positive, docs/engine.md 'Sensors')
-            p = em.params
-            defl = np.column_stack([sensors[f"tire{i}_defl"] for i in range(1, 5)])
-            rate = np.column_stack([sensors[f"tire{i}_defl_rate"] for i in range(1, 5)])
-            F = em.tire_static_n - (p.KT * (defl - em.tire_defl_design) + p.CT * rate)
-            lost = np.zeros(F.shape, dtype=bool)
-            chatter = np.zeros(4)
-        else:
-            F = np.column_stack([sensors[nm] if sensors[nm].ndim == 1 else sensors[nm][:, 0]
-                                 for nm in self.force_names])
-            raw = F <= 0.0
-            lost = _flights(raw, FLIGHT_MIN_STEPS)
-            chatter = (raw & ~lost)[int(round(self.t_start / self.dt)):].mean(axis=0)
-        airborne = lost.sum(axis=0) * self.dt
-        flight = np.zeros(4)
-        for i in range(4):
-            starts, ends = _runs(lost[:, i])
-            if starts.size:
-                flight[i] = np.max(ends - starts) * self.dt
+        sensors = {name: (self.sens[:, adr] if dim == 1 else self.sens[:, adr:adr + dim])
+                   for name, (adr, dim) in em.sensors.items()}
+        n_win = self.nstep - self.n0
+        fl = self.fl
         roll = None if self.rollover is None else {k: v for k, v in self.rollover.items()
                                                    if k != "step"}
         findings = {"peak_pitch_rad": float(self.peak[0]), "peak_roll_rad": float(self.peak[1]),
-                    "airborne_s": airborne, "all_airborne_s": float(lost.all(axis=1).sum() * self.dt),
-                    "longest_flight_s": flight, "rollover": roll,
-                    "contact_chatter_fraction": chatter,
+                    "airborne_s": fl.airborne * self.dt, "all_airborne_s": float(fl.all_airborne * self.dt),
+                    "longest_flight_s": fl.longest * self.dt, "rollover": roll,
+                    "contact_chatter_fraction": fl.chatter / n_win,
                     "peak_energy_ratio": self.E_peak}
-        names = tuple(m.body(i).name for i in range(1, m.nbody))
+        welch = self.welch.result() if self.welch.n_segments else None
         return RolloutResult(
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
-            qacc=self.qacc, sensors=sensors, tire_force_n=F, contact_lost=lost,
+            qacc=self.qacc, sensors=sensors, tire_force_n=self.F, contact_lost=self.lost,
             wheel_x_m=wx, wheel_y_m=wy, wheel_path_m=path, tire_z_m=tz,
-            pose_time_s=tk, body_names=names, body_pos=self.bpos, body_quat=self.bquat,
-            vehicle=em.vehicle, tires=em.tires, speed_mps=self.V, sphere_radius_m=self.r,
-            steps_per_s=n / self.wall if self.wall > 0 else float("nan"), label=self.spec.label,
-            meta={"nstep": n, "wall_s": self.wall, "tire_force_sensors": self.force_names,
+            pose_time_s=self.pose_idx * self.dt, body_names=self.names, body_pos=self.bpos,
+            body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
+            sphere_radius_m=self.r,
+            steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
+            label=self.spec.label, total_steps=self.nstep, ride_welch=welch,
+            loss_fraction=fl.lost_window / n_win, tensile_fraction_window=self.tensile / n_win,
+            meta={"nstep": self.nstep, "record_steps": n, "wall_s": self.wall,
+                  "tire_force_sensors": self.force_names,
                   "hfield": dict(hf.meta), "findings": findings})
+
+
+class _FlightCounter:
+    """Flights (contact lost for >= FLIGHT_MIN_STEPS steps) counted chunk by chunk.
+
+    Whether step s is in a flight is decided by the steps s - M + 1 .. s + M - 1
+    (M = FLIGHT_MIN_STEPS): a run of M or more that contains s has M of its steps
+    there, a shorter run has fewer. So a step is decided once M - 1 steps after it
+    are known, with the M - 1 decided before it kept: exactly what `_flights` gives
+    on the whole series, in memory of one chunk.
+    """
+
+    def __init__(self, n0: int, n_rec: int):
+        self.n0, self.n_rec = n0, n_rec
+        self.tail = np.zeros((0, 4), dtype=bool)    # the last M - 1 decided steps
+        self.buf = np.zeros((0, 4), dtype=bool)     # steps not yet decided, from self.i0
+        self.i0 = 0
+        self.airborne = np.zeros(4, dtype=np.int64)
+        self.all_airborne = 0
+        self.longest = np.zeros(4, dtype=np.int64)
+        self.run = np.zeros(4, dtype=np.int64)       # flight steps running at the decided end
+        self.lost_window = np.zeros(4)
+        self.chatter = np.zeros(4)
+
+    def push(self, i0: int, raw: np.ndarray, record: np.ndarray) -> None:
+        """raw (k, 4): tire force <= 0 at steps i0 .. i0 + k - 1 (contiguous pushes)."""
+        if i0 != self.i0 + len(self.buf):
+            raise EngineError(f"internal: flight steps pushed from {i0}, expected {self.i0 + len(self.buf)}")
+        self.buf = np.concatenate([self.buf, raw])
+        self._decide(len(self.buf) - (FLIGHT_MIN_STEPS - 1), record)
+
+    def finish(self, record: np.ndarray) -> None:
+        self._decide(len(self.buf), record)
+
+    def _decide(self, k: int, record: np.ndarray) -> None:
+        """Decide the first k buffered steps."""
+        if k <= 0:
+            return
+        buf, i0, nt = self.buf, self.i0, len(self.tail)
+        if buf.any() or self.tail.any():
+            fl = _flights(np.concatenate([self.tail, buf]), FLIGHT_MIN_STEPS)[nt:nt + k]
+        else:                                        # nothing lost (bonded, smooth ground)
+            fl = np.zeros((k, 4), dtype=bool)
+        pend = buf[:k]
+        a = min(max(self.n0 - i0, 0), k)
+        self.lost_window += fl[a:].sum(axis=0)
+        self.chatter += (pend & ~fl)[a:].sum(axis=0)
+        self.airborne += fl.sum(axis=0)
+        self.all_airborne += int(fl.all(axis=1).sum())
+        for i in range(4):
+            starts, ends = _runs(fl[:, i])
+            if not starts.size:
+                self.run[i] = 0
+                continue
+            lengths = ends - starts
+            if starts[0] == 0:
+                lengths[0] += self.run[i]
+            self.longest[i] = max(self.longest[i], int(lengths.max()))
+            self.run[i] = lengths[-1] if ends[-1] == k else 0
+        r = min(i0 + k, self.n_rec) - i0
+        if r > 0:
+            record[i0:i0 + r] = fl[:r]
+        self.tail = np.concatenate([self.tail, pend])[-(FLIGHT_MIN_STEPS - 1):]
+        self.buf = buf[k:]
+        self.i0 = i0 + k
 
 
 def _signature(m: mujoco.MjModel) -> tuple:
@@ -571,7 +669,7 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
     nstep = runs[0].nstep
     if any(r.nstep != nstep for r in runs):
         raise EngineError("runs: a group of same-size models must have the same number of steps")
-    scheduled = [r.ctrl_seq is not None for r in runs]
+    scheduled = [r.bonded for r in runs]
     if any(scheduled) and not all(scheduled):
         raise EngineError("runs: a group of same-size models mixes bonded and other models")
     const = (np.stack([np.broadcast_to(r.ctrl, (1, nu)) for r in runs]) if nu else None)
@@ -580,7 +678,7 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
         """Controls of steps i0 .. i0 + k: the bonded ground schedules, or constant."""
         if not scheduled[0]:
             return const
-        return np.ascontiguousarray(np.stack([r.ctrl_seq[i0:i0 + k] for r in runs]))
+        return np.ascontiguousarray(np.stack([r.ctrl_chunk(i0, k) for r in runs]))
     bufs = [(np.empty((len(runs), chunk_steps, nstate)), np.empty((len(runs), chunk_steps, nsd)))
             for _ in range(2)]
     with mujoco.rollout.Rollout(nthread=nthread if len(runs) > 1 else 0) as ro, \
@@ -629,7 +727,8 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
 
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
-             progress: bool | None = None) -> RolloutResult | list[RolloutResult]:
+             progress: bool | None = None,
+             record_s: float | None = None) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
     Parameters
@@ -638,9 +737,15 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     duration_s : analysed duration after the lead-in, s (the run is longer by the
         lead-in, `RolloutResult.analysis_start_s`)
     nthread : native threads per group of same-size models (default: one per run,
-        at most os.cpu_count()); groups of different sizes run concurrently
+        at most os.cpu_count()); groups of different sizes run concurrently, except
+        with nthread = 1, where everything runs on one core, one group after another
+        (a campaign worker)
     chunk_s : simulated seconds per native call
     progress : tqdm bar on stderr; default when the runs total > PROGRESS_MIN_STEPS steps
+    record_s : analysed seconds whose full-rate series the results keep (after the
+        lead-in; default all). The Welch PSDs of the ride channels, the lift-off and
+        tensile fractions and the findings cover the whole window regardless; the
+        memory past the record does not grow with duration_s.
 
     Returns
     -------
@@ -660,7 +765,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         raise EngineError("runs: empty; give at least one RunSpec")
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise EngineError(f"duration_s: {duration_s!r} must be finite and > 0 s")
-    objs = [_Run(s, duration_s) for s in specs]
+    objs = [_Run(s, duration_s, record_s) for s in specs]
     groups: dict[tuple, list[_Run]] = {}
     for r in objs:
         groups.setdefault(_signature(r.m) + (r.nstep,), []).append(r)
@@ -678,8 +783,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     try:
         glist = list(groups.values())
         per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
-        if len(glist) == 1:
-            _run_group(glist[0], per[0], int(round(chunk_s / dt)), bar, lock)
+        if len(glist) == 1 or nthr == 1:
+            for g, n in zip(glist, per):
+                _run_group(g, n, int(round(chunk_s / dt)), bar, lock)
         else:
             stop = threading.Event()
             with ThreadPoolExecutor(max_workers=len(glist)) as ex:

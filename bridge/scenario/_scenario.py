@@ -23,7 +23,7 @@ from skidder import analytic
 from skidder.analytic import SkidderError
 
 __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
-           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "MIN_DURATION_S", "MAX_DT_S"]
+           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
@@ -37,6 +37,11 @@ FLAT_TERRAIN = analytic.TerrainPSD(1.0e-14, 1.7528, "flat")
 DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
 DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
 DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
+# analysed seconds a rollout keeps at full rate (level 3, the time-domain tensile
+# fraction, the playback); spectra, rms, lift-off and findings cover the whole
+# duration. 60 s holds 30 cycles of the band's lowest frequency (0.5 Hz) and keeps a
+# both-mode rollout of any duration under 0.5 GB (benchmarks/memory.py)
+RECORD_S = 60.0
 MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
 

@@ -16,7 +16,7 @@ from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, compare
 from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
-from skidder.bridge.scenario import Scenario
+from skidder.bridge.scenario import RECORD_S, Scenario
 
 from ._passage import PASSAGE_UNITS, passage_analysis
 from skidder.bridge.terrain import (default_dx, disc_profile_heightfield,
@@ -24,6 +24,7 @@ from skidder.bridge.terrain import (default_dx, disc_profile_heightfield,
 
 __all__ = ["TwinRun", "run_twin", "RIDE_UNITS", "scenario_heightfield", "obstacle_origin_m",
            "CELLS_PER_FEATURE"]
+
 
 # the shortest obstacle spans at least this many grid cells along the path (a 0.1 m
 # log: 5 mm cells; its circular top is then within (dx/2)²/(2 r) = 0.1 mm of the circle)
@@ -91,6 +92,9 @@ class TwinRun:
             "terrain": {"name": s.terrain, "alpha": s.alpha, "beta": s.beta},
             "track_model": s.track_model, "speed_kmh": s.speed_kmh, "duration_s": s.duration_s,
             "dt_s": s.dt_s, "tires": list(comps), "band_hz": list(BAND_HZ),
+            # level 3 (same realisation), the time-domain tensile fraction and the
+            # playback use the record; everything else the whole duration
+            "record_s": any_c.record_s,
             "welch": {"segment_s": WELCH_SEG_S, "overlap": WELCH_OVERLAP, "window": "hann",
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
@@ -102,6 +106,7 @@ class TwinRun:
             "units": {"rms": RIDE_UNITS, "fractions": "of the analysed time, 0-1",
                       "speed_kmh": "km/h", "duration_s": "s", "dt_s": "s",
                       "alpha": "m^3 (n in cycles/m)", "steps_per_s": "engine steps per wall second",
+                      "record_s": "s (analysed seconds kept at full rate)",
                       "parameters": "SI (analytic.FIELDS)",
                       "findings": "angles rad, times s, energy ratio to the reference energy",
                       "passages": PASSAGE_UNITS},
@@ -146,8 +151,13 @@ def _findings(r) -> dict:
             "tensile_fraction_engine_per_tire": r.tensile_fraction()}
 
 
-def run_twin(scenario: Scenario, *, progress: bool | None = None) -> TwinRun:
+def run_twin(scenario: Scenario, *, progress: bool | None = None,
+             record_s: float | None = RECORD_S, nthread: int | None = None) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
+
+    record_s : analysed seconds kept at full rate (None: all). With obstacles the
+        whole run is kept: the passages need their time histories.
+    nthread : as `engine.simulate` (1: one core, the tire modes one after the other)
 
     Raises
     ------
@@ -164,7 +174,10 @@ def run_twin(scenario: Scenario, *, progress: bool | None = None) -> TwinRun:
                            timestep_s=s.dt_s,
                            elements=s.elements if t == "contact" else "linear"),
                      hf, s.speed_mps, label=t) for t in s.tires]
-    results = simulate(specs, duration_s=s.duration_s, progress=progress)
+    if s.obstacles or (record_s is not None and record_s >= s.duration_s):
+        record_s = None
+    results = simulate(specs, duration_s=s.duration_s, progress=progress, record_s=record_s,
+                       nthread=nthread)
     comps = {t: compare(r, lin, hf) for t, r in zip(s.tires, results)}
     res = dict(zip(s.tires, results))
     passages = tuple(passage_analysis(res, lin, hf)) if s.obstacles else ()

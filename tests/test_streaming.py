@@ -1,0 +1,136 @@
+"""Statistics accumulated while a run goes, against the same statistics of the whole record.
+
+A rollout of any duration keeps only its record (the first ``record_s``) at full rate;
+the Welch PSDs, lift-off and flights cover the whole window, accumulated chunk by chunk
+(docs/engine.md, 'Memory'). Each is checked against an independent whole-record
+computation: scipy.signal.welch, the whole-series flight finder, and a second run of the
+same scenario that records everything.
+"""
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from skidder import analytic
+from skidder.analytic import RecordError, WelchStream
+
+
+def _chunks(rng, n, hi):
+    """Random chunk boundaries over n samples, some shorter than one Welch step, some 1."""
+    cuts, i = [], 0
+    while i < n:
+        k = int(rng.choice([1, 3, int(rng.integers(1, hi))]))
+        cuts.append((i, min(n, i + k)))
+        i += k
+    return cuts
+
+
+@pytest.mark.parametrize("fs, n, res, overlap, nch", [
+    (1000.0, 40_003, 0.125, 0.75, 3),    # the engine's: 8 s segments, 2 s steps, odd tail
+    (200.0, 9_999, 0.3, 0.5, 1),         # an odd segment length (667): no Nyquist bin
+    (100.0, 4_000, 1.0, 0.0, 2),         # no overlap
+])
+def test_welch_stream_is_scipys_welch_on_the_whole_record(fs, n, res, overlap, nch):
+    rng = np.random.default_rng(7)
+    # a random walk plus noise: a strong mean and trend per segment, which the
+    # per-segment mean removal must take out the same way
+    x = rng.standard_normal((n, nch)).cumsum(axis=0) * 0.05 + rng.standard_normal((n, nch))
+    ws = WelchStream(fs, nch, resolution_hz=res, overlap=overlap)
+    for a, b in _chunks(rng, n, 3 * int(fs / res)):
+        ws.push(x[a:b, 0] if nch == 1 and b - a > 5 else x[a:b])
+    got = ws.result()
+    nper = int(round(fs / res))
+    f, p = signal.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=int(round(overlap * nper)),
+                        detrend="constant", scaling="density", axis=0)
+    np.testing.assert_array_equal(got.freq_hz, f)
+    # rounding only: the sums run in another order (relative 1e-12 of each bin's scale)
+    np.testing.assert_allclose(got.psd, p, rtol=1e-11, atol=1e-12 * p.max())
+    assert got.n_segments == analytic.welch_segments(n, nper, int(round(overlap * nper)))
+    assert got.dof == analytic.welch_psd(x, fs, resolution_hz=res, overlap=overlap).dof
+
+
+def test_welch_stream_refuses_a_record_shorter_than_a_segment():
+    ws = WelchStream(100.0, 1, resolution_hz=0.125)      # 8 s = 800 samples
+    ws.push(np.zeros(799))
+    with pytest.raises(RecordError, match="too short"):
+        ws.result()
+    with pytest.raises(RecordError, match="channels"):
+        ws.push(np.zeros((5, 2)))
+
+
+def test_flight_counter_chunk_by_chunk_is_the_whole_series_finder():
+    """Flights (>= FLIGHT_MIN_STEPS steps off the ground) decided per chunk with M - 1 steps
+    of margin either side equal `_flights` on the whole series, including runs that
+    straddle chunk edges and runs of exactly M - 1 and M steps at the edges."""
+    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights, _runs
+
+    rng = np.random.default_rng(11)
+    n, n0, n_rec = 20_000, 3_000, 12_345
+    raw = np.zeros((n, 4), dtype=bool)
+    for i in range(4):              # runs of every length around M, and a few long flights
+        for start in rng.integers(0, n - 600, 300):
+            raw[start:start + int(rng.choice([1, M - 1, M, M + 1, 37, 500]))] = True
+    raw[1_999:1_999 + M - 1, 0] = True      # straddling the 2,000-step edge, one short of M
+    raw[3_999:3_999 + M, 1] = True          # straddling it, exactly M
+    ref = _flights(raw, M)
+    rec = np.zeros((n_rec, 4), dtype=bool)
+    fc = _FlightCounter(n0, n_rec)
+    for a, b in [(a, min(n, a + 2000)) for a in range(0, n, 2000)] + []:
+        fc.push(a, raw[a:b], rec)
+    fc.finish(rec)
+    np.testing.assert_array_equal(rec, ref[:n_rec])
+    np.testing.assert_array_equal(fc.airborne, ref.sum(axis=0))
+    assert fc.all_airborne == int(ref.all(axis=1).sum())
+    np.testing.assert_array_equal(fc.lost_window, ref[n0:].sum(axis=0))
+    np.testing.assert_array_equal(fc.chatter, (raw & ~ref)[n0:].sum(axis=0))
+    longest = [max((b - a for a, b in zip(*_runs(ref[:, i]))), default=0) for i in range(4)]
+    np.testing.assert_array_equal(fc.longest, longest)
+
+
+def test_flight_counter_with_uneven_chunks():
+    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights
+
+    rng = np.random.default_rng(5)
+    n = 6_000
+    raw = rng.random((n, 4)) < 0.4          # dense chatter: runs of all lengths everywhere
+    ref = _flights(raw, M)
+    rec = np.zeros((n, 4), dtype=bool)
+    fc = _FlightCounter(0, n)
+    for a, b in _chunks(rng, n, 50):
+        fc.push(a, raw[a:b], rec)
+    fc.finish(rec)
+    np.testing.assert_array_equal(rec, ref)
+    np.testing.assert_array_equal(fc.airborne, ref.sum(axis=0))
+
+
+@pytest.mark.engine
+def test_a_partial_record_loses_nothing_of_the_whole_window():
+    """One contact run over pasture at 10 km/h (flights on every wheel), recorded whole
+    and recorded for 4 s: the accumulated statistics of both equal what the whole
+    record gives by the whole-record methods (welch_psd, the mean of the flight mask),
+    and the partial record is the whole one's first part."""
+    from skidder.bridge.compare import engine_channels
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.terrain import synthesize
+
+    p = analytic.load_params("table3")
+    V, dur = 10 / 3.6, 20.0
+    hf = synthesize(analytic.terrain("pasture"), p, speed_mps=V, duration_s=dur, seed=2)
+    em = build(p, vehicle="13dof", tires="contact", hfield=hf, speed_mps=V)
+    full, part = (simulate(RunSpec(em, hf, V), duration_s=dur, progress=False, record_s=rs)
+                  for rs in (None, 4.0))
+    assert full.recorded_all and not part.recorded_all
+    n = part.time_s.size
+    assert n == int(round((part.analysis_start_s + 4.0) / part.dt_s))
+    w = full.window
+    ref = analytic.welch_psd(engine_channels(full, analytic.model13(p))[w], 1 / full.dt_s)
+    for r in (full, part):
+        assert r.ride_welch.n_segments == ref.n_segments
+        np.testing.assert_allclose(r.ride_welch.psd, ref.psd, rtol=1e-11, atol=1e-12 * ref.psd.max())
+        # the whole-record mask's mean: what contact_loss_fraction was before streaming
+        np.testing.assert_array_equal(r.contact_loss_fraction(), full.contact_lost[w].mean(axis=0))
+        assert r.findings()["airborne_s"].tolist() == (full.contact_lost.sum(axis=0) * full.dt_s).tolist()
+    assert full.contact_loss_fraction().min() > 0.01        # the case does exercise flights
+    for name in ("q", "qacc", "tire_force_n", "contact_lost", "wheel_x_m", "tire_z_m"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(full, name)[:n])
+    np.testing.assert_array_equal(part.sensors["seat_z"], full.sensors["seat_z"][:n])
