@@ -134,3 +134,18 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
     for name in ("q", "qacc", "tire_force_n", "contact_lost", "wheel_x_m", "tire_z_m"):
         np.testing.assert_array_equal(getattr(part, name), getattr(full, name)[:n])
     np.testing.assert_array_equal(part.sensors["seat_z"], full.sensors["seat_z"][:n])
+
+
+def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
+    """The accelerometers' gravity removal, R(q)^T g per step by hand, against scipy's Rotation
+    (a sign slip in the conjugate or the cross products turns gravity the wrong way)."""
+    from scipy.spatial.transform import Rotation
+
+    from skidder.bridge.engine._rollout import _inverse_rotate
+
+    rng = np.random.default_rng(1)
+    q = rng.standard_normal((200, 5, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    v = np.array([0.3, -1.0, 9.81])
+    ref = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).apply(v, inverse=True)
+    np.testing.assert_allclose(_inverse_rotate(q, v), ref.reshape(200, 5, 3), atol=1e-13)

@@ -361,7 +361,7 @@ def _add_hfield(spec, hf: Heightfield):
         raise EngineError(f"hfield: z_m must be a finite (ny >= 2, nx >= 2) grid, got shape {z.shape}")
     a = hf.mujoco_hfield()          # the grid's own placement (row 0 = -y, column 0 = -x)
     h = spec.add_hfield(name="terrain", nrow=a.nrow, ncol=a.ncol, size=list(a.size))
-    h.userdata = a.data.ravel().tolist()
+    h.userdata = a.data.ravel()      # numpy float32 straight in: a list would be 8x its size
     return spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD,
                                    hfieldname="terrain", pos=list(a.pos),
                                    contype=0, conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])

@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 import mujoco
 import mujoco.rollout
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
@@ -254,6 +253,26 @@ def _layout(m: mujoco.MjModel) -> tuple[int, int, int]:
     return 1, 1 + m.nq, 1 + m.nq + m.nv
 
 
+def _block(items, width: int) -> slice:
+    """The sensordata columns of sensors (adr, dim) of one width, laid one after another
+    (as `_add_sensors` adds them): one slice, so that a chunk's values are a view."""
+    adr = [a for a, _ in items]
+    if not adr or any(d != width for _, d in items) or adr != list(range(adr[0], adr[0] + width * len(adr), width)):
+        raise EngineError("engine: kinematic sensors not laid out as built (skidder.bridge.engine.build)")
+    return slice(adr[0], adr[0] + width * len(adr))
+
+
+def _inverse_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(q)^T v for unit quaternions quat (..., 4) (w, x, y, z): v rotated by the conjugate,
+    v + 2 w (c x v) + 2 c x (c x v) with c = -(x, y, z). By hand rather than scipy's
+    Rotation: this runs on every step of every chunk, and Rotation's construction and
+    checks cost ~40x more (1 µs per step, a tenth of a bonded step)."""
+    w = quat[..., :1]
+    c = -quat[..., 1:]
+    t = 2.0 * np.cross(c, v)
+    return v + w * t + np.cross(c, t)
+
+
 def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a @ b.T. For a chunk (2,000 x 18 by 18 x 13) OpenBLAS stays on one thread and takes
     ~1/5 of numpy's own einsum loop (benchmarks/rollout.py prints the CPU time per step)."""
@@ -293,9 +312,8 @@ class _Run:
         d = mujoco.MjData(m)
         mujoco.mj_setState(m, d, self.state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_forward(m, d)
-        self.centre_idx = np.array([np.arange(kin[f"centre{i}"][0], kin[f"centre{i}"][0] + 3)
-                                    for i in range(1, 5)])                      # (4, 3)
-        c0 = d.sensordata[self.centre_idx]
+        self.centre_cols = _block([kin[f"centre{i}"] for i in range(1, 5)], 3)    # (4, 3)
+        c0 = d.sensordata[None, self.centre_cols].reshape(4, 3)
         wx, wy = c0[:, 0].copy(), c0[:, 1].copy()
         self._check_start(hf, wx, wy)
         x_rear0 = float(min(wx[2], wx[3]))
@@ -357,13 +375,13 @@ class _Run:
                 if site not in self.sites:
                     self.sites.append(site)
                 self.acc.append((int(m.sensor_adr[i]), self.sites.index(site)))
-        self.site_quat = np.array([np.arange(kin[f"quat_site_{s}"][0], kin[f"quat_site_{s}"][0] + 4)
-                                   for s in self.sites]).reshape(len(self.sites), 4)
+        self.site_quat = _block([kin[f"quat_site_{s}"] for s in self.sites], 4) if self.sites else None
         self.gravity_up = -np.asarray(m.opt.gravity, float)    # what an accelerometer at rest reads
         self.seat_z = em.sensors["seat_z"][0] if "seat_z" in em.sensors else None
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
-        self.pose_pos = np.array([np.arange(kin[f"pos_{b}"][0], kin[f"pos_{b}"][0] + 3) for b in self.names])
-        self.pose_quat = np.array([np.arange(kin[f"quat_{b}"][0], kin[f"quat_{b}"][0] + 4) for b in self.names])
+        # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
+        self.pose_cols = _block([(kin[f"pos_{b}"][0], 7) for b in self.names
+                                 if kin[f"quat_{b}"][0] == kin[f"pos_{b}"][0] + 3], 7)
         if self.bonded:
             p = em.params
             self.defl = np.array([em.sensors[f"tire{i}_defl"][0] for i in range(1, 5)])
@@ -439,8 +457,8 @@ class _Run:
         i0 = self.done
         i1 = i0 + nstep
         dt = self.dt
-        if not np.isfinite(state.sum() + sens.sum()):          # NaN and inf propagate
-            bad = int(np.argmax(~(np.isfinite(state).all(axis=1) & np.isfinite(sens).all(axis=1))))
+        if not np.isfinite(state.sum()):     # NaN and inf propagate; sensors follow the state
+            bad = int(np.argmax(~np.isfinite(state).all(axis=1)))
             raise self._diverged(i0, bad, " (NaN)")
         t = state[:, 0]
         expect = (i0 + 1 + np.arange(nstep)) * dt
@@ -456,12 +474,10 @@ class _Run:
         # gravity as each accelerometer site reads it, R^T (-g), from the site's exact frame
         phys = sens[:, :self.nphys].copy()
         if self.sites:
-            quat = sens[:, self.site_quat].reshape(-1, 4)
-            g = Rotation.from_quat(quat, scalar_first=True).apply(self.gravity_up, inverse=True)
-            g = g.reshape(nstep, len(self.sites), 3)
+            g = _inverse_rotate(sens[:, self.site_quat].reshape(nstep, -1, 4), self.gravity_up)
             for adr, s in self.acc:
                 phys[:, adr:adr + 3] -= g[:, s]
-        centre = sens[:, self.centre_idx]                                      # (k, 4, 3)
+        centre = sens[:, self.centre_cols].reshape(nstep, 4, 3)
         if self.bonded:
             # the tire spring on its ground point, compression positive: static minus the
             # dynamic force (tension positive, docs/engine.md 'Sensors')
@@ -489,9 +505,9 @@ class _Run:
             self.centre[i0:i0 + r] = centre[:r]
             self.F[i0:i0 + r] = F[:r]
             j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
-            rows = self.pose_idx[j0:j1] - i0
-            self.bpos[j0:j1] = sens[rows][:, self.pose_pos]
-            self.bquat[j0:j1] = sens[rows][:, self.pose_quat]
+            pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
+            self.bpos[j0:j1] = pose[..., :3]
+            self.bquat[j0:j1] = pose[..., 3:]
         self._last_q = q[-1]
         self.prev = state[-1].copy()
         self.done = i1
@@ -693,9 +709,10 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
             for a in buf:
                 if not (a.flags.c_contiguous and a.dtype == np.float64):
                     raise EngineError("internal: rollout output buffer is not C-contiguous float64")
+            ctrl = ctrl_at(i0, k)      # here, not in the native thread: it is Python work
             def call():
                 t0 = time.perf_counter()
-                st, sd = ro.rollout(models, datas, init, ctrl_at(i0, k), nstep=k, state=buf[0],
+                st, sd = ro.rollout(models, datas, init, ctrl, nstep=k, state=buf[0],
                                     sensordata=buf[1])
                 return time.perf_counter() - t0, st, sd
             return native.submit(call)

@@ -40,6 +40,7 @@ from __future__ import annotations
 import zipfile
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +109,8 @@ class Heightfield:
             v = getattr(self, k)
             if not (np.isfinite(v) and v > 0):
                 raise HeightfieldError(f"{k}: {v!r} must be finite and > 0 m")
+        z = np.array(z)                 # our own copy, read-only: the cached views below stay true
+        z.flags.writeable = False
         object.__setattr__(self, "z_m", z)
 
     @property
@@ -143,9 +146,17 @@ class Heightfield:
                           (self.x0_m + rx, self.y0_m + ry, zmin), data)
 
     def quantised(self) -> np.ndarray:
-        """The elevations exactly as MuJoCo stores them (float32 normalised), m."""
+        """The elevations exactly as MuJoCo stores them (float32 normalised), m (read-only)."""
+        return self._quantised
+
+    @cached_property
+    def _quantised(self) -> np.ndarray:
+        # computed once: a rollout asks for it every chunk (the bonded ground schedule),
+        # and an hour's grid takes ~40 ms to convert
         a = self.mujoco_hfield()
-        return a.pos[2] + a.data.astype(float) * a.size[2]
+        q = a.pos[2] + a.data.astype(float) * a.size[2]
+        q.flags.writeable = False
+        return q
 
     def elevation(self, x_m, y_m) -> np.ndarray:
         """Surface elevation with MuJoCo's triangle interpolation, m.
