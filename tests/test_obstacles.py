@@ -248,3 +248,54 @@ def test_geometric_elements_start_in_equilibrium():
     assert m.body("tire1").parentid == m.body("sprung").id       # the front wheels the frame
     with pytest.raises(EngineError, match="elements: 'geometric' needs tires='contact'"):
         build(p, tires="bonded", elements="geometric")
+
+
+# ------------------------------------------------------------------ geometric elements
+@pytest.mark.engine
+def test_geometric_contact_normal_acts_through_the_wheel_centre():
+    """On a log's face the frictionless normal is steep, and with geometric elements its
+    line of action passes through the wheel centre (a rigid wheel's normal does), not
+    through a point at ground level R - r below it.
+
+    The wheel centre from the frame's pose and the Params geometry, independently of
+    where the model put its sphere; set on the log's R + a circle (docs/obstacles.md,
+    exact check) 1 mm low so that it touches. A sphere normal passes through the
+    sphere's centre exactly: 1e-9 m (rounding). The bug it catches, a contact point at
+    ground level, misses by (R - r) sin(tilt): 4.4 cm measured on the shallowest contact."""
+    import mujoco
+    from skidder.bridge.engine import build
+    from skidder.bridge.studies._twin import scenario_heightfield
+    a = 0.1
+    s = Scenario.create(terrain="flat", obstacles=[f"log:x=3,d={2 * a}"], duration_s=16,
+                        tire_shape="disc", elements="geometric")
+    p = s.params
+    hf = scenario_heightfield(s)
+    em = build(p, tires="contact", hfield=hf, elements="geometric", speed_mps=s.speed_mps)
+    m, d = em.model, mujoco.MjData(em.model)
+    d.qpos[:] = em.qpos_design
+    x_log = hf.meta["obstacle_origin_m"] + 3.0
+    u = -0.35                                     # wheel centre 0.35 m before the log axis
+    d.qpos[m.joint("carriage_x").qposadr[0]] = x_log + u - p.WB1
+    lift = a + np.sqrt((p.R + a) ** 2 - u ** 2) - p.R - 1e-3
+    for i in (1, 2):
+        d.qpos[m.joint(f"tire{i}_z").qposadr[0]] += lift
+    mujoco.mj_forward(m, d)
+    sp = m.body("sprung").id
+    H = p.R + p.h1 + p.h
+    tilt = {}
+    for c in range(d.ncon):
+        con = d.contact[c]
+        b = [m.geom_bodyid[g] for g in con.geom]
+        for i, y in ((1, -p.T), (2, p.T)):
+            if m.body(f"tire{i}").id not in b:
+                continue
+            slide = d.qpos[m.joint(f"tire{i}_z").qposadr[0]]
+            centre = d.xpos[sp] + d.xmat[sp].reshape(3, 3) @ np.array([p.WB1, y, -H + p.R + slide])
+            n = con.frame[:3]
+            off = centre - con.pos
+            miss = np.linalg.norm(off - (off @ n) * n)      # distance of the centre from the normal line
+            assert miss < 1e-9, (i, miss)
+            tilt[i] = max(tilt.get(i, 0.0), abs(n[0]))
+    # the sphere meets several prisms (normals scatter about the face's); the steepest
+    # must be steep, or the test could not tell the centre from the ground point
+    assert sorted(tilt) == [1, 2] and min(tilt.values()) > np.sin(np.radians(15)), tilt

@@ -110,6 +110,11 @@ class EngineModel:
     tire_defl_design : (4,) tire tendon lengths at the design pose, m
     speed_mps : carriage speed, m/s
     params : the Params the model was built from
+    elements : "linear" | "geometric" (`build`)
+    contact_centre_m : height of each contact sphere's centre above the ground point it
+        traces, m: r (linear elements) or R (geometric: the wheel centre), so that the
+        sphere bottom's elevation is the centre's minus r and the ground point's the
+        centre's minus this
     """
 
     spec: mujoco.MjSpec
@@ -130,6 +135,8 @@ class EngineModel:
     ground_mass_kg: float
     speed_mps: float
     params: analytic.Params = field(repr=False)
+    elements: str = "linear"
+    contact_centre_m: float = SPHERE_RADIUS_M
 
     def sensor(self, data: mujoco.MjData | np.ndarray, name: str) -> np.ndarray:
         """The values of one named sensor from an MjData or a sensordata array (..., nsensordata)."""
@@ -145,6 +152,14 @@ def _r6(x: float) -> float:
 
 def _v6(xs) -> list[float]:
     return [_r6(x) for x in xs]
+
+
+def _centre_height(p: analytic.Params, elements: str) -> float:
+    """Height of the contact sphere's centre above the ground point it traces, m.
+
+    Linear elements: r (the sphere rests on the ground). Geometric: R, the wheel centre
+    (the ground geom is raised by R - r under it)."""
+    return float(p.R) if elements == "geometric" else SPHERE_RADIUS_M
 
 
 def _geometry(p: analytic.Params, vehicle: str) -> dict:
@@ -258,12 +273,17 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
     inert = _inertias(p, vehicle)
 
     world = spec.worldbody
+    # geometric elements: the contact sphere sits at the wheel centre, R - r above where
+    # the linear model's sits, and the ground geom is raised by the same R - r, so the
+    # sphere traces the same profile and the frictionless normal acts through the wheel
+    # centre (docs/obstacles.md, 'Elements along the real geometry')
+    lift = _centre_height(p, elements) - SPHERE_RADIUS_M
     if hfield is None:
         ground = world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                                size=[0.0, 0.0, 1.0], contype=0, conaffinity=1,
-                                rgba=[0.45, 0.4, 0.3, 1.0])
+                                size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, _r6(lift)], contype=0,
+                                conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])
     else:
-        ground = _add_hfield(spec, hfield)
+        ground = _add_hfield(spec, hfield, lift)
     _contact_params(ground, timestep_s)
 
     carriage = _add_body(world, "carriage", (0.0, 0.0, H), CARRIAGE_MASS_KG, (1.0, 1.0, 1.0))
@@ -325,11 +345,14 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
         name = TIRE_BODIES[i]
         if elements == "geometric":
             # the wheel rides its attachment body (front: frame, rear: axle) on a slide
-            # along that body's z; the tire spring-damper lives in the slide joint
+            # along that body's z; the tire spring-damper lives in the slide joint. The
+            # body (and its contact sphere) is the wheel centre, R above the attach point
             body, pos = attach[i]
-            tb = _add_body(body, name, np.add(pos, (0.0, 0.0, SPHERE_RADIUS_M)), TIRE_MASS_KG,
-                           (TIRE_INERTIA,) * 3)
+            tb = _add_body(body, name, np.add(pos, (0.0, 0.0, _centre_height(p, elements))),
+                           TIRE_MASS_KG, (TIRE_INERTIA,) * 3)
             tz = _add_joint(tb, f"{name}_z", "slide", "z", k=p.KT, c=p.CT)
+            # y-fixed end of the lateral tire spring: on the carriage at the design contact point
+            carriage.add_site(name=f"{name}_yref", pos=_v6((x, y, -H)))
         else:
             tb = _add_body(carriage, name, (x, y, -H + SPHERE_RADIUS_M), TIRE_MASS_KG,
                            (TIRE_INERTIA,) * 3)
@@ -342,15 +365,16 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
                           size=[SPHERE_RADIUS_M, 0.0, 0.0], contype=0 if bonded else 1,
                           conaffinity=0, rgba=[0.1, 0.1, 0.1, 1.0])
         _contact_params(sph, timestep_s)
-        _visual(tb, shapes, "cylinder", (p.R, 0.25), (0.0, 0.0, p.R - SPHERE_RADIUS_M),
+        above = _centre_height(p, elements)          # sphere centre above its ground point
+        _visual(tb, shapes, "cylinder", (p.R, 0.25), (0.0, 0.0, p.R - above),
                 axis="y", rgba=(0.15, 0.15, 0.15, 0.6))
         tb.add_site(name=f"{name}_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                     size=[2 * SPHERE_RADIUS_M, 0.0, 0.0])
-        tb.add_site(name=f"{name}_ground", pos=[0.0, 0.0, -SPHERE_RADIUS_M])
+        tb.add_site(name=f"{name}_ground", pos=[0.0, 0.0, _r6(-above)])
     return spec
 
 
-def _add_hfield(spec, hf: Heightfield):
+def _add_hfield(spec, hf: Heightfield, lift_m: float = 0.0):
     z = np.asarray(hf.z_m, dtype=float)
     if z.ndim != 2 or min(z.shape) < 2 or not np.all(np.isfinite(z)):
         raise EngineError(f"hfield: z_m must be a finite (ny >= 2, nx >= 2) grid, got shape {z.shape}")
@@ -358,7 +382,7 @@ def _add_hfield(spec, hf: Heightfield):
     h = spec.add_hfield(name="terrain", nrow=a.nrow, ncol=a.ncol, size=list(a.size))
     h.userdata = a.data.ravel().tolist()
     return spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD,
-                                   hfieldname="terrain", pos=list(a.pos),
+                                   hfieldname="terrain", pos=list(np.add(a.pos, (0.0, 0.0, lift_m))),
                                    contype=0, conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])
 
 
@@ -620,7 +644,8 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
         qmap=qmap, vmap=qmap.copy(), qpos_design=qpos_design, qvel_design=qvel_design,
         sensors=_sensor_table(m), tire_bodies=TIRE_BODIES, body_shapes=shapes,
         ground_support_n=support, tire_static_n=tire_static, tire_defl_design=defl,
-        ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p)
+        ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p,
+        elements=elements, contact_centre_m=_centre_height(p, elements))
 
 
 def _preload(spec, m, tires="contact"):

@@ -89,8 +89,9 @@ class RolloutResult:
     wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
     (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
     the wheel point (Heightfield.elevation), which the ground points follow.
-    tire_z_m (n_t, 4): sphere-bottom elevation (sphere centre z - r), m (includes the
-    contact penetration).
+    tire_z_m (n_t, 4): elevation of the ground point the sphere traces (sphere centre z
+    - ``contact_centre_m``: r, the sphere bottom; R with geometric elements), m (includes
+    the contact penetration).
     pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
     (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S.
     """
@@ -261,6 +262,9 @@ class _Run:
         self.V = float(spec.speed_mps)
         self.state0, self.ctrl = initial_state(em, self.V)
         self.sphere, self.r = _sphere_geoms(m, em.tire_bodies)
+        # the sphere centre's height above the ground point it traces: r, or R where the
+        # sphere sits at the wheel centre (geometric elements, EngineModel.contact_centre_m)
+        self.above = float(getattr(em, "contact_centre_m", self.r))
         self.force_names = _tire_force_sensors(em)
         hf = spec.hfield
         d = mujoco.MjData(m)
@@ -411,7 +415,7 @@ class _Run:
         self.qacc[i0:i1] = _mm((qv_post - qv_pre) / self.dt, self.vmap)
         self.sens[i0:i1] = sens
         # hinge and slide joints only (nq == nv, checked in __init__): qpos differences are dq
-        self.tz[i0:i1] = self.z0 + _mm(dq, self.Jz) - self.r
+        self.tz[i0:i1] = self.z0 + _mm(dq, self.Jz) - self.above
         # kinematics at the pose samples that fall in [i0, i1]
         d = self.data
         while self._kin_next < self.kin_idx.size and self.kin_idx[self._kin_next] <= i1:
@@ -422,7 +426,7 @@ class _Run:
             self.bpos[self._kin_next] = d.xpos[1:]
             self.bquat[self._kin_next] = d.xquat[1:]
             self.wxy[self._kin_next] = d.geom_xpos[self.sphere, :2]
-            self.szk[self._kin_next] = d.geom_xpos[self.sphere, 2] - self.r
+            self.szk[self._kin_next] = d.geom_xpos[self.sphere, 2] - self.above
             if self.sites:
                 self.smat[self._kin_next] = d.site_xmat[self.sites].reshape(-1, 3, 3)
             self._kin_next += 1
