@@ -251,6 +251,134 @@ def test_geometric_elements_start_in_equilibrium():
 
 
 # ------------------------------------------------------------------ geometric elements
+def _wheel_centre_offsets(em):
+    """(4,) height of each wheel centre above its attachment body's cg at the design pose:
+    front (and 3-DOF rear) on the frame, -(h + h1) + s0; 13-DOF rear on the axle, s0
+    (the axle cg is at the wheel-centre height R), s0 the tire slide's design value."""
+    p = em.params
+    s0 = np.array([em.qpos_design[em.model.joint(f"tire{i}_z").qposadr[0]] for i in range(1, 5)])
+    on_axle = np.array([False, False, True, True]) if em.vehicle == "13dof" else np.zeros(4, bool)
+    return np.where(on_axle, 0.0, -(p.h + p.h1)) + s0, on_axle
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("name", ["table3", "table3-unsuspended"], ids=["13dof", "3dof"])
+def test_geometric_level1_reduces_to_the_analytic_matrices(name):
+    """Geometric elements linearised at the design pose are the analytic K and C, to the
+    linear-elements level-1 tolerance, and the analytic M plus the wheels' own mass.
+
+    K, C: the site springs are linear along their transmission, so central differences
+    of their elastic part are exact to rounding, as for joints and fixed tendons:
+    1e-9 (tests/test_engine_structure.py). M: the wheels (m_t, I_t) now ride the frame
+    and axle; held in the world in z (T), they still move fore-aft and sideways with
+    their body. Closed form per wheel, centre at depth z_c below its body's cg
+    (v = v_cg + w x r, w = (-phi', theta', 0)): v_x = theta' (z_c + z_body),
+    v_y = y' + phi' z_c; Delta T = m_t (v_x² + v_y²)/2 + I_t (phi'² + theta'²)/2.
+    Only mj_fullM's arithmetic and the map remain: 1e-12, as for the linear M."""
+    import mujoco  # noqa: F401
+    from skidder.bridge.engine import TIRE_MASS_KG, build, linearise
+    p = analytic.load_params(name)
+    lin = analytic.model13(p) if name == "table3" else analytic.model3(p)
+    em = build(p, tires="contact", elements="geometric")
+    li = linearise(em)
+    fro = lambda a, b: np.linalg.norm(a - b) / np.linalg.norm(b)
+    assert fro(li.K, lin.K) <= 1e-9
+    assert fro(li.C, lin.C) <= 1e-9
+    zc, on_axle = _wheel_centre_offsets(em)
+    I_t = float(em.model.body("tire1").inertia[0])
+    n = lin.n
+    ix = {c: i for i, c in enumerate(lin.coords)}
+    dM = np.zeros((n, n))
+    for i in range(4):
+        vx, vy = np.zeros(n), np.zeros(n)
+        if on_axle[i]:
+            vx[ix["theta_s"]] = zc[i] - (p.h + p.h1)     # the axle swings with the pitch hinge
+            vy[ix["y_ur"]], vy[ix["phi_ur"]] = 1.0, zc[i]
+            roll = ix["phi_ur"]
+        else:
+            vx[ix["theta_s"]] = zc[i]
+            if "y_s" in ix:
+                vy[ix["y_s"]] = 1.0
+            vy[ix["phi_s"]] = zc[i]
+            roll = ix["phi_s"]
+        dM += TIRE_MASS_KG * (np.outer(vx, vx) + np.outer(vy, vy))
+        dM[roll, roll] += I_t
+        dM[ix["theta_s"], ix["theta_s"]] += I_t
+    assert fro(li.M, lin.M + dM) <= 1e-12
+    assert np.linalg.norm(dM) > 1e-4 * np.linalg.norm(lin.M)      # the test sees the wheels
+
+
+def _closure_point(p, q):
+    """link_left's cut point relative to the sprung-side bushing, in the sprung frame
+    (y, z), m: the planar chain sprung -> link_right -> axle -> link_left written out
+    from the Params geometry (docs/engine.md, 'Topology'). q: the nine bushing joints
+    (z, y slide, x hinge) x (3s, 3u, 4u). Each body: X = pos + t + A + Rot(a)(x - A)."""
+    lo, L = p.L0 / 2, p.L1 + p.L0
+    def rot(a, v):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+    chain = [((-(p.L1 + lo), -p.h), (lo, 0.0)),          # link_right in sprung, its anchor
+             ((p.L1 + lo, -p.h1), (-L, p.h1)),           # axle in link_right
+             ((p.L1 + lo, p.h1), (lo, 0.0))]             # link_left in axle
+    x = np.array([-lo, 0.0])                              # the cut site on link_left
+    for k in (2, 1, 0):
+        pos, A = map(np.array, chain[k])
+        z, y, a = q[3 * k: 3 * k + 3]
+        x = pos + np.array([y, z]) + A + rot(a, x - A)
+    return x - np.array([p.L1, -p.h])
+
+
+@pytest.mark.engine
+def test_geometric_closing_bushing_follows_the_true_chain():
+    """The closing bushing's z and y springs read the cut point's displacement in the
+    sprung frame at any pose, and its preload's geometric stiffness is -F0 times the
+    curvature of that displacement.
+
+    Second method: the planar chain's kinematics in numpy (_closure_point). Large pose:
+    slides 3 cm, angles 0.15 rad; both sides do trigonometry on the same numbers: 1e-12 m.
+    Curvature: central second differences of _closure_point with step 1e-4 (error
+    ~ h² f''''/12 ~ 1e-9 of f'' here); linearise's K_pre, differences of forces of
+    ~1e4 N at 1e-6: ~1e-6 N/m; 1e-6 relative bounds both."""
+    import mujoco
+    from skidder.bridge.engine import build, linearise
+    p = analytic.load_params("table3")
+    em = build(p, tires="contact", elements="geometric")
+    m, d = em.model, mujoco.MjData(em.model)
+    names = [f"bush{s}_{c}" for s in ("3s", "3u", "4u") for c in ("z", "y", "t")]
+    dof = np.array([m.joint(n).dofadr[0] for n in names])
+    rng = np.random.default_rng(11)
+    d.qpos[:] = em.qpos_design
+    q = rng.uniform(-1, 1, 9) * np.tile([0.03, 0.03, 0.15], 3)
+    d.qpos[dof] = q
+    for j in ("sprung_z", "sprung_y", "sprung_pitch", "sprung_roll"):
+        d.qpos[m.joint(j).qposadr[0]] = rng.uniform(-0.1, 0.1)   # the frame's own motion must not count
+    mujoco.mj_forward(m, d)
+    y, z = _closure_point(p, q)
+    az, ay = m.actuator("bush4s_z").id, m.actuator("bush4s_y").id
+    assert abs(d.actuator_length[az] - z) < 1e-12 and abs(d.actuator_length[ay] - y) < 1e-12
+    assert abs(z) > 0.01 and abs(y) > 0.01       # the pose is large enough to see a slip
+    # preload geometric stiffness
+    d.qpos[:] = em.qpos_design
+    mujoco.mj_forward(m, d)
+    F0 = d.actuator_force[[az, ay]]
+    assert abs(F0[0]) > 1e3                       # the bushing carries the axle load
+    h = 1e-4
+    H = np.zeros((2, 9, 9))
+    for i in range(9):
+        for j in range(9):
+            def f(si, sj):
+                e = np.zeros(9)
+                e[i] += si * h
+                e[j] += sj * h
+                return _closure_point(p, e)[::-1]          # (z, y)
+            H[:, i, j] = (f(1, 1) - f(1, -1) - f(-1, 1) + f(-1, -1)) / (4 * h * h)
+    Kj = np.zeros((m.nv, m.nv))
+    Kj[np.ix_(dof, dof)] = -(F0[0] * H[0] + F0[1] * H[1])
+    li = linearise(em)
+    expect = li.T.T @ Kj @ li.T
+    assert np.linalg.norm(li.K_pre - expect) <= 1e-6 * np.linalg.norm(expect)
+
+
 @pytest.mark.engine
 def test_geometric_contact_normal_acts_through_the_wheel_centre():
     """On a log's face the frictionless normal is steep, and with geometric elements its
@@ -299,3 +427,21 @@ def test_geometric_contact_normal_acts_through_the_wheel_centre():
     # the sphere meets several prisms (normals scatter about the face's); the steepest
     # must be steep, or the test could not tell the centre from the ground point
     assert sorted(tilt) == [1, 2] and min(tilt.values()) > np.sin(np.radians(15)), tilt
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("vehicle", ["13dof", "3dof"])
+def test_geometric_elements_cross_a_large_log(vehicle):
+    """A 0.4 m log at 5 km/h, disc tires, geometric elements: the run completes (the energy
+    check raises on a blow-up) and stays an honest motion: the vehicle's energy below
+    2 E_ref, the bound the roughest honest runs of the envelope keep (docs/engine.md,
+    'Envelope'), and the front wheels really fly (the log is no small perturbation).
+    With the ground normal at ground level instead of through the wheel centre both
+    vehicles diverged here."""
+    from skidder.bridge.studies import run_twin
+    s = Scenario.create(vehicle=vehicle, terrain="flat", obstacles=["log:x=3,d=0.4"],
+                        duration_s=16, tires=("contact",), tire_shape="disc", elements="geometric")
+    run = run_twin(s, progress=False)
+    f = run.results["contact"].findings()
+    assert f["peak_energy_ratio"] < 2.0, f
+    assert min(f["airborne_s"][:2]) > 0.1, f

@@ -6,7 +6,12 @@ Level 1 (structure) and level 2 (modes) of the cross-check (docs/engine.md):
   differences of ``qfrc_spring`` / ``qfrc_damper`` (exactly linear elements, so the
   differences are exact to rounding); gravity's geometric stiffness by differences
   of ``qfrc_bias`` at rest. Mapped to q with T = qmap⁻¹ on the vehicle joints and
-  the tire bodies held (they ride the ground in the analytic model).
+  the tire bodies held (they ride the ground in the analytic model). Geometric
+  elements (docs/obstacles.md): the site springs' ``qfrc_actuator`` joins the
+  elastic forces, differenced with their design-pose force removed (the elastic part
+  k JᵀJ); what that force adds through the curvature of the true geometry is
+  ``K_pre``; the tire slides ride the vehicle, so holding a tire body means moving
+  its slide against its attachment point (T's tire rows).
 * `engine_transition` / `predicted_transition`: the one-step map of the engine
   (centred differences of ``mj_step``) and the same map predicted from the *analytic* model
   (its a, b, k, c rows) plus the documented additions: the tire bodies on
@@ -17,6 +22,7 @@ Level 1 (structure) and level 2 (modes) of the cross-check (docs/engine.md):
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import mujoco
@@ -39,6 +45,9 @@ class Linearisation:
         K, C the elastic elements only, K_geo gravity's geometric stiffness.
     T : (nv, n_q) joint displacements per unit q (tire bodies and carriage held)
     M_full, K_full, C_full, K_grav_full : (nv, nv) in the engine's joint space
+    K_pre : (n_q, n_q) geometric elements: the geometric stiffness of the site springs'
+        design-pose forces (the closing bushing's preload acting along the moving
+        geometry); zeros for linear elements, whose tendons have no curvature
     """
 
     M: np.ndarray
@@ -50,6 +59,7 @@ class Linearisation:
     K_full: np.ndarray
     C_full: np.ndarray
     K_grav_full: np.ndarray
+    K_pre: np.ndarray | None = None
 
 
 def _data_at(em: EngineModel, *, moving: bool = False) -> mujoco.MjData:
@@ -58,6 +68,20 @@ def _data_at(em: EngineModel, *, moving: bool = False) -> mujoco.MjData:
     d.qvel[:] = em.qvel_design if moving else 0.0
     mujoco.mj_forward(em.model, d)
     return d
+
+
+def _forces(m, d, qpos, j, s, *, velocity: bool, actuators: bool):
+    """Elastic (spring, damper, and the site springs where ``actuators``) and bias
+    generalised forces after one perturbation of qpos (or qvel) j by s."""
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    if velocity:
+        d.qvel[j] = s
+    else:
+        d.qpos[j] += s
+    mujoco.mj_forward(m, d)
+    el = d.qfrc_spring + d.qfrc_damper
+    return (el + d.qfrc_actuator if actuators else el).copy(), d.qfrc_bias.copy()
 
 
 def linearise(em: EngineModel, *, eps: float = 1e-6) -> Linearisation:
@@ -74,37 +98,49 @@ def linearise(em: EngineModel, *, eps: float = 1e-6) -> Linearisation:
     Linearisation
     """
     m = em.model
+    geometric = getattr(em, "elements", "linear") == "geometric"
     d = _data_at(em)
+    # geometric: the site springs (actuators) are elastic elements. A copy of the model
+    # without their design-pose forces (b0 = -b1 L_design) gives the elastic part
+    # k JᵀJ by differences; the rest is the preload's geometric stiffness K_pre.
+    # Linear models' actuators (bonded ground drivers) act on the tire slides only,
+    # which T holds, and stay out.
+    m_el = m
+    if geometric and m.nu:
+        m_el = copy.copy(m)
+        m_el.actuator_biasprm[:, 0] = -m.actuator_biasprm[:, 1] * d.actuator_length
+    d_el = mujoco.MjData(m_el)
     Mf = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, Mf)
-    Kf = np.zeros((m.nv, m.nv))
-    Cf = np.zeros((m.nv, m.nv))
-    Kg = np.zeros((m.nv, m.nv))
+    Kf, Cf, Kg, Kp = (np.zeros((m.nv, m.nv)) for _ in range(4))
     dofs = np.concatenate([_vehicle_dofs(m), _tire_dofs(m)])
     for j in dofs:          # all joints are 1-dof: qpos index = dof index
-        out = []
-        for s in (+eps, -eps):
-            d.qpos[:] = em.qpos_design
-            d.qpos[j] += s
-            d.qvel[:] = 0.0
-            mujoco.mj_forward(m, d)
-            out.append((d.qfrc_spring.copy(), d.qfrc_bias.copy()))
-        Kf[:, j] = -(out[0][0] - out[1][0]) / (2 * eps)
-        Kg[:, j] = (out[0][1] - out[1][1]) / (2 * eps)
-        out = []
-        for s in (+eps, -eps):
-            d.qpos[:] = em.qpos_design
-            d.qvel[:] = 0.0
-            d.qvel[j] = s
-            mujoco.mj_forward(m, d)
-            out.append(d.qfrc_damper.copy())
-        Cf[:, j] = -(out[0] - out[1]) / (2 * eps)
+        (fe_p, bias_p), (fe_m, bias_m) = (_forces(m_el, d_el, em.qpos_design, j, s, velocity=False, actuators=geometric)
+                                          for s in (+eps, -eps))
+        Kf[:, j] = -(fe_p - fe_m) / (2 * eps)
+        Kg[:, j] = (bias_p - bias_m) / (2 * eps)
+        if m_el is not m:
+            (f_p, _), (f_m, _) = (_forces(m, d, em.qpos_design, j, s, velocity=False, actuators=geometric)
+                                  for s in (+eps, -eps))
+            Kp[:, j] = -(f_p - f_m) / (2 * eps) - Kf[:, j]
+        (fv_p, _), (fv_m, _) = (_forces(m_el, d_el, em.qpos_design, j, s, velocity=True, actuators=geometric)
+                                for s in (+eps, -eps))
+        Cf[:, j] = -(fv_p - fv_m) / (2 * eps)
     veh = _vehicle_dofs(m)
     T = np.zeros((m.nv, len(em.coords)))
     T[veh] = np.linalg.inv(em.qmap[:, veh])
+    if geometric:
+        # a tire body held in the world while its attachment moves: its slide (along the
+        # attachment body's z, world z at the design pose) takes minus the body's z motion
+        d.qpos[:] = em.qpos_design
+        mujoco.mj_forward(m, d)
+        jp = np.zeros((3, m.nv))
+        for name, j in zip(TIRE_BODIES, _tire_dofs(m)):
+            mujoco.mj_jacBody(m, d, jp, None, m.body(name).id)
+            T[j] = -jp[2, veh] @ T[veh]
     mp = lambda A: T.T @ A @ T
     return Linearisation(M=mp(Mf), K=mp(Kf), C=mp(Cf), K_geo=mp(Kg), T=T,
-                         M_full=Mf, K_full=Kf, C_full=Cf, K_grav_full=Kg)
+                         M_full=Mf, K_full=Kf, C_full=Cf, K_grav_full=Kg, K_pre=mp(Kp))
 
 
 def engine_transition(em: EngineModel, *, eps: float = 1e-7, moving: bool = True) -> np.ndarray:

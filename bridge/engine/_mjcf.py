@@ -470,8 +470,15 @@ def _add_tendons(spec, p, vehicle, elements="linear"):
         ps, rs = _jac_site(m, d, "bush4s_sprung")
         pl, rl = _jac_site(m, d, "bush4s_link")
         # child minus parent, as a joint coordinate: link4 point relative to the sprung point
-        _add_fixed(spec, m, "bush4s_z", pl[2] - ps[2], p.kz, p.cz)
-        _add_fixed(spec, m, "bush4s_y", pl[1] - ps[1], p.ky, p.cy)
+        if elements == "geometric":
+            # the link point's displacement in the sprung frame, exactly (site transmission)
+            _add_site_spring(spec, "bush4s_z", "bush4s_link", "bush4s_sprung", 2, p.kz, p.cz)
+            _add_site_spring(spec, "bush4s_y", "bush4s_link", "bush4s_sprung", 1, p.ky, p.cy)
+        else:
+            _add_fixed(spec, m, "bush4s_z", pl[2] - ps[2], p.kz, p.cz)
+            _add_fixed(spec, m, "bush4s_y", pl[1] - ps[1], p.ky, p.cy)
+        # the relative roll is exact as a fixed tendon at any pose: every joint between the
+        # sprung body and link_left turns about the same x axis, so the angles add
         _add_fixed(spec, m, "bush4s_t", rl[0] - rs[0], p.kt, p.ct)
     for i in range(4):
         jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
@@ -487,7 +494,36 @@ def _add_tendons(spec, p, vehicle, elements="linear"):
         for i in range(4):
             jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
             kty = p.KTY_front if i < 2 else p.KTY_rear
-            _add_fixed(spec, m, f"tire{i + 1}_y", jp[1], kty, p.CTY)
+            if elements == "geometric":
+                # the contact point's world y (carriage frame): the frame's or axle's
+                # real lateral motion, not its design-pose Jacobian
+                _add_site_spring(spec, f"tire{i + 1}_y", f"tire{i + 1}_attach",
+                                 f"{TIRE_BODIES[i]}_yref", 1, kty, p.CTY)
+            else:
+                _add_fixed(spec, m, f"tire{i + 1}_y", jp[1], kty, p.CTY)
+
+
+def _add_site_spring(spec, name, site, refsite, axis, k, c):
+    """A linear spring-damper on a site's displacement relative to a reference site.
+
+    MuJoCo's site transmission with ``refsite``: the length is the site's position in
+    the reference site's frame along ``axis`` (0 x, 1 y, 2 z), exactly at any pose, and
+    the force acts along that axis between the two sites. An actuator with no gain and
+    an affine bias b0 + b1 L + b2 dL/dt, b1 = -k, b2 = -c: the force is
+    -k (L - L_rest) - c dL/dt with b0 = k L_rest (set by the preload). Its damping is
+    integrated implicitly by implicitfast, as joint and tendon damping are."""
+    a = spec.add_actuator(name=name, target=site, trntype=mujoco.mjtTrn.mjTRN_SITE)
+    a.refsite = refsite
+    gear = [0.0] * 6
+    gear[axis] = 1.0
+    a.gear = gear
+    a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    a.gainprm[0] = 0.0
+    a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    a.biasprm[0] = 0.0
+    a.biasprm[1] = _r6(-k)
+    a.biasprm[2] = _r6(-c)
+    return a
 
 
 def _tendon_matrix(m) -> np.ndarray:
@@ -564,10 +600,12 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
     timestep_s : integrator step, s (implicitfast); the contact time constant is
         CONTACT_TIMECONST_STEPS dt
     elements : "linear" (fixed tendons at the design pose: exactly the analytic
-        structure) or "geometric" (contact only: each wheel rides its frame or axle on
-        a slide along that body's z carrying the tire spring-damper, so the wheels
-        move with the bodies; the bushing closure and the lateral tire springs stay
-        the linearised tendons; docs/obstacles.md)
+        structure) or "geometric" (contact only, large-motion geometry: each wheel
+        rides its frame or axle on a slide along that body's z carrying the tire
+        spring-damper, its contact sphere at the wheel centre so the ground normal
+        acts through it; the closing bushing's z and y and the lateral tire springs are
+        site springs on the true relative positions; equal to the linear elements at
+        the design pose; docs/obstacles.md, 'Elements along the real geometry')
 
     Returns
     -------
@@ -720,12 +758,27 @@ def _preload_geometric(spec, m, p, **kw):
         qpos[m.joint(name).qposadr[0]] = ref.qpos_design[rm.jnt_qposadr[j]]
         if not name.startswith("tire"):
             spec.joint(name).springref = float(rm.qpos_spring[rm.jnt_qposadr[j]])
+    # the design-pose force of each linear tendon: kept by the tendon (bush4s_t) or by the
+    # site spring that replaces it (bush4s_z, bush4s_y, tire*_y): b0 = F0 + k L_design
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    rd = mujoco.MjData(rm)
+    rd.qpos[:] = ref.qpos_design
+    mujoco.mj_forward(rm, rd)
+    names = {m.actuator(a).name: a for a in range(m.nu)}
     for t in range(rm.ntendon):
         name = rm.tendon(t).name
         if name in ("tire1", "tire2", "tire3", "tire4"):
             continue
         L = float(rm.tendon_lengthspring[t, 0])
-        spec.tendon(name).springlength = [L, L]
+        if name in names:
+            ks = rm.tendon_stiffness
+            k = float(ks[t, 0] if ks.ndim == 2 else ks[t])
+            F0 = -k * (float(rd.ten_length[t]) - L)
+            spec.actuator(name).biasprm[0] = F0 + k * float(d.actuator_length[names[name]])
+        else:
+            spec.tendon(name).springlength = [L, L]
     defl = np.zeros(4)
     for i, name in enumerate(TIRE_BODIES):
         s0 = float(qpos[m.joint(f"{name}_z").qposadr[0]])
@@ -750,6 +803,8 @@ def _preload_from_flat(spec, m, hf, p, **kw):
         name = flat.model.tendon(t).name
         L = float(flat.model.tendon_lengthspring[t, 0])
         spec.tendon(name).springlength = [L, L]
+    for a in range(flat.model.nu):       # geometric site springs: their preload
+        spec.actuator(flat.model.actuator(a).name).biasprm[0] = float(flat.model.actuator_biasprm[a, 0])
     qpos = flat.qpos_design.copy()
     z = np.asarray(hf.z_m, dtype=float)
     from scipy.interpolate import RegularGridInterpolator
