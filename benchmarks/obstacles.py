@@ -1,9 +1,13 @@
 """Log sweep: both vehicles at 5 km/h over logs of 0.1-0.4 m on flat ground, disc tires.
 
     python benchmarks/obstacles.py [--speed-kmh 5] [--tire-shape disc] [--elements linear]
+    python benchmarks/obstacles.py --compare-elements
 
 Prints a markdown table (docs/obstacles.md, 'Log sweep'): peak seat acceleration and VDV
-of the three sources, airborne time, the linear model's error on peak and VDV.
+of the three sources, airborne time, the linear model's error on peak and VDV. With
+``--compare-elements`` both sweeps and the table of docs/obstacles.md, 'Elements along
+the real geometry': the contact run with linear and with geometric elements side by side
+(the bonded run and the linear model do not depend on the elements).
 """
 
 from __future__ import annotations
@@ -61,6 +65,29 @@ def table(rows) -> str:
     return "\n".join(out)
 
 
+def compare_table(lin_rows, geo_rows) -> str:
+    """Contact runs with linear vs geometric elements, per vehicle and log (same order)."""
+    out = ["| vehicle | log d m | peak z m/s² geometric / linear el. (linear model) "
+           "| VDV z m/s^1.75 geometric / linear el. (linear model) | peak θ rad/s² geometric / linear el. "
+           "| airborne s wheels 1-4, geometric | airborne s wheels 1-4, linear el. "
+           "| linear-model err peak z, VDV z vs geometric | vs linear el. |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for a, g in zip(lin_rows, geo_rows):
+        head = f"| {g['vehicle']} | {g['d']:.1f} "
+        bad = [r for r in (g, a) if "error" in r]
+        if bad:
+            out.append(head + f"| failed: {bad[0]['error']} | | | | | | |")
+            continue
+        air = lambda r: " / ".join(f"{x:.3f}" for x in r["airborne_s"])
+        out.append(head + f"| {g['peak']['contact']:.2f} / {a['peak']['contact']:.2f} ({g['peak']['linear']:.2f}) "
+                   f"| {g['vdv']['contact']:.2f} / {a['vdv']['contact']:.2f} ({g['vdv']['linear']:.2f}) "
+                   f"| {g['theta_peak']['contact']:.2f} / {a['theta_peak']['contact']:.2f} "
+                   f"| {air(g)} | {air(a)} "
+                   f"| {g['err']['z']['peak']:+.1%}, {g['err']['z']['vdv']:+.1%} "
+                   f"| {a['err']['z']['peak']:+.1%}, {a['err']['z']['vdv']:+.1%} |")
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speed-kmh", type=float, default=5.0)
@@ -68,7 +95,19 @@ def main():
     ap.add_argument("--elements", default="linear")
     ap.add_argument("--vehicles", nargs="+", default=["13dof", "3dof"])
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
+    ap.add_argument("--compare-elements", action="store_true",
+                    help="run linear and geometric elements and print both tables and their comparison")
     a = ap.parse_args()
+    if a.compare_elements:
+        both = {el: sweep(vehicles=a.vehicles, speed_kmh=a.speed_kmh, tire_shape=a.tire_shape,
+                          elements=el) for el in ("linear", "geometric")}
+        for el, rows in both.items():
+            print(f"elements = {el}\n{table(rows)}\n")
+        print(compare_table(both["linear"], both["geometric"]))
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(both, f, indent=1, default=float)
+        return
     rows = sweep(vehicles=a.vehicles, speed_kmh=a.speed_kmh, tire_shape=a.tire_shape,
                  elements=a.elements)
     print(table(rows))

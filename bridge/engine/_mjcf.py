@@ -18,7 +18,10 @@ the analytic model (with its size) are in docs/engine.md. In short:
   1.5 cm sphere in frictionless (condim 1) contact with the ground; the tire
   spring-damper is a fixed tendon (vehicle contact point z from its site Jacobian
   minus the tire slide), the lateral tire spring a fixed tendon of the contact
-  point's y Jacobian. ``tires="bonded"``: no contact; each tire body is the
+  point's y Jacobian. ``elements="geometric"`` (contact only): the wheels ride the
+  frame and axle with the tire spring in their slide, the contact sphere at the wheel
+  centre, the closing bushing's z, y and the lateral tire springs as site springs on the
+  true geometry (docs/obstacles.md). ``tires="bonded"``: no contact; each tire body is the
   ground end of its tire spring and follows the terrain under its wheel
   kinematically (an inertia the tire forces cannot move, driven along the
   path's own acceleration: `ground_schedule`), so the tire can never leave
@@ -63,9 +66,10 @@ GROUND_FOLLOW_HZ = 0.5       # drift correction; far below the vehicle modes (> 
 VEHICLES = ("13dof", "3dof")
 TIRE_MODES = ("bonded", "contact")
 # "linear": fixed tendons at the design pose (exactly linear, level 1); "geometric": each
-# tire body rides its wheel's attachment body on a slide along that body's own z, the tire
-# spring-damper in that slide joint, so wheels move with the frame and axle in the true
-# kinematics (docs/obstacles.md, 'Elements along the real geometry')
+# wheel body rides its attachment body on a slide along that body's own z carrying the
+# tire spring-damper, its contact sphere at the wheel centre (ground raised by R - r); the
+# closing bushing's z, y and the lateral tire springs are site springs (`_add_site_spring`)
+# on the true relative positions (docs/obstacles.md, 'Elements along the real geometry')
 ELEMENTS = ("linear", "geometric")
 TIRE_BODIES = ("tire1", "tire2", "tire3", "tire4")   # front right, front left, rear right, rear left
 
