@@ -2,6 +2,7 @@
 
     python benchmarks/obstacles.py [--speed-kmh 5] [--tire-shape disc] [--elements linear]
     python benchmarks/obstacles.py --compare-elements
+    python benchmarks/obstacles.py --figure 13dof 0.3 docs/img/log_elements_13dof.png
 
 Prints a markdown table (docs/obstacles.md, 'Log sweep'): peak seat acceleration and VDV
 of the three sources, airborne time, the linear model's error on peak and VDV. With
@@ -88,6 +89,28 @@ def compare_table(lin_rows, geo_rows) -> str:
     return "\n".join(out)
 
 
+def elements_figure(vehicle: str, d: float, path, *, speed_kmh=5.0, tire_shape="disc", x_m=3.0):
+    """One log passage, the contact run with geometric and with linear elements and the
+    linear model, overlaid per channel (viz.plot_passage); airborne bars: geometric run.
+    Written to ``path`` (PNG)."""
+    from skidder import viz
+    runs = {}
+    for el in ("geometric", "linear"):
+        s = Scenario.create(vehicle=vehicle, terrain="flat", speed_mps=speed_kmh / 3.6,
+                            duration_s=16.0, obstacles=[f"log:x={x_m},d={d}"],
+                            tire_shape=tire_shape, elements=el)
+        runs[el] = run_twin(s, progress=False).passages[0]
+    g, a = runs["geometric"], runs["linear"]
+    series = {"contact, geometric": g.series["contact"], "contact, linear el.": a.series["contact"],
+              "linear model": g.series["linear"]}
+    metrics = {"contact, geometric": g.metrics["contact"], "contact, linear el.": a.metrics["contact"],
+               "linear model": g.metrics["linear"]}
+    fig = viz.plot_passage(g.time_s, series, metrics=metrics, airborne=g.airborne,
+                           title=f"{vehicle}, log d = {d} m, {speed_kmh:g} km/h, {tire_shape} tires")
+    fig.savefig(path, dpi=90)
+    return path
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speed-kmh", type=float, default=5.0)
@@ -97,7 +120,13 @@ def main():
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
     ap.add_argument("--compare-elements", action="store_true",
                     help="run linear and geometric elements and print both tables and their comparison")
+    ap.add_argument("--figure", nargs=3, metavar=("VEHICLE", "D_M", "PNG"), default=None,
+                    help="write the linear-vs-geometric passage figure of one log and stop")
     a = ap.parse_args()
+    if a.figure:
+        vehicle, d, path = a.figure
+        print(elements_figure(vehicle, float(d), path, speed_kmh=a.speed_kmh, tire_shape=a.tire_shape))
+        return
     if a.compare_elements:
         both = {el: sweep(vehicles=a.vehicles, speed_kmh=a.speed_kmh, tire_shape=a.tire_shape,
                           elements=el) for el in ("linear", "geometric")}
