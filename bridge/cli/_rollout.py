@@ -86,7 +86,9 @@ def register(sub) -> None:
     p.add_argument("--elements", choices=ELEMENTS, default="linear",
                    help="linear: tire springs and the closing bushing as fixed tendons at the "
                    "design pose (the exact twin); geometric: contact runs carry each wheel on "
-                   "its frame or axle, the tire spring in a slide along that body (default linear)")
+                   "its frame or axle, the tire spring in a slide along that body, the ground "
+                   "normal through the wheel centre, the closing bushing and the lateral tire "
+                   "springs on the true geometry (default linear)")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
 

@@ -808,7 +808,8 @@ def _preload_from_flat(spec, m, hf, p, **kw):
         L = float(flat.model.tendon_lengthspring[t, 0])
         spec.tendon(name).springlength = [L, L]
     for a in range(flat.model.nu):       # geometric site springs: their preload
-        spec.actuator(flat.model.actuator(a).name).biasprm[0] = float(flat.model.actuator_biasprm[a, 0])
+        if flat.model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_SITE:
+            spec.actuator(flat.model.actuator(a).name).biasprm[0] = float(flat.model.actuator_biasprm[a, 0])
     qpos = flat.qpos_design.copy()
     z = np.asarray(hf.z_m, dtype=float)
     from scipy.interpolate import RegularGridInterpolator

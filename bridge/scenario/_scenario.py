@@ -78,7 +78,9 @@ class Scenario:
     tire_shape : "point" (the paper's point contact) or "disc" (a wheel of radius R:
         the rolling-disc effective profile under the engine's and the linear model's wheels)
     elements : "linear" (fixed tendons at the design pose: the level-1 twin) or
-        "geometric" (contact runs: tire springs as slides of the real wheel kinematics)
+        "geometric" (contact runs: the wheels ride frame and axle, the ground normal acts
+        through the wheel centre, the closing bushing and the lateral tire springs act on
+        the true relative positions; docs/obstacles.md)
     """
 
     params_name: str
