@@ -18,7 +18,10 @@ the analytic model (with its size) are in docs/engine.md. In short:
   1.5 cm sphere in frictionless (condim 1) contact with the ground; the tire
   spring-damper is a fixed tendon (vehicle contact point z from its site Jacobian
   minus the tire slide), the lateral tire spring a fixed tendon of the contact
-  point's y Jacobian. ``tires="bonded"``: no contact; each tire body is the
+  point's y Jacobian. ``elements="geometric"`` (contact only): the wheels ride the
+  frame and axle with the tire spring in their slide, the contact sphere at the wheel
+  centre, the closing bushing's z, y and the lateral tire springs as site springs on the
+  true geometry (docs/obstacles.md). ``tires="bonded"``: no contact; each tire body is the
   ground end of its tire spring and follows the terrain under its wheel
   kinematically (an inertia the tire forces cannot move, driven along the
   path's own acceleration: `ground_schedule`), so the tire can never leave
@@ -63,9 +66,10 @@ GROUND_FOLLOW_HZ = 0.5       # drift correction; far below the vehicle modes (> 
 VEHICLES = ("13dof", "3dof")
 TIRE_MODES = ("bonded", "contact")
 # "linear": fixed tendons at the design pose (exactly linear, level 1); "geometric": each
-# tire body rides its wheel's attachment body on a slide along that body's own z, the tire
-# spring-damper in that slide joint, so wheels move with the frame and axle in the true
-# kinematics (docs/obstacles.md, 'Elements along the real geometry')
+# wheel body rides its attachment body on a slide along that body's own z carrying the
+# tire spring-damper, its contact sphere at the wheel centre (ground raised by R - r); the
+# closing bushing's z, y and the lateral tire springs are site springs (`_add_site_spring`)
+# on the true relative positions (docs/obstacles.md, 'Elements along the real geometry')
 ELEMENTS = ("linear", "geometric")
 TIRE_BODIES = ("tire1", "tire2", "tire3", "tire4")   # front right, front left, rear right, rear left
 
@@ -114,6 +118,11 @@ class EngineModel:
     tire_defl_design : (4,) tire tendon lengths at the design pose, m
     speed_mps : carriage speed, m/s
     params : the Params the model was built from
+    elements : "linear" | "geometric" (`build`)
+    contact_centre_m : height of each contact sphere's centre above the ground point it
+        traces, m: r (linear elements) or R (geometric: the wheel centre), so that the
+        sphere bottom's elevation is the centre's minus r and the ground point's the
+        centre's minus this
     """
 
     spec: mujoco.MjSpec
@@ -135,6 +144,8 @@ class EngineModel:
     speed_mps: float
     params: analytic.Params = field(repr=False)
     kinematic_sensors: dict = field(default_factory=dict)
+    elements: str = "linear"
+    contact_centre_m: float = SPHERE_RADIUS_M
 
     def sensor(self, data: mujoco.MjData | np.ndarray, name: str) -> np.ndarray:
         """The values of one named sensor from an MjData or a sensordata array (..., nsensordata)."""
@@ -150,6 +161,14 @@ def _r6(x: float) -> float:
 
 def _v6(xs) -> list[float]:
     return [_r6(x) for x in xs]
+
+
+def _centre_height(p: analytic.Params, elements: str) -> float:
+    """Height of the contact sphere's centre above the ground point it traces, m.
+
+    Linear elements: r (the sphere rests on the ground). Geometric: R, the wheel centre
+    (the ground geom is raised by R - r under it)."""
+    return float(p.R) if elements == "geometric" else SPHERE_RADIUS_M
 
 
 def _geometry(p: analytic.Params, vehicle: str) -> dict:
@@ -263,12 +282,17 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
     inert = _inertias(p, vehicle)
 
     world = spec.worldbody
+    # geometric elements: the contact sphere sits at the wheel centre, R - r above where
+    # the linear model's sits, and the ground geom is raised by the same R - r, so the
+    # sphere traces the same profile and the frictionless normal acts through the wheel
+    # centre (docs/obstacles.md, 'Elements along the real geometry')
+    lift = _centre_height(p, elements) - SPHERE_RADIUS_M
     if hfield is None:
         ground = world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                                size=[0.0, 0.0, 1.0], contype=0, conaffinity=1,
-                                rgba=[0.45, 0.4, 0.3, 1.0])
+                                size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, _r6(lift)], contype=0,
+                                conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])
     else:
-        ground = _add_hfield(spec, hfield)
+        ground = _add_hfield(spec, hfield, lift)
     _contact_params(ground, timestep_s)
 
     carriage = _add_body(world, "carriage", (0.0, 0.0, H), CARRIAGE_MASS_KG, (1.0, 1.0, 1.0))
@@ -330,11 +354,14 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
         name = TIRE_BODIES[i]
         if elements == "geometric":
             # the wheel rides its attachment body (front: frame, rear: axle) on a slide
-            # along that body's z; the tire spring-damper lives in the slide joint
+            # along that body's z; the tire spring-damper lives in the slide joint. The
+            # body (and its contact sphere) is the wheel centre, R above the attach point
             body, pos = attach[i]
-            tb = _add_body(body, name, np.add(pos, (0.0, 0.0, SPHERE_RADIUS_M)), TIRE_MASS_KG,
-                           (TIRE_INERTIA,) * 3)
+            tb = _add_body(body, name, np.add(pos, (0.0, 0.0, _centre_height(p, elements))),
+                           TIRE_MASS_KG, (TIRE_INERTIA,) * 3)
             tz = _add_joint(tb, f"{name}_z", "slide", "z", k=p.KT, c=p.CT)
+            # y-fixed end of the lateral tire spring: on the carriage at the design contact point
+            carriage.add_site(name=f"{name}_yref", pos=_v6((x, y, -H)))
         else:
             tb = _add_body(carriage, name, (x, y, -H + SPHERE_RADIUS_M), TIRE_MASS_KG,
                            (TIRE_INERTIA,) * 3)
@@ -347,15 +374,16 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
                           size=[SPHERE_RADIUS_M, 0.0, 0.0], contype=0 if bonded else 1,
                           conaffinity=0, rgba=[0.1, 0.1, 0.1, 1.0])
         _contact_params(sph, timestep_s)
-        _visual(tb, shapes, "cylinder", (p.R, 0.25), (0.0, 0.0, p.R - SPHERE_RADIUS_M),
+        above = _centre_height(p, elements)          # sphere centre above its ground point
+        _visual(tb, shapes, "cylinder", (p.R, 0.25), (0.0, 0.0, p.R - above),
                 axis="y", rgba=(0.15, 0.15, 0.15, 0.6))
         tb.add_site(name=f"{name}_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                     size=[2 * SPHERE_RADIUS_M, 0.0, 0.0])
-        tb.add_site(name=f"{name}_ground", pos=[0.0, 0.0, -SPHERE_RADIUS_M])
+        tb.add_site(name=f"{name}_ground", pos=[0.0, 0.0, _r6(-above)])
     return spec
 
 
-def _add_hfield(spec, hf: Heightfield):
+def _add_hfield(spec, hf: Heightfield, lift_m: float = 0.0):
     z = np.asarray(hf.z_m, dtype=float)
     if z.ndim != 2 or min(z.shape) < 2 or not np.all(np.isfinite(z)):
         raise EngineError(f"hfield: z_m must be a finite (ny >= 2, nx >= 2) grid, got shape {z.shape}")
@@ -363,7 +391,7 @@ def _add_hfield(spec, hf: Heightfield):
     h = spec.add_hfield(name="terrain", nrow=a.nrow, ncol=a.ncol, size=list(a.size))
     h.userdata = a.data.ravel()      # numpy float32 straight in: a list would be 8x its size
     return spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_HFIELD,
-                                   hfieldname="terrain", pos=list(a.pos),
+                                   hfieldname="terrain", pos=list(np.add(a.pos, (0.0, 0.0, lift_m))),
                                    contype=0, conaffinity=1, rgba=[0.45, 0.4, 0.3, 1.0])
 
 
@@ -471,8 +499,15 @@ def _add_tendons(spec, p, vehicle, elements="linear"):
         ps, rs = _jac_site(m, d, "bush4s_sprung")
         pl, rl = _jac_site(m, d, "bush4s_link")
         # child minus parent, as a joint coordinate: link4 point relative to the sprung point
-        _add_fixed(spec, m, "bush4s_z", pl[2] - ps[2], p.kz, p.cz)
-        _add_fixed(spec, m, "bush4s_y", pl[1] - ps[1], p.ky, p.cy)
+        if elements == "geometric":
+            # the link point's displacement in the sprung frame, exactly (site transmission)
+            _add_site_spring(spec, "bush4s_z", "bush4s_link", "bush4s_sprung", 2, p.kz, p.cz)
+            _add_site_spring(spec, "bush4s_y", "bush4s_link", "bush4s_sprung", 1, p.ky, p.cy)
+        else:
+            _add_fixed(spec, m, "bush4s_z", pl[2] - ps[2], p.kz, p.cz)
+            _add_fixed(spec, m, "bush4s_y", pl[1] - ps[1], p.ky, p.cy)
+        # the relative roll is exact as a fixed tendon at any pose: every joint between the
+        # sprung body and link_left turns about the same x axis, so the angles add
         _add_fixed(spec, m, "bush4s_t", rl[0] - rs[0], p.kt, p.ct)
     for i in range(4):
         jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
@@ -488,7 +523,36 @@ def _add_tendons(spec, p, vehicle, elements="linear"):
         for i in range(4):
             jp, _ = _jac_site(m, d, f"tire{i + 1}_attach")
             kty = p.KTY_front if i < 2 else p.KTY_rear
-            _add_fixed(spec, m, f"tire{i + 1}_y", jp[1], kty, p.CTY)
+            if elements == "geometric":
+                # the contact point's world y (carriage frame): the frame's or axle's
+                # real lateral motion, not its design-pose Jacobian
+                _add_site_spring(spec, f"tire{i + 1}_y", f"tire{i + 1}_attach",
+                                 f"{TIRE_BODIES[i]}_yref", 1, kty, p.CTY)
+            else:
+                _add_fixed(spec, m, f"tire{i + 1}_y", jp[1], kty, p.CTY)
+
+
+def _add_site_spring(spec, name, site, refsite, axis, k, c):
+    """A linear spring-damper on a site's displacement relative to a reference site.
+
+    MuJoCo's site transmission with ``refsite``: the length is the site's position in
+    the reference site's frame along ``axis`` (0 x, 1 y, 2 z), exactly at any pose, and
+    the force acts along that axis between the two sites. An actuator with no gain and
+    an affine bias b0 + b1 L + b2 dL/dt, b1 = -k, b2 = -c: the force is
+    -k (L - L_rest) - c dL/dt with b0 = k L_rest (set by the preload). Its damping is
+    integrated implicitly by implicitfast, as joint and tendon damping are."""
+    a = spec.add_actuator(name=name, target=site, trntype=mujoco.mjtTrn.mjTRN_SITE)
+    a.refsite = refsite
+    gear = [0.0] * 6
+    gear[axis] = 1.0
+    a.gear = gear
+    a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    a.gainprm[0] = 0.0
+    a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    a.biasprm[0] = 0.0
+    a.biasprm[1] = _r6(-k)
+    a.biasprm[2] = _r6(-c)
+    return a
 
 
 def _tendon_matrix(m) -> np.ndarray:
@@ -565,10 +629,12 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
     timestep_s : integrator step, s (implicitfast); the contact time constant is
         CONTACT_TIMECONST_STEPS dt
     elements : "linear" (fixed tendons at the design pose: exactly the analytic
-        structure) or "geometric" (contact only: each wheel rides its frame or axle on
-        a slide along that body's z carrying the tire spring-damper, so the wheels
-        move with the bodies; the bushing closure and the lateral tire springs stay
-        the linearised tendons; docs/obstacles.md)
+        structure) or "geometric" (contact only, large-motion geometry: each wheel
+        rides its frame or axle on a slide along that body's z carrying the tire
+        spring-damper, its contact sphere at the wheel centre so the ground normal
+        acts through it; the closing bushing's z and y and the lateral tire springs are
+        site springs on the true relative positions; equal to the linear elements at
+        the design pose; docs/obstacles.md, 'Elements along the real geometry')
 
     Returns
     -------
@@ -646,7 +712,8 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
         sensors=_sensor_table(m), kinematic_sensors=_kinematic_table(m),
         tire_bodies=TIRE_BODIES, body_shapes=shapes,
         ground_support_n=support, tire_static_n=tire_static, tire_defl_design=defl,
-        ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p)
+        ground_mass_kg=A if acts else 0.0, speed_mps=float(speed_mps), params=p,
+        elements=elements, contact_centre_m=_centre_height(p, elements))
 
 
 def _preload(spec, m, tires="contact"):
@@ -721,12 +788,27 @@ def _preload_geometric(spec, m, p, **kw):
         qpos[m.joint(name).qposadr[0]] = ref.qpos_design[rm.jnt_qposadr[j]]
         if not name.startswith("tire"):
             spec.joint(name).springref = float(rm.qpos_spring[rm.jnt_qposadr[j]])
+    # the design-pose force of each linear tendon: kept by the tendon (bush4s_t) or by the
+    # site spring that replaces it (bush4s_z, bush4s_y, tire*_y): b0 = F0 + k L_design
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(m, d)
+    rd = mujoco.MjData(rm)
+    rd.qpos[:] = ref.qpos_design
+    mujoco.mj_forward(rm, rd)
+    names = {m.actuator(a).name: a for a in range(m.nu)}
     for t in range(rm.ntendon):
         name = rm.tendon(t).name
         if name in ("tire1", "tire2", "tire3", "tire4"):
             continue
         L = float(rm.tendon_lengthspring[t, 0])
-        spec.tendon(name).springlength = [L, L]
+        if name in names:
+            ks = rm.tendon_stiffness
+            k = float(ks[t, 0] if ks.ndim == 2 else ks[t])
+            F0 = -k * (float(rd.ten_length[t]) - L)
+            spec.actuator(name).biasprm[0] = F0 + k * float(d.actuator_length[names[name]])
+        else:
+            spec.tendon(name).springlength = [L, L]
     defl = np.zeros(4)
     for i, name in enumerate(TIRE_BODIES):
         s0 = float(qpos[m.joint(f"{name}_z").qposadr[0]])
@@ -751,6 +833,9 @@ def _preload_from_flat(spec, m, hf, p, **kw):
         name = flat.model.tendon(t).name
         L = float(flat.model.tendon_lengthspring[t, 0])
         spec.tendon(name).springlength = [L, L]
+    for a in range(flat.model.nu):       # geometric site springs: their preload
+        if flat.model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_SITE:
+            spec.actuator(flat.model.actuator(a).name).biasprm[0] = float(flat.model.actuator_biasprm[a, 0])
     qpos = flat.qpos_design.copy()
     z = np.asarray(hf.z_m, dtype=float)
     from scipy.interpolate import RegularGridInterpolator

@@ -95,8 +95,9 @@ class RolloutResult:
     wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
     (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
     the wheel point (Heightfield.elevation), which the ground points follow.
-    tire_z_m (n_t, 4): sphere-bottom elevation (sphere centre z - r), m (includes the
-    contact penetration).
+    tire_z_m (n_t, 4): elevation of the ground point the sphere traces (sphere centre z
+    - ``contact_centre_m``: r, the sphere bottom; R with geometric elements), m (includes
+    the contact penetration).
     pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
     (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S of the record.
     Every kinematic quantity comes out of the native rollout itself, as sensors
@@ -307,6 +308,9 @@ class _Run:
         self.V = float(spec.speed_mps)
         self.state0, self.ctrl = initial_state(em, self.V)
         _, self.r = _sphere_geoms(m, em.tire_bodies)
+        # the sphere centre's height above the ground point it traces: r, or R where the
+        # sphere sits at the wheel centre (geometric elements, EngineModel.contact_centre_m)
+        self.above = float(getattr(em, "contact_centre_m", self.r))
         self.force_names = _tire_force_sensors(em)
         hf = spec.hfield
         d = mujoco.MjData(m)
@@ -556,7 +560,7 @@ class _Run:
         n = self.n_rec
         t = np.arange(n) * self.dt
         wx, wy = self.centre[..., 0], self.centre[..., 1]
-        tz = self.centre[..., 2] - self.r
+        tz = self.centre[..., 2] - self.above
         if self.bonded:      # the ground points follow the surface under the wheel points
             path = self._ground(hf, wx, wy)
         else:
