@@ -1,6 +1,7 @@
 """Campaign throughput, 2 workers against 1, and the per-run overhead beside the engine.
 
-The same campaign (8 runs: 13-DOF, contact tires, 16 s analysed, 2 terrains x 4 seeds)
+The same campaign (16 runs: 13-DOF, contact tires, 60 s analysed, 2 terrains x 8 seeds; the
+issue's example)
 runs on an embedded LocalCluster of 1 and of 2 single-threaded workers. Throughput is
 runs per second of the run loop (cluster start-up excluded: it is paid once per
 campaign, not per run). Overhead per run = its wall time minus its engine time (scenario
@@ -21,11 +22,11 @@ terrains = ["forestry", "plowed"]
 [campaign]
 name = "bench"
 seed = 3
-duration_s = 16.0
+duration_s = 60.0
 vehicles = ["13dof"]
 tires = ["contact"]
 speeds_kmh = [5.0]
-seeds = 4
+seeds = 8
 """
 
 

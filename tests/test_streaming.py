@@ -123,10 +123,18 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
     n = part.time_s.size
     assert n == int(round((part.analysis_start_s + 4.0) / part.dt_s))
     w = full.window
-    ref = analytic.welch_psd(engine_channels(full, analytic.model13(p))[w], 1 / full.dt_s)
+    fs = 1 / full.dt_s
+    ride = np.column_stack([engine_channels(full, analytic.model13(p)),
+                            full.sensors["seat_x"], full.sensors["seat_y"]])
+    ref = analytic.welch_psd(ride[w], fs)
+    # VDV of the whole record weighted from rest (Wk for z, We for theta, phi), over the window
+    vdv = [analytic.vdv(analytic.weight_signal(ride[:, j], fs, wname)[w], fs)
+           for j, (_, wname) in enumerate(analytic.RIDE_CHANNELS.values())]
     for r in (full, part):
         assert r.ride_welch.n_segments == ref.n_segments
-        np.testing.assert_allclose(r.ride_welch.psd, ref.psd, rtol=1e-11, atol=1e-12 * ref.psd.max())
+        scale = ref.psd.max(axis=0)          # each channel in its own units
+        np.testing.assert_allclose(r.ride_welch.psd / scale, ref.psd / scale, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(list(r.ride_vdv.values()), vdv, rtol=1e-12)
         # the whole-record mask's mean: what contact_loss_fraction was before streaming
         np.testing.assert_array_equal(r.contact_loss_fraction(), full.contact_lost[w].mean(axis=0))
         assert r.findings()["airborne_s"].tolist() == (full.contact_lost.sum(axis=0) * full.dt_s).tolist()

@@ -27,6 +27,8 @@ __all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "compar
 
 TIRES = ("tire1", "tire2", "tire3", "tire4")
 RMS_KINDS = ("unweighted", "weighted")
+EVDV_FACTOR = 1.4        # ISO 2631-1 §6.3.3: eVDV = 1.4 a_w,rms T^(1/4)
+A8_EXPOSURE_H = 8.0      # the table's A(8): a whole shift at the run's vibration level
 
 
 def _versions() -> dict:
@@ -73,6 +75,21 @@ def _outputs(twins: dict) -> dict:
             row[f"ratio_{mode}_{ch}"] = float(c.ratio) if c else None
             row[f"in_band_{mode}_{ch}"] = float(c.in_band_fraction) if c else None
             row[f"nrms_error_{mode}_{ch}"] = float(c.nrms_error) if c else None
+    # vibration dose (ISO 2631-1 §6.3): the engine's VDV measured over the window; the
+    # analytic one estimated, eVDV = 1.4 a_w,rms T^(1/4) (§6.3.3, Gaussian motion)
+    for ch in RIDE_CHANNELS:
+        row[f"evdv_analytic_{ch}"] = (EVDV_FACTOR * row[f"wrms_analytic_{ch}"] * ref.analysed_s ** 0.25
+                                      if ref else None)
+        for mode in ("bonded", "contact"):
+            comp = twins[mode].comparisons[mode] if mode in twins else None
+            v = comp.vdv_engine if comp is not None else None
+            row[f"vdv_{mode}_{ch}"] = float(v[ch]) if v else None
+    # daily exposure A(8), EU directive 2002/44/EC (highest of 1.4 awx, 1.4 awy, awz), for
+    # A8_EXPOSURE_H hours at this run's level; seat x, y Wd-weighted over the band
+    row["a8_analytic"] = _a8(ref, "analytic", row, "analytic", band) if ref else None
+    for mode in ("bonded", "contact"):
+        comp = twins[mode].comparisons[mode] if mode in twins else None
+        row[f"a8_{mode}"] = _a8(comp, "engine", row, mode, band) if comp is not None else None
     for mode in ("bonded", "contact"):
         comp = twins[mode].comparisons[mode] if mode in twins else None
         for i, t in enumerate(TIRES):
@@ -97,6 +114,17 @@ def _outputs(twins: dict) -> dict:
         row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i]) if ref else None
     row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear)) if ref else None
     return row
+
+
+def _a8(comp, which: str, row: dict, source: str, band) -> float | None:
+    """A(8) of one source from its Wd-weighted seat x, y and its Wk-weighted z band rms."""
+    from skidder.analytic import a8_eu, band_rms
+    psd = getattr(comp, f"seat_xy_psd_{which}")
+    if psd is None:
+        return None
+    f = comp.channels["z"].freq_hz
+    awx, awy = (float(band_rms(f, psd[:, j], band_hz=tuple(band), weighting="Wd")) for j in (0, 1))
+    return float(a8_eu(awx, awy, row[f"wrms_{source}_z"], exposure_h=A8_EXPOSURE_H))
 
 
 def _num(v):

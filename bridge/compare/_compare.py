@@ -259,6 +259,12 @@ class Comparison:
     vehicle: str
     speed_mps: float
     record_s: float = float("nan")   # analysed seconds of the record (level 3, tensile_*_timeseries)
+    analysed_s: float = float("nan")  # the whole analysed window, s
+    # the seat's fore-aft and lateral accelerations (for A(8)): Welch PSDs (n_f, 2), engine
+    # (whole window; None from a result without them) and analytic (as Welch sees it)
+    seat_xy_psd_engine: np.ndarray | None = None
+    seat_xy_psd_analytic: np.ndarray | None = None
+    vdv_engine: dict | None = None    # {z, theta, phi}: the engine's VDV over the window
 
 
 _FILTERS: dict = {}     # the last few LinearFilters, by the arithmetic that decides them
@@ -317,7 +323,8 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
                                "for, and its record is partial; rerun without record_s")
         wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
                        where="engine rollout")
-    f_b, P_e, nper, K, nu = wp.freq_hz, wp.psd, wp.nperseg, wp.n_segments, wp.dof
+    f_b, P_e, nper, K, nu = wp.freq_hz, wp.psd[:, :3], wp.nperseg, wp.n_segments, wp.dof
+    P_xy = wp.psd[:, 3:5] if wp.psd.shape[1] >= 5 else None      # seat fore-aft, lateral
     lo_f, hi_f = welch_band(nu)
     V = result.speed_mps
     comp = track_components(hf)
@@ -327,8 +334,11 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
                           f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
                           "synthesize it for this speed")
     _, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
-    Y = component_response(model, fk, U, rows)
-    S_a = analytic_welch(f_b, fk, np.abs(Y) ** 2 / 2, fs, nper)
+    rows_xy = np.array([model.output_row(r) for r in ("seat_x", "seat_y")])
+    Y5 = component_response(model, fk, U, np.vstack([rows, rows_xy]))
+    Y = Y5[:, :3]
+    S5 = analytic_welch(f_b, fk, np.abs(Y5) ** 2 / 2, fs, nper)
+    S_a, S_xy = S5[:, :3], S5[:, 3:]
     sel = (f_b >= band_hz[0] - 1e-9) & (f_b <= band_hz[1] + 1e-9)
     df = f_b[1] - f_b[0]
     rms_e = np.sqrt(np.sum(P_e[sel], axis=0) * df)
@@ -368,7 +378,10 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
     return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
                       tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V,
-                      record_s=float((result.time_s.size - w.start) * dt))
+                      record_s=float((result.time_s.size - w.start) * dt),
+                      analysed_s=float(((result.total_steps or result.time_s.size) - w.start) * dt),
+                      seat_xy_psd_engine=P_xy, seat_xy_psd_analytic=S_xy,
+                      vdv_engine=getattr(result, "ride_vdv", None))
 
 
 # ----------------------------------------------------------------- envelope

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import mujoco
 import mujoco.rollout
 import numpy as np
+from scipy import signal
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
@@ -34,7 +35,12 @@ from skidder.bridge.terrain import Heightfield, analysis_start_s
 from ._mjcf import EngineError, ground_schedule
 
 __all__ = ["RolloutResult", "RunSpec", "simulate", "initial_state",
-           "POSE_STRIDE_S", "ENERGY_LIMIT"]
+           "POSE_STRIDE_S", "ENERGY_LIMIT", "STREAM_CHANNELS"]
+
+# the channels a rollout accumulates Welch sums of over its whole window: the ride
+# channels (analytic.RIDE_CHANNELS, z theta phi), then the seat's fore-aft and lateral
+# accelerations (Wd-weighted for the daily exposure A(8))
+STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
 
 POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 ms
 # simulated seconds per native call (progress, early stop): an interrupt waits for the
@@ -74,9 +80,11 @@ class RolloutResult:
     The series are the run's record: its first n_t of ``total_steps`` samples (all of
     them unless `simulate` was given ``record_s``). What covers the whole analysed
     window, accumulated while the run went: ``ride_welch`` (analytic.WelchPSD of the
-    ride channels z, theta, phi: the seat accelerometer's z, gravity removed, and the
-    step accelerations of theta_s, phi_s; None under one Welch segment),
-    `contact_loss_fraction`, `tensile_fraction`, `findings`.
+    STREAM_CHANNELS: the seat accelerometer's z, the step accelerations of theta_s and
+    phi_s, the seat accelerometer's x and y, gravity removed; None under one Welch
+    segment), ``ride_vdv`` ({z, theta, phi}: VDV of the ISO-weighted signals, Wk, We,
+    We, weighted from rest at t = 0 and summed over the window, m/s^1.75 and
+    rad/s^1.75), `contact_loss_fraction`, `tensile_fraction`, `findings`.
 
     time_s (n_t,); dt_s; analysis_start_s: first time of the analysed window, s.
     q (n_t, n_q): analytic coordinates, qmap @ (qpos - qpos_design), m / rad;
@@ -130,6 +138,7 @@ class RolloutResult:
     meta: dict = field(default_factory=dict)
     total_steps: int = 0
     ride_welch: object = None
+    ride_vdv: dict | None = None
     loss_fraction: np.ndarray | None = None
     tensile_fraction_window: np.ndarray | None = None
 
@@ -381,7 +390,9 @@ class _Run:
                 self.acc.append((int(m.sensor_adr[i]), self.sites.index(site)))
         self.site_quat = _block([kin[f"quat_site_{s}"] for s in self.sites], 4) if self.sites else None
         self.gravity_up = -np.asarray(m.opt.gravity, float)    # what an accelerometer at rest reads
+        # the streamed channels (STREAM_CHANNELS): seat z, theta_s'', phi_s'', seat x, y
         self.seat_z = em.sensors["seat_z"][0] if "seat_z" in em.sensors else None
+        self.seat_xy = [em.sensors[n][0] for n in ("seat_x", "seat_y") if n in em.sensors]
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
         # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
         self.pose_cols = _block([(kin[f"pos_{b}"][0], 7) for b in self.names
@@ -407,7 +418,16 @@ class _Run:
         self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
         self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
-        self.welch = analytic.WelchStream(1.0 / self.dt, 3, where="engine rollout")
+        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
+        # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
+        # analytic.weight_signal on the whole record), fourth powers summed over the window
+        self.vdv_sos = {w: analytic.weighting_sos(w, 1.0 / self.dt)
+                        for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
+        self.vdv_cols = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
+                         for w in self.vdv_sos}
+        self.vdv_zi = {w: np.zeros((sos.shape[0], 2, len(self.vdv_cols[w])))
+                       for w, sos in self.vdv_sos.items()}
+        self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
         self.tensile = np.zeros(4)
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.done = 0
@@ -493,10 +513,16 @@ class _Run:
         self._check_motion(i0, i1, q, qdot, centre)
         # the analysed window, accumulated
         a = min(max(self.n0 - i0, 0), nstep)
+        if self.seat_z is not None and len(self.seat_xy) == 2:
+            ride = np.column_stack([phys[:, self.seat_z], qacc[:, self.i_angle[0]],
+                                    qacc[:, self.i_angle[1]], phys[:, self.seat_xy]])
+            for w, sos in self.vdv_sos.items():
+                cols = self.vdv_cols[w]
+                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[:, cols], axis=0, zi=self.vdv_zi[w])
+                self.vdv4[cols] += np.sum(y[a:] ** 4, axis=0)
+            if a < nstep:
+                self.welch.push(ride[a:])
         if a < nstep:
-            if self.seat_z is not None:
-                self.welch.push(np.column_stack([phys[a:, self.seat_z], qacc[a:, self.i_angle[0]],
-                                                 qacc[a:, self.i_angle[1]]]))
             self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
         self.fl.push(i0, (F <= 0.0) if not self.bonded else np.zeros(F.shape, dtype=bool), self.lost)
         # the record
@@ -578,6 +604,8 @@ class _Run:
                     "contact_chatter_fraction": fl.chatter / n_win,
                     "peak_energy_ratio": self.E_peak}
         welch = self.welch.result() if self.welch.n_segments else None
+        vdv = (dict(zip(analytic.RIDE_CHANNELS, (self.vdv4 * self.dt) ** 0.25))
+               if self.seat_z is not None and self.welch.n_samples else None)
         return RolloutResult(
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
             qacc=self.qacc, sensors=sensors, tire_force_n=self.F, contact_lost=self.lost,
@@ -586,7 +614,7 @@ class _Run:
             body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
             sphere_radius_m=self.r,
             steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
-            label=self.spec.label, total_steps=self.nstep, ride_welch=welch,
+            label=self.spec.label, total_steps=self.nstep, ride_welch=welch, ride_vdv=vdv,
             loss_fraction=fl.lost_window / n_win, tensile_fraction_window=self.tensile / n_win,
             meta={"nstep": self.nstep, "record_steps": n, "wall_s": self.wall,
                   "tire_force_sensors": self.force_names,
