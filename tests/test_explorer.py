@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import select
 import shutil
 import signal
@@ -29,6 +30,7 @@ from _proc import children
 
 ROOT = Path(__file__).resolve().parents[1]
 KMH = 1 / 3.6
+CH = ("z", "theta", "phi")
 
 
 def _grid():
@@ -110,6 +112,23 @@ def test_controls_use_the_paper_bounds():
         assert (c.lo, c.hi) == (lo, hi)
     for name in ("ky", "kz", "kt", "cy", "cz", "ct", "KT", "CT", "speed_kmh", "beta"):
         assert name in explorer.CONTROLS
+
+
+def test_log_range_fits_and_holds():
+    from skidder.bridge.explorer import _app
+    log_range = _app.log_range
+    y = np.geomspace(1e-4, 1e1, 500)
+    start, end = log_range([y])
+    assert start < 1e-4 and end > 1e1
+    assert np.log10(1e-4 / start) == pytest.approx(_app.Y_PAD_DEC[0], abs=0.05)
+    assert log_range([y * 1.5], (start, end)) is None          # inside: the axis stays
+    assert log_range([y * 10], (start, end))[1] > 10 * end / 2  # the peak left it: refit
+    assert log_range([y * 1e-3], (start, end)) is not None      # 3 decades unused: refit
+    # a deep notch of a few points may leave the axis; the rest of the curve may not
+    notched = y.copy()
+    notched[200:202] = 1e-12
+    assert log_range([notched])[0] > 1e-6
+    assert log_range([np.zeros(3), [np.nan, -1.0]]) is None     # nothing positive to show
 
 
 # ------------------------------------------------------------------ export
@@ -433,6 +452,50 @@ def test_export_from_the_page(page, tmp_path):
     dl.value.save_as(path)
     back = analytic.load_params(path)
     assert back == analytic.load_params("table3").replace(kz=kz)
+
+
+SET = "([n, v]) => { Bokeh.documents[0].get_model_by_name(n).value = v }"
+Y_RANGE = """(c) => { const d = Bokeh.documents[0]; const r = d.get_model_by_name('fig_' + c).y_range;
+  const y = d.get_model_by_name('cur').data[c].filter((v) => v > 0).sort((a, b) => a - b);
+  return [r.start, r.end, y[Math.floor(y.length / 100)], y[y.length - 1]] }"""
+
+
+@pytest.mark.browser
+def test_axes_follow_the_data_until_zoomed(page):
+    # the server fits the y axes (fixed ranges, not DataRange1d): two decades rougher
+    # terrain moves every spectrum up two decades, and the axes with it (all of each
+    # curve but the deepest points of its notches: from the 1st percentile to the peak)
+    before = {c: page.evaluate(Y_RANGE, c) for c in CH}
+    page.evaluate(SET, ["log10_alpha", -2.0])
+    _wait_for(page, "log10_alpha", -2.0)
+    for c in CH:
+        start, end, lo, hi = page.evaluate(Y_RANGE, c)
+        assert start <= lo and hi <= end, c
+        assert end > 30 * before[c][1], c
+    # a zoom (the range set in the browser, as the tools set it) is the user's: the
+    # next move leaves it alone, and the reset tool gives the axis back to the data
+    page.evaluate("Bokeh.documents[0].get_model_by_name('fig_z').y_range.setv({start: 1e-9, end: 1e-8})")
+    page.wait_for_timeout(300)                        # the change reaches the server
+    page.evaluate(SET, ["log10_alpha", -2.5])
+    _wait_for(page, "log10_alpha", -2.5)
+    assert page.evaluate(Y_RANGE, "z")[:2] == [1e-9, 1e-8]
+    page.locator(".bk-tool-icon-reset").first.click()
+    page.wait_for_function(f"() => {{ const r = ({Y_RANGE})('z'); return r[0] <= r[2] && r[3] <= r[1] }}",
+                           timeout=10_000)
+    page.locator(".bk-btn", has_text="Reset to table3").click()
+    _wait_for(page, "log10_alpha", -4.0)
+
+
+@pytest.mark.browser
+def test_legend_hides_the_line_it_names(page):
+    # the legend's items are stand-ins (so a move does not rebuild the legend): a
+    # click hides the plotted line all the same, and a second click shows it again
+    visible = "Bokeh.documents[0].get_model_by_name('psd_cur_z').visible"
+    item = page.locator(".bk-item", has=page.locator(".bk-label", has_text=re.compile("^current$"))).first
+    item.click()
+    page.wait_for_function(f"() => {visible} === false", timeout=5_000)
+    item.click()
+    page.wait_for_function(f"() => {visible} === true", timeout=5_000)
 
 
 @pytest.mark.browser

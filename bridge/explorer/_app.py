@@ -22,7 +22,8 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import SkidderError
 from ._design import (BAND_HZ, KMH, PARAM_CONTROLS, TENSILE_WARN, TERRAIN_CHOICES,
-                      Design, ExplorerError, evaluate, export_toml, pareto_point, parse_value)
+                      Design, ExplorerError, evaluate, export_toml, pareto_point, parse_value,
+                      response_grid)
 from ._engine import EngineJob
 
 CHANNEL_LABELS = {"z": ("seat vertical z", "m/s²", "(m/s²)²/Hz"),
@@ -51,13 +52,43 @@ def _plot_index(freq_hz, n: int = 1200) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(freq_hz, target), 0, freq_hz.size - 1))
 
 
+# y axes: fitted by the server (not DataRange1d, which the browser recomputes, and sends
+# back, on every change, and which makes every move repaint everything): padding
+# in decades, and the slack a range keeps before it is fitted again
+Y_PAD_DEC = (0.5, 0.2)          # below the low end, above the peak
+Y_SLACK_DEC = 1.5               # refit when the data leave the range or leave this much unused
+
+
+def log_range(columns, current=None):
+    """(start, end) for a log axis showing ``columns``, or None to keep ``current``.
+
+    The low end is the 0.5th percentile of the positive values (the deepest points of
+    a PSD's antiresonance notches may leave the axis), the high end the largest
+    value; ``current`` is kept while the data stay inside it with no more than
+    Y_SLACK_DEC decades unused on either side, so small changes do not move the axis.
+    """
+    vals = [np.asarray(c, dtype=float) for c in columns]
+    vals = np.concatenate([v[np.isfinite(v) & (v > 0)] for v in vals]) if vals else np.zeros(0)
+    if vals.size == 0:
+        return None
+    lv = np.log10(vals)
+    lo, hi = float(np.percentile(lv, 0.5)), float(lv.max())
+    if current is not None and all(c is not None and c > 0 for c in current):
+        s, e = math.log10(current[0]), math.log10(current[1])
+        if s <= lo and hi <= e and lo - s <= Y_SLACK_DEC and e - hi <= Y_SLACK_DEC:
+            return None
+    return 10 ** (lo - Y_PAD_DEC[0]), 10 ** (hi + Y_PAD_DEC[1])
+
+
 class ExplorerPage:
     """The widgets, figures and callbacks of one session (see `ExplorerApp.make_document`)."""
 
     def __init__(self, doc, app):
+        from bokeh.events import Reset
         from bokeh.layouts import column, row
-        from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, NumericInput, PreText,
-                                  RadioButtonGroup, Select, Slider, TextInput)
+        from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, Legend, LegendItem,
+                                  NumericInput, PreText, RadioButtonGroup, Range1d, Select, Slider,
+                                  TextInput)
         from bokeh.plotting import figure
 
         self.doc, self.app = doc, app
@@ -72,6 +103,8 @@ class ExplorerPage:
         self._syncing = False
         self._ref_key = None
         self._ref = None
+        self._auto_y = {c: True for c in CH}     # False once the user zooms or pans a figure
+        self._y_set = {c: (None, None) for c in CH}     # the y range the server set last
         self.job: EngineJob | None = None
         self.job_id: str | None = None
 
@@ -127,26 +160,46 @@ class ExplorerPage:
         self.eng = ColumnDataSource(self._empty(("f",) + tuple(
             f"{m}_{c}" for m in ("bonded", "contact", "welch") for c in CH)), name="eng")
         self.figs = []
-        x_range = None
+        grid = response_grid()
+        x_range = Range1d(float(grid[0]), float(grid[-1]))      # the model's grid, fixed
+        # a legend sample needs one (invisible) point; the legend's items name these
+        # stand-ins, not the plotted lines: a legend rebuilds its DOM whenever anything
+        # its items reach changes, and the current spectra change on every move
+        sample = ColumnDataSource(dict(x=[np.nan], y=[np.nan]))
         for c in CH:
             label, unit, punit = CHANNEL_LABELS[c]
-            kw = dict(x_range=x_range) if x_range is not None else {}
             f = figure(height=230, width=600, x_axis_type="log", y_axis_type="log",
+                       x_range=x_range, y_range=Range1d(1e-6, 1e1),
                        title=f"{label} acceleration PSD, {punit}", x_axis_label="frequency (Hz)",
-                       tools="pan,wheel_zoom,box_zoom,reset,save", name=f"fig_{c}", **kw)
-            x_range = f.x_range
-            f.line("f", c, source=self.ref, color=COLOURS["ref"], line_width=2,
-                   legend_label=f"loaded ({self.loaded.name})")
-            f.line("f", c, source=self.cur, color=COLOURS["cur"], line_width=2, legend_label="current")
-            f.line("f", f"welch_{c}", source=self.eng, color=COLOURS["welch"], line_dash="dashed",
-                   legend_label="current, as Welch sees it")
-            f.line("f", f"bonded_{c}", source=self.eng, color=COLOURS["bonded"],
-                   legend_label="engine, bonded")
-            f.line("f", f"contact_{c}", source=self.eng, color=COLOURS["contact"],
-                   legend_label="engine, contact")
-            f.legend.label_text_font_size = "8pt"
-            f.legend.click_policy = "hide"
-            f.add_layout(f.legend[0], "right")
+                       tools="pan,wheel_zoom,box_zoom,reset,save", name=f"fig_{c}")
+            lines = (
+                (f"loaded ({self.loaded.name})", "ref", dict(y=c, source=self.ref, color=COLOURS["ref"],
+                                                             line_width=2)),
+                # on the overlay layer: a move repaints that canvas only, not the axes,
+                # grid, legend and the other lines (the primary layer)
+                ("current", "cur", dict(y=c, source=self.cur, color=COLOURS["cur"], line_width=2,
+                                        level="overlay")),
+                ("current, as Welch sees it", "welch", dict(y=f"welch_{c}", source=self.eng,
+                                                            color=COLOURS["welch"], line_dash="dashed")),
+                ("engine, bonded", "bonded", dict(y=f"bonded_{c}", source=self.eng,
+                                                  color=COLOURS["bonded"])),
+                ("engine, contact", "contact", dict(y=f"contact_{c}", source=self.eng,
+                                                    color=COLOURS["contact"])))
+            items = []
+            for text, key, kw in lines:
+                name = f"psd_{key}_{c}"
+                f.line(x="f", name=name, **kw)
+                style = {k: v for k, v in kw.items() if k in ("color", "line_width", "line_dash")}
+                stand_in = f.line(x="x", y="y", source=sample, **style)
+                # "hide" acts on the stand-in; it passes the state on by name (a
+                # reference to the line would make the legend reach its data)
+                stand_in.js_on_change("visible", CustomJS(
+                    code=f"cb_obj.document.get_model_by_name({json.dumps(name)}).visible = cb_obj.visible"))
+                items.append(LegendItem(label=text, renderers=[stand_in]))
+            f.add_layout(Legend(items=items, click_policy="hide", label_text_font_size="8pt"), "right")
+            f.y_range.on_change("start", partial(self._on_y_range, c))
+            f.y_range.on_change("end", partial(self._on_y_range, c))
+            f.on_event(Reset, partial(self._on_reset_view, c))
             self.figs.append(f)
 
         # ---- numbers
@@ -332,6 +385,33 @@ class ExplorerPage:
         self._message(f"reset to {self.loaded.name}")
         self.request_update()
 
+    def _on_y_range(self, c, attr, old, new):
+        # callbacks of our own changes may run later (under the update's hold): a value
+        # other than the one the server set is the user's zoom or pan
+        if new != self._y_set[c][0 if attr == "start" else 1]:
+            self._auto_y[c] = False
+
+    def _on_reset_view(self, c, event):
+        # the reset tool: the axis follows the data again
+        self._auto_y[c] = True
+        self._fit_y(c, force=True)
+
+    def _fit_y(self, c, *, force=False):
+        """Refit figure c's y axis to what it shows, when the data have left it (log_range)."""
+        if not self._auto_y[c]:
+            return
+        f = self.figs[CH.index(c)]
+        cols = [self.ref.data.get(c, ()), self.cur.data.get(c, ())]
+        fe = np.asarray(self.eng.data.get("f", ()), dtype=float)
+        shown = (fe >= f.x_range.start) & (fe <= f.x_range.end)     # the engine's Welch bins
+        cols += [np.asarray(self.eng.data[k])[shown] for k in
+                 (f"{m}_{c}" for m in ("welch", "bonded", "contact")) if len(self.eng.data[k]) == fe.size]
+        r = log_range(cols, None if force else (f.y_range.start, f.y_range.end))
+        if r is None:
+            return
+        self._y_set[c] = r
+        f.y_range.update(start=r[0], end=r[1])
+
     # ------------------------------------------------------------------ update
     def request_update(self):
         """Coalesce: one evaluation of the latest values after the queued events."""
@@ -362,6 +442,8 @@ class ExplorerPage:
             self.ref.data = self._psd_data(self._ref)
         ref = self._ref
         self.cur.data = self._psd_data(ev)
+        for c in CH:
+            self._fit_y(c, force=self._seq == 0)     # the first fit replaces the placeholder
         pareto = self._pareto(design) if self.app.pareto is not None else ""
         self.numbers.text = (self._rms_html(ev, ref) + self._validity_html(ev) + pareto
                              + self._modes_html(ev))
@@ -524,6 +606,8 @@ class ExplorerPage:
             if len(data[k]) != n:
                 data[k] = np.full(n, np.nan, dtype=np.float32)
         self.eng.data = data
+        for c in CH:
+            self._fit_y(c)
         errs = "".join(f"<div style='color:#b00020'>{html.escape(m)}: {html.escape(e)}</div>"
                        for m, e in res.get("errors", {}).items())
         loss = res.get("contact_loss_fraction")
