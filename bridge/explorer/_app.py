@@ -80,6 +80,17 @@ def log_range(columns, current=None):
     return 10 ** (lo - Y_PAD_DEC[0]), 10 ** (hi + Y_PAD_DEC[1])
 
 
+def _alone(div):
+    """``div`` (fixed width and height) in a Pane of its size.
+
+    A Div whose text changes makes BokehJS lay out its parent layout and so, upward,
+    the whole page (~16 ms here on every move for the numbers); a Pane is not a
+    layout, so the Div inside it lays out itself only (~3 ms).
+    """
+    from bokeh.models import Pane
+    return Pane(elements=[div], styles={"width": f"{div.width}px", "height": f"{div.height}px"})
+
+
 class ExplorerPage:
     """The widgets, figures and callbacks of one session (see `ExplorerApp.make_document`)."""
 
@@ -203,8 +214,7 @@ class ExplorerPage:
             self.figs.append(f)
 
         # ---- numbers
-        # one Div for every number: each Div that changes costs BokehJS a layout pass
-        # and a fixed size lets BokehJS skip re-measuring the page when its text changes
+        # one Div for every number, of fixed size, in a Pane (see _alone)
         self.numbers = Div(text="", name="numbers", width=560, height=700,
                            styles={"overflow-y": "auto"})
 
@@ -248,9 +258,9 @@ class ExplorerPage:
             Div(text="<b>Tires</b> (each)"), *rows["tires"],
             Div(text="<b>Conditions</b>"), row(self.terrain_select, self.track_select, self.seed_input),
             *rows["conditions"], self.vehicle_group, row(self.reset_button, self.export_button),
-            self.status, self.export_text)
+            _alone(self.status), self.export_text)
         right = column(row(column(*self.figs), column(
-            self.numbers, row(self.engine_button, self.cancel_button), self.engine_div,
+            _alone(self.numbers), row(self.engine_button, self.cancel_button), self.engine_div,
             *([row(*self.pareto_figs)] if self.pareto_figs else []))))
         doc.add_root(column(head, row(left, right)))
         doc.add_root(self.stamp)
