@@ -237,8 +237,13 @@ def evaluate(design: Design) -> Evaluation:
     psd = analytic.output_psd(mf, inputs, np.array([model.output_row(r) for r in _OUT_ROWS]))
     f = inputs.freq_hz
     un = analytic.band_rms(f, psd[:, :3], band_hz=BAND_HZ)
-    w = [float(analytic.band_rms(f, psd[:, j], band_hz=BAND_HZ, weighting=wn))
-         for j, wn in enumerate(_OUT_WEIGHTS)]
+    # one band_rms per weighting, over the columns it weights (the same sums per column)
+    w = [0.0] * len(_OUT_WEIGHTS)
+    for wn in dict.fromkeys(_OUT_WEIGHTS):
+        cols = [j for j, x in enumerate(_OUT_WEIGHTS) if x == wn]
+        for j, v in zip(cols, np.atleast_1d(analytic.band_rms(f, psd[:, cols], band_hz=BAND_HZ,
+                                                              weighting=wn))):
+            w[j] = float(v)
     ch = tuple(analytic.RIDE_CHANNELS)
     rms = {"unweighted": {c: float(un[j]) for j, c in enumerate(ch)},
            "weighted": {c: w[j] for j, c in enumerate(ch)}}
