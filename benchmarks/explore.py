@@ -8,7 +8,7 @@ Prints the median and 95th percentile over N changes; the targets are a median
 <= 100 ms and a p95 <= 250 ms.
 
 A check on the end point: a hook on BokehJS's plot paint records when the last
-figure paint of each change ended; the benchmark prints that time too and counts
+figure paint of each change ended (paints with something to draw); the benchmark prints that time too and counts
 the changes where a paint ended after the "repainted" mark (which would mean the
 mark comes too early). It waits 50 ms after each change to see such late paints.
 
@@ -45,8 +45,12 @@ PAINT_HOOK_JS = """() => { try {
   while (p && !Object.prototype.hasOwnProperty.call(p, '_actual_paint')) p = Object.getPrototypeOf(p);
   const paint = p._actual_paint;
   window.__sk_paints = [];
-  p._actual_paint = function (...a) { const r = paint.apply(this, a);
-    window.__sk_paints.push(performance.now()); return r };
+  p._actual_paint = function (...a) {
+    // a paint with nothing invalidated draws nothing: not counted
+    const work = this._invalidate_all || this._invalidated_painters.size > 0;
+    const r = paint.apply(this, a);
+    if (work) window.__sk_paints.push(performance.now());
+    return r };
   return true } catch (e) { return false } }"""
 
 # one change: resolve when the stamp names the new value, then two frames; then
