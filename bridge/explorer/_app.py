@@ -437,8 +437,9 @@ class ExplorerPage:
         except SkidderError as exc:       # ParameterError, TerrainError, ExplorerError
             self._message(f"refused: {exc}", error=True)
             return
-        # one patch message for the whole update, not one per property: the browser
-        # then applies and lays out once
+        # held, the update's changes go out together after _show; repeated changes of
+        # one property are merged, but Bokeh still sends one PATCH-DOC per change
+        # (measured: spectra, numbers and stamp are three messages), in the order made
         self.doc.hold("combine")
         try:
             self._show(design, ev)
