@@ -61,6 +61,7 @@ def project_steps_per_s(specs, duration_s: float, nthread: int) -> tuple[float, 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration-s", type=float, default=30.0, help="analysed seconds per run")
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (medians)")
     args = ap.parse_args(argv)
     p = analytic.load_params("table3")
     psd = analytic.terrain("forestry")
@@ -70,24 +71,36 @@ def main(argv=None) -> int:
     nstep = int(round((args.duration_s + 24.0) / ems[0].model.opt.timestep))
 
     raw_steps_per_s(ems[0], 2000)                          # warm-up
-    raw = raw_steps_per_s(ems[0], nstep)
-    one, _ = project_steps_per_s(specs[0], args.duration_s, nthread=1)
     dt = ems[0].model.opt.timestep
-    four1, w1 = project_steps_per_s(specs, args.duration_s, nthread=1)
-    four2, w2 = project_steps_per_s(specs, args.duration_s, nthread=2)
+    # interleaved repeats, medians: this machine's 2 cores are shared, single runs scatter
+    rec = {k: [] for k in ("raw", "one", "four1", "four2", "n1", "n2", "cpu_main")}
+    for _ in range(args.repeats):
+        rec["raw"].append(raw_steps_per_s(ems[0], nstep))
+        rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1)[0])
+        th0 = time.thread_time()
+        four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1)
+        rec["cpu_main"].append((time.thread_time() - th0) / (4 * nstep))
+        rec["four1"].append(four1)
+        rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2)[0])
+        rec["n1"].append(native_steps_per_s(specs, nstep // 2, 1))
+        rec["n2"].append(native_steps_per_s(specs, nstep // 2, 2))
+    med = {k: float(np.median(v)) for k, v in rec.items()}
+    r_one = np.median(np.array(rec["one"]) / np.array(rec["raw"]))
+    r_two = np.median(np.array(rec["four2"]) / np.array(rec["four1"]))
+    r_nat = np.median(np.array(rec["n2"]) / np.array(rec["n1"]))
     print(f"13-DOF bonded over a forestry heightfield ({hfs[0].z_m.shape[1]} x "
-          f"{hfs[0].z_m.shape[0]} grid), dt = {dt * 1e3:g} ms, {nstep} steps per run")
-    print(f"raw mj_step loop          : {raw:10.0f} steps/s (baseline)")
-    print(f"project rollout, 1 thread : {one:10.0f} steps/s = {one / raw:.2f} x raw "
+          f"{hfs[0].z_m.shape[0]} grid), dt = {dt * 1e3:g} ms, {nstep} steps per run; "
+          f"medians of {args.repeats} interleaved repeats")
+    print(f"raw mj_step loop          : {med['raw']:10.0f} steps/s (baseline)")
+    print(f"project rollout, 1 thread : {med['one']:10.0f} steps/s = {r_one:.2f} x raw "
           f"(target >= 0.9)")
-    print(f"real-time factor, 1 thread: {one * dt:10.1f} x (target >= 40)")
-    print(f"4 seeds, 1 thread         : {four1:10.0f} steps/s ({w1:.2f} s)")
-    print(f"4 seeds, 2 threads        : {four2:10.0f} steps/s ({w2:.2f} s) = {w1 / w2:.2f} x "
-          f"1 thread (target >= 1.7)")
-    n1 = native_steps_per_s(specs, nstep // 2, 1)
-    n2 = native_steps_per_s(specs, nstep // 2, 2)
-    print(f"context, bare mujoco.rollout of the 4 seeds: {n1:.0f} steps/s on 1 thread, "
-          f"{n2:.0f} on 2 = {n2 / n1:.2f} x")
+    print(f"real-time factor, 1 thread: {med['one'] * dt:10.1f} x (target >= 40)")
+    print(f"4 seeds, 1 thread         : {med['four1']:10.0f} steps/s; Python main thread "
+          f"{med['cpu_main'] * 1e6:.2f} us CPU per step")
+    print(f"4 seeds, 2 threads        : {med['four2']:10.0f} steps/s = {r_two:.2f} x "
+          f"1 thread (target >= 1.8)")
+    print(f"context, bare mujoco.rollout of the 4 seeds: {med['n1']:.0f} steps/s on 1 thread, "
+          f"{med['n2']:.0f} on 2 = {r_nat:.2f} x")
     return 0
 
 

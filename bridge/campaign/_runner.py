@@ -188,14 +188,31 @@ class CampaignResult:
         self.errors = sum(1 for r in rows if r.get("error"))
 
 
+def worker_environ() -> dict:
+    """dask's pre-spawn environment for worker processes, without MALLOC_TRIM_THRESHOLD_.
+
+    dask sets it to 64 kB to hand freed memory back to the OS; glibc then stops adapting
+    its mmap threshold, so every numpy temporary over 128 kB is a fresh mapping, faulted
+    in page by page. A run's analysis (wheel paths, level 3) took 7x longer in a worker
+    than in a plain process: 39 % per-run overhead against 13 % (benchmarks/campaign.py).
+    Memory here is bounded by the rollout itself (docs/engine.md, 'Memory')."""
+    import dask
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return env
+
+
 def local_cluster(n_workers: int | None = None):
-    """An embedded LocalCluster: worker processes, one thread each, on 127.0.0.1, no dashboard."""
+    """An embedded LocalCluster: worker processes, one thread each, on 127.0.0.1, no
+    dashboard, `worker_environ` (each nanny keeps it for the workers it restarts)."""
     import logging
 
+    import dask
     from dask.distributed import LocalCluster
     n = n_workers or os.cpu_count() or 1
-    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        dashboard_address=None, silence_logs=logging.ERROR)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address=None, silence_logs=logging.ERROR)
 
 
 def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None = None,

@@ -273,14 +273,27 @@ def _block(items, width: int) -> slice:
 
 
 def _inverse_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q)^T v for unit quaternions quat (..., 4) (w, x, y, z): v rotated by the conjugate,
-    v + 2 w (c x v) + 2 c x (c x v) with c = -(x, y, z). By hand rather than scipy's
-    Rotation: this runs on every step of every chunk, and Rotation's construction and
-    checks cost ~40x more (1 µs per step, a tenth of a bonded step)."""
-    w = quat[..., :1]
-    c = -quat[..., 1:]
-    t = 2.0 * np.cross(c, v)
-    return v + w * t + np.cross(c, t)
+    """R(q)^T v for unit quaternions quat (..., 4) (w, x, y, z): v in the rotated frame.
+
+    R^T v = sum_j v_j R[j, :], with only the rows of R that a non-zero component of v
+    needs (gravity: the third). By hand rather than scipy's Rotation: this runs on every
+    step of every chunk, where Rotation's construction and checks cost ~40x more
+    (1 µs per step, a tenth of a bonded step)."""
+    w, x, y, z = (quat[..., i] for i in range(4))
+    out = np.zeros(quat.shape[:-1] + (3,))
+    if v[0] != 0.0:
+        out[..., 0] += v[0] * (1.0 - 2.0 * (y * y + z * z))
+        out[..., 1] += v[0] * (2.0 * (x * y - w * z))
+        out[..., 2] += v[0] * (2.0 * (x * z + w * y))
+    if v[1] != 0.0:
+        out[..., 0] += v[1] * (2.0 * (x * y + w * z))
+        out[..., 1] += v[1] * (1.0 - 2.0 * (x * x + z * z))
+        out[..., 2] += v[1] * (2.0 * (y * z - w * x))
+    if v[2] != 0.0:
+        out[..., 0] += v[2] * (2.0 * (x * z - w * y))
+        out[..., 1] += v[2] * (2.0 * (y * z + w * x))
+        out[..., 2] += v[2] * (1.0 - 2.0 * (x * x + y * y))
+    return out
 
 
 def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -434,6 +447,8 @@ class _Run:
         self.prev = self.state0.copy()
         self.wall = 0.0
         self.ymax = 0.5 * hf.dy_m - self.r
+        T = hf.meta["half_track_m"]
+        self.track_y = np.array([-T, T, -T, T])
 
     def _ground(self, hf, x, y):
         """Bonded: the elevation each ground point follows (n, 4), m."""
@@ -524,7 +539,8 @@ class _Run:
                 self.welch.push(ride[a:])
         if a < nstep:
             self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
-        self.fl.push(i0, (F <= 0.0) if not self.bonded else np.zeros(F.shape, dtype=bool), self.lost)
+        if not self.bonded:            # a bonded ground point cannot be left: no flights
+            self.fl.push(i0, F <= 0.0, self.lost)
         # the record
         r = min(i1, self.n_rec) - i0
         if r > 0:
@@ -572,8 +588,7 @@ class _Run:
                     self.rollover = {"axis": axis, "step": int(i0 + over[0]),
                                      "time_s": float((i0 + over[0]) * self.dt),
                                      "angle_rad": float(x[over[0]]), "limit_rad": float(lim)}
-        T = self.spec.hfield.meta["half_track_m"]
-        off = np.abs(centre[:, :, 1] - np.array([-T, T, -T, T])).max(axis=1)
+        off = np.abs(centre[:, :, 1] - self.track_y).max(axis=1)
         if off.max() > self.ymax:
             j = int(np.argmax(off > self.ymax))
             raise EngineError(f"engine: a wheel left its track ribbon near t = "
