@@ -189,6 +189,21 @@ def test_table_is_tidy_and_reports(reference, tmp_path):
         assert col in r0
     assert r0["ratio_contact_z"] == pytest.approx(r0["rms_contact_z"] / r0["rms_analytic_z"],
                                                   rel=0.02)   # compare's Welch vs band_rms sums
+    for r in rows:
+        # eVDV, ISO 2631-1 6.3.3: 1.4 a_w,rms T^(1/4) over the analysed duration
+        assert r["evdv_analytic_z"] == pytest.approx(1.4 * r["wrms_analytic_z"] * 16.0 ** 0.25,
+                                                     rel=1e-12)
+        # the measured VDV against the engine's own eVDV: Gaussian motion gives
+        # 3^(1/4) / 1.4 = 0.94 (measured 0.88-0.97 here); lift-off peaks raise it, a 16 s
+        # window scatters it. Against the analytic eVDV it also carries the linear model's
+        # error (0.67 on the rough terrain with 24 % lift-off), so not that one
+        assert 0.75 < r["vdv_contact_z"] / (1.4 * r["wrms_contact_z"] * 16.0 ** 0.25) < 1.25
+        # A(8) over 8 h is the highest of 1.4 awx, 1.4 awy, awz: never below awz (here the
+        # unsuspended vehicle's lateral axis leads)
+        for src in ("analytic", "contact"):
+            assert r[f"a8_{src}"] >= r[f"wrms_{src}_z"] * (1 - 1e-12)
+        # (engine against analytic seat x, y: tests/test_streaming.py, bonded)
+        assert r["vdv_bonded_z"] is None and r["a8_bonded"] is None      # contact-only campaign
     s = campaign_report(rows, campaign_seed=spec.seed, table4_draws=8)
     m = s["validity_map"][0]
     assert m["terrains"] == ["forestry", "rough"] and m["n_seeds"] == [[2], [2]]
@@ -294,3 +309,22 @@ def test_external_cluster_survives_a_killed_worker(reference, tmp_path):
     while any(alive(p.pid) for p in procs) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert [p.pid for p in procs if alive(p.pid)] == []
+
+
+@pytest.mark.slow
+def test_embedded_workers_run_without_dasks_malloc_trim():
+    """dask's MALLOC_TRIM_THRESHOLD_ stops glibc adapting its mmap threshold: every large
+    numpy temporary is faulted in anew (a run's analysis 7x slower, docs/campaigns.md).
+    The embedded cluster's workers must not have it, also after a restart by the nanny."""
+    from dask.distributed import Client
+
+    from skidder.bridge.campaign import local_cluster
+
+    def env():
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS")
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert list(client.run(env).values()) == [(None, "1")]
+        client.restart()
+        assert list(client.run(env).values()) == [(None, "1")]
+    assert _no_children() == []

@@ -157,3 +157,25 @@ def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
     v = np.array([0.3, -1.0, 9.81])
     ref = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).apply(v, inverse=True)
     np.testing.assert_allclose(_inverse_rotate(q, v), ref.reshape(200, 5, 3), atol=1e-13)
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("vehicle", ["3dof", "13dof"])
+def test_seat_fore_aft_and_lateral_spectra_agree_with_the_analytic_ones(vehicle):
+    """The seat's x and y accelerations, accumulated by the rollout for A(8), against the
+    linear model's seat_x, seat_y outputs as Welch sees them (compare), bonded over 60 s of
+    forestry at 5 km/h: the same realisation on both sides, so the band rms agree to the
+    twin's level-4 accuracy (measured 0.6-3.9 %; 8 % allows the implicitfast and contact
+    terms of docs/twin.md's budget). A sign or axis slip (x for y, gravity left in) is
+    tens of percent."""
+    from skidder.bridge.scenario import Scenario
+    from skidder.bridge.studies import run_twin
+
+    s = Scenario.create(None, vehicle=vehicle, terrain="forestry", speed_mps=5 / 3.6,
+                        duration_s=60.0, seed=1, tires=("bonded",))
+    c = run_twin(s, progress=False).comparisons["bonded"]
+    f = c.channels["z"].freq_hz
+    for j in (0, 1):
+        e = analytic.band_rms(f, c.seat_xy_psd_engine[:, j], band_hz=(0.5, 20.0))
+        a = analytic.band_rms(f, c.seat_xy_psd_analytic[:, j], band_hz=(0.5, 20.0))
+        assert e / a == pytest.approx(1.0, abs=0.08), ("x", "y")[j]

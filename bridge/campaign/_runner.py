@@ -22,8 +22,8 @@ from skidder.bridge.io import to_json, write_atomic
 from ._spec import CampaignRun, CampaignSpec
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
-__all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "comparable",
-           "confirm_designs"]
+__all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "worker_environ",
+           "comparable", "confirm_designs"]
 
 TIRES = ("tire1", "tire2", "tire3", "tire4")
 RMS_KINDS = ("unweighted", "weighted")

@@ -80,11 +80,11 @@ def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,
     fk = np.asarray(comp_freq_hz, float)
     P = np.asarray(power, float)
     out = np.zeros((f.size,) + P.shape[1:])
-    # bins per block so that a block's kernel matrix stays ~4e5 entries (~40 MB of
+    # bins per block so that a block's kernel matrix stays ~2e5 entries (~20 MB of
     # temporaries): an hour's heightfield has ~3e4 cosines within reach of a bin
     span = max(float(fk[-1] - fk[0]), 1e-12) if fk.size > 1 else 1.0
     in_reach = max(1.0, 2 * reach_hz * fk.size / span)
-    chunk = int(np.clip(4e5 // in_reach, 1, chunk))
+    chunk = int(np.clip(2e5 // in_reach, 1, chunk))
     for i in range(0, f.size, chunk):
         fb = f[i:i + chunk, None]
         a = np.searchsorted(fk, fb[0, 0] - reach_hz)
@@ -267,7 +267,7 @@ class Comparison:
     vdv_engine: dict | None = None    # {z, theta, phi}: the engine's VDV over the window
 
 
-_FILTERS: dict = {}     # the last few LinearFilters, by the arithmetic that decides them
+_FILTERS: dict = {}     # the last LinearFilter, by the arithmetic that decides it
 _FILTERS_LOCK = threading.Lock()   # compare may run in several threads (tire modes)
 
 
@@ -289,7 +289,8 @@ def _linear_filter(model, n_samples: int, dt_s: float, rows) -> "LinearFilter":
         lf = LinearFilter(model, n_samples, dt_s, rows)
     with _FILTERS_LOCK:
         _FILTERS[key] = lf
-        while len(_FILTERS) > 2:        # ~25 MB each at 1e5 bins
+        while len(_FILTERS) > 1:        # ~25 MB each at 1e5 bins; the tire modes and
+            # the seeds of a design share one
             _FILTERS.pop(next(iter(_FILTERS)))
     return lf
 

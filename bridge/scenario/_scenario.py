@@ -38,10 +38,11 @@ DEFAULT_PARAMS = {"13dof": "table3", "3dof": "table3-unsuspended"}
 DEFAULT_DT_S = 1e-3          # implicitfast mode errors ~ -zeta w dt / 2 (docs/engine.md)
 DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 153
 # analysed seconds a rollout keeps at full rate (level 3, the time-domain tensile
-# fraction, the playback); spectra, rms, lift-off and findings cover the whole
-# duration. 60 s holds 30 cycles of the band's lowest frequency (0.5 Hz) and keeps a
-# both-mode rollout of any duration under 0.5 GB (benchmarks/memory.py)
-RECORD_S = 60.0
+# fraction, the playback); spectra, rms, VDV, lift-off and findings cover the whole
+# duration. 30 s holds 15 cycles of the band's lowest frequency (0.5 Hz), 600 of its
+# centre (20 Hz band: the level-3 error is dominated above 1 Hz), and keeps a both-mode
+# rollout of an hour under 0.5 GB (benchmarks/memory.py; 60 s measured 0.50 GiB)
+RECORD_S = 30.0
 MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
 
