@@ -148,7 +148,7 @@ def run_one(scenario, labels: dict | None = None) -> dict:
     twins, engine_s, steps_per_s = {}, 0.0, []
     try:
         # one heightfield, both tire modes one after the other on this worker's core
-        tw = run_twin(s, progress=False, nthread=1)
+        tw = run_twin(s, progress=False, nthread=1, budget=False)     # the table has no budget
         for mode in s.tires:
             engine_s += tw.results[mode].meta["wall_s"]
             steps_per_s.append(tw.comparisons[mode].steps_per_s)

@@ -152,12 +152,15 @@ def _findings(r) -> dict:
 
 
 def run_twin(scenario: Scenario, *, progress: bool | None = None,
-             record_s: float | None = RECORD_S, nthread: int | None = None) -> TwinRun:
+             record_s: float | None = RECORD_S, nthread: int | None = None,
+             budget: bool = True) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
     record_s : analysed seconds kept at full rate (None: all). With obstacles the
         whole run is kept: the passages need their time histories.
     nthread : as `engine.simulate` (1: one core, the tire modes one after the other)
+    budget : level 3's error budget (`compare`), two more linear responses per mode; a
+        campaign's table does not carry it
 
     Raises
     ------
@@ -178,7 +181,7 @@ def run_twin(scenario: Scenario, *, progress: bool | None = None,
         record_s = None
     results = simulate(specs, duration_s=s.duration_s, progress=progress, record_s=record_s,
                        nthread=nthread)
-    comps = {t: compare(r, lin, hf) for t, r in zip(s.tires, results)}
+    comps = {t: compare(r, lin, hf, budget=budget) for t, r in zip(s.tires, results)}
     res = dict(zip(s.tires, results))
     passages = tuple(passage_analysis(res, lin, hf)) if s.obstacles else ()
     return TwinRun(scenario=s, model=lin, hfield=hf,
