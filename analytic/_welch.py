@@ -145,8 +145,8 @@ class WelchStream:
         self.scale[0] /= 2
         if self.nperseg % 2 == 0:
             self.scale[-1] /= 2
-        self.buf = np.empty((0, int(n_channel)))
-        self.sum = np.zeros((self.nperseg // 2 + 1, int(n_channel)))
+        self.buf = np.empty((int(n_channel), 0))      # channel-major: segments contiguous
+        self.sum = np.zeros((int(n_channel), self.nperseg // 2 + 1))
         self.n_samples = 0
         self.n_segments = 0
 
@@ -154,18 +154,18 @@ class WelchStream:
         """Append samples (n,) or (n, n_channel)."""
         x = np.asarray(x, dtype=float)
         x = x[:, None] if x.ndim == 1 else x
-        if x.shape[1] != self.buf.shape[1]:
-            raise RecordError(f"{self.where}: {x.shape[1]} channels pushed, expected {self.buf.shape[1]}")
+        if x.shape[1] != self.buf.shape[0]:
+            raise RecordError(f"{self.where}: {x.shape[1]} channels pushed, expected {self.buf.shape[0]}")
         self.n_samples += x.shape[0]
-        buf = np.concatenate([self.buf, x]) if self.buf.size else x
-        k = 0 if buf.shape[0] < self.nperseg else 1 + (buf.shape[0] - self.nperseg) // self.step
-        if k:
-            seg = np.lib.stride_tricks.sliding_window_view(buf, self.nperseg, axis=0)[::self.step][:k]
-            seg = seg - seg.mean(axis=-1, keepdims=True)           # (k, n_channel, nperseg)
-            X = np.fft.rfft(seg * self.win, axis=-1)
-            self.sum += np.sum(X.real ** 2 + X.imag ** 2, axis=0).T
-            self.n_segments += k
-        self.buf = buf[k * self.step:].copy()
+        buf = np.concatenate([self.buf, x.T], axis=1)
+        n = buf.shape[1]
+        k = 0 if n < self.nperseg else 1 + (n - self.nperseg) // self.step
+        for j in range(k):              # one segment per engine chunk: a loop costs nothing
+            seg = buf[:, j * self.step:j * self.step + self.nperseg]
+            X = np.fft.rfft((seg - seg.mean(axis=1, keepdims=True)) * self.win, axis=1)
+            self.sum += X.real ** 2 + X.imag ** 2
+        self.n_segments += k
+        self.buf = buf[:, k * self.step:].copy()
 
     def result(self) -> WelchPSD:
         """The Welch estimate of everything pushed so far."""
@@ -174,7 +174,7 @@ class WelchStream:
                               f"{self.fs / self.nperseg:g} Hz resolution: one Welch segment needs "
                               f"{self.nperseg / self.fs:g} s ({self.nperseg} samples, got {self.n_samples})")
         f = np.fft.rfftfreq(self.nperseg, 1.0 / self.fs)
-        psd = self.sum / self.n_segments * self.scale[:, None]
+        psd = (self.sum / self.n_segments * self.scale[None, :]).T
         K = self.n_segments
         return WelchPSD(freq_hz=f, psd=psd, fs_hz=self.fs, nperseg=self.nperseg,
                         noverlap=self.noverlap, n_segments=K,

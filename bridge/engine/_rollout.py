@@ -507,11 +507,19 @@ class _Run:
         qv_post = state[:, iq:iv]
         qpos_pre = np.concatenate([self.prev[None, 1:iq], state[:-1, 1:iq]])
         qv_pre = np.concatenate([self.prev[None, iq:iv], qv_post[:-1]])
-        q = _mm(qpos_pre - self.qpos_design, self.qmap)
-        qdot = _mm(qv_pre, self.vmap)
-        qacc = _mm((qv_post - qv_pre) / dt, self.vmap)
+        # a chunk inside the record is computed into the record itself (no second copy)
+        inside = i1 <= self.n_rec
+        rec = slice(i0, i1)
+        q = np.matmul(qpos_pre - self.qpos_design, self.qmap.T,
+                      out=self.q[rec] if inside else None)
+        qdot = np.matmul(qv_pre, self.vmap.T, out=self.qdot[rec] if inside else None)
+        qacc = np.matmul((qv_post - qv_pre) / dt, self.vmap.T, out=self.qacc[rec] if inside else None)
         # gravity as each accelerometer site reads it, R^T (-g), from the site's exact frame
-        phys = sens[:, :self.nphys].copy()
+        if inside:
+            phys = self.sens[rec]
+            phys[...] = sens[:, :self.nphys]
+        else:
+            phys = sens[:, :self.nphys].copy()
         if self.sites:
             g = _inverse_rotate(sens[:, self.site_quat].reshape(nstep, -1, 4), self.gravity_up)
             for adr, s in self.acc:
@@ -544,10 +552,11 @@ class _Run:
         # the record
         r = min(i1, self.n_rec) - i0
         if r > 0:
-            self.q[i0:i0 + r] = q[:r]
-            self.qdot[i0:i0 + r] = qdot[:r]
-            self.qacc[i0:i0 + r] = qacc[:r]
-            self.sens[i0:i0 + r] = phys[:r]
+            if not inside:
+                self.q[i0:i0 + r] = q[:r]
+                self.qdot[i0:i0 + r] = qdot[:r]
+                self.qacc[i0:i0 + r] = qacc[:r]
+                self.sens[i0:i0 + r] = phys[:r]
             self.centre[i0:i0 + r] = centre[:r]
             self.F[i0:i0 + r] = F[:r]
             j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
