@@ -445,6 +445,7 @@ class _Run:
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.done = 0
         self.prev = self.state0.copy()
+        self._last_q = None            # q of the last processed step (error messages)
         self.wall = 0.0
         self.ymax = 0.5 * hf.dy_m - self.r
         T = hf.meta["half_track_m"]
@@ -486,8 +487,6 @@ class _Run:
             f"engine: diverged{why} near t = {(i0 + bad) * self.dt:.3f} s; last "
             f"{'finite ' if 'NaN' in why else ''}state {last} (m, rad). Try a smaller "
             f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
-
-    _last_q = None
 
     def chunk(self, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
         """Process the outputs of one native call (state, sens: (nstep, ...))."""
@@ -605,7 +604,7 @@ class _Run:
                               f"ribbon half-width {self.ymax:.3f} m): the vehicle left the terrain")
 
     def result(self) -> RolloutResult:
-        m, em, hf = self.m, self.em, self.spec.hfield
+        em, hf = self.em, self.spec.hfield
         self.fl.finish(self.lost)
         n = self.n_rec
         t = np.arange(n) * self.dt
