@@ -64,6 +64,7 @@ BAD = [
     (["response", "--alpha", "1e-4"], r"--beta: missing"),
     (["rollout", "--duration-s", "1e300"], r"--duration-s: 1e300 must be in \[16, 28800\] s"),
     (["rollout", "--duration-s", "1"], r"--duration-s: 1 must be in \[16, 28800\]"),
+    (["rollout", "--record-s", "0"], r"--record-s: 0 must be in \[1, 28800\] s"),
     (["rollout", "--dt-s", "1e-9"], r"--dt-s: 1e-9 must be in \[1e-05, 0\.005\] s"),
     (["rollout", "--speed-kmh", "1e6"], r"--speed-kmh: 1e6 must be in \(0, 200\]"),
     (["rollout", "--speed-kmh", "200", "--duration-s", "3600"],
