@@ -114,7 +114,7 @@ def add_params_args(p: argparse.ArgumentParser, *, model: bool = True) -> None:
 
 
 def add_terrain_args(p: argparse.ArgumentParser, *, old_seed: bool = True,
-                     track_default: str = "paper") -> None:
+                     track_default: str = "paper", extra: str = "") -> None:
     """--terrain | --alpha --beta, --speed-kmh, --terrain-seed, --track-model.
 
     ``old_seed``: also take the deprecated ``--seed`` for the terrain seed (commands
@@ -123,7 +123,8 @@ def add_terrain_args(p: argparse.ArgumentParser, *, old_seed: bool = True,
     """
     names = list(analytic.TERRAIN_PRESETS) + [f"iso-{c}" for c in analytic.ISO8608_CLASSES]
     p.add_argument("--terrain", default=None, metavar="NAME",
-                   help="terrain PSD preset: " + ", ".join(names) + " (default forestry, Eq. 17)")
+                   help="terrain PSD preset: " + ", ".join(names) + extra
+                   + " (default forestry, Eq. 17)")
     p.add_argument("--alpha", type=bounded("alpha", 0, 1, unit="m^3"), default=None,
                    help="roughness coefficient alpha of G(n) = alpha n^-beta, m^3 (n in "
                    "cycles/m); 0 < alpha <= 1")

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from skidder.analytic import SkidderError
+
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
@@ -60,7 +62,7 @@ def register(sub) -> None:
         "contact closed (the linear model's assumption); contact is honest one-sided contact, "
         "where lift-off is measured.")
     add_params_args(p)
-    add_terrain_args(p)
+    add_terrain_args(p, extra=", or flat (no relief: ground for --obstacle)")
     p.add_argument("--duration-s", type=bounded("duration", MIN_DURATION_S, MAX_DURATION_S,
                                                 unit="s", lo_open=False,
                                                 why=f"two {WELCH_SEG_S:g} s Welch segments at least"),
@@ -71,7 +73,8 @@ def register(sub) -> None:
     p.add_argument("--record-s", type=bounded("record", 1.0, MAX_DURATION_S, unit="s",
                                               lo_open=False),
                    default=RECORD_S,
-                   help=f"analysed seconds kept at full rate, s (default {RECORD_S:g}): the "
+                   help=f"analysed seconds kept at full rate, s, 1 .. {MAX_DURATION_S:g} "
+                   f"(default {RECORD_S:g}): the "
                    "same-realisation check (L3 err), the time-domain tensile fraction and the "
                    "playback use them; with --obstacle the whole run is kept (the passages); "
                    f"steps x channels kept <= {MAX_RECORDED_VALUES:.3g}")
@@ -117,7 +120,12 @@ def scenario_from_args(args) -> Scenario:
             raise CLIError("--terrain flat: takes no --alpha/--beta")
         psd = FLAT_TERRAIN
     else:
-        psd = terrain_from_args(args)
+        try:
+            psd = terrain_from_args(args)
+        except SkidderError as exc:
+            if args.terrain is None:
+                raise
+            raise CLIError(f"{exc}, or flat") from None
     return Scenario.create(params, vehicle=args.model, terrain=psd,
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
@@ -163,9 +171,10 @@ def _print_table(s, out) -> None:
               f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
               f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
     tens = np.asarray(s["tensile_fraction_linear_per_tire"])
-    print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed signals, "
-          "bonded run against the linear model on the traversed path, over the first "
-          f"{s['record_s']:g} s analysed)")
+    if "bonded" in s["tires"]:
+        print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed "
+              "signals, bonded run against the linear model on the traversed path, over the "
+              f"first {s['record_s']:g} s analysed)")
     print("tires 1-4: front right, front left, rear right, rear left")
     print("linear tire forces tensile (Gaussian, per tire 1-4): "
           + ", ".join(f"{v:.1%}" for v in tens))
@@ -177,7 +186,7 @@ def _print_table(s, out) -> None:
         print(f"{mode}: peak pitch {np.degrees(f['peak_pitch_rad']):.1f} deg, roll "
               f"{np.degrees(f['peak_roll_rad']):.1f} deg; airborne per tire 1-4 "
               + ", ".join(f"{v:.2f}" for v in f["airborne_s_per_tire"])
-              + f" s (all four {f['all_airborne_s']:.2f} s); "
+              + f" s (all four at once {f['all_airborne_s']:.2f} s); "
               + ("no tip-over" if tip is None else
                  f"TIP-OVER ({tip['axis']}) at t = {tip['time_s']:.1f} s: "
                  f"{np.degrees(tip['angle_rad']):.0f} deg past the static stability angle "
@@ -188,7 +197,7 @@ def _print_table(s, out) -> None:
     for i, ps in enumerate(s.get("passages", []), start=1):
         m, e = ps["metrics"], ps["linear_error_vs_contact"]
         print(f"passage {i}: {ps['obstacle']['spec']}, wheels on it {ps['t_first_s']:.2f}-"
-              f"{ps['t_last_s']:.2f} s")
+              f"{ps['t_last_s']:.2f} s (from the run's start, lead-in included)")
         for ch in ("z", "theta", "phi"):
             unit = UNITS[ch]
             print(f"  {ch:6} peak " + " / ".join(f"{src} {m[src][ch]['peak']:.3g}" for src in m)
@@ -197,11 +206,16 @@ def _print_table(s, out) -> None:
                      if e else ""))
         print("  airborne per wheel 1-4: " + ", ".join(f"{a:.3f}" for a in ps["airborne_s_per_wheel"])
               + " s; linear model " + {True: "usable", False: "NOT usable", None: "(no contact run)"}[
-                  ps["linear_usable"]] + f" (|error| <= {ps['linear_usable_threshold']:.0%} on "
-              + ", ".join(ps["excited_channels"]) + ", no lift-off)")
+                  ps["linear_usable"]] + f" (usable: |error| <= {ps['linear_usable_threshold']:.0%} "
+              + "on " + ", ".join(ps["excited_channels"]) + " and no lift-off)")
     if not s["linear_model_valid"]:
-        print("NOTE: the linear model is outside its validity here: its tire forces would pull "
-              "(tensile) and real tires lift off; the contact-mode engine run is the truth, the "
-              "bonded run and the analytic spectra assume the tires never leave the ground.")
+        why = []
+        if s["tensile_fraction_linear"] >= 1e-3:
+            why.append("its tire forces would pull (tensile)")
+        if (s["contact_loss_fraction"] or 0.0) >= 1e-3:
+            why.append("the engine's tires lift off")
+        print("NOTE: the linear model is outside its validity here: " + " and ".join(why)
+              + "; the contact-mode engine run is the truth, the bonded run and the analytic "
+              "spectra assume the tires never leave the ground.")
     print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
           "terrain.npz, psd_comparison.png/svg, playback.html, scene.npz")
