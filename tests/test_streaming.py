@@ -75,7 +75,7 @@ def test_flight_counter_chunk_by_chunk_is_the_whole_series_finder():
     ref = _flights(raw, M)
     rec = np.zeros((n_rec, 4), dtype=bool)
     fc = _FlightCounter(n0, n_rec)
-    for a, b in [(a, min(n, a + 2000)) for a in range(0, n, 2000)] + []:
+    for a, b in [(a, min(n, a + 2000)) for a in range(0, n, 2000)]:
         fc.push(a, raw[a:b], rec)
     fc.finish(rec)
     np.testing.assert_array_equal(rec, ref[:n_rec])
@@ -134,6 +134,7 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
         assert r.ride_welch.n_segments == ref.n_segments
         scale = ref.psd.max(axis=0)          # each channel in its own units
         np.testing.assert_allclose(r.ride_welch.psd / scale, ref.psd / scale, rtol=1e-11, atol=1e-12)
+        # the same filter sections and sums, in chunks instead of at once: rounding only
         np.testing.assert_allclose(list(r.ride_vdv.values()), vdv, rtol=1e-12)
         # the whole-record mask's mean: what contact_loss_fraction was before streaming
         np.testing.assert_array_equal(r.contact_loss_fraction(), full.contact_lost[w].mean(axis=0))
@@ -156,6 +157,7 @@ def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
     v = np.array([0.3, -1.0, 9.81])
     ref = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).apply(v, inverse=True)
+    # |v| ~ 10 and unit quaternions: a few ulps of 10 (2e-15 each) per product
     np.testing.assert_allclose(_inverse_rotate(q, v), ref.reshape(200, 5, 3), atol=1e-13)
 
 

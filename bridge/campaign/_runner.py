@@ -53,25 +53,22 @@ def _band_rms(c, which: str, kind: str, wname: str, band_hz) -> float:
                           weighting=wname if kind == "weighted" else None))
 
 
-def _outputs(twins: dict) -> dict:
-    """Flat outputs from {tire mode: the TwinRun that holds that mode}."""
+def _outputs(tw) -> dict:
+    """Flat outputs of a TwinRun, or all None for a failed run (Parquet needs one schema)."""
     row = {}
-    if twins:
-        any_run = next(iter(twins.values()))
-        band = any_run.band_hz
-        ref = any_run.comparisons[next(iter(any_run.comparisons))]
-    else:                # a failed run: the same columns, all None (Parquet needs one schema)
-        ref = band = None
+    comps = tw.comparisons if tw is not None else {}
+    band = tw.band_hz if tw is not None else None
+    ref = next(iter(comps.values()), None)        # the analytic side is the same in each
     for ch, (_, wname) in RIDE_CHANNELS.items():
         for kind in RMS_KINDS:
             pre = "rms" if kind == "unweighted" else "wrms"
             row[f"{pre}_analytic_{ch}"] = (_band_rms(ref.channels[ch], "analytic", kind, wname, band)
                                            if ref else None)
             for mode in ("bonded", "contact"):
-                c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
+                c = comps[mode].channels[ch] if mode in comps else None
                 row[f"{pre}_{mode}_{ch}"] = _band_rms(c, "engine", kind, wname, band) if c else None
         for mode in ("bonded", "contact"):
-            c = twins[mode].comparisons[mode].channels[ch] if mode in twins else None
+            c = comps[mode].channels[ch] if mode in comps else None
             row[f"ratio_{mode}_{ch}"] = float(c.ratio) if c else None
             row[f"in_band_{mode}_{ch}"] = float(c.in_band_fraction) if c else None
             row[f"nrms_error_{mode}_{ch}"] = float(c.nrms_error) if c else None
@@ -81,24 +78,22 @@ def _outputs(twins: dict) -> dict:
         row[f"evdv_analytic_{ch}"] = (EVDV_FACTOR * row[f"wrms_analytic_{ch}"] * ref.analysed_s ** 0.25
                                       if ref else None)
         for mode in ("bonded", "contact"):
-            comp = twins[mode].comparisons[mode] if mode in twins else None
-            v = comp.vdv_engine if comp is not None else None
+            v = comps[mode].vdv_engine if mode in comps else None
             row[f"vdv_{mode}_{ch}"] = float(v[ch]) if v else None
     # daily exposure A(8), EU directive 2002/44/EC (highest of 1.4 awx, 1.4 awy, awz), for
     # A8_EXPOSURE_H hours at this run's level; seat x, y Wd-weighted over the band
     row["a8_analytic"] = _a8(ref, "analytic", row, "analytic", band) if ref else None
     for mode in ("bonded", "contact"):
-        comp = twins[mode].comparisons[mode] if mode in twins else None
-        row[f"a8_{mode}"] = _a8(comp, "engine", row, mode, band) if comp is not None else None
+        row[f"a8_{mode}"] = _a8(comps[mode], "engine", row, mode, band) if mode in comps else None
     for mode in ("bonded", "contact"):
-        comp = twins[mode].comparisons[mode] if mode in twins else None
+        comp = comps.get(mode)
         for i, t in enumerate(TIRES):
             row[f"liftoff_{mode}_{t}"] = float(comp.contact_loss_fraction[i]) if comp else None
         row[f"liftoff_{mode}_max"] = float(max(comp.contact_loss_fraction)) if comp else None
     # the engine's findings: large physical motion, reported, never an error
+    findings = tw.findings() if tw is not None else {}
     for mode in ("bonded", "contact"):
-        f = twins[mode].findings().get(mode) if mode in twins else None
-        f = f or {}
+        f = findings.get(mode) or {}
         roll = f.get("rollover")
         row[f"peak_pitch_rad_{mode}"] = _num(f.get("peak_pitch_rad"))
         row[f"peak_roll_rad_{mode}"] = _num(f.get("peak_roll_rad"))
@@ -145,19 +140,16 @@ def run_one(scenario, labels: dict | None = None) -> dict:
     t0 = time.perf_counter()
     s = scenario
     row = {"key": s.key, **_inputs(s), **_versions(), "error": None}
-    twins, engine_s, steps_per_s = {}, 0.0, []
     try:
         # one heightfield, both tire modes one after the other on this worker's core
         tw = run_twin(s, progress=False, nthread=1, budget=False)     # the table has no budget
-        for mode in s.tires:
-            engine_s += tw.results[mode].meta["wall_s"]
-            steps_per_s.append(tw.comparisons[mode].steps_per_s)
-            twins[mode] = tw
-        row.update(_outputs(twins))
+        row.update(_outputs(tw))
     except SkidderError as exc:     # EngineError and its kin: a finding about this run
-        twins = {}
-        row.update(_outputs({}), error=f"{type(exc).__name__}: {exc}")
-    row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s if twins else None,
+        tw = None
+        row.update(_outputs(None), error=f"{type(exc).__name__}: {exc}")
+    engine_s = sum(r.meta["wall_s"] for r in tw.results.values()) if tw else None
+    steps_per_s = [c.steps_per_s for c in tw.comparisons.values()] if tw else []
+    row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s,
                steps_per_s=(sum(steps_per_s) / len(steps_per_s)) if steps_per_s else None,
                worker=f"{platform.node()}:{os.getpid()}")
     return row

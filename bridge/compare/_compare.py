@@ -317,9 +317,9 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     w = result.window
     rows = channel_rows(model)
     y_eng = engine_channels(result, model)
-    wp = getattr(result, "ride_welch", None)      # accumulated over the whole window
+    wp = result.ride_welch      # accumulated over the whole window
     if wp is None or wp.nperseg != int(round(fs * seg_s)) or wp.noverlap != int(round(WELCH_OVERLAP * wp.nperseg)):
-        if not getattr(result, "recorded_all", True):
+        if not result.recorded_all:
             raise CompareError(f"engine rollout: its Welch estimate is not the {seg_s:g} s one asked "
                                "for, and its record is partial; rerun without record_s")
         wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
@@ -382,7 +382,7 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
                       record_s=float((result.time_s.size - w.start) * dt),
                       analysed_s=float(((result.total_steps or result.time_s.size) - w.start) * dt),
                       seat_xy_psd_engine=P_xy, seat_xy_psd_analytic=S_xy,
-                      vdv_engine=getattr(result, "ride_vdv", None))
+                      vdv_engine=result.ride_vdv)
 
 
 # ----------------------------------------------------------------- envelope

@@ -154,16 +154,12 @@ class RolloutResult:
 
     def contact_loss_fraction(self) -> np.ndarray:
         """(4,) fraction of the analysed time each tire is off the ground (whole window)."""
-        if self.loss_fraction is not None:
-            return np.asarray(self.loss_fraction, float)
-        return self.contact_lost[self.window].mean(axis=0)
+        return np.asarray(self.loss_fraction, float)
 
     def tensile_fraction(self) -> np.ndarray:
         """(4,) fraction of the analysed time the engine's tire force pulls (bonded only;
         0 in contact mode, whose contact cannot pull; whole window)."""
-        if self.tensile_fraction_window is not None:
-            return np.asarray(self.tensile_fraction_window, float)
-        return (self.tire_force_n[self.window] < 0.0).mean(axis=0)
+        return np.asarray(self.tensile_fraction_window, float)
 
     def findings(self) -> dict:
         """Large physical motion over the whole run: reported, never an error.
@@ -296,12 +292,6 @@ def _inverse_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a @ b.T. For a chunk (2,000 x 18 by 18 x 13) OpenBLAS stays on one thread and takes
-    ~1/5 of numpy's own einsum loop (benchmarks/rollout.py prints the CPU time per step)."""
-    return a @ b.T
-
-
 # ------------------------------------------------------------------ the run
 class _Run:
     """Buffers and per-chunk processing of one run.
@@ -408,10 +398,11 @@ class _Run:
         self.seat_xy = [em.sensors[n][0] for n in ("seat_x", "seat_y") if n in em.sensors]
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
         # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
-        self.pose_cols = _block([(kin[f"pos_{b}"][0], 7) for b in self.names
-                                 if kin[f"quat_{b}"][0] == kin[f"pos_{b}"][0] + 3], 7)
+        if any(kin[f"quat_{b}"][0] != kin[f"pos_{b}"][0] + 3 for b in self.names):
+            raise EngineError("engine: kinematic sensors not laid out as built "
+                              "(skidder.bridge.engine.build)")
+        self.pose_cols = _block([(kin[f"pos_{b}"][0], 7) for b in self.names], 7)
         if self.bonded:
-            p = em.params
             self.defl = np.array([em.sensors[f"tire{i}_defl"][0] for i in range(1, 5)])
             self.rate = np.array([em.sensors[f"tire{i}_defl_rate"][0] for i in range(1, 5)])
         else:
@@ -506,7 +497,9 @@ class _Run:
         qv_post = state[:, iq:iv]
         qpos_pre = np.concatenate([self.prev[None, 1:iq], state[:-1, 1:iq]])
         qv_pre = np.concatenate([self.prev[None, iq:iv], qv_post[:-1]])
-        # a chunk inside the record is computed into the record itself (no second copy)
+        # a chunk inside the record is computed into the record itself (no second copy);
+        # BLAS products: for a chunk (2,000 x 18 by 18 x 13) OpenBLAS stays on one thread
+        # and takes ~1/5 of numpy's own einsum loop
         inside = i1 <= self.n_rec
         rec = slice(i0, i1)
         q = np.matmul(qpos_pre - self.qpos_design, self.qmap.T,
@@ -571,7 +564,7 @@ class _Run:
         return ", ".join(f"{self.coords[j]} = {q[j]:.3g}" for j in top)
 
     def _check_motion(self, i0, i1, q, qd, centre):
-        E = 0.5 * np.sum(_mm(qd, self.Mq) * qd, axis=1) + 0.5 * np.sum(_mm(q, self.Kq) * q, axis=1)
+        E = 0.5 * np.sum((qd @ self.Mq) * qd, axis=1) + 0.5 * np.sum((q @ self.Kq) * q, axis=1)
         ratio = E / self.E_ref
         self.E_peak = max(self.E_peak, float(ratio.max()))
         if self.E_peak > ENERGY_LIMIT:

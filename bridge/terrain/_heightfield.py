@@ -100,7 +100,7 @@ class Heightfield:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        z = np.asarray(self.z_m, dtype=float)
+        z = np.array(self.z_m, dtype=float)   # our own copy, read-only: the cached views below stay true
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
             raise HeightfieldError(f"z_m: shape {z.shape} must be (ny >= 2, nx >= 2)")
         if not np.all(np.isfinite(z)):
@@ -109,7 +109,6 @@ class Heightfield:
             v = getattr(self, k)
             if not (np.isfinite(v) and v > 0):
                 raise HeightfieldError(f"{k}: {v!r} must be finite and > 0 m")
-        z = np.array(z)                 # our own copy, read-only: the cached views below stay true
         z.flags.writeable = False
         object.__setattr__(self, "z_m", z)
 
