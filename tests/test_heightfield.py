@@ -181,6 +181,24 @@ def test_elevation_is_mujocos_triangle_interpolation():
     np.testing.assert_allclose(hit, hf.elevation(pts[:, 0], pts[:, 1]), atol=1e-6)
 
 
+
+@pytest.mark.parametrize("y", [-0.5 + 0.25 * 0.37, -0.5 + 0.25 * 2, 0.5, -0.5 + 0.25 * 3.999])
+def test_elevation_line_is_the_triangle_interpolation_along_y(y):
+    """np.interp over elevation_line(y) against elevation() at the same points: on a random
+    grid the triangle split puts a kink inside every cell, which a line through the columns
+    alone misses by up to the cell's curvature (mm here); a row's own y (2, the last) has none.
+    Rounding: a few ulps of the elevations (0.2 m) and of x / dx."""
+    rng = np.random.default_rng(3)
+    hf = Heightfield(-1.0, 0.3, -0.5, 0.25, rng.uniform(0.0, 0.2, (5, 40)))
+    x = np.sort(rng.uniform(hf.x0_m, hf.x_end_m, 5000))
+    x[:2] = hf.x0_m, hf.x_end_m
+    xl, zl = hf.elevation_line(y)
+    assert np.all(np.diff(xl) > 0)
+    np.testing.assert_allclose(np.interp(x, xl, zl), hf.elevation(x, np.full_like(x, y)),
+                               rtol=0, atol=1e-14)
+    with pytest.raises(HeightfieldError, match="outside the grid"):
+        hf.elevation_line(0.6)
+
 def test_save_load_round_trip(tmp_path, params):
     hf = synthesize(PSD, params, speed_mps=V, duration_s=5.0, seed=11)
     path = hf.save(tmp_path / "terrain")

@@ -146,19 +146,35 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
 
 
 def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
-    """The accelerometers' gravity removal, R(q)^T g per step by hand, against scipy's Rotation
-    (a sign slip in the conjugate or the cross products turns gravity the wrong way)."""
+    """The accelerometers' gravity removal, R^T g from the sites' frame-axis sensors, against
+    scipy's Rotation of MuJoCo's own site frames, at a pose turned about every axis (axes
+    taken as R's rows instead of its columns, or a sign slip, turns gravity the wrong way)."""
+    import mujoco
     from scipy.spatial.transform import Rotation
 
-    from skidder.bridge.engine._rollout import _inverse_rotate
+    from skidder.bridge.engine import build
+    from skidder.bridge.engine._rollout import _gravity_reading
+    from skidder.bridge.terrain import synthesize
 
+    p = analytic.load_params("table3")
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=1.4, duration_s=4.0, seed=0)
+    em = build(p, vehicle="13dof", tires="contact", hfield=hf, speed_mps=1.4)
+    m = em.model
+    d = mujoco.MjData(m)
     rng = np.random.default_rng(1)
-    q = rng.standard_normal((200, 5, 4))
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    v = np.array([0.3, -1.0, 9.81])
-    ref = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).apply(v, inverse=True)
-    # |v| ~ 10 and unit quaternions: a few ulps of 10 (2e-15 each) per product
-    np.testing.assert_allclose(_inverse_rotate(q, v), ref.reshape(200, 5, 3), atol=1e-13)
+    d.qpos[:] = em.qpos_design
+    hinge = [m.jnt_qposadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    d.qpos[hinge] += rng.uniform(-0.4, 0.4, len(hinge))
+    mujoco.mj_forward(m, d)
+    kin = em.kinematic_sensors
+    up = np.array([0.3, -1.0, 9.81])          # any direction: every axis component is used
+    for site in ("seat", "acc_rear_left", "acc_front_right"):
+        axes = np.stack([d.sensordata[kin[f"{a}axis_site_{site}"][0]:][:3] for a in "xyz"])
+        R = d.site(site).xmat.reshape(3, 3)
+        assert np.abs(R - np.eye(3)).max() > 0.05          # the site is turned
+        ref = Rotation.from_matrix(R).apply(up, inverse=True)
+        # |up| ~ 10 and unit axes: a few ulps of 10 (2e-15 each) per product
+        np.testing.assert_allclose(_gravity_reading(axes, up), ref, atol=1e-13)
 
 
 @pytest.mark.engine

@@ -27,6 +27,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 from scipy import signal
+from threadpoolctl import threadpool_limits
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
@@ -268,28 +269,18 @@ def _block(items, width: int) -> slice:
     return slice(adr[0], adr[0] + width * len(adr))
 
 
-def _inverse_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R(q)^T v for unit quaternions quat (..., 4) (w, x, y, z): v in the rotated frame.
+def _gravity_reading(axes: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """What accelerometers at rest read, R^T up, from their frames' axes.
 
-    R^T v = sum_j v_j R[j, :], with only the rows of R that a non-zero component of v
-    needs (gravity: the third). By hand rather than scipy's Rotation: this runs on every
-    step of every chunk, where Rotation's construction and checks cost ~40x more
-    (1 µs per step, a tenth of a bonded step)."""
-    w, x, y, z = (quat[..., i] for i in range(4))
-    out = np.zeros(quat.shape[:-1] + (3,))
-    if v[0] != 0.0:
-        out[..., 0] += v[0] * (1.0 - 2.0 * (y * y + z * z))
-        out[..., 1] += v[0] * (2.0 * (x * y - w * z))
-        out[..., 2] += v[0] * (2.0 * (x * z + w * y))
-    if v[1] != 0.0:
-        out[..., 0] += v[1] * (2.0 * (x * y + w * z))
-        out[..., 1] += v[1] * (1.0 - 2.0 * (x * x + z * z))
-        out[..., 2] += v[1] * (2.0 * (y * z - w * x))
-    if v[2] != 0.0:
-        out[..., 0] += v[2] * (2.0 * (x * z - w * y))
-        out[..., 1] += v[2] * (2.0 * (y * z + w * x))
-        out[..., 2] += v[2] * (1.0 - 2.0 * (x * x + y * y))
-    return out
+    axes (..., 3, 3): axis k's world coordinates in [..., k, :] (R's column k, the
+    frame-axis sensors); up (3,): minus gravity, world. Component k is axis_k . up,
+    the products of up's non-zero components only (gravity: one)."""
+    out = None
+    for j in range(3):
+        if up[j] != 0.0:
+            t = axes[..., j] * up[j]
+            out = t if out is None else out + t
+    return np.zeros(axes.shape[:-1]) if out is None else out
 
 
 # ------------------------------------------------------------------ the run
@@ -357,6 +348,9 @@ class _Run:
         # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
         # point follows that same traced profile, not the grid itself
         self.disc = hf.meta.get("disc_radius_m") is not None
+        if self.bonded and not self.disc:
+            lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
+            self.lines = [lines[y] for y in wy.tolist()]
         self.wx0, self.wy0 = wx, wy
         # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
@@ -391,11 +385,24 @@ class _Run:
                 if site not in self.sites:
                     self.sites.append(site)
                 self.acc.append((int(m.sensor_adr[i]), self.sites.index(site)))
-        self.site_quat = _block([kin[f"quat_site_{s}"] for s in self.sites], 4) if self.sites else None
+        # the sites' axes, site after site, x y z: one (n_site, 3 axes, 3) block per step
+        self.site_axes = (_block([kin[f"{a}axis_site_{s}"] for s in self.sites for a in "xyz"], 3)
+                          if self.sites else None)
         self.gravity_up = -np.asarray(m.opt.gravity, float)    # what an accelerometer at rest reads
-        # the streamed channels (STREAM_CHANNELS): seat z, theta_s'', phi_s'', seat x, y
-        self.seat_z = em.sensors["seat_z"][0] if "seat_z" in em.sensors else None
-        self.seat_xy = [em.sensors[n][0] for n in ("seat_x", "seat_y") if n in em.sensors]
+        # the streamed channels (STREAM_CHANNELS): seat z, theta_s'', phi_s'', seat x, y;
+        # past the record only the seat's columns get gravity removed: which site and axis
+        self.stream = None
+        if all(n in em.sensors for n in ("seat_z", "seat_x", "seat_y")):
+            cols = [em.sensors[n][0] for n in ("seat_z", "seat_x", "seat_y")]
+            where = [next(((adr, k) for adr, k in self.acc if adr <= c < adr + 3), None) for c in cols]
+            sites = list(dict.fromkeys(w[1] for w in where if w is not None))
+            self.stream = {
+                "cols": cols, "sites": sites,
+                "axes": np.concatenate([np.arange(self.site_axes.start + 9 * k,
+                                                  self.site_axes.start + 9 * k + 9) for k in sites]
+                                       ) if sites else None,
+                "gravity": [(row, sites.index(w[1]), c - w[0]) for row, c, w in zip((0, 3, 4), cols, where)
+                            if w is not None]}
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
         # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
         if any(kin[f"quat_{b}"][0] != kin[f"pos_{b}"][0] + 3 for b in self.names):
@@ -427,15 +434,18 @@ class _Run:
         # analytic.weight_signal on the whole record), fourth powers summed over the window
         self.vdv_sos = {w: analytic.weighting_sos(w, 1.0 / self.dt)
                         for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
-        self.vdv_cols = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
+        self.vdv_rows = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
                          for w in self.vdv_sos}
-        self.vdv_zi = {w: np.zeros((sos.shape[0], 2, len(self.vdv_cols[w])))
+        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
                        for w, sos in self.vdv_sos.items()}
         self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
         self.tensile = np.zeros(4)
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.done = 0
         self.prev = self.state0.copy()
+        _, self.iq, self.iv = _layout(m)
+        self.q_prev = (self.state0[1:self.iq] - self.qpos_design) @ self.qmap.T
+        self.qdot_prev = self.state0[self.iq:self.iv] @ self.vmap.T
         self._last_q = None            # q of the last processed step (error messages)
         self.wall = 0.0
         self.ymax = 0.5 * hf.dy_m - self.r
@@ -454,7 +464,12 @@ class _Run:
         a = max(i0 - 1, 0)                       # the second difference needs z0_{i0 - 1}
         tk = np.arange(a, i0 + k + 1) * self.dt
         xk = self.wx0[None, :] + self.V * tk[:, None]
-        z0 = self._ground(self.spec.hfield, xk, np.broadcast_to(self.wy0, xk.shape))
+        if self.disc:
+            z0 = self._ground(self.spec.hfield, xk, np.broadcast_to(self.wy0, xk.shape))
+        else:    # the wheel points keep their y: the surface along each line, interpolated
+            z0 = np.empty_like(xk)
+            for i, (xl, zl) in enumerate(self.lines):
+                z0[:, i] = np.interp(xk[:, i], xl, zl)
         u = ground_schedule(self.em, z0, self.dt)
         return u[i0 - a:]
 
@@ -480,63 +495,82 @@ class _Run:
             f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
 
     def chunk(self, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
-        """Process the outputs of one native call (state, sens: (nstep, ...))."""
-        m = self.m
-        _, iq, iv = _layout(m)
+        """Process the outputs of one native call (state, sens: (nstep, ...)).
+
+        Row j of the outputs is the state after step i0 + j and the sensors at the state
+        before it: sample n's state is the previous row's (the last chunk's last row for
+        n = i0). Every pass here runs on every step of a run, beside MuJoCo's own work
+        on the other core(s), so each one counts (benchmarks/rollout.py).
+        """
         i0 = self.done
         i1 = i0 + nstep
         dt = self.dt
+        iq, iv = self.iq, self.iv
         if not np.isfinite(state.sum()):     # NaN and inf propagate; sensors follow the state
             bad = int(np.argmax(~np.isfinite(state).all(axis=1)))
             raise self._diverged(i0, bad, " (NaN)")
-        t = state[:, 0]
-        expect = (i0 + 1 + np.arange(nstep)) * dt
-        if np.any(np.abs(t - expect) > 0.5 * dt):
-            bad = int(np.argmax(np.abs(t - expect) > 0.5 * dt))
-            raise self._diverged(i0, bad, " (MuJoCo stopped the rollout: bad accelerations)")
-        qv_post = state[:, iq:iv]
-        qpos_pre = np.concatenate([self.prev[None, 1:iq], state[:-1, 1:iq]])
-        qv_pre = np.concatenate([self.prev[None, iq:iv], qv_post[:-1]])
+        # MuJoCo stops (or resets) a rollout on bad accelerations: time no longer advances
+        # by dt a step, so the last row's time tells; the whole column only finds where
+        if abs(state[-1, 0] - i1 * dt) > 0.5 * dt:
+            late = np.abs(state[:, 0] - (i0 + 1 + np.arange(nstep)) * dt) > 0.5 * dt
+            raise self._diverged(i0, int(np.argmax(late)),
+                                 " (MuJoCo stopped the rollout: bad accelerations)")
         # a chunk inside the record is computed into the record itself (no second copy);
-        # BLAS products: for a chunk (2,000 x 18 by 18 x 13) OpenBLAS stays on one thread
-        # and takes ~1/5 of numpy's own einsum loop
+        # BLAS products (one thread: simulate limits it), ~1/5 of numpy's einsum loop
         inside = i1 <= self.n_rec
         rec = slice(i0, i1)
-        q = np.matmul(qpos_pre - self.qpos_design, self.qmap.T,
-                      out=self.q[rec] if inside else None)
-        qdot = np.matmul(qv_pre, self.vmap.T, out=self.qdot[rec] if inside else None)
-        qacc = np.matmul((qv_post - qv_pre) / dt, self.vmap.T, out=self.qacc[rec] if inside else None)
-        # gravity as each accelerometer site reads it, R^T (-g), from the site's exact frame
+        nq = self.qmap.shape[0]
+        q = self.q[rec] if inside else np.empty((nstep, nq))
+        qdot = self.qdot[rec] if inside else np.empty((nstep, nq))
+        qacc = self.qacc[rec] if inside else np.empty((nstep, nq))
+        q[0], qdot[0] = self.q_prev, self.qdot_prev
+        np.matmul(state[:-1, 1:iq] - self.qpos_design, self.qmap.T, out=q[1:])
+        np.matmul(state[:-1, iq:iv], self.vmap.T, out=qdot[1:])
+        self.q_prev = (state[-1, 1:iq] - self.qpos_design) @ self.qmap.T
+        self.qdot_prev = state[-1, iq:iv] @ self.vmap.T
+        # qacc_n = (qvel_{n+1} - qvel_n) / dt, mapped: the difference of the mapped rates
+        np.subtract(qdot[1:], qdot[:-1], out=qacc[:-1])
+        np.subtract(self.qdot_prev, qdot[-1], out=qacc[-1])
+        qacc /= dt
+        # the accelerometers with gravity, R^T (-g), removed, from each site's exact frame:
+        # the record keeps all of them; past it, only the streamed seat columns are made
         if inside:
             phys = self.sens[rec]
             phys[...] = sens[:, :self.nphys]
-        else:
-            phys = sens[:, :self.nphys].copy()
-        if self.sites:
-            g = _inverse_rotate(sens[:, self.site_quat].reshape(nstep, -1, 4), self.gravity_up)
-            for adr, s in self.acc:
-                phys[:, adr:adr + 3] -= g[:, s]
+            self._remove_gravity(phys, sens)
         centre = sens[:, self.centre_cols].reshape(nstep, 4, 3)
         if self.bonded:
             # the tire spring on its ground point, compression positive: static minus the
             # dynamic force (tension positive, docs/engine.md 'Sensors')
             p = self.em.params
-            F = self.em.tire_static_n - (p.KT * (phys[:, self.defl] - self.em.tire_defl_design)
-                                         + p.CT * phys[:, self.rate])
+            F = self.em.tire_static_n - (p.KT * (sens[:, self.defl] - self.em.tire_defl_design)
+                                         + p.CT * sens[:, self.rate])
         else:
-            F = phys[:, self.touch]
-        self._check_motion(i0, i1, q, qdot, centre)
+            F = sens[:, self.touch]
+        self._check_motion(i0, q, qdot, centre)
         # the analysed window, accumulated
         a = min(max(self.n0 - i0, 0), nstep)
-        if self.seat_z is not None and len(self.seat_xy) == 2:
-            ride = np.column_stack([phys[:, self.seat_z], qacc[:, self.i_angle[0]],
-                                    qacc[:, self.i_angle[1]], phys[:, self.seat_xy]])
+        if self.stream is not None:
+            # channel-major (STREAM_CHANNELS): filters and FFTs run along contiguous rows
+            ride = np.empty((len(STREAM_CHANNELS), nstep))
+            ride[1] = qacc[:, self.i_angle[0]]
+            ride[2] = qacc[:, self.i_angle[1]]
+            seat = self.stream
+            if inside:
+                ride[[0, 3, 4]] = phys[:, seat["cols"]].T
+            else:
+                ride[[0, 3, 4]] = sens[:, seat["cols"]].T
+                if seat["sites"]:
+                    g = _gravity_reading(sens[:, seat["axes"]].reshape(nstep, -1, 3, 3), self.gravity_up)
+                    for row, k, c in seat["gravity"]:
+                        ride[row] -= g[:, k, c]
             for w, sos in self.vdv_sos.items():
-                cols = self.vdv_cols[w]
-                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[:, cols], axis=0, zi=self.vdv_zi[w])
-                self.vdv4[cols] += np.sum(y[a:] ** 4, axis=0)
+                rows = self.vdv_rows[w]
+                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
+                y2 = np.square(y[:, a:])
+                self.vdv4[rows] += np.sum(y2 * y2, axis=1)
             if a < nstep:
-                self.welch.push(ride[a:])
+                self.welch.push(ride[:, a:].T)
         if a < nstep:
             self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
         if not self.bonded:            # a bonded ground point cannot be left: no flights
@@ -548,26 +582,38 @@ class _Run:
                 self.q[i0:i0 + r] = q[:r]
                 self.qdot[i0:i0 + r] = qdot[:r]
                 self.qacc[i0:i0 + r] = qacc[:r]
-                self.sens[i0:i0 + r] = phys[:r]
+                phys = self.sens[i0:i0 + r]
+                phys[...] = sens[:r, :self.nphys]
+                self._remove_gravity(phys, sens[:r])
             self.centre[i0:i0 + r] = centre[:r]
             self.F[i0:i0 + r] = F[:r]
             j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
             pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
             self.bpos[j0:j1] = pose[..., :3]
             self.bquat[j0:j1] = pose[..., 3:]
-        self._last_q = q[-1]
+        self._last_q = q[-1].copy()
         self.prev = state[-1].copy()
         self.done = i1
+
+    def _remove_gravity(self, phys: np.ndarray, sens: np.ndarray) -> None:
+        """The accelerometers' columns of phys less what each reads at rest, in place."""
+        if self.sites:
+            axes = sens[:, self.site_axes].reshape(len(sens), -1, 3, 3)
+            g = _gravity_reading(axes, self.gravity_up)
+            for adr, k in self.acc:
+                phys[:, adr:adr + 3] -= g[:, k]
 
     def _state_text(self, q) -> str:
         top = np.argsort(-np.abs(q))[:4]
         return ", ".join(f"{self.coords[j]} = {q[j]:.3g}" for j in top)
 
-    def _check_motion(self, i0, i1, q, qd, centre):
-        E = 0.5 * np.sum((qd @ self.Mq) * qd, axis=1) + 0.5 * np.sum((q @ self.Kq) * q, axis=1)
-        ratio = E / self.E_ref
-        self.E_peak = max(self.E_peak, float(ratio.max()))
+    def _check_motion(self, i0, q, qd, centre):
+        # cheap reductions on every step; the step itself is looked for only past a limit
+        # row sums by einsum: numpy's sum along a 13-wide axis costs twice as much
+        E = 0.5 * (np.einsum("ij,ij->i", qd @ self.Mq, qd) + np.einsum("ij,ij->i", q @ self.Kq, q))
+        self.E_peak = max(self.E_peak, float(E.max()) / self.E_ref)
         if self.E_peak > ENERGY_LIMIT:
+            ratio = E / self.E_ref
             j = int(np.argmax(ratio > ENERGY_LIMIT))
             t = (i0 + j) * self.dt
             raise EngineError(
@@ -576,21 +622,24 @@ class _Run:
                 f"limit {ENERGY_LIMIT:g} x): numerical, not physical; state {self._state_text(q[j])}"
                 f" (m, rad). Try a smaller time step (--dt-s / timestep_s {self.dt / 2:g}) "
                 "or a finer terrain grid")
-        ang = np.abs(q[:, list(self.i_angle)])
-        self.peak = np.maximum(self.peak, ang.max(axis=0))
+        th, ph = q[:, self.i_angle[0]], q[:, self.i_angle[1]]
+        th_hi, th_lo, ph_hi, ph_lo = th.max(), th.min(), ph.max(), ph.min()
+        self.peak = np.maximum(self.peak, [max(th_hi, -th_lo), max(ph_hi, -ph_lo)])
         if self.rollover is None:
-            th, ph = q[:, self.i_angle[0]], q[:, self.i_angle[1]]
-            for axis, x, lim in (("roll", np.abs(ph), self.tip["roll"]),
-                                 ("pitch_down", th, self.tip["pitch_down"]),
-                                 ("pitch_up", -th, self.tip["pitch_up"])):
-                over = np.flatnonzero(x > lim)
-                if over.size and (self.rollover is None
-                                  or i0 + over[0] < self.rollover["step"]):
-                    self.rollover = {"axis": axis, "step": int(i0 + over[0]),
-                                     "time_s": float((i0 + over[0]) * self.dt),
-                                     "angle_rad": float(x[over[0]]), "limit_rad": float(lim)}
-        off = np.abs(centre[:, :, 1] - self.track_y).max(axis=1)
-        if off.max() > self.ymax:
+            for axis, x, top, lim in (("roll", ph, max(ph_hi, -ph_lo), self.tip["roll"]),
+                                      ("pitch_down", th, th_hi, self.tip["pitch_down"]),
+                                      ("pitch_up", th, -th_lo, self.tip["pitch_up"])):
+                if top <= lim:
+                    continue
+                x = np.abs(x) if axis == "roll" else (-x if axis == "pitch_up" else x)
+                j = int(np.argmax(x > lim))
+                if self.rollover is None or i0 + j < self.rollover["step"]:
+                    self.rollover = {"axis": axis, "step": int(i0 + j),
+                                     "time_s": float((i0 + j) * self.dt),
+                                     "angle_rad": float(x[j]), "limit_rad": float(lim)}
+        dev = centre[:, :, 1] - self.track_y
+        if dev.max() > self.ymax or dev.min() < -self.ymax:
+            off = np.abs(dev).max(axis=1)
             j = int(np.argmax(off > self.ymax))
             raise EngineError(f"engine: a wheel left its track ribbon near t = "
                               f"{(i0 + j) * self.dt:.1f} s (lateral offset {off[j]:.3f} m, "
@@ -621,7 +670,7 @@ class _Run:
                     "peak_energy_ratio": self.E_peak}
         welch = self.welch.result() if self.welch.n_segments else None
         vdv = (dict(zip(analytic.RIDE_CHANNELS, (self.vdv4 * self.dt) ** 0.25))
-               if self.seat_z is not None and self.welch.n_samples else None)
+               if self.stream is not None and self.welch.n_samples else None)
         return RolloutResult(
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
             qacc=self.qacc, sensors=sensors, tire_force_n=self.F, contact_lost=self.lost,
@@ -845,6 +894,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
                    desc=f"rollout x{len(objs)}", leave=False)
     lock = threading.Lock()
     dt = objs[0].dt
+    # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
+    # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         glist = list(groups.values())
         per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
@@ -863,6 +915,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
                     stop.set()      # the other groups end after their chunk in flight
                     raise
     finally:
+        blas.restore_original_limits()
         if bar is not None:
             bar.close()
     out = [r.result() for r in objs]

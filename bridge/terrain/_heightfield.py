@@ -180,6 +180,33 @@ class Heightfield:
         return np.where(upper, z00 + (z11 - z01) * fu + (z01 - z00) * fv,
                         z00 + (z10 - z00) * fu + (z11 - z10) * fv)
 
+    def elevation_line(self, y_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The surface along the line y = y_m as breakpoints (x, z), m.
+
+        Along a line of constant y, MuJoCo's triangle interpolation is linear between
+        the grid columns and the points where the line crosses the cells' diagonals
+        (u - c = v - r), so ``np.interp(x, *line)`` equals ``elevation(x, y_m)`` on the
+        whole grid, for a fraction of its cost (a bonded rollout asks every chunk).
+        """
+        z = self.quantised()
+        ny, nx = z.shape
+        v = (float(y_m) - self.y0_m) / self.dy_m
+        if not (0 <= v <= ny - 1):
+            raise HeightfieldError(f"elevation_line: y = {y_m} m outside the grid "
+                                   f"[{self.y0_m}, {self.y_m[-1]}]")
+        r = int(min(np.floor(v), ny - 2))
+        fv = v - r
+        lo, hi = z[r], z[r + 1]
+        cols = np.arange(nx, dtype=float)
+        z_col = lo + (hi - lo) * fv                # on the columns: the cell edges' own line
+        if not 0.0 < fv < 1.0:   # on a grid row: the diagonals cross it at the columns
+            return self.x0_m + cols * self.dx_m, z_col
+        u, zl = np.empty(2 * nx - 1), np.empty(2 * nx - 1)
+        u[0::2], zl[0::2] = cols, z_col
+        u[1::2] = cols[:-1] + fv                   # the diagonal crossings, fu = fv:
+        zl[1::2] = lo[:-1] + (hi[1:] - lo[:-1]) * fv   # z00 + (z11 - z00) fv
+        return self.x0_m + u * self.dx_m, zl
+
     def wheel_path(self, x_m, track: str, radius_m: float) -> np.ndarray:
         """Elevation the bottom of a wheel sphere follows along a track, m.
 
