@@ -148,11 +148,21 @@
     <framepos objtype="geom" objname="tire2_sphere" name="kin_centre2"/>
     <framepos objtype="geom" objname="tire3_sphere" name="kin_centre3"/>
     <framepos objtype="geom" objname="tire4_sphere" name="kin_centre4"/>
-    <framequat objtype="site" objname="seat" name="kin_quat_site_seat"/>
-    <framequat objtype="site" objname="acc_rear_left" name="kin_quat_site_acc_rear_left"/>
-    <framequat objtype="site" objname="acc_under_seat" name="kin_quat_site_acc_under_seat"/>
-    <framequat objtype="site" objname="acc_front_left" name="kin_quat_site_acc_front_left"/>
-    <framequat objtype="site" objname="acc_front_right" name="kin_quat_site_acc_front_right"/>
+    <framexaxis objtype="site" objname="seat" name="kin_xaxis_site_seat"/>
+    <frameyaxis objtype="site" objname="seat" name="kin_yaxis_site_seat"/>
+    <framezaxis objtype="site" objname="seat" name="kin_zaxis_site_seat"/>
+    <framexaxis objtype="site" objname="acc_rear_left" name="kin_xaxis_site_acc_rear_left"/>
+    <frameyaxis objtype="site" objname="acc_rear_left" name="kin_yaxis_site_acc_rear_left"/>
+    <framezaxis objtype="site" objname="acc_rear_left" name="kin_zaxis_site_acc_rear_left"/>
+    <framexaxis objtype="site" objname="acc_under_seat" name="kin_xaxis_site_acc_under_seat"/>
+    <frameyaxis objtype="site" objname="acc_under_seat" name="kin_yaxis_site_acc_under_seat"/>
+    <framezaxis objtype="site" objname="acc_under_seat" name="kin_zaxis_site_acc_under_seat"/>
+    <framexaxis objtype="site" objname="acc_front_left" name="kin_xaxis_site_acc_front_left"/>
+    <frameyaxis objtype="site" objname="acc_front_left" name="kin_yaxis_site_acc_front_left"/>
+    <framezaxis objtype="site" objname="acc_front_left" name="kin_zaxis_site_acc_front_left"/>
+    <framexaxis objtype="site" objname="acc_front_right" name="kin_xaxis_site_acc_front_right"/>
+    <frameyaxis objtype="site" objname="acc_front_right" name="kin_yaxis_site_acc_front_right"/>
+    <framezaxis objtype="site" objname="acc_front_right" name="kin_zaxis_site_acc_front_right"/>
   </sensor>
 
   <keyframe>
