@@ -87,6 +87,37 @@ def test_flight_counter_chunk_by_chunk_is_the_whole_series_finder():
     np.testing.assert_array_equal(fc.longest, longest)
 
 
+@pytest.mark.parametrize("p_lost", [0.05, 0.5, 0.95])
+def test_flight_finder_is_the_definition_step_by_step(p_lost):
+    """`_flights`, the reference of the counter tests, against its definition applied step by
+    step: a step is in a flight when the run of lost steps through it is >= M long
+    (edges of the array included; an off-by-one in a run's end or length fails)."""
+    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _flights, _runs
+
+    rng = np.random.default_rng(int(p_lost * 100))
+    raw = rng.random((3_000, 3)) < p_lost
+    raw[:M, 0] = True                  # a run of exactly M at the start ...
+    raw[M, 0] = False
+    raw[-(M - 1):, 1] = True           # ... one of M - 1 at the end
+    raw[-M, 1] = False
+    want = np.zeros_like(raw)
+    for c in range(raw.shape[1]):
+        for t in range(raw.shape[0]):
+            if raw[t, c]:
+                a = t
+                while a > 0 and raw[a - 1, c]:
+                    a -= 1
+                b = t
+                while b + 1 < raw.shape[0] and raw[b + 1, c]:
+                    b += 1
+                want[t, c] = b - a + 1 >= M
+    np.testing.assert_array_equal(_flights(raw, M), want)
+    assert want[:M, 0].all() and not want[-(M - 1):, 1].any()
+    starts, ends = _runs(raw[:, 2])
+    assert int((ends - starts).sum()) == int(raw[:, 2].sum())
+    assert np.all(raw[starts, 2]) and np.all(raw[ends - 1, 2])
+
+
 def test_flight_counter_with_uneven_chunks():
     from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights
 

@@ -184,21 +184,36 @@ FLIGHT_MIN_STEPS = 5
 
 def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(starts, ends) of the True runs of a 1-D bool array, ends exclusive."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return edges[::2], edges[1::2]
+    col, a, b = _column_runs(mask[:, None])
+    return a, b
+
+
+def _column_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(column, start, end) of the True runs of each column of a (n, k) bool array, ends
+    exclusive, column by column: one pass for all columns (a chunk's chatter has
+    hundreds of runs)."""
+    n, k = mask.shape
+    if n == 0:
+        return (np.zeros(0, dtype=np.intp),) * 3
+    edge = np.zeros((k, n + 1), dtype=np.int8)
+    m = mask.T.astype(np.int8)
+    edge[:, 0] = m[:, 0]
+    np.subtract(m[:, 1:], m[:, :-1], out=edge[:, 1:n])
+    edge[:, n] = -m[:, -1]
+    col, at = np.nonzero(edge)        # row-major: column by column, each in time order
+    return col[0::2], at[0::2], at[1::2]
 
 
 def _flights(lost: np.ndarray, min_steps: int) -> np.ndarray:
     """``lost`` (n, k) bool with the runs shorter than min_steps cleared."""
-    out = np.zeros_like(lost)
-    for i in range(lost.shape[1]):
-        for a, b in zip(*_runs(lost[:, i])):
-            if b - a >= min_steps:
-                out[a:b, i] = True
-    return out
+    col, a, b = _column_runs(lost)
+    keep = b - a >= min_steps
+    mark = np.zeros((lost.shape[0] + 1, lost.shape[1]), dtype=np.int8)
+    mark[a[keep], col[keep]] = 1      # runs are apart: no start is another's end
+    mark[b[keep], col[keep]] = -1
+    return np.cumsum(mark[:-1], axis=0, dtype=np.int32) > 0
 
 
-# ---------------------------------------------------------------- model facts
 def _sphere_geoms(model: mujoco.MjModel, tire_bodies) -> tuple[list[int], float]:
     ids, radii = [], []
     for name in tire_bodies:
@@ -733,8 +748,9 @@ class _FlightCounter:
         self.chatter += (pend & ~fl)[a:].sum(axis=0)
         self.airborne += fl.sum(axis=0)
         self.all_airborne += int(fl.all(axis=1).sum())
+        col, a_all, b_all = _column_runs(fl) if fl.any() else (np.zeros(0, dtype=np.intp),) * 3
         for i in range(4):
-            starts, ends = _runs(fl[:, i])
+            starts, ends = a_all[col == i], b_all[col == i]
             if not starts.size:
                 self.run[i] = 0
                 continue
