@@ -5,7 +5,7 @@ Prints, measured in this process on the same model:
 - the project's rollout steps/s (skidder.bridge.engine.simulate: native chunks plus the
   mapping, checks and traversed-path bookkeeping), target >= 0.9 x raw,
 - its real-time factor at dt = 1 ms on one thread, target >= 40x,
-- 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.7x.
+- 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.8x (and the ceiling 2 N / (N + P) that the measured native and Python CPU per step allow).
 
 Usage: python benchmarks/rollout.py [--duration-s 30]
 """
@@ -73,13 +73,15 @@ def main(argv=None) -> int:
     raw_steps_per_s(ems[0], 2000)                          # warm-up
     dt = ems[0].model.opt.timestep
     # interleaved repeats, medians: this machine's 2 cores are shared, single runs scatter
-    rec = {k: [] for k in ("raw", "one", "four1", "four2", "n1", "n2", "cpu_main")}
+    rec = {k: [] for k in ("raw", "one", "four1", "four2", "n1", "n2", "cpu_main", "cpu_native")}
     for _ in range(args.repeats):
         rec["raw"].append(raw_steps_per_s(ems[0], nstep))
         rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1)[0])
-        th0 = time.thread_time()
+        th0, pr0 = time.thread_time(), time.process_time()
         four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1)
-        rec["cpu_main"].append((time.thread_time() - th0) / (4 * nstep))
+        main_s = time.thread_time() - th0
+        rec["cpu_main"].append(main_s / (4 * nstep))
+        rec["cpu_native"].append((time.process_time() - pr0 - main_s) / (4 * nstep))
         rec["four1"].append(four1)
         rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2)[0])
         rec["n1"].append(native_steps_per_s(specs, nstep // 2, 1))
@@ -95,8 +97,10 @@ def main(argv=None) -> int:
     print(f"project rollout, 1 thread : {med['one']:10.0f} steps/s = {r_one:.2f} x raw "
           f"(target >= 0.9)")
     print(f"real-time factor, 1 thread: {med['one'] * dt:10.1f} x (target >= 40)")
-    print(f"4 seeds, 1 thread         : {med['four1']:10.0f} steps/s; Python main thread "
-          f"{med['cpu_main'] * 1e6:.2f} us CPU per step")
+    N, P = med["cpu_native"], med["cpu_main"]
+    print(f"4 seeds, 1 thread         : {med['four1']:10.0f} steps/s; CPU per step: native "
+          f"{N * 1e6:.2f} us, Python main thread {P * 1e6:.2f} us")
+    print(f"  so 2 threads can reach at most 2 N / (N + P) = {2 * N / (N + P):.2f} x on 2 cores")
     print(f"4 seeds, 2 threads        : {med['four2']:10.0f} steps/s = {r_two:.2f} x "
           f"1 thread (target >= 1.8)")
     print(f"context, bare mujoco.rollout of the 4 seeds: {med['n1']:.0f} steps/s on 1 thread, "
