@@ -203,3 +203,26 @@ def test_different_models_in_one_call_match_separate_calls():
         np.testing.assert_array_equal(r.q, alone.q)
         np.testing.assert_array_equal(r.tire_force_n, alone.tire_force_n)
     assert not np.array_equal(joint[0].q, joint[1].q)
+
+
+def test_hann_kernel_is_the_windows_own_dft():
+    """Level 4's Welch expectation rests on hann_kernel; against |DFT of scipy's periodic Hann|²
+    / (fs sum w²) summed directly, at random offsets and at the Dirichlet kernels' removable
+    singularities (nu = 0, +-fs/N, 2 fs/N and just beside them), and its unit integral over
+    one period. Tolerance: the direct sum's rounding, ~N ulps of the peak (8000 x 1e-16)."""
+    from scipy import signal
+
+    from skidder.bridge.compare._compare import hann_kernel
+
+    fs, N = 1000.0, 8000
+    rng = np.random.default_rng(4)
+    d = fs / N
+    nu = np.concatenate([rng.uniform(-6, 6, 400), [0.0, d, -d, 2 * d, 1e-13, d - 1e-13]])
+    w = signal.get_window("hann", N)
+    ref = np.abs(np.exp(-2j * np.pi * np.outer(nu, np.arange(N)) / fs) @ w) ** 2 / (fs * np.sum(w ** 2))
+    got = hann_kernel(nu, fs, N)
+    assert got.shape == nu.shape
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * ref.max())
+    grid = np.linspace(-fs / 2, fs / 2, 400_001)     # resolves the 0.125 Hz main lobe
+    assert np.trapezoid(hann_kernel(grid, fs, N), grid) == pytest.approx(1.0, abs=1e-6)
+    assert float(hann_kernel(0.0, fs, N)) == pytest.approx(ref[-6], rel=1e-12)

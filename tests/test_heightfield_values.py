@@ -166,6 +166,30 @@ def test_wheel_path_on_a_slope_between_grid_points():
                                s * xc + r * (np.sqrt(1 + s * s) - 1), atol=2e-7)
 
 
+
+def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
+    # a second method: sample the polyline densely (vertices included) and take the highest
+    # point a sphere centre at x can sit at, max z_p + sqrt(r² - (x - x_p)²); between samples
+    # a tangent touch is missed by at most (dx/2000)² / (2 r), ~1e-13 m; rough ground (slopes
+    # up to ~2) makes vertices, segments and valleys all win somewhere
+    from skidder.bridge.terrain import Heightfield
+    rng = np.random.default_rng(8)
+    r, dx = 0.03, 0.01
+    z = np.cumsum(rng.normal(0, 0.006, 600))
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    prof = hf.quantised()[0]
+    xc = np.sort(rng.uniform(0.5, 5.5, 300))
+    fine = np.linspace(0.0, 1.0, 2001)
+    want = []
+    for x in xc:
+        i = int(x / dx)
+        zv, xv = prof[i - 5:i + 6], (np.arange(i - 5, i + 6)) * dx
+        px = (xv[:-1, None] + fine * dx).ravel()
+        pz = (zv[:-1, None] + fine * np.diff(zv)[:, None]).ravel()
+        reach = r * r - (px - x) ** 2
+        want.append(np.max(pz[reach >= 0] + np.sqrt(reach[reach >= 0])) - r)
+    np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
+
 def test_elevation_reaches_the_last_grid_point():
     from skidder.bridge.terrain import Heightfield
     z = np.tile(np.arange(5.0) * 0.1, (4, 1))

@@ -48,21 +48,34 @@ def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
 
     A cosine of amplitude a at f_k gives the Welch 'density' expectation
     (a²/2) [K(f - f_k) + K(f + f_k)]; ∫ K dnu = 1 over one period fs.
+
+    W = D(t)/2 + e^(-i pi/N) D(t - d)/4 + e^(i pi/N) D(t + d)/4, t = 2 pi nu / fs,
+    d = 2 pi / N, with the Dirichlet kernel D(t) = sin(N t/2) / sin(t/2). The three share
+    one numerator up to sign (sin(N (t -+ d)/2) = -sin(N t/2)): four sines per point,
+    not twelve (level 4 evaluates this on ~1e6 bin-cosine pairs per run).
     """
     N = nperseg
-    th = 2 * np.pi * np.asarray(nu_hz, float) / fs_hz
+    th = np.asarray(nu_hz, float)
+    half = np.atleast_1d(np.pi * th / fs_hz)            # t / 2
+    sn = np.sin(N * half)
+    dpi = np.pi / N
 
-    def dirichlet(t):   # sin(N t/2) / sin(t/2), signed, limit N at t = 0
-        s = np.sin(t / 2)
+    def dirichlet(x, num):       # num / sin(x) = sin(N x) / sin(x); its limit N where sin x = 0
+        s = np.sin(x)
         small = np.abs(s) < 1e-12
-        lim = N * np.cos(N * t / 2) / np.cos(t / 2)     # l'Hopital
-        return np.where(small, lim, np.sin(N * t / 2) / np.where(small, 1.0, s))
+        out = num / np.where(small, 1.0, s)
+        if small.any():
+            xs = x[small]
+            out[small] = N * np.cos(N * xs) / np.cos(xs)       # l'Hopital
+        return out
 
-    d = 2 * np.pi / N
-    W = (0.5 * dirichlet(th) + 0.25 * np.exp(-1j * np.pi / N) * dirichlet(th - d)
-         + 0.25 * np.exp(1j * np.pi / N) * dirichlet(th + d))
+    d0 = dirichlet(half, sn)
+    dm = dirichlet(half - dpi, -sn)
+    dp = dirichlet(half + dpi, -sn)
+    re = 0.5 * d0 + 0.25 * np.cos(dpi) * (dm + dp)
+    im = 0.25 * np.sin(dpi) * (dp - dm)
     sumw2 = 0.375 * N      # sum of the periodic Hann window squared
-    return np.abs(W) ** 2 / (fs_hz * sumw2)
+    return ((re * re + im * im) / (fs_hz * sumw2)).reshape(th.shape)
 
 
 def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,

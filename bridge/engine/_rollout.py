@@ -16,6 +16,7 @@ the velocity by dt qacc).
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import time
@@ -27,7 +28,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 from scipy import signal
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
@@ -855,6 +856,12 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
             k = k2
 
 
+@functools.cache
+def _blas() -> ThreadpoolController:
+    """The process's thread pools, found once (~10 ms; a limit through it then costs µs)."""
+    return ThreadpoolController()
+
+
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
              progress: bool | None = None,
@@ -912,7 +919,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     dt = objs[0].dt
     # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
     # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
-    blas = threadpool_limits(limits=1, user_api="blas")
+    blas = _blas().limit(limits=1, user_api="blas")
     try:
         glist = list(groups.values())
         per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]

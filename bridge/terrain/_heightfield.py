@@ -235,23 +235,28 @@ class Heightfield:
             raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
                                    f"{self.x_end_m - m * self.dx_m}] m")
         i0 = np.floor(u).astype(int)
-        best = np.full(x.shape, -np.inf)
+        fu = u - i0
         dx = self.dx_m
+        # per grid segment in reach, once: its slope, where along x a sphere touches it
+        # (tangent point - centre) and how high its centre then sits above the segment's line
+        lo = int(i0.min()) - m if i0.size else 0
+        prof = prof[lo:(int(i0.max()) + m + 2) if i0.size else 0]
+        slope = np.diff(prof) / dx
+        root = np.sqrt(1.0 + slope * slope)
+        touch = r * slope / root
+        rise = r * root
+        best = np.full(x.shape, -np.inf)
         for j in range(-m, m + 1):
-            i = i0 + j
-            xi = self.x0_m + i * dx
-            d = xi - x
+            i = i0 + (j - lo)
+            d = (j - fu) * dx                      # vertex i's x - the centre's
+            zi = prof[i]
             # vertex candidates
-            ok = np.abs(d) <= r
-            hv = prof[i] + np.sqrt(np.clip(r * r - d * d, 0.0, None))
-            best = np.where(ok & (hv > best), hv, best)
+            hv = zi + np.sqrt(np.clip(r * r - d * d, 0.0, None))
+            np.maximum(best, np.where(np.abs(d) <= r, hv, -np.inf), out=best)
             # segment (i, i+1) candidates: tangent point inside the segment
-            s = (prof[i + 1] - prof[i]) / dx
-            root = np.sqrt(1.0 + s * s)
-            xt = x + r * s / root
-            inside = (xt >= xi) & (xt <= xi + dx)
-            hs = prof[i] + s * (x - xi) + r * root
-            best = np.where(inside & (hs > best), hs, best)
+            t = touch[i]
+            hs = zi - slope[i] * d + rise[i]
+            np.maximum(best, np.where((t >= d) & (t <= d + dx), hs, -np.inf), out=best)
         return best - r
 
     def _track_row(self, track: str) -> int:
