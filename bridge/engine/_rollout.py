@@ -448,7 +448,7 @@ class _Run:
         self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
         # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
         # analytic.weight_signal on the whole record), fourth powers summed over the window
-        self.vdv_sos = {w: analytic.weighting_sos(w, 1.0 / self.dt)
+        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt)
                         for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
         self.vdv_rows = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
                          for w in self.vdv_sos}
@@ -854,6 +854,14 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
                 _wait(job)
                 return
             k = k2
+
+
+@functools.lru_cache(maxsize=16)
+def _weighting_sos(name: str, fs_hz: float) -> np.ndarray:
+    """analytic.weighting_sos, designed once per process (~8 ms each; a campaign worker
+    starts hundreds of runs at one rate). Shared: not to be written to (scipy's sosfilt
+    takes no read-only array)."""
+    return analytic.weighting_sos(name, fs_hz)
 
 
 @functools.cache
