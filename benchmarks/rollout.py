@@ -5,7 +5,7 @@ Prints, measured in this process on the same model:
 - the project's rollout steps/s (skidder.bridge.engine.simulate: native chunks plus the
   mapping, checks and traversed-path bookkeeping), target >= 0.9 x raw,
 - its real-time factor at dt = 1 ms on one thread, target >= 40x,
-- 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.8x (and the ceiling 2 N / (N + P) that the measured native and Python CPU per step allow).
+- 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.8x (beside the estimate 2 N / (N + P) from the measured native and Python CPU per step).
 
 Usage: python benchmarks/rollout.py [--duration-s 30]
 """
@@ -100,7 +100,7 @@ def main(argv=None) -> int:
     N, P = med["cpu_native"], med["cpu_main"]
     print(f"4 seeds, 1 thread         : {med['four1']:10.0f} steps/s; CPU per step: native "
           f"{N * 1e6:.2f} us, Python main thread {P * 1e6:.2f} us")
-    print(f"  so 2 threads can reach at most 2 N / (N + P) = {2 * N / (N + P):.2f} x on 2 cores")
+    print(f"  2 threads on 2 cores, estimated from these CPU times: 2 N / (N + P) = {2 * N / (N + P):.2f} x")
     print(f"4 seeds, 2 threads        : {med['four2']:10.0f} steps/s = {r_two:.2f} x "
           f"1 thread (target >= 1.8)")
     print(f"context, bare mujoco.rollout of the 4 seeds: {med['n1']:.0f} steps/s on 1 thread, "
