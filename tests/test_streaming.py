@@ -177,19 +177,21 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
 
 
 def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
-    """The accelerometers' gravity removal, R^T g from the sites' frame-axis sensors, against
-    scipy's Rotation of MuJoCo's own site frames, at a pose turned about every axis (axes
-    taken as R's rows instead of its columns, or a sign slip, turns gravity the wrong way)."""
+    """The rollout's gravity removal (`_Run._remove_gravity`: R^T g from the sites' frame-axis
+    sensors) against scipy's Rotation of MuJoCo's own site frames, at a pose turned about
+    every axis, on every accelerometer (axes taken as R's rows instead of its columns, a
+    component or site mixed up, or a sign slip, turns gravity the wrong way)."""
     import mujoco
     from scipy.spatial.transform import Rotation
 
-    from skidder.bridge.engine import build
-    from skidder.bridge.engine._rollout import _gravity_reading
+    from skidder.bridge.engine import RunSpec, build
+    from skidder.bridge.engine._rollout import _Run
     from skidder.bridge.terrain import synthesize
 
     p = analytic.load_params("table3")
     hf = synthesize(analytic.terrain("forestry"), p, speed_mps=1.4, duration_s=4.0, seed=0)
     em = build(p, vehicle="13dof", tires="contact", hfield=hf, speed_mps=1.4)
+    run = _Run(RunSpec(em, hf, 1.4), 4.0)
     m = em.model
     d = mujoco.MjData(m)
     rng = np.random.default_rng(1)
@@ -197,15 +199,24 @@ def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
     hinge = [m.jnt_qposadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     d.qpos[hinge] += rng.uniform(-0.4, 0.4, len(hinge))
     mujoco.mj_forward(m, d)
-    kin = em.kinematic_sensors
-    up = np.array([0.3, -1.0, 9.81])          # any direction: every axis component is used
-    for site in ("seat", "acc_rear_left", "acc_front_right"):
-        axes = np.stack([d.sensordata[kin[f"{a}axis_site_{site}"][0]:][:3] for a in "xyz"])
-        R = d.site(site).xmat.reshape(3, 3)
-        assert np.abs(R - np.eye(3)).max() > 0.05          # the site is turned
-        ref = Rotation.from_matrix(R).apply(up, inverse=True)
-        # |up| ~ 10 and unit axes: a few ulps of 10 (2e-15 each) per product
-        np.testing.assert_allclose(_gravity_reading(axes, up), ref, atol=1e-13)
+    sens = d.sensordata[None, :].copy()
+    phys = sens[:, :run.nphys].copy()
+    run._remove_gravity(phys, sens)
+    up = -m.opt.gravity
+    n_acc = 0
+    for i in range(m.nsensor):
+        if m.sensor_type[i] != mujoco.mjtSensor.mjSENS_ACCELEROMETER:
+            continue
+        R = d.site(int(m.sensor_objid[i])).xmat.reshape(3, 3)
+        assert np.abs(R - np.eye(3)).max() > 0.05           # the site is turned
+        adr = m.sensor_adr[i]
+        want = sens[0, adr:adr + 3] - Rotation.from_matrix(R).apply(up, inverse=True)
+        # |g| ~ 10 and unit axes: a few ulps of 10 (2e-15 each) per product
+        np.testing.assert_allclose(phys[0, adr:adr + 3], want, rtol=0, atol=1e-13)
+        n_acc += 1
+    assert n_acc == 5
+    other = np.setdiff1d(np.arange(run.nphys), run.g_cols)
+    np.testing.assert_array_equal(phys[0, other], sens[0, other])    # the rest untouched
 
 
 @pytest.mark.engine

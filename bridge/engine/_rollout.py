@@ -285,20 +285,6 @@ def _block(items, width: int) -> slice:
     return slice(adr[0], adr[0] + width * len(adr))
 
 
-def _gravity_reading(axes: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """What accelerometers at rest read, R^T up, from their frames' axes.
-
-    axes (..., 3, 3): axis k's world coordinates in [..., k, :] (R's column k, the
-    frame-axis sensors); up (3,): minus gravity, world. Component k is axis_k . up,
-    the products of up's non-zero components only (gravity: one)."""
-    out = None
-    for j in range(3):
-        if up[j] != 0.0:
-            t = axes[..., j] * up[j]
-            out = t if out is None else out + t
-    return np.zeros(axes.shape[:-1]) if out is None else out
-
-
 # ------------------------------------------------------------------ the run
 class _Run:
     """Buffers and per-chunk processing of one run.
@@ -393,32 +379,30 @@ class _Run:
         self.nphys = min(adr for adr, _ in kin.values())
         if max(adr + dim for adr, dim in em.sensors.values()) > self.nphys:
             raise EngineError("engine: kinematic sensors must follow the model's own sensors")
-        # accelerometers read gravity: (adr, index of their site among self.sites)
-        self.sites, self.acc = [], []
+        # accelerometers read gravity, R^T up (up = -g): component k of accelerometer column
+        # c is axis k of its site . up, sum_j up_j axis_k[j], the site's frame-axis sensors'
+        # columns. Per column c: the sensordata columns of axis_k[j], j with up_j != 0
+        up = -np.asarray(m.opt.gravity, float)
+        acc_cols, axis_cols = [], []
         for i in range(m.nsensor):
             if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_ACCELEROMETER:
                 site = m.site(int(m.sensor_objid[i])).name
-                if site not in self.sites:
-                    self.sites.append(site)
-                self.acc.append((int(m.sensor_adr[i]), self.sites.index(site)))
-        # the sites' axes, site after site, x y z: one (n_site, 3 axes, 3) block per step
-        self.site_axes = (_block([kin[f"{a}axis_site_{s}"] for s in self.sites for a in "xyz"], 3)
-                          if self.sites else None)
-        self.gravity_up = -np.asarray(m.opt.gravity, float)    # what an accelerometer at rest reads
+                for k, a in enumerate("xyz"):
+                    acc_cols.append(int(m.sensor_adr[i]) + k)
+                    adr, dim = kin[f"{a}axis_site_{site}"]
+                    axis_cols.append(np.arange(adr, adr + dim))
+        self.g_cols = np.array(acc_cols, dtype=np.intp)
+        self.g_terms = [(float(up[j]), np.array([c[j] for c in axis_cols], dtype=np.intp))
+                        for j in range(3) if up[j] != 0.0] if acc_cols else []
         # the streamed channels (STREAM_CHANNELS): seat z, theta_s'', phi_s'', seat x, y;
-        # past the record only the seat's columns get gravity removed: which site and axis
+        # past the record only the seat's columns get gravity removed
         self.stream = None
         if all(n in em.sensors for n in ("seat_z", "seat_x", "seat_y")):
             cols = [em.sensors[n][0] for n in ("seat_z", "seat_x", "seat_y")]
-            where = [next(((adr, k) for adr, k in self.acc if adr <= c < adr + 3), None) for c in cols]
-            sites = list(dict.fromkeys(w[1] for w in where if w is not None))
-            self.stream = {
-                "cols": cols, "sites": sites,
-                "axes": np.concatenate([np.arange(self.site_axes.start + 9 * k,
-                                                  self.site_axes.start + 9 * k + 9) for k in sites]
-                                       ) if sites else None,
-                "gravity": [(row, sites.index(w[1]), c - w[0]) for row, c, w in zip((0, 3, 4), cols, where)
-                            if w is not None]}
+            rows = [r for r, c in zip((0, 3, 4), cols) if c in acc_cols]
+            at = [acc_cols.index(c) for c in cols if c in acc_cols]
+            self.stream = {"cols": cols, "g_rows": rows,
+                           "g_terms": [(v, idx[at]) for v, idx in self.g_terms]}
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
         # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
         if any(kin[f"quat_{b}"][0] != kin[f"pos_{b}"][0] + 3 for b in self.names):
@@ -576,10 +560,8 @@ class _Run:
                 ride[[0, 3, 4]] = phys[:, seat["cols"]].T
             else:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
-                if seat["sites"]:
-                    g = _gravity_reading(sens[:, seat["axes"]].reshape(nstep, -1, 3, 3), self.gravity_up)
-                    for row, k, c in seat["gravity"]:
-                        ride[row] -= g[:, k, c]
+                for v, idx in seat["g_terms"]:
+                    ride[seat["g_rows"]] -= v * sens[:, idx].T
             for w, sos in self.vdv_sos.items():
                 rows = self.vdv_rows[w]
                 y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
@@ -613,11 +595,9 @@ class _Run:
 
     def _remove_gravity(self, phys: np.ndarray, sens: np.ndarray) -> None:
         """The accelerometers' columns of phys less what each reads at rest, in place."""
-        if self.sites:
-            axes = sens[:, self.site_axes].reshape(len(sens), -1, 3, 3)
-            g = _gravity_reading(axes, self.gravity_up)
-            for adr, k in self.acc:
-                phys[:, adr:adr + 3] -= g[:, k]
+        if self.g_terms:
+            g = sum(v * sens[:, idx] for v, idx in self.g_terms)
+            phys[:, self.g_cols] -= g
 
     def _state_text(self, q) -> str:
         top = np.argsort(-np.abs(q))[:4]
