@@ -18,6 +18,7 @@ import signal
 import socket
 import sys
 import threading
+import time
 import webbrowser
 
 from ._scene import Playback, _page, _Scene, _viewer_js, build_scene
@@ -173,6 +174,11 @@ class LiveViewer:
             self._commands, self._page = commands, page
         self._loop.call_soon_threadsafe(self._broadcast, [json.dumps({"reload": True})])
 
+    @property
+    def closed(self) -> bool:
+        """Whether `close` has been called."""
+        return self._closed.is_set()
+
     def wait(self):
         """Block until `close` is called (from another thread or a signal)."""
         # Short waits, so the main thread still runs signal handlers promptly.
@@ -262,10 +268,6 @@ def _make_app(viewer: LiveViewer):
     ], log_function=log_request)
 
 
-class _Stop(Exception):
-    pass
-
-
 def serve(playback: Playback, *, port: int = 7000, open_browser: bool = False, fps: float = 30.0,
           stream=None) -> None:
     """Serve ``playback`` on 127.0.0.1 until Ctrl-C or SIGTERM, then stop cleanly.
@@ -293,23 +295,33 @@ def serve(playback: Playback, *, port: int = 7000, open_browser: bool = False, f
     stream = sys.stdout if stream is None else stream
     viewer = LiveViewer(port=port, fps=fps)
     in_main = threading.current_thread() is threading.main_thread()
+    old_int = signal.getsignal(signal.SIGINT) if in_main else None
     old_term = signal.getsignal(signal.SIGTERM) if in_main else None
+    asked = []
     try:
         if in_main:
-            def on_term(signum, frame):
-                raise _Stop()
-            signal.signal(signal.SIGTERM, on_term)
+            # Ctrl-C and SIGTERM only note the request: an exception raised at an arbitrary
+            # point could land inside threading's own lock handling (Event.wait) and leave
+            # a lock held, and close() would then hang on it (seen once in CI)
+            def on_signal(signum, frame):
+                asked.append(signum)
+            signal.signal(signal.SIGINT, on_signal)
+            signal.signal(signal.SIGTERM, on_signal)
         viewer.show(playback)
         print(f"skidder viewer: {viewer.url}  (127.0.0.1 only; Ctrl-C to stop)", file=stream, flush=True)
         if open_browser:
             webbrowser.open(viewer.url, new=2)
-        viewer.wait()
-    except (KeyboardInterrupt, _Stop):
+        if in_main:
+            while not asked and not viewer.closed:
+                time.sleep(0.1)         # a signal handler runs between sleeps, lock-free
+        else:
+            viewer.wait()
+    except KeyboardInterrupt:           # before the handler was in place
         pass
     finally:
         if in_main:
             # A second Ctrl-C must not cut the shutdown short.
-            old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
             viewer.close()
