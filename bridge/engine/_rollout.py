@@ -423,6 +423,7 @@ class _Run:
         self.qacc = np.empty((n, nq))
         self.sens = np.empty((n, self.nphys))
         self.centre = np.empty((n, 4, 3))
+        self.path = np.empty((n, 4))
         self.F = np.empty((n, 4))
         self.lost = np.zeros((n, 4), dtype=bool)
         self.pose_idx = np.arange(0, n, self.stride)
@@ -457,6 +458,16 @@ class _Run:
         if not self.disc:
             return hf.elevation(x, y)
         return np.column_stack([hf.wheel_path(x[:, i], "right" if i % 2 == 0 else "left", self.r)
+                                for i in range(4)])
+
+    def _path(self, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
+        """The elevation traversed at sphere centres (wx, wy) (n, 4): bonded the surface
+        under the wheel points, which the ground points follow; contact the sphere-dilated
+        profile under each sphere (RolloutResult.wheel_path_m)."""
+        hf = self.spec.hfield
+        if self.bonded:
+            return self._ground(hf, wx, wy)
+        return np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left", self.r)
                                 for i in range(4)])
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
@@ -584,6 +595,8 @@ class _Run:
                 phys[...] = sens[:r, :self.nphys]
                 self._remove_gravity(phys, sens[:r])
             self.centre[i0:i0 + r] = centre[:r]
+            # the traversed path, chunk by chunk: beside the native call, not after the run
+            self.path[i0:i0 + r] = self._path(centre[:r, :, 0], centre[:r, :, 1])
             self.F[i0:i0 + r] = F[:r]
             j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
             pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
@@ -648,11 +661,7 @@ class _Run:
         t = np.arange(n) * self.dt
         wx, wy = self.centre[..., 0], self.centre[..., 1]
         tz = self.centre[..., 2] - self.above
-        if self.bonded:      # the ground points follow the surface under the wheel points
-            path = self._ground(hf, wx, wy)
-        else:
-            path = np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left",
-                                                  self.r) for i in range(4)])
+        path = self.path
         sensors = {name: (self.sens[:, adr] if dim == 1 else self.sens[:, adr:adr + dim])
                    for name, (adr, dim) in em.sensors.items()}
         n_win = self.nstep - self.n0
@@ -862,9 +871,10 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     duration_s : analysed duration after the lead-in, s (the run is longer by the
         lead-in, `RolloutResult.analysis_start_s`)
     nthread : native threads per group of same-size models (default: one per run,
-        at most os.cpu_count()); groups of different sizes run concurrently, except
-        with nthread = 1, where everything runs on one core, one group after another
-        (a campaign worker)
+        at most os.cpu_count()); a group's runs are dealt to that many lanes, each one
+        native thread advancing its runs chunk by chunk on its own; groups of different
+        sizes run concurrently, except with nthread = 1, where everything runs on one
+        core, one group after another (a campaign worker)
     chunk_s : simulated seconds per native call
     progress : tqdm bar on stderr; default when the runs total > PROGRESS_MIN_STEPS steps
     record_s : analysed seconds whose full-rate series the results keep (after the
@@ -911,6 +921,16 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     try:
         glist = list(groups.values())
         per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
+        # a group with several threads runs as that many lanes, each its own native thread
+        # and pipeline: one native call over all of them would end each chunk on its slowest
+        # thread, and the Python work beside it (on one core at a time) makes one thread
+        # the slowest every chunk (4 seeds on 2 threads: 1.4-1.9 x one thread, bare
+        # mujoco.rollout 2.0-2.1 x)
+        lanes = []
+        for g, n in zip(glist, per):
+            k = min(n, len(g))
+            lanes += [(g[i::k], 0) for i in range(k)] if k > 1 else [(g, n)]
+        glist, per = [g for g, _ in lanes], [n for _, n in lanes]
         if len(glist) == 1 or nthr == 1:
             for g, n in zip(glist, per):
                 _run_group(g, n, int(round(chunk_s / dt)), bar, lock)
