@@ -4,9 +4,9 @@ One run = one `EngineModel` (skidder.bridge.engine.build) driven from its design
 constant speed for the lead-in plus the analysed duration. The time loop is
 MuJoCo's own (``mujoco.rollout.Rollout``, implicitfast), in chunks so that a
 progress bar can move and a divergence stops the run early. Runs whose models
-share a size signature go through one native thread pool (one model per run,
-e.g. several seeds); other groups (bonded and contact) run side by side in
-Python threads, which the native rollout releases.
+share a size signature (one model per run, e.g. several seeds) are dealt to lanes,
+one native thread each; lanes and other groups (bonded and contact) run side by
+side in Python threads, which the native rollout releases.
 
 Time alignment: the sample n of every output belongs to the state before step n
 (t_n = n dt): MuJoCo evaluates the sensors at that state and the step's
