@@ -223,6 +223,8 @@ def test_hann_kernel_is_the_windows_own_dft():
     got = hann_kernel(nu, fs, N)
     assert got.shape == nu.shape
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * ref.max())
-    grid = np.linspace(-fs / 2, fs / 2, 400_001)     # resolves the 0.125 Hz main lobe
-    assert np.trapezoid(hann_kernel(grid, fs, N), grid) == pytest.approx(1.0, abs=1e-6)
+    # over one period the trapezoid rule is exact for this trigonometric polynomial (grid
+    # finer than 1/N of the period): only the rounding of 4e5 terms remains, ~4e-11
+    grid = np.linspace(-fs / 2, fs / 2, 400_001)
+    assert np.trapezoid(hann_kernel(grid, fs, N), grid) == pytest.approx(1.0, abs=1e-10)
     assert float(hann_kernel(0.0, fs, N)) == pytest.approx(ref[-6], rel=1e-12)

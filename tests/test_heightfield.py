@@ -181,7 +181,6 @@ def test_elevation_is_mujocos_triangle_interpolation():
     np.testing.assert_allclose(hit, hf.elevation(pts[:, 0], pts[:, 1]), atol=1e-6)
 
 
-
 @pytest.mark.parametrize("y", [-0.5 + 0.25 * 0.37, -0.5 + 0.25 * 2, 0.5, -0.5 + 0.25 * 3.999])
 def test_elevation_line_is_the_triangle_interpolation_along_y(y):
     """np.interp over elevation_line(y) against elevation() at the same points: on a random
@@ -198,6 +197,7 @@ def test_elevation_line_is_the_triangle_interpolation_along_y(y):
                                rtol=0, atol=1e-14)
     with pytest.raises(HeightfieldError, match="outside the grid"):
         hf.elevation_line(0.6)
+
 
 def test_save_load_round_trip(tmp_path, params):
     hf = synthesize(PSD, params, speed_mps=V, duration_s=5.0, seed=11)

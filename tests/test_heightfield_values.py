@@ -166,7 +166,6 @@ def test_wheel_path_on_a_slope_between_grid_points():
                                s * xc + r * (np.sqrt(1 + s * s) - 1), atol=2e-7)
 
 
-
 def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
     # a second method: sample the polyline densely (vertices included) and take the highest
     # point a sphere centre at x can sit at, max z_p + sqrt(r² - (x - x_p)²); between samples
@@ -189,6 +188,7 @@ def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
         reach = r * r - (px - x) ** 2
         want.append(np.max(pz[reach >= 0] + np.sqrt(reach[reach >= 0])) - r)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
+
 
 def test_elevation_reaches_the_last_grid_point():
     from skidder.bridge.terrain import Heightfield

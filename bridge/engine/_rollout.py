@@ -185,7 +185,7 @@ FLIGHT_MIN_STEPS = 5
 
 def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(starts, ends) of the True runs of a 1-D bool array, ends exclusive."""
-    col, a, b = _column_runs(mask[:, None])
+    _, a, b = _column_runs(mask[:, None])
     return a, b
 
 
@@ -453,22 +453,21 @@ class _Run:
         T = hf.meta["half_track_m"]
         self.track_y = np.array([-T, T, -T, T])
 
-    def _ground(self, hf, x, y):
-        """Bonded: the elevation each ground point follows (n, 4), m."""
-        if not self.disc:
-            return hf.elevation(x, y)
+    def _wheel_paths(self, x: np.ndarray) -> np.ndarray:
+        """The sphere-dilated profile under each wheel's sphere at centre x (n, 4), m."""
+        hf = self.spec.hfield
         return np.column_stack([hf.wheel_path(x[:, i], "right" if i % 2 == 0 else "left", self.r)
                                 for i in range(4)])
+
+    def _ground(self, x, y):
+        """Bonded: the elevation each ground point follows (n, 4), m."""
+        return self._wheel_paths(x) if self.disc else self.spec.hfield.elevation(x, y)
 
     def _path(self, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
         """The elevation traversed at sphere centres (wx, wy) (n, 4): bonded the surface
         under the wheel points, which the ground points follow; contact the sphere-dilated
         profile under each sphere (RolloutResult.wheel_path_m)."""
-        hf = self.spec.hfield
-        if self.bonded:
-            return self._ground(hf, wx, wy)
-        return np.column_stack([hf.wheel_path(wx[:, i], "right" if i % 2 == 0 else "left", self.r)
-                                for i in range(4)])
+        return self._ground(wx, wy) if self.bonded else self._wheel_paths(wx)
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
         """Bonded: the ground schedule's controls of steps i0 .. i0 + k - 1 (k, 4)."""
@@ -476,7 +475,7 @@ class _Run:
         tk = np.arange(a, i0 + k + 1) * self.dt
         xk = self.wx0[None, :] + self.V * tk[:, None]
         if self.disc:
-            z0 = self._ground(self.spec.hfield, xk, np.broadcast_to(self.wy0, xk.shape))
+            z0 = self._ground(xk, np.broadcast_to(self.wy0, xk.shape))
         else:    # the wheel points keep their y: the surface along each line, interpolated
             z0 = np.empty_like(xk)
             for i, (xl, zl) in enumerate(self.lines):
@@ -545,10 +544,11 @@ class _Run:
         qacc /= dt
         # the accelerometers with gravity, R^T (-g), removed, from each site's exact frame:
         # the record keeps all of them; past it, only the streamed seat columns are made
-        if inside:
-            phys = self.sens[rec]
-            phys[...] = sens[:, :self.nphys]
-            self._remove_gravity(phys, sens)
+        r = min(i1, self.n_rec) - i0                 # steps of this chunk in the record
+        if r > 0:
+            phys = self.sens[i0:i0 + r]
+            phys[...] = sens[:r, :self.nphys]
+            self._remove_gravity(phys, sens[:r])
         centre = sens[:, self.centre_cols].reshape(nstep, 4, 3)
         if self.bonded:
             # the tire spring on its ground point, compression positive: static minus the
@@ -567,7 +567,7 @@ class _Run:
             ride[1] = qacc[:, self.i_angle[0]]
             ride[2] = qacc[:, self.i_angle[1]]
             seat = self.stream
-            if inside:
+            if r == nstep:
                 ride[[0, 3, 4]] = phys[:, seat["cols"]].T
             else:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
@@ -585,15 +585,11 @@ class _Run:
         if not self.bonded:            # a bonded ground point cannot be left: no flights
             self.fl.push(i0, F <= 0.0, self.lost)
         # the record
-        r = min(i1, self.n_rec) - i0
         if r > 0:
             if not inside:
                 self.q[i0:i0 + r] = q[:r]
                 self.qdot[i0:i0 + r] = qdot[:r]
                 self.qacc[i0:i0 + r] = qacc[:r]
-                phys = self.sens[i0:i0 + r]
-                phys[...] = sens[:r, :self.nphys]
-                self._remove_gravity(phys, sens[:r])
             self.centre[i0:i0 + r] = centre[:r]
             # the traversed path, chunk by chunk: beside the native call, not after the run
             self.path[i0:i0 + r] = self._path(centre[:r, :, 0], centre[:r, :, 1])

@@ -234,13 +234,15 @@ class Heightfield:
         if np.any(u - m < 0) or np.any(u + m > prof.size - 1):
             raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
                                    f"{self.x_end_m - m * self.dx_m}] m")
+        if not x.size:
+            return np.empty(x.shape)
         i0 = np.floor(u).astype(int)
         fu = u - i0
         dx = self.dx_m
         # per grid segment in reach, once: its slope, where along x a sphere touches it
         # (tangent point - centre) and how high its centre then sits above the segment's line
-        lo = int(i0.min()) - m if i0.size else 0
-        prof = prof[lo:(int(i0.max()) + m + 2) if i0.size else 0]
+        lo = int(i0.min()) - m
+        prof = prof[lo:int(i0.max()) + m + 2]
         slope = np.diff(prof) / dx
         root = np.sqrt(1.0 + slope * slope)
         touch = r * slope / root
