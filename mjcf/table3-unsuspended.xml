@@ -148,21 +148,11 @@
     <framepos objtype="geom" objname="tire2_sphere" name="kin_centre2"/>
     <framepos objtype="geom" objname="tire3_sphere" name="kin_centre3"/>
     <framepos objtype="geom" objname="tire4_sphere" name="kin_centre4"/>
-    <framexaxis objtype="site" objname="seat" name="kin_xaxis_site_seat"/>
-    <frameyaxis objtype="site" objname="seat" name="kin_yaxis_site_seat"/>
-    <framezaxis objtype="site" objname="seat" name="kin_zaxis_site_seat"/>
-    <framexaxis objtype="site" objname="acc_rear_left" name="kin_xaxis_site_acc_rear_left"/>
-    <frameyaxis objtype="site" objname="acc_rear_left" name="kin_yaxis_site_acc_rear_left"/>
-    <framezaxis objtype="site" objname="acc_rear_left" name="kin_zaxis_site_acc_rear_left"/>
-    <framexaxis objtype="site" objname="acc_under_seat" name="kin_xaxis_site_acc_under_seat"/>
-    <frameyaxis objtype="site" objname="acc_under_seat" name="kin_yaxis_site_acc_under_seat"/>
-    <framezaxis objtype="site" objname="acc_under_seat" name="kin_zaxis_site_acc_under_seat"/>
-    <framexaxis objtype="site" objname="acc_front_left" name="kin_xaxis_site_acc_front_left"/>
-    <frameyaxis objtype="site" objname="acc_front_left" name="kin_yaxis_site_acc_front_left"/>
-    <framezaxis objtype="site" objname="acc_front_left" name="kin_zaxis_site_acc_front_left"/>
-    <framexaxis objtype="site" objname="acc_front_right" name="kin_xaxis_site_acc_front_right"/>
-    <frameyaxis objtype="site" objname="acc_front_right" name="kin_yaxis_site_acc_front_right"/>
-    <framezaxis objtype="site" objname="acc_front_right" name="kin_zaxis_site_acc_front_right"/>
+    <framezaxis objtype="body" objname="world" reftype="site" refname="seat" name="kin_worldz_site_seat"/>
+    <framezaxis objtype="body" objname="world" reftype="site" refname="acc_rear_left" name="kin_worldz_site_acc_rear_left"/>
+    <framezaxis objtype="body" objname="world" reftype="site" refname="acc_under_seat" name="kin_worldz_site_acc_under_seat"/>
+    <framezaxis objtype="body" objname="world" reftype="site" refname="acc_front_left" name="kin_worldz_site_acc_front_left"/>
+    <framezaxis objtype="body" objname="world" reftype="site" refname="acc_front_right" name="kin_worldz_site_acc_front_right"/>
   </sensor>
 
   <keyframe>

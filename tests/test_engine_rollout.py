@@ -81,10 +81,12 @@ def test_level3_same_realisation(bonded, case):
     for name, ch in c.channels.items():
         assert ch.nrms_error <= L3_MAX, (case, name, ch.budget)
         b = ch.budget
-        # the integrator's predicted share is small, and the traversed path (with the
-        # enveloping) explains the engine better than the bare surface does
+        # the integrator's predicted share is small, and the traversed path explains the
+        # engine at least as well as the bare surface does: bonded, the two are the same
+        # surface (the record's from the track line, np.interp; the budget's from the
+        # triangle formula at the wheel centres: 1e-13 m apart), equal to rounding
         assert b["integrator_predicted"] < 0.03, (case, name, b)
-        assert b["vs_traversed_path"] <= b["vs_surface_without_enveloping"], (case, name, b)
+        assert b["vs_traversed_path"] <= b["vs_surface_without_enveloping"] * (1 + 1e-9), (case, name, b)
 
 
 @pytest.mark.slow

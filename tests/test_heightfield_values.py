@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from skidder import analytic
-from skidder.bridge.terrain import synthesize
+from skidder.bridge.terrain import HeightfieldError, synthesize
 
 V = 5 / 3.6
 ALPHA, BETA = 1e-4, 1.7528            # Eq. (17)'s forestry terrain
@@ -188,6 +188,25 @@ def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
         reach = r * r - (px - x) ** 2
         want.append(np.max(pz[reach >= 0] + np.sqrt(reach[reach >= 0])) - r)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
+
+
+def test_wheel_path_of_several_wheels_in_one_call_is_each_wheel_alone():
+    # the rollout asks for all four wheels at once: each track's window laid end to end.
+    # Different profiles on the two tracks and wheels far apart (a window offset or a
+    # track swapped would mix them up); the same arithmetic per point, so exactly equal
+    from skidder.bridge.terrain import Heightfield
+    rng = np.random.default_rng(9)
+    r, dx = 0.03, 0.0093
+    right, left = (np.cumsum(rng.normal(0, 0.006, 900)) for _ in range(2))
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([right, right, left, left]),
+                     {"track_rows": [0, 3]})
+    x = np.sort(rng.uniform(3.0, 4.5, 400))[:, None] + np.array([0.0, 0.0, -2.5, -2.5])
+    tracks = ("right", "left", "right", "left")
+    want = np.column_stack([hf.wheel_path(x[:, i], t, r) for i, t in enumerate(tracks)])
+    np.testing.assert_array_equal(hf.wheel_path(x, tracks, r), want)
+    assert not np.allclose(want[:, 0], hf.wheel_path(x[:, 0], "left", r))   # tracks differ
+    with pytest.raises(HeightfieldError, match="track: 2 tracks for x_m of shape"):
+        hf.wheel_path(x, ("right", "left"), r)
 
 
 def test_elevation_reaches_the_last_grid_point():

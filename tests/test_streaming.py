@@ -239,3 +239,38 @@ def test_seat_fore_aft_and_lateral_spectra_agree_with_the_analytic_ones(vehicle)
         e = analytic.band_rms(f, c.seat_xy_psd_engine[:, j], band_hz=(0.5, 20.0))
         a = analytic.band_rms(f, c.seat_xy_psd_analytic[:, j], band_hz=(0.5, 20.0))
         assert e / a == pytest.approx(1.0, abs=0.08), ("x", "y")[j]
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("flat", [True, False])
+def test_bonded_record_path_and_energy_are_their_definitions(flat):
+    """A bonded run's traversed path is the surface under the wheel centres, and its peak
+    energy ratio is max 1/2 (qdot' M qdot + q' K q) / E_ref over the run. Synthesised
+    ribbons are flat across y, so the rollout reads the path off each track's line
+    (np.interp); with a ribbon tilted across y it must fall back to the triangle formula
+    (a line read there would miss the tilt by up to 1 mm)."""
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.engine._rollout import _Run
+    from skidder.bridge.terrain import Heightfield, synthesize
+
+    p = analytic.load_params("table3")
+    V, dur = 5 / 3.6, 4.0
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=dur, seed=3)
+    if not flat:
+        z = np.array(hf.z_m, dtype=float)
+        z[1] += 1e-3 * np.sin(np.arange(z.shape[1]) * 0.05)     # row 1 bounds the right ribbon
+        hf = Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, hf.meta)
+    em = build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=V)
+    spec = RunSpec(em, hf, V)
+    assert (_Run(spec, dur).ribbon_lines is not None) == flat
+    r = simulate(spec, duration_s=dur, progress=False)
+    want = hf.elevation(r.wheel_x_m, r.wheel_y_m)
+    if flat:   # np.interp against the triangle formula: rounding of x ~ 40 m over dx, 1e-13 m
+        np.testing.assert_allclose(r.wheel_path_m, want, rtol=0, atol=1e-12)
+    else:      # the general formula itself
+        np.testing.assert_array_equal(r.wheel_path_m, want)
+    lin = analytic.model13(p)
+    M, K = np.asarray(lin.M), np.asarray(lin.K)
+    E = 0.5 * (np.einsum("ni,ij,nj->n", r.qdot, M, r.qdot) + np.einsum("ni,ij,nj->n", r.q, K, r.q))
+    # the rollout's from Cholesky factors: the same sums in another order, rounding only
+    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / _Run(spec, dur).E_ref, rel=1e-12)

@@ -105,8 +105,8 @@ class EngineModel:
         less the contact penetration).
     kinematic_sensors : name -> (adr, dim) of the sensors the rollout reads the
         kinematics from (sensor names ``kin_`` + name): ``pos_{body}``, ``quat_{body}``
-        (w, x, y, z) body frames; ``centre{i}`` tire sphere centres; ``{x,y,z}axis_site_{site}``
-        the accelerometer sites' frames. Not part of ``sensors``.
+        (w, x, y, z) body frames; ``centre{i}`` tire sphere centres; ``worldz_site_{site}``
+        the world's z axis in each accelerometer site's frame. Not part of ``sensors``.
     tire_bodies : body names of wheels 1..4 (front right, front left, rear right, rear left)
     body_shapes : body name -> list of (kind, size, pos, axis): "box" half sizes or
         "cylinder" (radius, half length) along axis "x"/"y"/"z", pos in the body frame, m
@@ -437,12 +437,12 @@ def _add_sensors(spec):
         add(f"{KIN_PREFIX}quat_{b.name}", S.mjSENS_FRAMEQUAT, b.name, objtype=O.mjOBJ_XBODY)
     for i, name in enumerate(TIRE_BODIES, start=1):
         add(f"{KIN_PREFIX}centre{i}", S.mjSENS_FRAMEPOS, f"{name}_sphere", objtype=O.mjOBJ_GEOM)
-    # the sites' axes in world coordinates, R's columns: an accelerometer at rest reads
-    # R^T (-g), each axis's component along -g, so removing gravity is a product, not
-    # a quaternion rotation per step (benchmarks/rollout.py)
+    # the world's z axis in each accelerometer site's frame, R^T e_z: at rest the
+    # accelerometer reads G R^T e_z (gravity along -z), so removing gravity is one
+    # product per step, not a rotation; adjacent, they are one block of columns
     for s in ACCELEROMETER_SITES:
-        for a, kind in (("x", S.mjSENS_FRAMEXAXIS), ("y", S.mjSENS_FRAMEYAXIS), ("z", S.mjSENS_FRAMEZAXIS)):
-            add(f"{KIN_PREFIX}{a}axis_site_{s}", kind, s)
+        add(f"{KIN_PREFIX}worldz_site_{s}", S.mjSENS_FRAMEZAXIS, "world", objtype=O.mjOBJ_BODY,
+            reftype=site, refname=s)
 
 
 def _kinematic_table(m) -> dict:

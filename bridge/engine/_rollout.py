@@ -276,6 +276,18 @@ def _layout(m: mujoco.MjModel) -> tuple[int, int, int]:
     return 1, 1 + m.nq, 1 + m.nq + m.nv
 
 
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """An arithmetic progression of column indices as a slice (a strided view, no gather;
+    3x faster on a chunk's accelerometer columns), else the index array itself."""
+    idx = np.asarray(idx, dtype=np.intp)
+    if idx.size == 0:
+        return idx
+    step = int(idx[1] - idx[0]) if idx.size > 1 else 1
+    if step > 0 and np.array_equal(idx, idx[0] + step * np.arange(idx.size)):
+        return slice(int(idx[0]), int(idx[-1]) + 1, step)
+    return idx
+
+
 def _block(items, width: int) -> slice:
     """The sensordata columns of sensors (adr, dim) of one width, laid one after another
     (as `_add_sensors` adds them): one slice, so that a chunk's values are a view."""
@@ -353,12 +365,34 @@ class _Run:
         if self.bonded and not self.disc:
             lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
             self.lines = [lines[y] for y in wy.tolist()]
+        # the record's bonded path, the surface under the wheel centres: where a wheel's
+        # ribbon (its track +- the allowed lateral offset, _check_motion) lies between two
+        # equal grid rows, the surface there does not vary across y and equals the line
+        # along the track (3x cheaper than the general triangle interpolation)
+        self.ymax = 0.5 * hf.dy_m - self.r      # a wheel's allowed lateral offset
+        T = hf.meta["half_track_m"]
+        self.track_y = np.array([-T, T, -T, T])
+        self.ribbon_lines = None
+        if self.bonded and not self.disc:
+            z, ymax = hf.quantised(), self.ymax
+            rows = [int(np.clip(np.floor((y - hf.y0_m) / hf.dy_m), 0, z.shape[0] - 2))
+                    for y in self.track_y.tolist()]
+            if all(hf.y0_m + r * hf.dy_m <= y - ymax and y + ymax <= hf.y0_m + (r + 1) * hf.dy_m
+                   and np.array_equal(z[r], z[r + 1]) for r, y in zip(rows, self.track_y.tolist())):
+                self.ribbon_lines = self.lines
         self.wx0, self.wy0 = wx, wy
         # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
         lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
         self.coords = tuple(em.coords)
         self.Mq, self.Kq = np.asarray(lin.M, float), np.asarray(lin.K, float)
+        # E from Cholesky factors, M = L L': qd' M qd = |qd L|^2, one square-and-sum pass
+        # for both terms (1/4 less than two products and two einsums); K only positive
+        # semi-definite (a free coordinate) keeps the products
+        try:
+            self.E_factors = (np.linalg.cholesky(self.Mq), np.linalg.cholesky(self.Kq))
+        except np.linalg.LinAlgError:
+            self.E_factors = None
         mass = float(np.sum(np.diag(lin.M)[[self.coords.index(c) for c in self.coords
                                             if c.startswith("z")]]))
         H = p.R + p.h1 + p.h
@@ -379,30 +413,30 @@ class _Run:
         self.nphys = min(adr for adr, _ in kin.values())
         if max(adr + dim for adr, dim in em.sensors.values()) > self.nphys:
             raise EngineError("engine: kinematic sensors must follow the model's own sensors")
-        # accelerometers read gravity, R^T up (up = -g): component k of accelerometer column
-        # c is axis k of its site . up, sum_j up_j axis_k[j], the site's frame-axis sensors'
-        # columns. Per column c: the sensordata columns of axis_k[j], j with up_j != 0
+        # accelerometers read gravity at rest, R^T up (up = -g = G e_z as built): G times
+        # the world's z axis in the site's frame, the site's kin_worldz sensor
         up = -np.asarray(m.opt.gravity, float)
-        acc_cols, axis_cols = [], []
+        if up[0] != 0.0 or up[1] != 0.0:
+            raise EngineError(f"engine: gravity must point along -z as built; got "
+                              f"{m.opt.gravity.tolist()} m/s^2")
+        self.g_up = float(up[2])
+        acc_cols, z_cols = [], []
         for i in range(m.nsensor):
             if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_ACCELEROMETER:
-                site = m.site(int(m.sensor_objid[i])).name
-                for k, a in enumerate("xyz"):
-                    acc_cols.append(int(m.sensor_adr[i]) + k)
-                    adr, dim = kin[f"{a}axis_site_{site}"]
-                    axis_cols.append(np.arange(adr, adr + dim))
+                adr, _ = kin[f"worldz_site_{m.site(int(m.sensor_objid[i])).name}"]
+                acc_cols += [int(m.sensor_adr[i]) + k for k in range(3)]
+                z_cols += [adr + k for k in range(3)]
         self.g_cols = np.array(acc_cols, dtype=np.intp)
-        self.g_terms = [(float(up[j]), np.array([c[j] for c in axis_cols], dtype=np.intp))
-                        for j in range(3) if up[j] != 0.0] if acc_cols else []
+        # as built both are adjacent blocks: views, no gather (3x cheaper a chunk)
+        self._g_at, self._g_from = _as_slice(self.g_cols), _as_slice(z_cols)
         # the streamed channels (STREAM_CHANNELS): seat z, theta_s'', phi_s'', seat x, y;
         # past the record only the seat's columns get gravity removed
         self.stream = None
         if all(n in em.sensors for n in ("seat_z", "seat_x", "seat_y")):
             cols = [em.sensors[n][0] for n in ("seat_z", "seat_x", "seat_y")]
             rows = [r for r, c in zip((0, 3, 4), cols) if c in acc_cols]
-            at = [acc_cols.index(c) for c in cols if c in acc_cols]
-            self.stream = {"cols": cols, "g_rows": rows,
-                           "g_terms": [(v, idx[at]) for v, idx in self.g_terms]}
+            src = [z_cols[acc_cols.index(c)] for c in cols if c in acc_cols]
+            self.stream = {"cols": cols, "g_rows": rows, "g_src": src}
         self.names = tuple(m.body(i).name for i in range(1, m.nbody))
         # pos (3) then quat (4) of each body, body after body: one (nb, 7) block
         if any(kin[f"quat_{b}"][0] != kin[f"pos_{b}"][0] + 3 for b in self.names):
@@ -449,15 +483,11 @@ class _Run:
         self.qdot_prev = self.state0[self.iq:self.iv] @ self.vmap.T
         self._last_q = None            # q of the last processed step (error messages)
         self.wall = 0.0
-        self.ymax = 0.5 * hf.dy_m - self.r
-        T = hf.meta["half_track_m"]
-        self.track_y = np.array([-T, T, -T, T])
 
     def _wheel_paths(self, x: np.ndarray) -> np.ndarray:
         """The sphere-dilated profile under each wheel's sphere at centre x (n, 4), m."""
         hf = self.spec.hfield
-        return np.column_stack([hf.wheel_path(x[:, i], "right" if i % 2 == 0 else "left", self.r)
-                                for i in range(4)])
+        return hf.wheel_path(x, ("right", "left", "right", "left"), self.r)
 
     def _ground(self, x, y):
         """Bonded: the elevation each ground point follows (n, 4), m."""
@@ -467,6 +497,9 @@ class _Run:
         """The elevation traversed at sphere centres (wx, wy) (n, 4): bonded the surface
         under the wheel points, which the ground points follow; contact the sphere-dilated
         profile under each sphere (RolloutResult.wheel_path_m)."""
+        if self.ribbon_lines is not None:
+            return np.column_stack([np.interp(wx[:, i], xl, zl)
+                                    for i, (xl, zl) in enumerate(self.ribbon_lines)])
         return self._ground(wx, wy) if self.bonded else self._wheel_paths(wx)
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
@@ -571,8 +604,8 @@ class _Run:
                 ride[[0, 3, 4]] = phys[:, seat["cols"]].T
             else:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
-                for v, idx in seat["g_terms"]:
-                    ride[seat["g_rows"]] -= v * sens[:, idx].T
+                if seat["g_rows"]:
+                    ride[seat["g_rows"]] -= self.g_up * sens[:, seat["g_src"]].T
             for w, sos in self.vdv_sos.items():
                 rows = self.vdv_rows[w]
                 y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
@@ -604,9 +637,8 @@ class _Run:
 
     def _remove_gravity(self, phys: np.ndarray, sens: np.ndarray) -> None:
         """The accelerometers' columns of phys less what each reads at rest, in place."""
-        if self.g_terms:
-            g = sum(v * sens[:, idx] for v, idx in self.g_terms)
-            phys[:, self.g_cols] -= g
+        if self.g_cols.size:
+            phys[:, self._g_at] -= self.g_up * sens[:, self._g_from]
 
     def _state_text(self, q) -> str:
         top = np.argsort(-np.abs(q))[:4]
@@ -614,8 +646,14 @@ class _Run:
 
     def _check_motion(self, i0, q, qd, centre):
         # cheap reductions on every step; the step itself is looked for only past a limit
-        # row sums by einsum: numpy's sum along a 13-wide axis costs twice as much
-        E = 0.5 * (np.einsum("ij,ij->i", qd @ self.Mq, qd) + np.einsum("ij,ij->i", q @ self.Kq, q))
+        if self.E_factors is not None:
+            nq = q.shape[1]
+            y = np.empty((q.shape[0], 2 * nq))
+            np.matmul(qd, self.E_factors[0], out=y[:, :nq])
+            np.matmul(q, self.E_factors[1], out=y[:, nq:])
+            E = 0.5 * np.einsum("ij,ij->i", y, y)
+        else:    # row sums by einsum: numpy's sum along a 13-wide axis costs twice as much
+            E = 0.5 * (np.einsum("ij,ij->i", qd @ self.Mq, qd) + np.einsum("ij,ij->i", q @ self.Kq, q))
         self.E_peak = max(self.E_peak, float(E.max()) / self.E_ref)
         if self.E_peak > ENERGY_LIMIT:
             ratio = E / self.E_ref

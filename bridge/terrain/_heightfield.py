@@ -207,7 +207,7 @@ class Heightfield:
         zl[1::2] = lo[:-1] + (hi[1:] - lo[:-1]) * fv   # z00 + (z11 - z00) fv
         return self.x0_m + u * self.dx_m, zl
 
-    def wheel_path(self, x_m, track: str, radius_m: float) -> np.ndarray:
+    def wheel_path(self, x_m, track, radius_m: float) -> np.ndarray:
         """Elevation the bottom of a wheel sphere follows along a track, m.
 
         The centre of a sphere of radius r resting on the surface at x is at
@@ -218,47 +218,61 @@ class Heightfield:
         wheels actually traverse: the interpolation and the sphere's enveloping
         (bridging of valleys narrower than the sphere, the r z'^2/2 rise on slopes).
 
-        x_m : (...) sphere-centre x, m; track : "right" or "left"; radius_m > 0.
+        x_m : (...) sphere-centre x, m; track : "right" or "left", or one of them per
+        entry of x_m's last axis (several wheels in one call); radius_m > 0.
         """
-        if track not in ("right", "left"):
-            raise HeightfieldError(f"track: {track!r}; expected 'right' or 'left'")
+        several = not isinstance(track, str)
+        tracks = list(track) if several else [track]
+        for t in tracks:
+            if t not in ("right", "left"):
+                raise HeightfieldError(f"track: {t!r}; expected 'right' or 'left'")
         r = float(radius_m)
         if not (np.isfinite(r) and r > 0):
             raise HeightfieldError(f"radius_m: {radius_m!r} must be finite and > 0")
-        zq = self.quantised()
-        row = self._track_row(track)
-        prof = zq[row]
         x = np.asarray(x_m, dtype=float)
+        if several and (x.ndim == 0 or x.shape[-1] != len(tracks)):
+            raise HeightfieldError(f"track: {len(tracks)} tracks for x_m of shape {x.shape}; "
+                                   "expected one per entry of its last axis")
+        zq = self.quantised()
+        n_col = zq.shape[1]
         u = (x - self.x0_m) / self.dx_m
         m = int(np.ceil(r / self.dx_m)) + 1
-        if np.any(u - m < 0) or np.any(u + m > prof.size - 1):
+        if np.any(u - m < 0) or np.any(u + m > n_col - 2):    # the reach and its last segment
             raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
-                                   f"{self.x_end_m - m * self.dx_m}] m")
+                                   f"{self.x_end_m - (m + 1) * self.dx_m}] m")
         if not x.size:
             return np.empty(x.shape)
         i0 = np.floor(u).astype(int)
         fu = u - i0
         dx = self.dx_m
-        # per grid segment in reach, once: its slope, where along x a sphere touches it
-        # (tangent point - centre) and how high its centre then sits above the segment's line
+        # the grid in reach of all points, each track's window laid end to end (one pass per
+        # vertex offset for all wheels); per segment, once: its slope, where along x a sphere
+        # touches it (tangent point - centre) and how high its centre then sits above its line
         lo = int(i0.min()) - m
-        prof = prof[lo:int(i0.max()) + m + 2]
-        slope = np.diff(prof) / dx
+        hi = int(i0.max()) + m + 2
+        rows = [self._track_row(t) for t in tracks]
+        used = list(dict.fromkeys(rows))
+        prof = np.concatenate([zq[row, lo:hi] for row in used])
+        i0 = i0 - lo + (np.array([used.index(row) for row in rows]) * (hi - lo) if several else 0)
+        slope = np.diff(prof) / dx          # the segment joining two windows is never in reach
         root = np.sqrt(1.0 + slope * slope)
         touch = r * slope / root
         rise = r * root
         best = np.full(x.shape, -np.inf)
-        for j in range(-m, m + 1):
-            i = i0 + (j - lo)
+        # a vertex touches within |d| <= r and a segment's tangent point lies within (-r, r),
+        # so offsets past floor(r / dx) + 1 cells never count (d = (j - fu) dx, 0 <= fu < 1)
+        reach = int(np.floor(r / dx)) + 1
+        for j in range(-reach, reach + 1):
+            i = i0 + j
             d = (j - fu) * dx                      # vertex i's x - the centre's
             zi = prof[i]
             # vertex candidates
             hv = zi + np.sqrt(np.clip(r * r - d * d, 0.0, None))
-            np.maximum(best, np.where(np.abs(d) <= r, hv, -np.inf), out=best)
+            np.maximum(best, hv, out=best, where=np.abs(d) <= r)
             # segment (i, i+1) candidates: tangent point inside the segment
             t = touch[i]
             hs = zi - slope[i] * d + rise[i]
-            np.maximum(best, np.where((t >= d) & (t <= d + dx), hs, -np.inf), out=best)
+            np.maximum(best, hs, out=best, where=(t >= d) & (t <= d + dx))
         return best - r
 
     def _track_row(self, track: str) -> int:
