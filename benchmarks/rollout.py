@@ -21,6 +21,7 @@ import numpy as np
 
 from skidder import analytic
 from skidder.bridge.engine import RunSpec, build, initial_state, simulate
+from skidder.bridge.engine._rollout import CHUNK_S
 from skidder.bridge.terrain import synthesize
 
 V = 5 / 3.6
@@ -49,10 +50,11 @@ def native_steps_per_s(specs, nstep: int, nthread: int) -> float:
         return len(ms) * nstep / (time.perf_counter() - t0)
 
 
-def project_steps_per_s(specs, duration_s: float, nthread: int) -> tuple[float, float]:
+def project_steps_per_s(specs, duration_s: float, nthread: int,
+                        chunk_s: float = CHUNK_S) -> tuple[float, float]:
     """(steps/s of the whole call, wall s) for simulate() over specs."""
     t0 = time.perf_counter()
-    res = simulate(specs, duration_s=duration_s, nthread=nthread, progress=False)
+    res = simulate(specs, duration_s=duration_s, nthread=nthread, progress=False, chunk_s=chunk_s)
     wall = time.perf_counter() - t0
     res = res if isinstance(res, list) else [res]
     return sum(r.time_s.size for r in res) / wall, wall
@@ -62,6 +64,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration-s", type=float, default=30.0, help="analysed seconds per run")
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (medians)")
+    ap.add_argument("--chunk-s", type=float, default=CHUNK_S,
+                    help=f"simulated seconds per native call (default {CHUNK_S:g})")
     args = ap.parse_args(argv)
     p = analytic.load_params("table3")
     psd = analytic.terrain("forestry")
@@ -76,14 +80,14 @@ def main(argv=None) -> int:
     rec = {k: [] for k in ("raw", "one", "four1", "four2", "n1", "n2", "cpu_main", "cpu_native")}
     for _ in range(args.repeats):
         rec["raw"].append(raw_steps_per_s(ems[0], nstep))
-        rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1)[0])
+        rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1, chunk_s=args.chunk_s)[0])
         th0, pr0 = time.thread_time(), time.process_time()
-        four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1)
+        four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1, chunk_s=args.chunk_s)
         main_s = time.thread_time() - th0
         rec["cpu_main"].append(main_s / (4 * nstep))
         rec["cpu_native"].append((time.process_time() - pr0 - main_s) / (4 * nstep))
         rec["four1"].append(four1)
-        rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2)[0])
+        rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2, chunk_s=args.chunk_s)[0])
         rec["n1"].append(native_steps_per_s(specs, nstep // 2, 1))
         rec["n2"].append(native_steps_per_s(specs, nstep // 2, 2))
     med = {k: float(np.median(v)) for k, v in rec.items()}
@@ -91,7 +95,8 @@ def main(argv=None) -> int:
     r_two = np.median(np.array(rec["four2"]) / np.array(rec["four1"]))
     r_nat = np.median(np.array(rec["n2"]) / np.array(rec["n1"]))
     print(f"13-DOF bonded over a forestry heightfield ({hfs[0].z_m.shape[1]} x "
-          f"{hfs[0].z_m.shape[0]} grid), dt = {dt * 1e3:g} ms, {nstep} steps per run; "
+          f"{hfs[0].z_m.shape[0]} grid), dt = {dt * 1e3:g} ms, {nstep} steps per run, "
+          f"{args.chunk_s:g} s chunks; "
           f"medians of {args.repeats} interleaved repeats")
     print(f"raw mj_step loop          : {med['raw']:10.0f} steps/s (baseline)")
     print(f"project rollout, 1 thread : {med['one']:10.0f} steps/s = {r_one:.2f} x raw "

@@ -364,7 +364,9 @@ class _Run:
         self.disc = hf.meta.get("disc_radius_m") is not None
         if self.bonded and not self.disc:
             lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
-            self.lines = [lines[y] for y in wy.tolist()]
+            # the wheels on one line (front and rear of a track) interpolated together
+            self.lines = [(np.array([i for i, yi in enumerate(wy.tolist()) if yi == y]), line)
+                          for y, line in lines.items()]
         # the record's bonded path, the surface under the wheel centres: where a wheel's
         # ribbon (its track +- the allowed lateral offset, _check_motion) lies between two
         # equal grid rows, the surface there does not vary across y and equals the line
@@ -498,8 +500,10 @@ class _Run:
         under the wheel points, which the ground points follow; contact the sphere-dilated
         profile under each sphere (RolloutResult.wheel_path_m)."""
         if self.ribbon_lines is not None:
-            return np.column_stack([np.interp(wx[:, i], xl, zl)
-                                    for i, (xl, zl) in enumerate(self.ribbon_lines)])
+            out = np.empty(wx.shape)
+            for cols, (xl, zl) in self.ribbon_lines:
+                out[:, cols] = np.interp(wx[:, cols], xl, zl)
+            return out
         return self._ground(wx, wy) if self.bonded else self._wheel_paths(wx)
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
@@ -511,8 +515,8 @@ class _Run:
             z0 = self._ground(xk, np.broadcast_to(self.wy0, xk.shape))
         else:    # the wheel points keep their y: the surface along each line, interpolated
             z0 = np.empty_like(xk)
-            for i, (xl, zl) in enumerate(self.lines):
-                z0[:, i] = np.interp(xk[:, i], xl, zl)
+            for cols, (xl, zl) in self.lines:
+                z0[:, cols] = np.interp(xk[:, cols], xl, zl)
         u = ground_schedule(self.em, z0, self.dt)
         return u[i0 - a:]
 
