@@ -168,26 +168,59 @@ def test_wheel_path_on_a_slope_between_grid_points():
 
 def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
     # a second method: sample the polyline densely (vertices included) and take the highest
-    # point a sphere centre at x can sit at, max z_p + sqrt(r² - (x - x_p)²); between samples
-    # a tangent touch is missed by at most (dx/2000)² / (2 r), ~1e-13 m; rough ground (slopes
-    # up to ~2) makes vertices, segments and valleys all win somewhere
+    # point a sphere centre at x can sit at, max z_p + sqrt(r² - (x - x_p)²); rough ground
+    # (slopes up to ~2) makes vertices, segments and valleys all win somewhere. Sampling
+    # misses a tangent touch by at most (_densely_sampled_wheel_path) 7e-11 m here
     from skidder.bridge.terrain import Heightfield
     rng = np.random.default_rng(8)
     r, dx = 0.03, 0.01
     z = np.cumsum(rng.normal(0, 0.006, 600))
     hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
-    prof = hf.quantised()[0]
     xc = np.sort(rng.uniform(0.5, 5.5, 300))
-    fine = np.linspace(0.0, 1.0, 2001)
+    want = _densely_sampled_wheel_path(hf.quantised()[0], dx, r, xc)
+    np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
+
+
+def _densely_sampled_wheel_path(prof, dx, r, xc):
+    """max z_p + sqrt(r² - (x - x_p)²) - r over 8000 samples per grid segment within r.
+
+    Along a segment of slope k the height a point lets the centre sit at is z0 + k d +
+    sqrt(r² - d²), whose curvature at the tangent point is (1 + k²)^(3/2) / r: samples
+    D = dx / 8000 apart miss it by at most (1 + k²)^(3/2) D² / (8 r), from below."""
+    fine = np.linspace(0.0, 1.0, 8001)
+    k = int(np.ceil(r / dx)) + 1
     want = []
     for x in xc:
         i = int(x / dx)
-        zv, xv = prof[i - 5:i + 6], (np.arange(i - 5, i + 6)) * dx
+        a, b = max(i - k, 0), min(i + k + 1, prof.size)
+        zv, xv = prof[a:b], np.arange(a, b) * dx
         px = (xv[:-1, None] + fine * dx).ravel()
         pz = (zv[:-1, None] + fine * np.diff(zv)[:, None]).ravel()
         reach = r * r - (px - x) ** 2
         want.append(np.max(pz[reach >= 0] + np.sqrt(reach[reach >= 0])) - r)
+    return np.array(want)
+
+
+def test_wheel_path_at_the_ends_of_a_coarse_grid():
+    # cells wider than the sphere (dx > r, a fast run's grid), centres up to the last x
+    # the bounds admit at either end: every candidate there is still a grid segment or
+    # vertex (a window running past the grid, or an index past it, would show here).
+    # Slopes up to 0.44: the sampling bound is 2.1e-10 m
+    from skidder.bridge.terrain import Heightfield
+    rng = np.random.default_rng(10)
+    r, dx, n = 0.03, 0.05, 120
+    z = np.cumsum(rng.normal(0, 0.01, n))
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    m = int(np.ceil(r / dx)) + 1
+    lo, hi = m * dx + 1e-9, (n - 1 - m) * dx - 1e-9
+    xc = np.concatenate([np.linspace(lo, lo + 2 * dx, 40), np.linspace(hi - 2 * dx, hi, 40)])
+    want = _densely_sampled_wheel_path(hf.quantised()[0], dx, r, xc)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
+    two = np.column_stack([xc, xc[::-1]])
+    np.testing.assert_allclose(hf.wheel_path(two, ("right", "left"), r),
+                               np.column_stack([want, want[::-1]]), rtol=0, atol=1e-9)
+    with pytest.raises(HeightfieldError, match="outside the grid"):
+        hf.wheel_path(np.array([hi + dx]), "right", r)
 
 
 def test_wheel_path_of_several_wheels_in_one_call_is_each_wheel_alone():

@@ -237,9 +237,9 @@ class Heightfield:
         n_col = zq.shape[1]
         u = (x - self.x0_m) / self.dx_m
         m = int(np.ceil(r / self.dx_m)) + 1
-        if np.any(u - m < 0) or np.any(u + m > n_col - 2):    # the reach and its last segment
+        if np.any(u - m < 0) or np.any(u + m > n_col - 1):
             raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
-                                   f"{self.x_end_m - (m + 1) * self.dx_m}] m")
+                                   f"{self.x_end_m - m * self.dx_m}] m")
         if not x.size:
             return np.empty(x.shape)
         i0 = np.floor(u).astype(int)
@@ -252,7 +252,10 @@ class Heightfield:
         hi = int(i0.max()) + m + 2
         rows = [self._track_row(t) for t in tracks]
         used = list(dict.fromkeys(rows))
-        prof = np.concatenate([zq[row, lo:hi] for row in used])
+        # windows of equal length, so that track k's starts at k (hi - lo): at the grid's
+        # end one padded column, beyond the reach of any point the bounds above admit
+        prof = np.concatenate([np.pad(zq[row, lo:hi], (0, max(hi - n_col, 0)), mode="edge")
+                               for row in used])
         i0 = i0 - lo + (np.array([used.index(row) for row in rows]) * (hi - lo) if several else 0)
         slope = np.diff(prof) / dx          # the segment joining two windows is never in reach
         root = np.sqrt(1.0 + slope * slope)
