@@ -205,14 +205,14 @@ def test_wheel_path_at_the_ends_of_a_coarse_grid():
     # cells wider than the sphere (dx > r, a fast run's grid), centres up to the last x
     # the bounds admit at either end: every candidate there is still a grid segment or
     # vertex (a window running past the grid, or an index past it, would show here).
-    # Slopes up to 0.44: the sampling bound is 2.1e-10 m
+    # Slopes up to 0.35: the sampling bound is 3e-10 m
     from skidder.bridge.terrain import Heightfield
     rng = np.random.default_rng(10)
-    r, dx, n = 0.03, 0.05, 120
+    r, dx, n = 0.03, 0.0625, 120              # dx exact in binary: the ends are exact too
     z = np.cumsum(rng.normal(0, 0.01, n))
     hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
     m = int(np.ceil(r / dx)) + 1
-    lo, hi = m * dx + 1e-9, (n - 1 - m) * dx - 1e-9
+    lo, hi = m * dx, (n - 1 - m) * dx
     xc = np.concatenate([np.linspace(lo, lo + 2 * dx, 40), np.linspace(hi - 2 * dx, hi, 40)])
     want = _densely_sampled_wheel_path(hf.quantised()[0], dx, r, xc)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
