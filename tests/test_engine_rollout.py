@@ -184,6 +184,25 @@ def test_nan_and_stalled_rollouts_are_errors():
         run.chunk(n, stalled, sens)
 
 
+def test_a_divergence_over_an_obstacle_with_point_tires_points_to_disc_tires():
+    # point tires diverge on a log whatever the step (docs/obstacles.md): the error must say
+    # so before it suggests a smaller step; without obstacles the step comes first
+    from skidder.bridge.engine._rollout import _Run
+    from skidder.bridge.terrain import Heightfield
+    p, _ = _vehicle("3dof")
+    plain = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=20.0, seed=0)
+    logged = Heightfield(plain.x0_m, plain.dx_m, plain.y0_m, plain.dy_m, plain.z_m,
+                         {**plain.meta, "obstacles": [{"kind": "log", "x_m": 40.0, "d_m": 0.3}]})
+    for hf, want in ((plain, "Try a smaller time step"), (logged, "try disc tires \\(--tire-shape disc")):
+        em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
+        run = _Run(RunSpec(em, hf, 5 * KMH), 20.0)
+        state = np.tile(run.state0, (4, 1))
+        state[:, 0] = (1 + np.arange(4)) * run.dt
+        state[2, 3] = np.nan
+        with pytest.raises(EngineError, match=want):
+            run.chunk(4, state, np.zeros((4, em.model.nsensordata)))
+
+
 @pytest.mark.slow
 def test_different_models_in_one_call_match_separate_calls():
     # Regression (skidder.bridge.studies --confirm-engine): two models that differ only in

@@ -90,6 +90,7 @@ def run_modes(args) -> int:
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
         write_atomic(folder / "modes.json", to_json(doc) + "\n")
+        print(f"wrote {folder / 'modes.json'}", file=sys.stderr)
     if args.json:
         print(to_json(doc))
         return 0
@@ -141,6 +142,7 @@ def run_response(args) -> int:
             out["figures"] = response_figures(params, model, inputs, folder)
             print("wrote " + ", ".join(out["figures"]), file=sys.stderr)
         write_atomic(folder / "response.json", to_json(out) + "\n")
+        print(f"wrote {folder / 'response.json'}", file=sys.stderr)
     if args.json:
         print(to_json(out))
         return 0

@@ -217,5 +217,6 @@ def _print_table(s, out) -> None:
         print("NOTE: the linear model is outside its validity here: " + " and ".join(why)
               + "; the contact-mode engine run is the truth, the bonded run and the analytic "
               "spectra assume the tires never leave the ground.")
+    passages = "".join(f", passage{i}.png/svg/csv" for i in range(1, len(s.get("passages", [])) + 1))
     print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
-          "terrain.npz, psd_comparison.png/svg, playback.html, scene.npz")
+          f"terrain.npz, psd_comparison.png/svg, playback.html, scene.npz{passages}")

@@ -538,8 +538,16 @@ class _Run:
         last = self._state_text(self._last_q) if self._last_q is not None else "the initial one"
         return EngineError(
             f"engine: diverged{why} near t = {(i0 + bad) * self.dt:.3f} s; last "
-            f"{'finite ' if 'NaN' in why else ''}state {last} (m, rad). Try a smaller "
-            f"time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid")
+            f"{'finite ' if 'NaN' in why else ''}state {last} (m, rad). {self._remedy()}")
+
+    def _remedy(self) -> str:
+        """What to try after a divergence: over an obstacle with point tires, the disc first
+        (a 3 cm sphere struck by a log's face diverges at any step, docs/obstacles.md)."""
+        dt = f"a smaller time step (--dt-s / timestep_s {self.dt / 2:g}) or a finer terrain grid"
+        if self.spec.hfield.meta.get("obstacles") and not self.disc:
+            return (f"Over an obstacle, point tires meet faces taller than their sphere: try "
+                    f"disc tires (--tire-shape disc, docs/obstacles.md), then {dt}")
+        return f"Try {dt}"
 
     def chunk(self, nstep: int, state: np.ndarray, sens: np.ndarray) -> None:
         """Process the outputs of one native call (state, sens: (nstep, ...)).
@@ -667,8 +675,7 @@ class _Run:
                 f"engine: diverged near t = {t:.3f} s: the vehicle's energy {E[j]:.3g} J is "
                 f"{ratio[j]:.3g} x what gravity and the ground can supply ({self.E_ref:.3g} J; "
                 f"limit {ENERGY_LIMIT:g} x): numerical, not physical; state {self._state_text(q[j])}"
-                f" (m, rad). Try a smaller time step (--dt-s / timestep_s {self.dt / 2:g}) "
-                "or a finer terrain grid")
+                f" (m, rad). {self._remedy()}")
         th, ph = q[:, self.i_angle[0]], q[:, self.i_angle[1]]
         th_hi, th_lo, ph_hi, ph_lo = th.max(), th.min(), ph.max(), ph.min()
         self.peak = np.maximum(self.peak, [max(th_hi, -th_lo), max(ph_hi, -ph_lo)])
