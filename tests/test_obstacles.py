@@ -72,6 +72,25 @@ def test_cli_refuses_a_bad_obstacle_in_one_line(tmp_path):
     assert len(lines) == 1 and "stump.side: 'middle'" in lines[0], r.stderr
 
 
+@pytest.mark.engine
+def test_cli_rollout_over_a_log_says_what_it_wrote_and_what_is_no_check(tmp_path):
+    # the table's terrain ratios are meaningless over an obstacle (docs/obstacles.md): the
+    # command must say so, and its "wrote" line must name the passage files it did write
+    out = tmp_path / "o"
+    r = subprocess.run([sys.executable, "-m", "skidder.bridge.cli", "rollout", "--terrain", "flat",
+                        "--duration-s", "16", "--obstacle", "log:x=5,d=0.1", "--tire-shape", "disc",
+                        "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "no check of the twin" in r.stdout
+    wrote = r.stdout.strip().splitlines()[-1].split("wrote ", 1)[1].split(": ", 1)[1]
+    names = []
+    for item in wrote.split(", "):
+        stem, _, exts = item.rpartition(".")
+        names += [f"{stem}.{e}" for e in exts.split("/")]
+    assert {"passage1.png", "passage1.svg", "passage1.csv"} <= set(names)
+    assert sorted(p.name for p in out.iterdir()) == sorted(names)
+
+
 # ------------------------------------------------------------------ geometry
 def _flat(params, dx=0.005, duration_s=16.0):
     return synthesize(Scenario.create(terrain="flat").terrain_psd, params, speed_mps=5 / 3.6,

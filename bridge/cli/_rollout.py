@@ -171,6 +171,10 @@ def _print_table(s, out) -> None:
               f"{g('ratio_contact', '6.3f')} {g('in_band_fraction_contact', '8.1%')} "
               f"{g('nrms_error_same_realisation', '7.1%')}   {UNITS[ch]}")
     tens = np.asarray(s["tensile_fraction_linear_per_tire"])
+    if s.get("passages"):
+        print("(with obstacles the ratios, in-band fractions and L3 error above compare the "
+              "obstacles' response with the terrain's spectra: no check of the twin; the "
+              "passages below are the measure, docs/obstacles.md)")
     if "bonded" in s["tires"]:
         print("(L3 err: same-realisation normalised rms error of the 0.5-20 Hz band-passed "
               "signals, bonded run against the linear model on the traversed path, over the "
