@@ -177,9 +177,9 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
 
 
 def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
-    """The rollout's gravity removal (`_Run._remove_gravity`: R^T g from the sites' frame-axis
-    sensors) against scipy's Rotation of MuJoCo's own site frames, at a pose turned about
-    every axis, on every accelerometer (axes taken as R's rows instead of its columns, a
+    """The rollout's gravity removal (`_Run._remove_gravity`: g R^T e_z from the sites'
+    worldz sensors) against scipy's Rotation of MuJoCo's own site frames, at a pose turned
+    about every axis, on every accelerometer (the world axis taken in the wrong frame, a
     component or site mixed up, or a sign slip, turns gravity the wrong way)."""
     import mujoco
     from scipy.spatial.transform import Rotation
@@ -262,7 +262,8 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
         hf = Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, hf.meta)
     em = build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=V)
     spec = RunSpec(em, hf, V)
-    assert (_Run(spec, dur).ribbon_lines is not None) == flat
+    run = _Run(spec, dur)
+    assert run.flat_ribbons == flat
     r = simulate(spec, duration_s=dur, progress=False)
     want = hf.elevation(r.wheel_x_m, r.wheel_y_m)
     if flat:   # np.interp against the triangle formula: rounding of x ~ 40 m over dx, 1e-13 m
@@ -273,4 +274,4 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     M, K = np.asarray(lin.M), np.asarray(lin.K)
     E = 0.5 * (np.einsum("ni,ij,nj->n", r.qdot, M, r.qdot) + np.einsum("ni,ij,nj->n", r.q, K, r.q))
     # the rollout's from Cholesky factors: the same sums in another order, rounding only
-    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / _Run(spec, dur).E_ref, rel=1e-12)
+    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / run.E_ref, rel=1e-12)

@@ -55,8 +55,8 @@ def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
     not twelve (level 4 evaluates this on ~1e6 bin-cosine pairs per run).
     """
     N = nperseg
-    th = np.asarray(nu_hz, float)
-    half = np.atleast_1d(np.pi * th / fs_hz)            # t / 2
+    nu = np.asarray(nu_hz, float)
+    half = np.atleast_1d(np.pi * nu / fs_hz)            # t / 2
     sn = np.sin(N * half)
     dpi = np.pi / N
 
@@ -75,7 +75,7 @@ def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
     re = 0.5 * d0 + 0.25 * np.cos(dpi) * (dm + dp)
     im = 0.25 * np.sin(dpi) * (dp - dm)
     sumw2 = 0.375 * N      # sum of the periodic Hann window squared
-    return ((re * re + im * im) / (fs_hz * sumw2)).reshape(th.shape)
+    return ((re * re + im * im) / (fs_hz * sumw2)).reshape(nu.shape)
 
 
 def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,

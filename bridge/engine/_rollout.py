@@ -362,26 +362,25 @@ class _Run:
         # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
         # point follows that same traced profile, not the grid itself
         self.disc = hf.meta.get("disc_radius_m") is not None
+        self.ymax = 0.5 * hf.dy_m - self.r      # a wheel's allowed lateral offset
+        T = hf.meta["half_track_m"]
+        self.track_y = np.array([-T, T, -T, T])
+        self.flat_ribbons = False
         if self.bonded and not self.disc:
             lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
             # the wheels on one line (front and rear of a track) interpolated together
             self.lines = [(np.array([i for i, yi in enumerate(wy.tolist()) if yi == y]), line)
                           for y, line in lines.items()]
-        # the record's bonded path, the surface under the wheel centres: where a wheel's
-        # ribbon (its track +- the allowed lateral offset, _check_motion) lies between two
-        # equal grid rows, the surface there does not vary across y and equals the line
-        # along the track (3x cheaper than the general triangle interpolation)
-        self.ymax = 0.5 * hf.dy_m - self.r      # a wheel's allowed lateral offset
-        T = hf.meta["half_track_m"]
-        self.track_y = np.array([-T, T, -T, T])
-        self.ribbon_lines = None
-        if self.bonded and not self.disc:
+            # the record's path, the surface under the wheel centres: where each ribbon
+            # (its track +- the allowed lateral offset, _check_motion) lies between two
+            # equal grid rows, the surface does not vary across y there and is the line
+            # along the track (3x cheaper than the general triangle interpolation)
             z, ymax = hf.quantised(), self.ymax
             rows = [int(np.clip(np.floor((y - hf.y0_m) / hf.dy_m), 0, z.shape[0] - 2))
                     for y in self.track_y.tolist()]
-            if all(hf.y0_m + r * hf.dy_m <= y - ymax and y + ymax <= hf.y0_m + (r + 1) * hf.dy_m
-                   and np.array_equal(z[r], z[r + 1]) for r, y in zip(rows, self.track_y.tolist())):
-                self.ribbon_lines = self.lines
+            self.flat_ribbons = all(
+                hf.y0_m + r * hf.dy_m <= y - ymax and y + ymax <= hf.y0_m + (r + 1) * hf.dy_m
+                and np.array_equal(z[r], z[r + 1]) for r, y in zip(rows, self.track_y.tolist()))
         self.wx0, self.wy0 = wx, wy
         # energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
@@ -499,24 +498,26 @@ class _Run:
         """The elevation traversed at sphere centres (wx, wy) (n, 4): bonded the surface
         under the wheel points, which the ground points follow; contact the sphere-dilated
         profile under each sphere (RolloutResult.wheel_path_m)."""
-        if self.ribbon_lines is not None:
-            out = np.empty(wx.shape)
-            for cols, (xl, zl) in self.ribbon_lines:
-                out[:, cols] = np.interp(wx[:, cols], xl, zl)
-            return out
+        if self.flat_ribbons:
+            return self._along_lines(wx)
         return self._ground(wx, wy) if self.bonded else self._wheel_paths(wx)
+
+    def _along_lines(self, x: np.ndarray) -> np.ndarray:
+        """Bonded: the surface along each wheel point's start line at x (n, 4), m."""
+        out = np.empty(x.shape)
+        for cols, (xl, zl) in self.lines:
+            out[:, cols] = np.interp(x[:, cols], xl, zl)
+        return out
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
         """Bonded: the ground schedule's controls of steps i0 .. i0 + k - 1 (k, 4)."""
         a = max(i0 - 1, 0)                       # the second difference needs z0_{i0 - 1}
         tk = np.arange(a, i0 + k + 1) * self.dt
         xk = self.wx0[None, :] + self.V * tk[:, None]
-        if self.disc:
-            z0 = self._ground(xk, np.broadcast_to(self.wy0, xk.shape))
-        else:    # the wheel points keep their y: the surface along each line, interpolated
-            z0 = np.empty_like(xk)
-            for cols, (xl, zl) in self.lines:
-                z0[:, cols] = np.interp(xk[:, cols], xl, zl)
+        # the wheel points keep their y: the disc's traced profile, or the surface along
+        # each line, interpolated
+        z0 = (self._ground(xk, np.broadcast_to(self.wy0, xk.shape)) if self.disc
+              else self._along_lines(xk))
         u = ground_schedule(self.em, z0, self.dt)
         return u[i0 - a:]
 
