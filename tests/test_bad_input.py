@@ -300,3 +300,24 @@ def test_interrupt_acts_within_a_second_and_leaves_no_folder(delay_s, tmp_path):
     assert "Traceback" not in err
     assert acted < 1.0, f"took {acted:.2f} s"
     assert not (tmp_path / "o").exists()
+
+
+
+@pytest.mark.engine
+def test_interrupt_line_stands_alone_after_the_bar(tmp_path, monkeypatch, capsys):
+    """Ctrl-C just after the bar is drawn, while threadpoolctl scans the loaded
+    libraries (the window where, in CI 1.8 s after start, the bar had no owner yet and
+    the line came out glued to it, with the bar's clean-up after it)."""
+    from skidder.bridge.engine import _rollout
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(_rollout, "_blas", interrupt)
+    monkeypatch.chdir(tmp_path)
+    assert main(["rollout", "--duration-s", "60", "--out", "o"]) == 130
+    err = capsys.readouterr().err
+    assert "rollout x" in err, "no bar was drawn: the test does not test the case"
+    # the bar's last write ends in \r (leave=False clears its line); the message follows
+    # it and nothing follows the message
+    assert err.endswith("\rskidder rollout: interrupted\n"), repr(err[-200:])
+    assert not (tmp_path / "o").exists()

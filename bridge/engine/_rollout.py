@@ -954,17 +954,20 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     nthr = min(cpu, len(objs)) if nthread is None else int(nthread)
     total = sum(r.nstep for r in objs)
     show = total > PROGRESS_MIN_STEPS if progress is None else progress
-    bar = None
-    if show:
-        from tqdm import tqdm
-        bar = tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr,
-                   desc=f"rollout x{len(objs)}", leave=False)
+    bar = blas = None
     lock = threading.Lock()
     dt = objs[0].dt
-    # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
-    # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
-    blas = _blas().limit(limits=1, user_api="blas")
+    # the bar and the BLAS limit are made inside the try: a Ctrl-C while threadpoolctl
+    # scans the loaded libraries left the bar open, and the CLI's "interrupted" line was
+    # printed onto it
     try:
+        if show:
+            from tqdm import tqdm
+            bar = tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr,
+                       desc=f"rollout x{len(objs)}", leave=False)
+        # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
+        # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
+        blas = _blas().limit(limits=1, user_api="blas")
         glist = list(groups.values())
         per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
         # a group with several threads runs as that many lanes, each its own native thread
@@ -992,7 +995,8 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
                     stop.set()      # the other groups end after their chunk in flight
                     raise
     finally:
-        blas.restore_original_limits()
+        if blas is not None:
+            blas.restore_original_limits()
         if bar is not None:
             bar.close()
     out = [r.result() for r in objs]
