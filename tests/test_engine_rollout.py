@@ -203,6 +203,40 @@ def test_a_divergence_over_an_obstacle_with_point_tires_points_to_disc_tires():
             run.chunk(4, state, np.zeros((4, em.model.nsensordata)))
 
 
+def test_chained_chunks_are_one_native_call():
+    """The native thread runs the chunks back to back, each from the last state of the
+    one before (_run_group). Bonded (no contact solver, so no warm start to carry), the
+    record must equal one mujoco.rollout call over the whole run from the same state
+    with the same ground schedule, bit for bit: a chunk started from a stale or the
+    initial state, controls shifted by a chunk, or a buffer refilled before it was
+    processed breaks that. Short chunks, and a shorter last one."""
+    import mujoco
+    import mujoco.rollout
+
+    from skidder.bridge.engine._rollout import _Run
+
+    p = analytic.load_params("table3")
+    hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=3.0, seed=2)
+    spec = RunSpec(build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=5 * KMH),
+                   hf, 5 * KMH)
+    chunk_s = 0.35
+    res = simulate(spec, duration_s=3.0, chunk_s=chunk_s, progress=False)
+    assert res.time_s.size // int(round(chunk_s / res.dt_s)) >= 20
+    assert res.time_s.size % int(round(chunk_s / res.dt_s)) != 0
+    run = _Run(spec, 3.0)
+    m = spec.engine.model
+    with mujoco.rollout.Rollout(nthread=0) as ro:
+        _, sd = ro.rollout([m], [mujoco.MjData(m)], run.state0[None],
+                           run.ctrl_chunk(0, run.nstep)[None], nstep=run.nstep)
+    # the sensors the record keeps as MuJoCo gives them (accelerometers have gravity removed)
+    names = ["cab_gyro", "carriage_v"] + [n for i in range(1, 5) for n in
+                                          (f"path{i}", f"tire{i}_defl", f"tire{i}_defl_rate")]
+    for name in names:
+        adr, dim = spec.engine.sensors[name]
+        want = sd[0, :, adr] if dim == 1 else sd[0, :, adr:adr + dim]
+        np.testing.assert_array_equal(res.sensors[name], want, err_msg=name)
+
+
 @pytest.mark.slow
 def test_different_models_in_one_call_match_separate_calls():
     # Regression (skidder.bridge.studies --confirm-engine): two models that differ only in

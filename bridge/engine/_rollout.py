@@ -822,8 +822,12 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
                stop: threading.Event | None = None) -> None:
     """Advance runs that share a size signature through one native thread pool.
 
-    Pipelined: while MuJoCo computes chunk i+1 (the native call releases the GIL),
-    Python maps and checks chunk i, so the bookkeeping costs little wall time.
+    Pipelined, and chained: the native thread runs the chunks back to back, each from
+    the last state of the one before, while Python maps and checks the previous chunk
+    (the native call releases the GIL) and queues the chunk after the next with its
+    controls. Two output buffers: chunk c + 2 is queued into chunk c's once that is
+    processed. Handing each chunk's start to the main thread instead idled the engine
+    ~0.8 ms a chunk (the wake-ups and the bonded schedule), 4 % of a rollout.
     """
     models = [r.m for r in runs]
     nthread = max(0, min(nthread, len(runs)))
@@ -846,10 +850,18 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
         return np.ascontiguousarray(np.stack([r.ctrl_chunk(i0, k) for r in runs]))
     bufs = [(np.empty((len(runs), chunk_steps, nstate)), np.empty((len(runs), chunk_steps, nsd)))
             for _ in range(2)]
+    starts = list(range(0, nstep, chunk_steps))
+    # the state each queued call starts from: the one before it leaves its last row here
+    # (one native thread runs the queue in order)
+    tail = [np.stack([r.prev for r in runs])]
+    jobs: list = []
     with mujoco.rollout.Rollout(nthread=nthread if len(runs) > 1 else 0) as ro, \
             ThreadPoolExecutor(max_workers=1) as native:
 
-        def launch(init, i0, k, buf):
+        def launch(c):
+            i0 = starts[c]
+            k = min(chunk_steps, nstep - i0)
+            buf = bufs[c % 2]
             if k != chunk_steps:     # a shorter last chunk: fresh contiguous outputs
                 buf = (np.empty((len(runs), k, nstate)), np.empty((len(runs), k, nsd)))
             # the native rollout fills its outputs in place only when they are C-contiguous
@@ -859,36 +871,34 @@ def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
                 if not (a.flags.c_contiguous and a.dtype == np.float64):
                     raise EngineError("internal: rollout output buffer is not C-contiguous float64")
             ctrl = ctrl_at(i0, k)      # here, not in the native thread: it is Python work
+
             def call():
                 t0 = time.perf_counter()
-                st, sd = ro.rollout(models, datas, init, ctrl, nstep=k, state=buf[0],
+                st, sd = ro.rollout(models, datas, tail[0], ctrl, nstep=k, state=buf[0],
                                     sensordata=buf[1])
-                return time.perf_counter() - t0, st, sd
-            return native.submit(call)
+                tail[0] = np.ascontiguousarray(st[:, -1])
+                return time.perf_counter() - t0, k, st, sd
+            jobs.append(native.submit(call))
 
-        done, which = 0, 0
-        k = min(chunk_steps, nstep)
-        job = launch(np.stack([r.prev for r in runs]), 0, k, bufs[which])
-        while True:
-            wall, st, sd = _wait(job)
-            nxt = done + k
-            if nxt < nstep:                       # start the next chunk at once
-                k2 = min(chunk_steps, nstep - nxt)
-                which ^= 1
-                job = launch(np.ascontiguousarray(st[:, -1]), nxt, k2, bufs[which])
-            for i, r in enumerate(runs):
-                r.wall += wall
-                r.chunk(k, st[i], sd[i])
-            if bar is not None:
-                with lock:
-                    bar.update(k * len(runs))
-            done = nxt
-            if done >= nstep:
-                break
-            if stop is not None and stop.is_set():   # another group failed or Ctrl-C
-                _wait(job)
-                return
-            k = k2
+        try:
+            for c in range(min(2, len(starts))):
+                launch(c)
+            for c in range(len(starts)):
+                wall, k, st, sd = _wait(jobs.pop(0))
+                for i, r in enumerate(runs):
+                    r.wall += wall
+                    r.chunk(k, st[i], sd[i])
+                if bar is not None:
+                    with lock:
+                        bar.update(k * len(runs))
+                if stop is not None and stop.is_set():   # another group failed or Ctrl-C
+                    return
+                if c + 2 < len(starts):
+                    launch(c + 2)
+        finally:
+            # a queued chunk is not started; the executor's exit waits for the one running
+            for job in jobs:
+                job.cancel()
 
 
 @functools.lru_cache(maxsize=16)
