@@ -203,21 +203,23 @@ def test_a_divergence_over_an_obstacle_with_point_tires_points_to_disc_tires():
             run.chunk(4, state, np.zeros((4, em.model.nsensordata)))
 
 
-def test_chained_chunks_are_one_native_call():
-    """The native thread runs the chunks back to back, each from the last state of the
-    one before (_run_group). Bonded (no contact solver, so no warm start to carry), the
-    record must equal one mujoco.rollout call over the whole run from the same state
-    with the same ground schedule, bit for bit: a chunk started from a stale or the
-    initial state, controls shifted by a chunk, or a buffer refilled before it was
-    processed breaks that. Short chunks, and a shorter last one."""
+@pytest.mark.parametrize("tires", ["bonded", "contact"])
+def test_chained_chunks_are_one_native_call(tires):
+    """The native threads run each run's chunks in order, each from the last state and
+    (contact) the solver's warm start of the one before (_advance). The record must
+    equal one mujoco.rollout call over the whole run from the same state with the same
+    controls, bit for bit: a chunk started from a stale or the initial state, or cold
+    (the contact forces then differ by ~1e-7 relative), controls shifted by a chunk, or
+    a buffer refilled before it was processed breaks that. Short chunks, a shorter
+    last one."""
     import mujoco
     import mujoco.rollout
 
     from skidder.bridge.engine._rollout import _Run
 
     p = analytic.load_params("table3")
-    hf = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=3.0, seed=2)
-    spec = RunSpec(build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=5 * KMH),
+    hf = synthesize(analytic.terrain("pasture"), p, speed_mps=5 * KMH, duration_s=3.0, seed=2)
+    spec = RunSpec(build(p, vehicle="13dof", tires=tires, hfield=hf, speed_mps=5 * KMH),
                    hf, 5 * KMH)
     chunk_s = 0.35
     res = simulate(spec, duration_s=3.0, chunk_s=chunk_s, progress=False)
@@ -225,16 +227,44 @@ def test_chained_chunks_are_one_native_call():
     assert res.time_s.size % int(round(chunk_s / res.dt_s)) != 0
     run = _Run(spec, 3.0)
     m = spec.engine.model
+    ctrl = (run.ctrl_chunk(0, run.nstep)[None] if tires == "bonded"
+            else (run.ctrl[None, None] if m.nu else None))
     with mujoco.rollout.Rollout(nthread=0) as ro:
-        _, sd = ro.rollout([m], [mujoco.MjData(m)], run.state0[None],
-                           run.ctrl_chunk(0, run.nstep)[None], nstep=run.nstep)
+        _, sd = ro.rollout(m, mujoco.MjData(m), run.state0[None], ctrl, nstep=run.nstep)
     # the sensors the record keeps as MuJoCo gives them (accelerometers have gravity removed)
     names = ["cab_gyro", "carriage_v"] + [n for i in range(1, 5) for n in
-                                          (f"path{i}", f"tire{i}_defl", f"tire{i}_defl_rate")]
+                                          (f"path{i}", f"tire{i}_touch", f"tire{i}_defl",
+                                           f"tire{i}_defl_rate")]
     for name in names:
         adr, dim = spec.engine.sensors[name]
         want = sd[0, :, adr] if dim == 1 else sd[0, :, adr:adr + dim]
         np.testing.assert_array_equal(res.sensors[name], want, err_msg=name)
+    if tires == "contact":
+        assert np.count_nonzero(res.contact_lost) > 0, "no lift-off: the solver is barely used"
+
+
+def test_results_do_not_depend_on_threads_or_chunks():
+    """Three contact runs (different seeds and grids) on one native thread in 0.35 s
+    chunks and on two in 0.5 s chunks: bit-identical. With the runs sharing the
+    threads' MjData, each chunk began from another run's warm start."""
+    p = analytic.load_params("table3")
+    specs = []
+    for seed, d in ((0, 10.0), (1, 12.0), (2, 10.0)):
+        hf = synthesize(analytic.terrain("pasture"), p, speed_mps=5 * KMH, duration_s=d, seed=seed)
+        specs.append(RunSpec(build(p, vehicle="13dof", tires="contact", hfield=hf,
+                                   speed_mps=5 * KMH), hf, 5 * KMH))
+    a = simulate(specs, duration_s=10.0, chunk_s=0.35, nthread=1, progress=False)
+    b = simulate(specs, duration_s=10.0, chunk_s=0.5, nthread=2, progress=False)
+    for x, y in zip(a, b):
+        # MuJoCo's outputs, bit for bit
+        np.testing.assert_array_equal(x.tire_force_n, y.tire_force_n)
+        for name in ("path1", "path4", "cab_gyro"):
+            np.testing.assert_array_equal(x.sensors[name], y.sensors[name])
+        # q is mapped by a BLAS product over each chunk's rows, whose kernels round a
+        # 13-term sum differently at different row counts: ~13 ulp of max |q|
+        np.testing.assert_allclose(x.q, y.q, rtol=0, atol=1e-14 * np.abs(x.q).max())
+        np.testing.assert_allclose(x.ride_welch.psd, y.ride_welch.psd, rtol=1e-9)
+    assert not np.array_equal(a[0].tire_force_n, a[2].tire_force_n)
 
 
 @pytest.mark.slow

@@ -17,11 +17,12 @@ the velocity by dt qacc).
 from __future__ import annotations
 
 import functools
+import queue
 import sys
 import threading
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor, TimeoutError as FuturesTimeout
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import mujoco
@@ -803,102 +804,132 @@ class _FlightCounter:
         self.i0 = i0 + k
 
 
-def _signature(m: mujoco.MjModel) -> tuple:
-    return (m.nq, m.nv, m.nu, m.na, m.nsensordata,
-            mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+class _Stream:
+    """One run's chunks on their way through the native threads (`_advance`)."""
+
+    def __init__(self, run: _Run, chunk_s: float):
+        self.run = run
+        m = run.m
+        self.k = max(1, int(round(chunk_s / run.dt)))       # steps a chunk
+        self.n = -(-run.nstep // self.k)                     # chunks
+        # its own MjData, and the contact solver's warm start handed from each chunk to
+        # the next (the rollout starts a call cold otherwise): a run is one continuous
+        # integration, bit for bit, whatever the chunks and the threads
+        self.data = mujoco.MjData(m)
+        self.warm = None
+        self.tail = run.prev[None].copy()
+        shape = (1, self.k, run.state0.size), (1, self.k, m.nsensordata)
+        self.bufs = [tuple(np.empty(sh) for sh in shape) for _ in range(2)]
+        self.ctrl: dict[int, np.ndarray | None] = {}
+        self.launched = self.finished = self.processed = 0
+        self.lock = threading.Lock()
+
+    def steps(self, c: int) -> int:
+        return min(self.k, self.run.nstep - c * self.k)
+
+    def make_controls(self, c: int) -> None:
+        """Chunk c's controls (1, k, nu), ahead, in the main thread (it is Python work):
+        the bonded ground schedule, or the constant control."""
+        if c >= self.n or c in self.ctrl:
+            return
+        r = self.run
+        if r.bonded:
+            self.ctrl[c] = np.ascontiguousarray(r.ctrl_chunk(c * self.k, self.steps(c))[None])
+        else:
+            self.ctrl[c] = r.ctrl[None, None] if r.m.nu else None
+
+    def buffers(self, c: int) -> tuple[np.ndarray, np.ndarray]:
+        k = self.steps(c)
+        if k == self.k:
+            return self.bufs[c % 2]
+        # a shorter last chunk: fresh outputs (the rollout fills only C-contiguous float64
+        # arrays in place; a view buf[:, :k] would be silently copied and read stale)
+        return np.empty((1, k, self.run.state0.size)), np.empty((1, k, self.run.m.nsensordata))
 
 
-def _wait(future, poll_s: float = 0.1):
-    """``future.result()`` that wakes every poll_s: a Ctrl-C delivered to one of MuJoCo's
-    native threads is acted on by the main thread at its next wake, not at the end."""
-    while True:
-        try:
-            return future.result(timeout=poll_s)
-        except FuturesTimeout:
-            continue
+def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> None:
+    """Run every stream's chunks, in order within each run, on nthread native threads.
 
-
-def _run_group(runs: list[_Run], nthread: int, chunk_steps: int, bar, lock,
-               stop: threading.Event | None = None) -> None:
-    """Advance runs that share a size signature through one native thread pool.
-
-    Pipelined, and chained: the native thread runs the chunks back to back, each from
-    the last state of the one before, while Python maps and checks the previous chunk
-    (the native call releases the GIL) and queues the chunk after the next with its
-    controls. Two output buffers: chunk c + 2 is queued into chunk c's once that is
-    processed. Handing each chunk's start to the main thread instead idled the engine
-    ~0.8 ms a chunk (the wake-ups and the bonded schedule), 4 % of a rollout.
+    A run's next chunk is queued as soon as the engine has finished its previous one, the
+    main thread has processed the one before that (whose buffer it takes: two a run) and
+    its controls are made. The pool takes chunks first in, first out, so the runs advance
+    together and the threads stay busy to the end: fixed lanes of runs, one a thread,
+    ended up to 0.2 s apart in 1.2 s with one core idle meanwhile. The main thread maps
+    and checks the chunks as they come while the engine runs the next ones (the native
+    call releases the GIL; the GIL serialises the Python work of all runs anyway). It
+    waits in poll_s steps, so a Ctrl-C is acted on at once.
     """
-    models = [r.m for r in runs]
-    nthread = max(0, min(nthread, len(runs)))
-    datas = [mujoco.MjData(models[0]) for _ in range(max(1, nthread))]
-    nstate = runs[0].state0.size
-    nsd = models[0].nsensordata
-    nu = models[0].nu
-    nstep = runs[0].nstep
-    if any(r.nstep != nstep for r in runs):
-        raise EngineError("runs: a group of same-size models must have the same number of steps")
-    scheduled = [r.bonded for r in runs]
-    if any(scheduled) and not all(scheduled):
-        raise EngineError("runs: a group of same-size models mixes bonded and other models")
-    const = (np.stack([np.broadcast_to(r.ctrl, (1, nu)) for r in runs]) if nu else None)
+    done: queue.SimpleQueue = queue.SimpleQueue()
+    stop = threading.Event()
+    local = threading.local()
+    engines: list = []
+    pool = ThreadPoolExecutor(max_workers=max(1, nthread))
 
-    def ctrl_at(i0, k):
-        """Controls of steps i0 .. i0 + k: the bonded ground schedules, or constant."""
-        if not scheduled[0]:
-            return const
-        return np.ascontiguousarray(np.stack([r.ctrl_chunk(i0, k) for r in runs]))
-    bufs = [(np.empty((len(runs), chunk_steps, nstate)), np.empty((len(runs), chunk_steps, nsd)))
-            for _ in range(2)]
-    starts = list(range(0, nstep, chunk_steps))
-    # the state each queued call starts from: the one before it leaves its last row here
-    # (one native thread runs the queue in order)
-    tail = [np.stack([r.prev for r in runs])]
-    jobs: list = []
-    with mujoco.rollout.Rollout(nthread=nthread if len(runs) > 1 else 0) as ro, \
-            ThreadPoolExecutor(max_workers=1) as native:
+    def engine():
+        ro = getattr(local, "ro", None)
+        if ro is None:         # one per native thread: a Rollout is not shared between threads
+            ro = local.ro = mujoco.rollout.Rollout(nthread=0)
+            engines.append(ro)
+        return ro
 
-        def launch(c):
-            i0 = starts[c]
-            k = min(chunk_steps, nstep - i0)
-            buf = bufs[c % 2]
-            if k != chunk_steps:     # a shorter last chunk: fresh contiguous outputs
-                buf = (np.empty((len(runs), k, nstate)), np.empty((len(runs), k, nsd)))
-            # the native rollout fills its outputs in place only when they are C-contiguous
-            # float64; a strided view (e.g. buf[:, :k] of a multi-run buffer) is silently
-            # copied and the group would read stale data (issue: "diverged near t = 55 s")
-            for a in buf:
-                if not (a.flags.c_contiguous and a.dtype == np.float64):
-                    raise EngineError("internal: rollout output buffer is not C-contiguous float64")
-            ctrl = ctrl_at(i0, k)      # here, not in the native thread: it is Python work
-
-            def call():
-                t0 = time.perf_counter()
-                st, sd = ro.rollout(models, datas, tail[0], ctrl, nstep=k, state=buf[0],
-                                    sensordata=buf[1])
-                tail[0] = np.ascontiguousarray(st[:, -1])
-                return time.perf_counter() - t0, k, st, sd
-            jobs.append(native.submit(call))
-
+    def launch(s: _Stream) -> None:
+        with s.lock:
+            c = s.launched
+            if (stop.is_set() or c >= s.n or s.finished < c or s.processed < c - 1
+                    or c not in s.ctrl):
+                return
+            s.launched += 1
+            ctrl = s.ctrl.pop(c)
         try:
-            for c in range(min(2, len(starts))):
-                launch(c)
-            for c in range(len(starts)):
-                wall, k, st, sd = _wait(jobs.pop(0))
-                for i, r in enumerate(runs):
-                    r.wall += wall
-                    r.chunk(k, st[i], sd[i])
-                if bar is not None:
-                    with lock:
-                        bar.update(k * len(runs))
-                if stop is not None and stop.is_set():   # another group failed or Ctrl-C
-                    return
-                if c + 2 < len(starts):
-                    launch(c + 2)
-        finally:
-            # a queued chunk is not started; the executor's exit waits for the one running
-            for job in jobs:
-                job.cancel()
+            pool.submit(call, s, c, ctrl, s.buffers(c))
+        except RuntimeError:   # the pool is shutting down: a chunk failed or Ctrl-C
+            if not stop.is_set():
+                raise
+
+    def call(s: _Stream, c: int, ctrl, buf) -> None:
+        try:
+            t0 = time.perf_counter()
+            st, sd = engine().rollout(s.run.m, s.data, s.tail, ctrl, nstep=buf[0].shape[1],
+                                      initial_warmstart=s.warm, state=buf[0], sensordata=buf[1])
+            wall = time.perf_counter() - t0
+            s.tail = np.ascontiguousarray(st[:, -1])
+            s.warm = s.data.qacc_warmstart[None].copy()
+            with s.lock:
+                s.finished += 1
+            done.put((s, c, wall, st[0], sd[0], None))
+        except BaseException as exc:      # handed to the main thread, which raises it
+            done.put((s, c, 0.0, None, None, exc))
+            return
+        launch(s)
+
+    try:
+        for s in streams:
+            s.make_controls(0)
+            s.make_controls(1)
+            launch(s)
+        for _ in range(sum(s.n for s in streams)):
+            while True:
+                try:
+                    s, c, wall, st, sd, exc = done.get(timeout=poll_s)
+                    break
+                except queue.Empty:
+                    continue
+            if exc is not None:
+                raise exc
+            s.run.wall += wall
+            s.run.chunk(st.shape[0], st, sd)
+            s.make_controls(c + 2)
+            with s.lock:
+                s.processed += 1
+            launch(s)
+            if bar is not None:
+                bar.update(st.shape[0])
+    finally:
+        stop.set()
+        # queued chunks are dropped; the running ones (one a thread) end first
+        pool.shutdown(wait=True, cancel_futures=True)
+        for ro in engines:
+            ro.close()
 
 
 @functools.lru_cache(maxsize=16)
@@ -926,11 +957,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     runs : RunSpec or sequence of them (e.g. several seeds, or bonded and contact)
     duration_s : analysed duration after the lead-in, s (the run is longer by the
         lead-in, `RolloutResult.analysis_start_s`)
-    nthread : native threads per group of same-size models (default: one per run,
-        at most os.cpu_count()); a group's runs are dealt to that many lanes, each one
-        native thread advancing its runs chunk by chunk on its own; groups of different
-        sizes run concurrently, except with nthread = 1, where everything runs on one
-        core, one group after another (a campaign worker)
+    nthread : native threads (default: one per run, at most os.cpu_count()); the runs'
+        chunks share them first come, first served, so the runs advance together; 1 runs
+        the engine on one core beside the Python work (a campaign worker)
     chunk_s : simulated seconds per native call
     progress : tqdm bar on stderr; default when the runs total > PROGRESS_MIN_STEPS steps
     record_s : analysed seconds whose full-rate series the results keep (after the
@@ -957,16 +986,15 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise EngineError(f"duration_s: {duration_s!r} must be finite and > 0 s")
     objs = [_Run(s, duration_s, record_s) for s in specs]
-    groups: dict[tuple, list[_Run]] = {}
-    for r in objs:
-        groups.setdefault(_signature(r.m) + (r.nstep,), []).append(r)
     cpu = os.cpu_count() or 1
     nthr = min(cpu, len(objs)) if nthread is None else int(nthread)
+    if nthr < 1:
+        raise EngineError(f"nthread: {nthread!r} must be >= 1")
+    if not (np.isfinite(chunk_s) and chunk_s > 0):
+        raise EngineError(f"chunk_s: {chunk_s!r} must be finite and > 0 s")
     total = sum(r.nstep for r in objs)
     show = total > PROGRESS_MIN_STEPS if progress is None else progress
     bar = blas = None
-    lock = threading.Lock()
-    dt = objs[0].dt
     # the bar and the BLAS limit are made inside the try: a Ctrl-C while threadpoolctl
     # scans the loaded libraries left the bar open, and the CLI's "interrupted" line was
     # printed onto it
@@ -978,32 +1006,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
         # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
         blas = _blas().limit(limits=1, user_api="blas")
-        glist = list(groups.values())
-        per = [max(1, nthr // len(glist)) if len(g) > 1 else 0 for g in glist]
-        # a group with several threads runs as that many lanes, each its own native thread
-        # and pipeline: one native call over all of them would end each chunk on its slowest
-        # thread, and the Python work beside it (on one core at a time) makes one thread
-        # the slowest every chunk (4 seeds on 2 threads: 1.4-1.9 x one thread, bare
-        # mujoco.rollout 2.0-2.1 x)
-        lanes = []
-        for g, n in zip(glist, per):
-            k = min(n, len(g))
-            lanes += [(g[i::k], 0) for i in range(k)] if k > 1 else [(g, n)]
-        glist, per = [g for g, _ in lanes], [n for _, n in lanes]
-        if len(glist) == 1 or nthr == 1:
-            for g, n in zip(glist, per):
-                _run_group(g, n, int(round(chunk_s / dt)), bar, lock)
-        else:
-            stop = threading.Event()
-            with ThreadPoolExecutor(max_workers=len(glist)) as ex:
-                futs = [ex.submit(_run_group, g, n, int(round(chunk_s / dt)), bar, lock, stop)
-                        for g, n in zip(glist, per)]
-                try:
-                    for f in futs:
-                        _wait(f)
-                except BaseException:
-                    stop.set()      # the other groups end after their chunk in flight
-                    raise
+        _advance([_Stream(r, chunk_s) for r in objs], nthr, bar)
     finally:
         if blas is not None:
             blas.restore_original_limits()
