@@ -507,7 +507,10 @@ class _Run:
         """Bonded: the surface along each wheel point's start line at x (n, 4), m."""
         out = np.empty(x.shape)
         for cols, (xl, zl) in self.lines:
-            out[:, cols] = np.interp(x[:, cols], xl, zl)
+            # wheel by wheel (the transpose): np.interp starts each search from the last
+            # point's interval, so sorted x costs O(1) a point; front and rear wheels
+            # interleaved jump a wheelbase each point, a full search (4x slower)
+            out[:, cols] = np.interp(x[:, cols].T, xl, zl).T
         return out
 
     def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
