@@ -47,8 +47,11 @@ STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
 
 POSE_STRIDE_S = 0.01        # kinematics (poses, site frames, wheel x) every 10 ms
 # simulated seconds per native call (progress, early stop): an interrupt waits for the
-# call in flight, ~0.05-0.2 s of wall time for 2 s on this machine
-CHUNK_S = 2.0
+# call in flight, ~0.04-0.1 s of wall time a run on this machine. Each chunk costs ~100
+# numpy calls of fixed overhead: 4 s against 2 s cut the Python time per step in place by
+# a fifth (benchmarks/rollout.py --chunk-s, docs/campaigns.md)
+CHUNK_S = 4.0
+TAIL_STEPS = 500   # a run's last chunk, whose processing nothing runs beside
 PROGRESS_MIN_STEPS = 50_000  # no bar for runs shorter than ~1 s of wall time
 
 # Numerical failure, told from honest motion by energy: the vehicle's energy in q,
@@ -813,22 +816,26 @@ class _Stream:
     def __init__(self, run: _Run, chunk_s: float):
         self.run = run
         m = run.m
-        self.k = max(1, int(round(chunk_s / run.dt)))       # steps a chunk
-        self.n = -(-run.nstep // self.k)                     # chunks
+        k = max(1, int(round(chunk_s / run.dt)))             # steps a chunk
+        n = run.nstep
+        self.chunks = [(i0, min(k, n - i0)) for i0 in range(0, n, k)]
+        # the last chunk's processing is the one nothing runs beside: a short one
+        i0, k_last = self.chunks[-1]
+        tail = min(TAIL_STEPS, k_last // 2)
+        if tail:
+            self.chunks[-1:] = [(i0, k_last - tail), (i0 + k_last - tail, tail)]
+        self.n = len(self.chunks)
         # its own MjData, and the contact solver's warm start handed from each chunk to
         # the next (the rollout starts a call cold otherwise): a run is one continuous
         # integration, bit for bit, whatever the chunks and the threads
         self.data = mujoco.MjData(m)
         self.warm = None
         self.tail = run.prev[None].copy()
-        shape = (1, self.k, run.state0.size), (1, self.k, m.nsensordata)
+        shape = (1, k, run.state0.size), (1, k, m.nsensordata)
         self.bufs = [tuple(np.empty(sh) for sh in shape) for _ in range(2)]
         self.ctrl: dict[int, np.ndarray | None] = {}
         self.launched = self.finished = self.processed = 0
         self.lock = threading.Lock()
-
-    def steps(self, c: int) -> int:
-        return min(self.k, self.run.nstep - c * self.k)
 
     def make_controls(self, c: int) -> None:
         """Chunk c's controls (1, k, nu), ahead, in the main thread (it is Python work):
@@ -837,17 +844,19 @@ class _Stream:
             return
         r = self.run
         if r.bonded:
-            self.ctrl[c] = np.ascontiguousarray(r.ctrl_chunk(c * self.k, self.steps(c))[None])
+            self.ctrl[c] = np.ascontiguousarray(r.ctrl_chunk(*self.chunks[c])[None])
         else:
             self.ctrl[c] = r.ctrl[None, None] if r.m.nu else None
 
     def buffers(self, c: int) -> tuple[np.ndarray, np.ndarray]:
-        k = self.steps(c)
-        if k == self.k:
-            return self.bufs[c % 2]
-        # a shorter last chunk: fresh outputs (the rollout fills only C-contiguous float64
-        # arrays in place; a view buf[:, :k] would be silently copied and read stale)
-        return np.empty((1, k, self.run.state0.size)), np.empty((1, k, self.run.m.nsensordata))
+        k = self.chunks[c][1]
+        out = tuple(b[:, :k] for b in self.bufs[c % 2])
+        # the rollout fills its outputs in place only when they are C-contiguous float64
+        # (a prefix of one run's rows is); anything else it silently copies, and the run
+        # would read stale data (issue: "diverged near t = 55 s")
+        if not all(a.flags.c_contiguous and a.dtype == np.float64 for a in out):
+            raise EngineError("internal: rollout output buffer is not C-contiguous float64")
+        return out
 
 
 def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> None:
@@ -906,10 +915,12 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> 
         launch(s)
 
     try:
-        for s in streams:
+        for s in streams:          # every run's first chunk under way, then the rest
             s.make_controls(0)
-            s.make_controls(1)
             launch(s)
+        for s in streams:
+            s.make_controls(1)
+            launch(s)          # in case the first chunk ended before its successor's controls
         for _ in range(sum(s.n for s in streams)):
             while True:
                 try:
