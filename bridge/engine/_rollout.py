@@ -3,10 +3,11 @@
 One run = one `EngineModel` (skidder.bridge.engine.build) driven from its design pose at
 constant speed for the lead-in plus the analysed duration. The time loop is
 MuJoCo's own (``mujoco.rollout.Rollout``, implicitfast), in chunks so that a
-progress bar can move and a divergence stops the run early. Runs whose models
-share a size signature (one model per run, e.g. several seeds) are dealt to lanes,
-one native thread each; lanes and other groups (bonded and contact) run side by
-side in Python threads, which the native rollout releases.
+progress bar can move and a divergence stops the run early. The chunks of all runs
+share the native threads first come, first served, each run's in order and each from
+the last state and warm start of the one before (a chunked run is one continuous
+integration); the main thread processes them beside the native calls, which release
+the GIL.
 
 Time alignment: the sample n of every output belongs to the state before step n
 (t_n = n dt): MuJoCo evaluates the sensors at that state and the step's
