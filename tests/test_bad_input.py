@@ -282,7 +282,9 @@ def _cli():
 @pytest.mark.parametrize("delay_s", [1.0, 1.8, 2.5, 3.5, 6.0])   # import, build, rollout
 def test_interrupt_acts_within_a_second_and_leaves_no_folder(delay_s, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    proc = subprocess.Popen(_cli() + ["rollout", "--duration-s", "60", "--out", "o"],
+    # 240 s analysed: 14 s in all here, so that the last delay is well inside the run (a
+    # 60 s one ended in 7.3 s, too near 6 s for a quicker machine)
+    proc = subprocess.Popen(_cli() + ["rollout", "--duration-s", "240", "--out", "o"],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     time.sleep(delay_s)
