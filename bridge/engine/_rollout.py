@@ -483,7 +483,6 @@ class _Run:
         self.tensile = np.zeros(4)
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.done = 0
-        self.prev = self.state0.copy()
         _, self.iq, self.iv = _layout(m)
         self.q_prev = (self.state0[1:self.iq] - self.qpos_design) @ self.qmap.T
         self.qdot_prev = self.state0[self.iq:self.iv] @ self.vmap.T
@@ -653,7 +652,6 @@ class _Run:
             self.bpos[j0:j1] = pose[..., :3]
             self.bquat[j0:j1] = pose[..., 3:]
         self._last_q = q[-1].copy()
-        self.prev = state[-1].copy()
         self.done = i1
 
     def _remove_gravity(self, phys: np.ndarray, sens: np.ndarray) -> None:
@@ -831,7 +829,7 @@ class _Stream:
         # integration, bit for bit, whatever the chunks and the threads
         self.data = mujoco.MjData(m)
         self.warm = None
-        self.tail = run.prev[None].copy()
+        self.start = run.state0[None].copy()    # the state the next chunk starts from
         shape = (1, k, run.state0.size), (1, k, m.nsensordata)
         self.bufs = [tuple(np.empty(sh) for sh in shape) for _ in range(2)]
         self.ctrl: dict[int, np.ndarray | None] = {}
@@ -902,10 +900,10 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> 
     def call(s: _Stream, c: int, ctrl, buf) -> None:
         try:
             t0 = time.perf_counter()
-            st, sd = engine().rollout(s.run.m, s.data, s.tail, ctrl, nstep=buf[0].shape[1],
+            st, sd = engine().rollout(s.run.m, s.data, s.start, ctrl, nstep=buf[0].shape[1],
                                       initial_warmstart=s.warm, state=buf[0], sensordata=buf[1])
             wall = time.perf_counter() - t0
-            s.tail = np.ascontiguousarray(st[:, -1])
+            s.start = np.ascontiguousarray(st[:, -1])
             s.warm = s.data.qacc_warmstart[None].copy()
             with s.lock:
                 s.finished += 1
