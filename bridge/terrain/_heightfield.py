@@ -265,17 +265,31 @@ class Heightfield:
         # a vertex touches within |d| <= r and a segment's tangent point lies within (-r, r),
         # so offsets past floor(r / dx) + 1 cells never count (d = (j - fu) dx, 0 <= fu < 1)
         reach = int(np.floor(r / dx)) + 1
+        # d's range at each offset, from fu's (rounding is monotone): an offset whose vertex
+        # is in reach of every point needs no mask (nor the clip), one whose vertices or
+        # tangent points are in reach of none is skipped, with the same maxima. On a
+        # sphere of 3 cm over a 1 cm grid that is a third of the passes (the record of a
+        # contact run pays them beside the engine, docs/campaigns.md)
+        fu_lo, fu_hi = float(fu.min()), float(fu.max())
+        t_lo, t_hi = float(touch.min()), float(touch.max())
         for j in range(-reach, reach + 1):
+            d_lo, d_hi = (j - fu_hi) * dx, (j - fu_lo) * dx
+            vertex = d_hi >= -r and d_lo <= r
+            segment = d_lo <= t_hi and d_hi + dx >= t_lo
+            if not (vertex or segment):
+                continue
             i = i0 + j
             d = (j - fu) * dx                      # vertex i's x - the centre's
             zi = prof[i]
-            # vertex candidates
-            hv = zi + np.sqrt(np.clip(r * r - d * d, 0.0, None))
-            np.maximum(best, hv, out=best, where=np.abs(d) <= r)
-            # segment (i, i+1) candidates: tangent point inside the segment
-            t = touch[i]
-            hs = zi - slope[i] * d + rise[i]
-            np.maximum(best, hs, out=best, where=(t >= d) & (t <= d + dx))
+            if vertex and -r <= d_lo and d_hi <= r:        # every point's vertex in reach
+                np.maximum(best, zi + np.sqrt(r * r - d * d), out=best)
+            elif vertex:
+                hv = zi + np.sqrt(np.clip(r * r - d * d, 0.0, None))
+                np.maximum(best, hv, out=best, where=np.abs(d) <= r)
+            if segment:        # segment (i, i+1) candidates: tangent point inside the segment
+                t = touch[i]
+                hs = zi - slope[i] * d + rise[i]
+                np.maximum(best, hs, out=best, where=(t >= d) & (t <= d + dx))
         return best - r
 
     def _track_row(self, track: str) -> int:
