@@ -454,21 +454,21 @@ class _Run:
             self.rate = np.array([em.sensors[f"tire{i}_defl_rate"][0] for i in range(1, 5)])
         else:
             self.touch = np.array([em.sensors[nm][0] for nm in self.force_names])
-        # the record: full-rate series of the first n_rec steps
+        # the record: full-rate series of the first n_rec steps. Its sensors are MuJoCo's
+        # sensordata rows themselves, which the native calls write in place (_Stream.buffers):
+        # the wheel centres and body poses are views of it, not copies made beside the
+        # engine (a fifth of the main thread's time a step, docs/campaigns.md)
         self.stride = max(1, int(round(POSE_STRIDE_S / self.dt)))
         n = self.n_rec
         nq = self.qmap.shape[0]
         self.q = np.empty((n, nq))
         self.qdot = np.empty((n, nq))
         self.qacc = np.empty((n, nq))
-        self.sens = np.empty((n, self.nphys))
-        self.centre = np.empty((n, 4, 3))
+        self.sens = np.empty((n, m.nsensordata))
         self.path = np.empty((n, 4))
         self.F = np.empty((n, 4))
         self.lost = np.zeros((n, 4), dtype=bool)
         self.pose_idx = np.arange(0, n, self.stride)
-        self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
-        self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
         self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
         # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
@@ -599,9 +599,11 @@ class _Run:
         # the record keeps all of them; past it, only the streamed seat columns are made
         r = min(i1, self.n_rec) - i0                 # steps of this chunk in the record
         if r > 0:
-            phys = self.sens[i0:i0 + r]
-            phys[...] = sens[:r, :self.nphys]
-            self._remove_gravity(phys, sens[:r])
+            rec_s = self.sens[i0:i0 + r]
+            if not np.may_share_memory(rec_s, sens):   # handed in, not the engine's own rows
+                rec_s[...] = sens[:r]
+            phys = rec_s[:, :self.nphys]
+            self._remove_gravity(phys, rec_s)
         centre = sens[:, self.centre_cols].reshape(nstep, 4, 3)
         if self.bonded:
             # the tire spring on its ground point, compression positive: static minus the
@@ -643,14 +645,9 @@ class _Run:
                 self.q[i0:i0 + r] = q[:r]
                 self.qdot[i0:i0 + r] = qdot[:r]
                 self.qacc[i0:i0 + r] = qacc[:r]
-            self.centre[i0:i0 + r] = centre[:r]
             # the traversed path, chunk by chunk: beside the native call, not after the run
             self.path[i0:i0 + r] = self._path(centre[:r, :, 0], centre[:r, :, 1])
             self.F[i0:i0 + r] = F[:r]
-            j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
-            pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
-            self.bpos[j0:j1] = pose[..., :3]
-            self.bquat[j0:j1] = pose[..., 3:]
         self._last_q = q[-1].copy()
         self.done = i1
 
@@ -711,8 +708,10 @@ class _Run:
         self.fl.finish(self.lost)
         n = self.n_rec
         t = np.arange(n) * self.dt
-        wx, wy = self.centre[..., 0], self.centre[..., 1]
-        tz = self.centre[..., 2] - self.above
+        centre = self.sens[:, self.centre_cols].reshape(n, 4, 3)
+        wx, wy = centre[..., 0], centre[..., 1]
+        tz = centre[..., 2] - self.above
+        pose = self.sens[self.pose_idx, self.pose_cols].reshape(self.pose_idx.size, -1, 7)
         path = self.path
         sensors = {name: (self.sens[:, adr] if dim == 1 else self.sens[:, adr:adr + dim])
                    for name, (adr, dim) in em.sensors.items()}
@@ -732,8 +731,8 @@ class _Run:
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
             qacc=self.qacc, sensors=sensors, tire_force_n=self.F, contact_lost=self.lost,
             wheel_x_m=wx, wheel_y_m=wy, wheel_path_m=path, tire_z_m=tz,
-            pose_time_s=self.pose_idx * self.dt, body_names=self.names, body_pos=self.bpos,
-            body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
+            pose_time_s=self.pose_idx * self.dt, body_names=self.names, body_pos=np.ascontiguousarray(pose[..., :3]),
+            body_quat=np.ascontiguousarray(pose[..., 3:]), vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
             sphere_radius_m=self.r,
             steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
             label=self.spec.label, total_steps=self.nstep, ride_welch=welch, ride_vdv=vdv,
@@ -848,8 +847,13 @@ class _Stream:
             self.ctrl[c] = r.ctrl[None, None] if r.m.nu else None
 
     def buffers(self, c: int) -> tuple[np.ndarray, np.ndarray]:
-        k = self.chunks[c][1]
+        """Chunk c's outputs (state, sensordata), each (1, k, ...): a prefix of one of the
+        run's two buffers, but a chunk wholly in the record has its sensors written into
+        the record's rows (the one across the record's end is copied, _Run.chunk)."""
+        i0, k = self.chunks[c]
         out = tuple(b[:, :k] for b in self.bufs[c % 2])
+        if i0 + k <= self.run.n_rec:
+            out = out[0], self.run.sens[None, i0:i0 + k]
         # the rollout fills its outputs in place only when they are C-contiguous float64
         # (a prefix of one run's rows is); anything else it silently copies, and the run
         # would read stale data (issue: "diverged near t = 55 s")
