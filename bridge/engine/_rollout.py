@@ -456,8 +456,8 @@ class _Run:
             self.touch = np.array([em.sensors[nm][0] for nm in self.force_names])
         # the record: full-rate series of the first n_rec steps. Its sensors are MuJoCo's
         # sensordata rows themselves, which the native calls write in place (_Stream.buffers):
-        # the wheel centres and body poses are views of it, not copies made beside the
-        # engine (a fifth of the main thread's time a step, docs/campaigns.md)
+        # the wheel centres are a view of it, not a copy made beside the engine (with the
+        # sensors' own, a fifth of the main thread's time a step, docs/campaigns.md)
         self.stride = max(1, int(round(POSE_STRIDE_S / self.dt)))
         n = self.n_rec
         nq = self.qmap.shape[0]
@@ -469,6 +469,8 @@ class _Run:
         self.F = np.empty((n, 4))
         self.lost = np.zeros((n, 4), dtype=bool)
         self.pose_idx = np.arange(0, n, self.stride)
+        self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
+        self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
         self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
         # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
@@ -648,6 +650,11 @@ class _Run:
             # the traversed path, chunk by chunk: beside the native call, not after the run
             self.path[i0:i0 + r] = self._path(centre[:r, :, 0], centre[:r, :, 1])
             self.F[i0:i0 + r] = F[:r]
+            # the poses every stride-th step, beside the engine (a run's end has nothing beside)
+            j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
+            pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
+            self.bpos[j0:j1] = pose[..., :3]
+            self.bquat[j0:j1] = pose[..., 3:]
         self._last_q = q[-1].copy()
         self.done = i1
 
@@ -711,7 +718,6 @@ class _Run:
         centre = self.sens[:, self.centre_cols].reshape(n, 4, 3)
         wx, wy = centre[..., 0], centre[..., 1]
         tz = centre[..., 2] - self.above
-        pose = self.sens[self.pose_idx, self.pose_cols].reshape(self.pose_idx.size, -1, 7)
         path = self.path
         sensors = {name: (self.sens[:, adr] if dim == 1 else self.sens[:, adr:adr + dim])
                    for name, (adr, dim) in em.sensors.items()}
@@ -731,8 +737,8 @@ class _Run:
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
             qacc=self.qacc, sensors=sensors, tire_force_n=self.F, contact_lost=self.lost,
             wheel_x_m=wx, wheel_y_m=wy, wheel_path_m=path, tire_z_m=tz,
-            pose_time_s=self.pose_idx * self.dt, body_names=self.names, body_pos=np.ascontiguousarray(pose[..., :3]),
-            body_quat=np.ascontiguousarray(pose[..., 3:]), vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
+            pose_time_s=self.pose_idx * self.dt, body_names=self.names, body_pos=self.bpos,
+            body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
             sphere_radius_m=self.r,
             steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
             label=self.spec.label, total_steps=self.nstep, ride_welch=welch, ride_vdv=vdv,
