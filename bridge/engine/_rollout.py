@@ -454,17 +454,15 @@ class _Run:
             self.rate = np.array([em.sensors[f"tire{i}_defl_rate"][0] for i in range(1, 5)])
         else:
             self.touch = np.array([em.sensors[nm][0] for nm in self.force_names])
-        # the record: full-rate series of the first n_rec steps. Its sensors are MuJoCo's
-        # sensordata rows themselves, which the native calls write in place (_Stream.buffers):
-        # the wheel centres are a view of it, not a copy made beside the engine (with the
-        # sensors' own, a fifth of the main thread's time a step, docs/campaigns.md)
+        # the record: full-rate series of the first n_rec steps
         self.stride = max(1, int(round(POSE_STRIDE_S / self.dt)))
         n = self.n_rec
         nq = self.qmap.shape[0]
         self.q = np.empty((n, nq))
         self.qdot = np.empty((n, nq))
         self.qacc = np.empty((n, nq))
-        self.sens = np.empty((n, m.nsensordata))
+        self.sens = np.empty((n, self.nphys))
+        self.centre = np.empty((n, 4, 3))
         self.path = np.empty((n, 4))
         self.F = np.empty((n, 4))
         self.lost = np.zeros((n, 4), dtype=bool)
@@ -601,11 +599,9 @@ class _Run:
         # the record keeps all of them; past it, only the streamed seat columns are made
         r = min(i1, self.n_rec) - i0                 # steps of this chunk in the record
         if r > 0:
-            rec_s = self.sens[i0:i0 + r]
-            if not np.may_share_memory(rec_s, sens):   # handed in, not the engine's own rows
-                rec_s[...] = sens[:r]
-            phys = rec_s[:, :self.nphys]
-            self._remove_gravity(phys, rec_s)
+            phys = self.sens[i0:i0 + r]
+            phys[...] = sens[:r, :self.nphys]
+            self._remove_gravity(phys, sens[:r])
         centre = sens[:, self.centre_cols].reshape(nstep, 4, 3)
         if self.bonded:
             # the tire spring on its ground point, compression positive: static minus the
@@ -647,10 +643,10 @@ class _Run:
                 self.q[i0:i0 + r] = q[:r]
                 self.qdot[i0:i0 + r] = qdot[:r]
                 self.qacc[i0:i0 + r] = qacc[:r]
+            self.centre[i0:i0 + r] = centre[:r]
             # the traversed path, chunk by chunk: beside the native call, not after the run
             self.path[i0:i0 + r] = self._path(centre[:r, :, 0], centre[:r, :, 1])
             self.F[i0:i0 + r] = F[:r]
-            # the poses every stride-th step, beside the engine (a run's end has nothing beside)
             j0, j1 = np.searchsorted(self.pose_idx, [i0, i0 + r])
             pose = sens[self.pose_idx[j0:j1] - i0, self.pose_cols].reshape(j1 - j0, -1, 7)
             self.bpos[j0:j1] = pose[..., :3]
@@ -715,9 +711,8 @@ class _Run:
         self.fl.finish(self.lost)
         n = self.n_rec
         t = np.arange(n) * self.dt
-        centre = self.sens[:, self.centre_cols].reshape(n, 4, 3)
-        wx, wy = centre[..., 0], centre[..., 1]
-        tz = centre[..., 2] - self.above
+        wx, wy = self.centre[..., 0], self.centre[..., 1]
+        tz = self.centre[..., 2] - self.above
         path = self.path
         sensors = {name: (self.sens[:, adr] if dim == 1 else self.sens[:, adr:adr + dim])
                    for name, (adr, dim) in em.sensors.items()}
@@ -853,13 +848,8 @@ class _Stream:
             self.ctrl[c] = r.ctrl[None, None] if r.m.nu else None
 
     def buffers(self, c: int) -> tuple[np.ndarray, np.ndarray]:
-        """Chunk c's outputs (state, sensordata), each (1, k, ...): a prefix of one of the
-        run's two buffers, but a chunk wholly in the record has its sensors written into
-        the record's rows (the one across the record's end is copied, _Run.chunk)."""
-        i0, k = self.chunks[c]
+        k = self.chunks[c][1]
         out = tuple(b[:, :k] for b in self.bufs[c % 2])
-        if i0 + k <= self.run.n_rec:
-            out = out[0], self.run.sens[None, i0:i0 + k]
         # the rollout fills its outputs in place only when they are C-contiguous float64
         # (a prefix of one run's rows is); anything else it silently copies, and the run
         # would read stale data (issue: "diverged near t = 55 s")
