@@ -267,9 +267,9 @@ class Heightfield:
         reach = int(np.floor(r / dx)) + 1
         # d's range at each offset, from fu's (rounding is monotone): an offset whose vertex
         # is in reach of every point needs no mask (nor the clip), one whose vertices or
-        # tangent points are in reach of none is skipped, with the same maxima. On a
-        # sphere of 3 cm over a 1 cm grid that is a third of the passes (the record of a
-        # contact run pays them beside the engine, docs/campaigns.md)
+        # tangent points are in reach of none is skipped, with the same maxima. A 3 cm
+        # sphere over a 1 cm grid: 30-50 % less time a call (the record of a contact run
+        # pays it beside the engine, docs/campaigns.md)
         fu_lo, fu_hi = float(fu.min()), float(fu.max())
         t_lo, t_hi = float(touch.min()), float(touch.max())
         for j in range(-reach, reach + 1):
@@ -281,7 +281,7 @@ class Heightfield:
             i = i0 + j
             d = (j - fu) * dx                      # vertex i's x - the centre's
             zi = prof[i]
-            if vertex and -r <= d_lo and d_hi <= r:        # every point's vertex in reach
+            if -r <= d_lo and d_hi <= r:        # every point's vertex in reach
                 np.maximum(best, zi + np.sqrt(r * r - d * d), out=best)
             elif vertex:
                 hv = zi + np.sqrt(np.clip(r * r - d * d, 0.0, None))
