@@ -278,3 +278,64 @@ def test_grid_step_and_band_limits(params):
     hf = synthesize(psd, params, speed_mps=V, duration_s=DURATION, seed=SEED, lead_in=False,
                     band_hz=(0.001, 25.0))
     assert hf.meta["k_lo"] == 1
+
+
+# ------------------------------------------------------------------ long runs: one period repeated
+def _cosines(x, P, T, compensate_dx):
+    """z_R(x) typed out from docs/twin.md ('Terrain') for a period P: sum_k A_k / sinc²(n_k dx)
+    cos(2 pi n_k x + psi_k) over the band's components k = ceil(f_lo P / V) .. floor(f_hi P / V)."""
+    k = np.arange(math.ceil(BAND[0] / V * P), math.floor(BAND[1] / V * P) + 1)
+    n = k / P
+    amp = np.sqrt(2 * ALPHA * n ** (-BETA) / P) / np.sinc(n * compensate_dx) ** 2
+    psi = np.random.default_rng([SEED, 1]).uniform(0, 2 * np.pi, k.size)
+    return np.cos(2 * np.pi * np.outer(x, n) + psi) @ amp
+
+
+def test_a_long_run_holds_one_period_whatever_its_duration(params):
+    psd = analytic.TerrainPSD(ALPHA, BETA)
+    short, long_ = (synthesize(psd, params, speed_mps=V, duration_s=d, seed=SEED, period_max_s=20.0)
+                    for d in (40.0, 200.0))
+    # 2 and 10 periods of 20 s: the same grid, bit for bit (its memory does not grow)
+    assert (short.meta["periods"], long_.meta["periods"]) == (2, 10)
+    assert short.meta["period_m"] == long_.meta["period_m"] == pytest.approx(20.0 * V, rel=1e-15)
+    np.testing.assert_array_equal(short.z_m, long_.z_m)
+    assert short.wrap == long_.wrap
+    from_m, n_cells = long_.wrap
+    assert n_cells * long_.dx_m == pytest.approx(20.0 * V, rel=1e-14)
+    # periodic from the wrap point on, exactly
+    i = int(np.ceil((from_m - long_.x0_m) / long_.dx_m))
+    np.testing.assert_array_equal(long_.z_m[:, i + n_cells:], long_.z_m[:, i:long_.z_m.shape[1] - n_cells])
+    # runs up to one period keep the grid they always had: the whole run, one period
+    one = synthesize(psd, params, speed_mps=V, duration_s=20.0, seed=SEED, period_max_s=20.0)
+    whole = synthesize(psd, params, speed_mps=V, duration_s=20.0, seed=SEED, period_max_s=None)
+    assert one.wrap is None and one.meta["periods"] == 1
+    np.testing.assert_array_equal(one.z_m, whole.z_m)
+
+
+def test_a_wrapped_terrain_reads_the_formulas_far_past_its_grid(params):
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=200.0,
+                    seed=SEED, period_max_s=20.0)
+    P = hf.meta["period_m"]
+    # grid vertices 3 to 9 periods past the grid's end, on the right track (y = -T):
+    # the surface there is the cosine sum itself, up to MuJoCo's float32 storage of the
+    # normalised grid (half an ulp of 2^-24 times the span)
+    j = hf.z_m.shape[1] + np.arange(0, 6 * int(P / hf.dx_m), 997) + 3 * int(P / hf.dx_m)
+    x = hf.x0_m + j * hf.dx_m
+    got = hf.elevation(x, np.full(x.shape, -params.T))
+    span = float(np.ptp(hf.z_m))
+    np.testing.assert_allclose(got, _cosines(x, P, params.T, hf.dx_m), rtol=0, atol=span * 2.0 ** -23)
+    # the sphere's path there is the one whole periods back, where the grid holds it
+    k = np.floor((x - hf.wrap[0]) / P)
+    np.testing.assert_allclose(hf.wheel_path(x, "right", 0.03), hf.wheel_path(x - k * P, "right", 0.03),
+                               rtol=0, atol=1e-12)
+
+
+def test_obstacles_are_not_laid_on_a_repeating_terrain(params):
+    from skidder.bridge.terrain import lay_obstacles
+    hf = synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=40.0,
+                    seed=SEED, period_max_s=20.0)
+    with pytest.raises(HeightfieldError, match="period_max_s=None"):
+        lay_obstacles(hf, ["log:x=5,d=0.3"], x_origin_m=0.0)
+    with pytest.raises(HeightfieldError, match="period_max_s"):
+        synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=40.0,
+                   period_max_s=0.0)

@@ -319,3 +319,22 @@ def test_view_of_a_corrupt_scene_is_one_line_exit_2(tmp_path, capsys):
     assert main(["view", str(tmp_path), "--port", "0"]) == 2
     err = capsys.readouterr().err
     assert "not a skidder rollout scene (BadZipFile" in err and err.count("\n") == 1
+
+
+def test_a_repeating_terrain_is_shown_as_far_as_the_record_goes():
+    """A record that outruns a repeating grid (Heightfield.wrap) drives over terrain laid
+    out that far: each shown column is the surface `elevation` gives at its x."""
+    from skidder.bridge.display._playback import TERRAIN_PAD_CELLS, _display_terrain
+    p = analytic.load_params("table3")
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=5 / 3.6, duration_s=40.0, seed=1,
+                    period_max_s=15.0)
+    reach = hf.x_end_m + 2.5 * hf.meta["period_m"]
+    x, y, z = _display_terrain(hf, reach)
+    assert x[0] == hf.x0_m and x[-1] >= reach and z.shape == (y.size, x.size)
+    for row, yr in enumerate(hf.y_m):
+        # at the grid's vertices: the stored surface, to the rounding of x / dx
+        np.testing.assert_allclose(z[TERRAIN_PAD_CELLS + row], hf.elevation(x, np.full(x.shape, yr)),
+                                   rtol=0, atol=1e-12)
+    # a grid that is not repeated is shown as it is, whatever the reach
+    plain = synthesize(analytic.terrain("forestry"), p, speed_mps=5 / 3.6, duration_s=10.0, seed=1)
+    np.testing.assert_array_equal(_display_terrain(plain, plain.x_end_m + 50)[0], plain.x_m)

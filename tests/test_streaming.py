@@ -275,3 +275,48 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     E = 0.5 * (np.einsum("ni,ij,nj->n", r.qdot, M, r.qdot) + np.einsum("ni,ij,nj->n", r.q, K, r.q))
     # the rollout's from Cholesky factors: the same sums in another order, rounding only
     assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / run.E_ref, rel=1e-12)
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("tires, q_rtol", [("contact", 1e-7), ("bonded", 1e-10)])
+def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol):
+    """A run over three periods of a terrain that repeats (its grid holds one period, the
+    engine moves the hfield a period ahead between chunks: Heightfield.wrap) against the
+    same run over that period tiled out along the whole run (a grid that never moves).
+
+    The two differ only in where the hfield sits, i.e. in the rounding of the spheres'
+    coordinates in its frame (~1e-14 m); the contact solver and the prism edges amplify
+    it: measured 7e-10 of q's range in contact mode and 5e-13 bonded, asserted 100x
+    above. A grid moved one cell wrong would put the wheels on other ground (mm)."""
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.terrain import Heightfield, synthesize
+
+    p = analytic.load_params("table3")
+    V, dur = 5 / 3.6, 45.0
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=dur, seed=4,
+                    period_max_s=15.0)
+    from_m, n_cells = hf.wrap
+    i0 = int(np.ceil((from_m - hf.x0_m) / hf.dx_m))
+    j = np.arange(int((V * (dur + 40.0)) / hf.dx_m))
+    src = np.where(j < i0, j, i0 + (j - i0) % n_cells)      # the period tiled out
+    tiled = Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, hf.z_m[:, src], dict(hf.meta, wrap=None))
+    runs = []
+    for h in (hf, tiled):
+        em = build(p, vehicle="13dof", tires=tires, hfield=h, speed_mps=V)
+        at = em.model.geom_pos.copy()
+        runs.append(simulate(RunSpec(em, h, V), duration_s=dur, progress=False))
+        np.testing.assert_array_equal(em.model.geom_pos, at)     # the caller's model stays
+    wrapped, whole = runs
+    # the run did go past the wrapped grid, at least two periods
+    assert wrapped.wheel_x_m[-1].min() > hf.x_end_m + hf.meta["period_m"]
+    scale = np.abs(whole.q).max(axis=0)
+    np.testing.assert_allclose(wrapped.q / scale, whole.q / scale, rtol=0, atol=q_rtol)
+    np.testing.assert_allclose(wrapped.wheel_path_m, whole.wheel_path_m, rtol=0, atol=1e-12)
+    ps = whole.ride_welch.psd.max(axis=0)
+    np.testing.assert_allclose(wrapped.ride_welch.psd / ps, whole.ride_welch.psd / ps, rtol=0,
+                               atol=10 * q_rtol)
+    n_win = wrapped.total_steps - wrapped.window.start
+    np.testing.assert_allclose(wrapped.contact_loss_fraction(), whole.contact_loss_fraction(),
+                               rtol=0, atol=5 / n_win)     # a chatter step or two may flip
+    if tires == "contact":
+        assert whole.contact_loss_fraction().max() > 0.01    # lift-off exercised

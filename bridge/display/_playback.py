@@ -46,6 +46,7 @@ SCENE_FORMAT = "skidder-rollout-scene/1"
 # The animation costs ~3 kB per solid per second of record at 30 fps (meshcat's
 # key format); 17 solids x 120 s stays well under the 10 MB a file may take.
 MAX_PLAYBACK_S = 120.0
+PLAYBACK_AHEAD_M = 5.0   # terrain shown ahead of the foremost body (a repeating grid's)
 # Display-only dimensions, m (the Params do not give them).
 CAB_HEIGHT_M = 1.5          # cab above its floor plate
 BRACKET_M = 0.08            # square section of the bushing brackets
@@ -264,9 +265,14 @@ class RolloutScene:
                             terrain=self.terrain, vertical_exaggeration=k, title=title)
 
 
-def _display_terrain(hf) -> tuple:
+def _display_terrain(hf, x_reach_m: float | None = None) -> tuple:
     z = np.asarray(hf.quantised(), float)
     x = np.asarray(hf.x_m, float)
+    if hf.wrap is not None and x_reach_m is not None and x_reach_m > hf.x_end_m:
+        # a repeating terrain (Heightfield.wrap) under a record that outruns its grid:
+        # laid out as far as the record goes, its columns read whole periods back
+        x = hf.x0_m + hf.dx_m * np.arange(int(np.ceil((x_reach_m - hf.x0_m) / hf.dx_m)) + 1)
+        z = z[:, np.rint((hf.wrap_x(x) - hf.x0_m) / hf.dx_m).astype(int)]
     y = np.asarray(hf.y_m, float)
     n = TERRAIN_PAD_CELLS
     if n:
@@ -308,6 +314,8 @@ def rollout_scene(result, engine_model, heightfield, *, title: str | None = None
         raise SceneError(f"result: no poses of bodies {missing} (recorded: {names}); "
                          "was it rolled out with this engine model?")
     idx = [names.index(b) for b in used]
+    bx = np.asarray(result.body_pos)[..., 0]
+    reach = float(bx.max()) + PLAYBACK_AHEAD_M if bx.size else None
     meta = {"vehicle": result.vehicle, "tires": result.tires, "speed_mps": float(result.speed_mps),
             "analysis_start_s": float(result.analysis_start_s), "label": result.label,
             "params": getattr(engine_model.params, "name", ""),
@@ -315,7 +323,8 @@ def rollout_scene(result, engine_model, heightfield, *, title: str | None = None
     return RolloutScene(times_s=np.asarray(result.pose_time_s, float), body_names=tuple(used),
                         body_pos=np.asarray(result.body_pos)[:, idx].astype(np.float32),
                         body_quat=np.asarray(result.body_quat)[:, idx].astype(np.float32),
-                        parts=parts, terrain=_display_terrain(heightfield),
+                        parts=parts,
+                        terrain=_display_terrain(heightfield, reach),
                         title=_title(result, engine_model) if title is None else str(title),
                         meta=meta)
 

@@ -17,6 +17,7 @@ the velocity by dt qacc).
 
 from __future__ import annotations
 
+import copy
 import functools
 import queue
 import sys
@@ -34,7 +35,7 @@ from threadpoolctl import ThreadpoolController
 
 from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
-from skidder.bridge.terrain import Heightfield, analysis_start_s
+from skidder.bridge.terrain import WRAP_GUARD_M, Heightfield, analysis_start_s
 
 from ._mjcf import EngineError, ground_schedule
 
@@ -355,7 +356,11 @@ class _Run:
             self.n_rec = min(self.nstep, int(round((self.t_start + record_s) / self.dt)))
         x_need = float(max(wx)) + self.V * self.total_s + self.r
         x_have = hf.x_end_m - (np.ceil(self.r / hf.dx_m) + 1) * hf.dx_m
-        if x_need > x_have:
+        self.wrap = hf.wrap
+        self.max_chunk_steps = None
+        if self.wrap is not None:
+            self._setup_wrap(hf, wx)
+        elif x_need > x_have:
             raise EngineError(
                 f"terrain: too short for {duration_s:g} s analysed at {self.V:g} m/s: the front "
                 f"wheels reach x = {x_need:.2f} m, the grid ends at {hf.x_end_m:.2f} m; "
@@ -489,6 +494,47 @@ class _Run:
         self._last_q = None            # q of the last processed step (error messages)
         self.wall = 0.0
 
+    def _setup_wrap(self, hf: Heightfield, wx: np.ndarray) -> None:
+        """A terrain that repeats one period past its grid (Heightfield.wrap): the run gets
+        its own copy of the model, whose hfield geom `place_ground` moves a whole number of
+        periods ahead before each chunk, so that the grid lies under the wheels; chunks
+        are cut short enough to stay on it."""
+        from_m, n_cells = self.wrap
+        self.m = copy.copy(self.m)          # the caller's model is never moved
+        g = [i for i in range(self.m.ngeom) if self.m.geom_type[i] == mujoco.mjtGeom.mjGEOM_HFIELD]
+        if len(g) != 1:
+            raise EngineError(f"engine: a wrapped terrain needs one hfield geom; the model has {len(g)}")
+        self.ground_geom, self.ground_x = g[0], float(self.m.geom_pos[g[0], 0])
+        self.period_m = n_cells * hf.dx_m
+        self.wrap_lo = from_m + self.r      # the wheels' centres stay in [lo, hi] + k period
+        self.wrap_hi = hf.x_end_m - WRAP_GUARD_M - self.r
+        self.shift = 0
+        # the room a chunk has: the wheels' rear end placed at most one period past lo, the
+        # front at most hi; at 1.25 V (a carriage holds V within a few % on honest ground)
+        room = self.wrap_hi - (self.wrap_lo + self.period_m) - float(np.ptp(wx))
+        self.max_chunk_steps = int(room / (1.25 * self.V) / self.dt)
+        if self.max_chunk_steps < 1:
+            raise EngineError(f"terrain: its wrapped grid leaves {room:.2f} m of room for a chunk "
+                              f"at {self.V:g} m/s (synthesize it with this vehicle and speed)")
+        self.centre_x = np.arange(self.centre_cols.start, self.centre_cols.stop, 3)
+
+    def place_ground(self, x: np.ndarray) -> None:
+        """Before a chunk, wheels at centre x (4,): the hfield geom as many whole periods
+        ahead as the rear wheel has gone past its first period (the surface under every
+        wheel is unchanged: it is periodic there)."""
+        k = max(int(np.floor((float(x.min()) - self.wrap_lo) / self.period_m)), 0)
+        if k != self.shift:
+            self.m.geom_pos[self.ground_geom, 0] = self.ground_x + k * self.period_m
+            self.shift = k
+
+    def check_window(self, x: np.ndarray, i1: int) -> None:
+        """After a chunk, wheels at centre x (4,): still on the grid as placed."""
+        if float(x.max()) > self.wrap_hi + self.shift * self.period_m:
+            raise EngineError(f"engine: the vehicle outran its terrain's grid near t = {i1 * self.dt:.1f} s "
+                              f"(front wheel at x = {float(x.max()):.2f} m, the grid placed to "
+                              f"{self.wrap_hi + self.shift * self.period_m:.2f} m): its speed rose "
+                              f"25 % over {self.V:g} m/s")
+
     def _wheel_paths(self, x: np.ndarray) -> np.ndarray:
         """The sphere-dilated profile under each wheel's sphere at centre x (n, 4), m."""
         hf = self.spec.hfield
@@ -509,6 +555,8 @@ class _Run:
     def _along_lines(self, x: np.ndarray) -> np.ndarray:
         """Bonded: the surface along each wheel point's start line at x (n, 4), m."""
         out = np.empty(x.shape)
+        if self.wrap is not None:
+            x = self.spec.hfield.wrap_x(x)
         for cols, (xl, zl) in self.lines:
             # wheel by wheel (the transpose): np.interp starts each search from the last
             # point's interval, so sorted x costs O(1) a point; front and rear wheels
@@ -816,6 +864,8 @@ class _Stream:
         self.run = run
         m = run.m
         k = max(1, int(round(chunk_s / run.dt)))             # steps a chunk
+        if run.max_chunk_steps is not None:                  # a wrapped terrain's room
+            k = min(k, run.max_chunk_steps)
         n = run.nstep
         self.chunks = [(i0, min(k, n - i0)) for i0 in range(0, n, k)]
         # the last chunk's processing is the one nothing runs beside: a short one
@@ -830,6 +880,7 @@ class _Stream:
         self.data = mujoco.MjData(m)
         self.warm = None
         self.start = run.state0[None].copy()    # the state the next chunk starts from
+        self.x_now = run.wx0                    # the wheels' centre x there
         shape = (1, k, run.state0.size), (1, k, m.nsensordata)
         self.bufs = [tuple(np.empty(sh) for sh in shape) for _ in range(2)]
         self.ctrl: dict[int, np.ndarray | None] = {}
@@ -899,10 +950,16 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> 
 
     def call(s: _Stream, c: int, ctrl, buf) -> None:
         try:
+            run = s.run
+            if run.wrap is not None:
+                run.place_ground(s.x_now)
             t0 = time.perf_counter()
-            st, sd = engine().rollout(s.run.m, s.data, s.start, ctrl, nstep=buf[0].shape[1],
+            st, sd = engine().rollout(run.m, s.data, s.start, ctrl, nstep=buf[0].shape[1],
                                       initial_warmstart=s.warm, state=buf[0], sensordata=buf[1])
             wall = time.perf_counter() - t0
+            if run.wrap is not None:
+                s.x_now = sd[0, -1, run.centre_x].copy()
+                run.check_window(s.x_now, s.chunks[c][0] + buf[0].shape[1])
             s.start = np.ascontiguousarray(st[:, -1])
             s.warm = s.data.qacc_warmstart[None].copy()
             with s.lock:

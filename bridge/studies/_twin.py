@@ -19,7 +19,7 @@ from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
 from skidder.bridge.scenario import RECORD_S, Scenario
 
 from ._passage import PASSAGE_UNITS, passage_analysis
-from skidder.bridge.terrain import (default_dx, disc_profile_heightfield,
+from skidder.bridge.terrain import (PERIOD_MAX_S, default_dx, disc_profile_heightfield,
                                     lay_obstacles, min_feature_m, synthesize)
 
 __all__ = ["TwinRun", "run_twin", "RIDE_UNITS", "scenario_heightfield", "obstacle_origin_m",
@@ -207,8 +207,11 @@ def scenario_heightfield(s: Scenario):
     dx = None
     if s.obstacles:
         dx = min(default_dx(s.speed_mps), min_feature_m(s.obstacles) / CELLS_PER_FEATURE)
+    # obstacles are laid once along the whole run: its terrain is held whole, not
+    # repeated (terrain.PERIOD_MAX_S)
     hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
-                    seed=s.seed, track_model=s.track_model, dx_m=dx)
+                    seed=s.seed, track_model=s.track_model, dx_m=dx,
+                    period_max_s=None if s.obstacles else PERIOD_MAX_S)
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps,
                                                                          hf.meta))

@@ -53,7 +53,8 @@ from ..io import load_npz, save_npz
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
-           "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S"]
+           "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S",
+           "PERIOD_MAX_S", "WRAP_GUARD_M"]
 
 # Lead-in (docs/twin.md, 'Lead-in'): the vehicle starts at rest on a flat stretch,
 # the roughness fades in over LEAD_RAMP_S seconds of travel (raised cosine, slow
@@ -66,6 +67,14 @@ FLAT_MARGIN_M = 2.0     # flat ground ahead of the front wheels and behind the r
 END_MARGIN_M = 2.0      # grid left over ahead of the front wheels at the end of a run
 SYNTH_BAND_HZ = (0.1, 25.0)  # component band at the design speed (covers 0.5-20 Hz with
                              # the Hann window's +-0.25 Hz main lobe to spare)
+# A long run repeats one period of at most PERIOD_MAX_S of travel (docs/twin.md, 'Long
+# runs'): the analysed window holds a whole number of periods, so the cosines stay
+# orthogonal over it, and the grid holds one period whatever the duration (an 8-hour
+# shift held whole took ~1.3 GB). 600 s keeps every run up to the default 300 s, and
+# 600 s itself, on the terrain it always had.
+PERIOD_MAX_S = 600.0
+WRAP_GUARD_M = 2.0      # a wrapped grid's margin past the ramp and before its end (> R)
+WRAP_SPARE_S = 12.0     # a wrapped grid's travel beyond one period: the engine's chunk room
 
 
 class HeightfieldError(SkidderError):
@@ -127,6 +136,33 @@ class Heightfield:
         """Last grid x, m."""
         return self.x0_m + self.dx_m * (self.z_m.shape[1] - 1)
 
+    @property
+    def wrap(self) -> tuple[float, int] | None:
+        """(from_m, period_cells) of a terrain that repeats past its grid, else None.
+
+        From x = from_m on, the surface is periodic with period_cells grid steps, and the
+        grid holds a little more than one period of it: `elevation` and `wheel_path` read
+        a point x past it at x - k period (`synthesize`'s period_max_s)."""
+        w = self.meta.get("wrap")
+        return None if not w else (float(w["from_m"]), int(w["period_cells"]))
+
+    def _wrap_u(self, u: np.ndarray) -> np.ndarray:
+        """Grid coordinates u = (x - x0) / dx mapped onto the grid: whole periods off,
+        in index space (exact: only u itself is rounded)."""
+        w = self.wrap
+        if w is None:
+            return u
+        ua = (w[0] - self.x0_m) / self.dx_m
+        return u - np.maximum(np.floor((u - ua) / w[1]), 0.0) * w[1]
+
+    def wrap_x(self, x_m) -> np.ndarray:
+        """x mapped onto the grid: itself, or on a wrapped terrain the point whole periods
+        back that carries the same surface (`wrap`), m."""
+        x = np.asarray(x_m, dtype=float)
+        if self.wrap is None:
+            return x
+        return self.x0_m + self._wrap_u((x - self.x0_m) / self.dx_m) * self.dx_m
+
     # ------------------------------------------------------------------ MuJoCo
     def mujoco_hfield(self, *, base_m: float = 0.5) -> HFieldArgs:
         """The hfield asset and geom placement that realise this grid in MuJoCo.
@@ -161,12 +197,13 @@ class Heightfield:
         """Surface elevation with MuJoCo's triangle interpolation, m.
 
         Cell (ix, iy) is split along the diagonal from vertex (ix, iy) to (ix+1, iy+1)
-        (mjc_ConvexHField). x_m, y_m broadcast; points outside the grid raise.
+        (mjc_ConvexHField). x_m, y_m broadcast; points outside the grid raise (on a
+        wrapped terrain, `wrap`, x past the grid is read whole periods back).
         """
         x, y = np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float))
         z = self.quantised()
         ny, nx = z.shape
-        u = (x - self.x0_m) / self.dx_m
+        u = self._wrap_u((x - self.x0_m) / self.dx_m)
         v = (y - self.y0_m) / self.dy_m
         if np.any((u < 0) | (u > nx - 1) | (v < 0) | (v > ny - 1)):
             raise HeightfieldError("elevation: point outside the grid "
@@ -218,8 +255,9 @@ class Heightfield:
         wheels actually traverse: the interpolation and the sphere's enveloping
         (bridging of valleys narrower than the sphere, the r z'^2/2 rise on slopes).
 
-        x_m : (...) sphere-centre x, m; track : "right" or "left", or one of them per
-        entry of x_m's last axis (several wheels in one call); radius_m > 0.
+        x_m : (...) sphere-centre x, m (on a wrapped terrain, `wrap`, read whole periods
+        back past the grid); track : "right" or "left", or one of them per entry of x_m's
+        last axis (several wheels in one call); radius_m > 0.
         """
         several = not isinstance(track, str)
         tracks = list(track) if several else [track]
@@ -235,7 +273,7 @@ class Heightfield:
                                    "expected one per entry of its last axis")
         zq = self.quantised()
         n_col = zq.shape[1]
-        u = (x - self.x0_m) / self.dx_m
+        u = self._wrap_u((x - self.x0_m) / self.dx_m)
         m = int(np.ceil(r / self.dx_m)) + 1
         if np.any(u - m < 0) or np.any(u + m > n_col - 1):
             raise HeightfieldError(f"wheel_path: x outside the grid [{self.x0_m + m * self.dx_m}, "
@@ -413,7 +451,8 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
                duration_s: float, seed: int = 0, track_model: str = "paper",
                dx_m: float | None = None, band_hz: tuple[float, float] = SYNTH_BAND_HZ,
                x_start_m: float = 0.0, compensate: bool = True,
-               lead_in: bool = True) -> Heightfield:
+               lead_in: bool = True,
+               period_max_s: float | None = PERIOD_MAX_S) -> Heightfield:
     """A two-track heightfield for a run of ``duration_s`` analysed seconds at ``speed_mps``.
 
     Parameters
@@ -431,10 +470,15 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     compensate : divide the amplitudes by the interpolation gain sinc²(n dx)
     lead_in : flat start and raised-cosine ramp (False: the bare periodic profile,
         exactly one period long plus the closing vertex; for checks)
+    period_max_s : longest period of the profile, s of travel (None: one period whatever
+        the duration; the grid then holds the whole run)
 
-    The profile's period is ``speed_mps * duration_s``: over the analysed window the
-    cosines (spacing 1/duration_s in time) are orthogonal. The grid step is the
-    largest <= dx_m that fits the period an integer (FFT-friendly) number of times.
+    The profile's period is ``speed_mps * duration_s / n``, n = ceil(duration_s /
+    period_max_s) whole periods in the analysed window: over it the cosines (spacing
+    n/duration_s in time) are orthogonal. With n > 1 the grid holds the lead-in, one
+    period and WRAP_SPARE_S of travel (`Heightfield.wrap`): its memory does not grow
+    with the duration. The grid step is the largest <= dx_m that fits the period an
+    integer (FFT-friendly) number of times.
 
     Returns
     -------
@@ -446,6 +490,8 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     if track_model not in analytic.TRACK_MODELS:
         raise HeightfieldError(f"track_model: {track_model!r}; expected one of "
                                f"{', '.join(analytic.TRACK_MODELS)}")
+    if period_max_s is not None and not (np.isfinite(period_max_s) and period_max_s > 0):
+        raise HeightfieldError(f"period_max_s: {period_max_s!r} must be finite and > 0 s, or None")
     lo, hi = band_hz
     if not (0 < lo < hi):
         raise HeightfieldError(f"band_hz: {band_hz!r} must satisfy 0 < lo < hi")
@@ -463,12 +509,24 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     ramp_end = flat_end + LEAD_RAMP_S * speed_mps
     total_s = (ramp_end - x_rear0) / speed_mps + LEAD_SETTLE_S + duration_s
     x_need = x_front0 + speed_mps * total_s + END_MARGIN_M
-    # one period of the profile = the analysed duration at the design speed: the
-    # cosines are then orthogonal over the analysis window, so a realisation's band
-    # power equals its expectation (no cross terms), up to Welch's segmentation
-    P = speed_mps * duration_s
+    # the analysed duration at the design speed is a whole number of periods of the
+    # profile: the cosines are then orthogonal over the analysis window, so a
+    # realisation's band power equals its expectation (no cross terms), up to Welch's
+    # segmentation
+    n_per = 1
+    if lead_in and period_max_s is not None:
+        n_per = max(1, int(np.ceil(duration_s / period_max_s * (1 - 1e-12))))
+    P = speed_mps * duration_s / n_per
     N = sfft.next_fast_len(int(np.ceil(P / dx)))
     dx = P / N
+    wrap = None
+    if n_per > 1:
+        # from a guard past the ramp the surface is periodic: the grid holds one period
+        # from there, the vehicle's length and WRAP_SPARE_S of travel (the engine moves
+        # the hfield a period ahead between its chunks, skidder.bridge.engine)
+        wrap = {"from_m": ramp_end + WRAP_GUARD_M, "period_cells": N, "period_m": P}
+        x_need = (wrap["from_m"] + P + params.WB1 + params.WB2 + speed_mps * WRAP_SPARE_S
+                  + 2 * WRAP_GUARD_M)
     M = N if not lead_in else int(np.ceil((x_need - x0) / dx))
     k_lo = max(1, int(np.ceil(lo / speed_mps * P)))
     k_hi = int(np.floor(hi / speed_mps * P))
@@ -487,6 +545,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         "flat_end_m": flat_end, "ramp_end_m": ramp_end, "lead_ramp_s": LEAD_RAMP_S,
         "lead_settle_s": LEAD_SETTLE_S, "track_rows": [0, 3],
         "rows_y_m": [-1.5 * T, -0.5 * T, 0.5 * T, 1.5 * T], "params": params.name,
+        "periods": n_per, "wrap": wrap,
     }
     comp = _components(meta)
     gain = interpolation_gain(comp.n_cpm, dx) if compensate else np.ones_like(comp.n_cpm)
