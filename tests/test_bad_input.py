@@ -67,8 +67,9 @@ BAD = [
     (["rollout", "--record-s", "0"], r"--record-s: 0 must be in \[1, 28800\] s"),
     (["rollout", "--dt-s", "1e-9"], r"--dt-s: 1e-9 must be in \[1e-05, 0\.005\] s"),
     (["rollout", "--speed-kmh", "1e6"], r"--speed-kmh: 1e6 must be in \(0, 200\]"),
-    (["rollout", "--speed-kmh", "200", "--duration-s", "3600"],
-     r"heightfield would have .* cells .* at most 5e\+07"),
+    # (a terrain without obstacles holds one period of at most 600 s: never this large)
+    (["rollout", "--speed-kmh", "200", "--duration-s", "3600", "--obstacle", "log:x=40,d=0.3"],
+     r"heightfield would have .* cells .* held whole for the obstacles\); at most 5e\+07"),
     (["rollout", "--duration-s", "3600", "--dt-s", "1e-5"], r"recorded values .* GiB\); at most 5e\+08"),
     (["record", "--csv", "r.csv", "--duration-s", "1"], r"--duration-s: 1 must be in \[16, 3600\] s"),
     (["record", "--csv", "r.csv", "--speed-kmh", "1e6"], r"--speed-kmh: 1e6"),
@@ -323,3 +324,16 @@ def test_interrupt_line_stands_alone_after_the_bar(tmp_path, monkeypatch, capsys
     # it and nothing follows the message
     assert err.endswith("\rskidder rollout: interrupted\n"), repr(err[-200:])
     assert not (tmp_path / "o").exists()
+
+
+def test_an_8_hour_shift_is_not_refused_for_a_grid_it_does_not_hold():
+    """Without obstacles the terrain holds one period of at most 600 s: an 8 h shift at
+    20 km/h allocates ~1.4e6 cells, not the 6.4e7 of the whole run (which the obstacles'
+    whole grid would be, and is refused)."""
+    from skidder.analytic import load_params
+    from skidder.bridge.cli._common import CLIError
+    from skidder.bridge.cli._rollout import check_engine_run
+    p = load_params("table3")
+    check_engine_run(p, "13dof", 20 / 3.6, 28800.0, 1e-3, 2, 30.0)
+    with pytest.raises(CLIError, match=r"6\.4\de\+07 cells .* held whole for the obstacles"):
+        check_engine_run(p, "13dof", 20 / 3.6, 28800.0, 1e-3, 2, None, whole_grid=True)

@@ -339,3 +339,7 @@ def test_obstacles_are_not_laid_on_a_repeating_terrain(params):
     with pytest.raises(HeightfieldError, match="period_max_s"):
         synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=40.0,
                    period_max_s=0.0)
+    # a repeated period under 1 / 0.1 Hz would drop the band's low end: refused, not dropped
+    with pytest.raises(HeightfieldError, match=r"period of 8 s, shorter than 1 / the band's 0\.1 Hz"):
+        synthesize(analytic.TerrainPSD(ALPHA, BETA), params, speed_mps=V, duration_s=40.0,
+                   period_max_s=8.0)

@@ -278,8 +278,10 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
 
 
 @pytest.mark.engine
-@pytest.mark.parametrize("tires, q_rtol", [("contact", 1e-7), ("bonded", 1e-10)])
-def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol):
+@pytest.mark.parametrize("tires, q_rtol, chunk_s", [("contact", 1e-7, None), ("bonded", 1e-10, None),
+                                                    ("contact", 1e-7, 30.0)],
+                         ids=["contact", "bonded", "contact-chunks-cut-to-the-room"])
+def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol, chunk_s):
     """A run over three periods of a terrain that repeats (its grid holds one period, the
     engine moves the hfield a period ahead between chunks: Heightfield.wrap) against the
     same run over that period tiled out along the whole run (a grid that never moves).
@@ -287,7 +289,10 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol):
     The two differ only in where the hfield sits, i.e. in the rounding of the spheres'
     coordinates in its frame (~1e-14 m); the contact solver and the prism edges amplify
     it: measured 7e-10 of q's range in contact mode and 5e-13 bonded, asserted 100x
-    above. A grid moved one cell wrong would put the wheels on other ground (mm)."""
+    above. A grid moved one cell wrong would put the wheels on other ground (mm). Chunks
+    of 30 s asked for are cut to the ~10 s the grid leaves room for (moved later, so at
+    other steps: rounding again)."""
+    from skidder.bridge.engine._rollout import CHUNK_S
     from skidder.bridge.engine import RunSpec, build, simulate
     from skidder.bridge.terrain import Heightfield, synthesize
 
@@ -304,7 +309,8 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol):
     for h in (hf, tiled):
         em = build(p, vehicle="13dof", tires=tires, hfield=h, speed_mps=V)
         at = em.model.geom_pos.copy()
-        runs.append(simulate(RunSpec(em, h, V), duration_s=dur, progress=False))
+        runs.append(simulate(RunSpec(em, h, V), duration_s=dur, progress=False,
+                             chunk_s=chunk_s if h is hf and chunk_s else CHUNK_S))
         np.testing.assert_array_equal(em.model.geom_pos, at)     # the caller's model stays
     wrapped, whole = runs
     # the run did go past the wrapped grid, at least two periods
@@ -320,3 +326,37 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol):
                                rtol=0, atol=5 / n_win)     # a chatter step or two may flip
     if tires == "contact":
         assert whole.contact_loss_fraction().max() > 0.01    # lift-off exercised
+
+
+@pytest.mark.engine
+def test_a_repeating_terrain_refuses_what_it_cannot_carry(monkeypatch):
+    """A repeating grid (Heightfield.wrap) serves the distance it was synthesised for, as
+    a whole grid does; a wheel wider than its guard is refused; and a vehicle that
+    outran the grid between two moves of the hfield stops the run, naming the time."""
+    from skidder.bridge.engine import EngineError, RunSpec, build, simulate
+    from skidder.bridge.engine import _rollout
+    from skidder.bridge.terrain import disc_profile_heightfield, synthesize
+
+    p = analytic.load_params("table3")
+    V = 5 / 3.6
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=30.0, seed=4,
+                    period_max_s=15.0)
+    em = build(p, vehicle="13dof", tires="contact", hfield=hf, speed_mps=V)
+    with pytest.raises(EngineError, match=r"synthesised for 41\.7 m analysed.*duration_s >= 37\.5"):
+        simulate(RunSpec(em, hf, V), duration_s=37.5, progress=False)
+    wide = disc_profile_heightfield(hf, 2.5)      # a 2.5 m disc: past the 2 m guard
+    with pytest.raises(EngineError, match=r"reaching 2\.5\d m does not fit .* period_max_s=None"):
+        simulate(RunSpec(build(p, vehicle="13dof", tires="contact", hfield=wide, speed_mps=V), wide, V),
+                 duration_s=30.0, progress=False)
+    # chunks longer than the room the grid leaves: the check after each chunk catches it
+    setup = _rollout._Run._setup_wrap
+
+    def no_room(self, *a):
+        setup(self, *a)
+        self.max_chunk_steps = None
+    monkeypatch.setattr(_rollout._Run, "_setup_wrap", no_room)
+    from skidder.bridge.engine import SPHERE_RADIUS_M
+    edge = hf.x_end_m - 2.0 - SPHERE_RADIUS_M       # the guard, then the sphere
+    with pytest.raises(EngineError, match=r"outran its terrain's grid near t = \d+\.\d s \(front "
+                       rf"wheel at x = [\d.]+ m, the grid placed to {edge:.2f} m\)"):
+        simulate(RunSpec(em, hf, V), duration_s=30.0, progress=False, chunk_s=30.0)

@@ -13,7 +13,8 @@ from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS,
                                      RECORD_S,
                                      MAX_DT_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
                                      parse_obstacle)
-from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, default_dx
+from skidder.bridge.terrain import (LEAD_RAMP_S, LEAD_SETTLE_S, PERIOD_MAX_S, WRAP_SPARE_S,
+                                    default_dx)
 
 from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args, bounded,
                       load_vehicle, speed_from_args, terrain_from_args, to_json)
@@ -31,15 +32,19 @@ CHANNELS_PER_STEP = 110
 
 
 def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, dt_s: float,
-                     n_runs: int, record_s: float | None = None) -> None:
+                     n_runs: int, record_s: float | None = None, *, whole_grid: bool = False) -> None:
     """Refuse, before any work, a run whose heightfield or recorded series would not fit
-    (record_s: the analysed seconds kept at full rate; None: all of duration_s)."""
+    (record_s: the analysed seconds kept at full rate; None: all of duration_s; whole_grid:
+    the terrain is held along the whole run, as with obstacles, not one period of at most
+    PERIOD_MAX_S repeated)."""
     lead_s = LEAD_RAMP_S + LEAD_SETTLE_S + 2 * (params.WB + 4.0) / speed_mps
-    length_m = speed_mps * (duration_s + lead_s) + params.WB + 6.0
+    held_s = duration_s if whole_grid else min(duration_s, PERIOD_MAX_S + WRAP_SPARE_S)
+    length_m = speed_mps * (held_s + lead_s) + params.WB + 6.0
     cells = 4 * length_m / default_dx(speed_mps)
     if not cells <= MAX_HFIELD_CELLS:
         raise CLIError(f"--speed-kmh x --duration-s: the heightfield would have {cells:.3g} cells "
-                       f"({length_m:.3g} m at {default_dx(speed_mps) * 1e3:.3g} mm); at most "
+                       f"({length_m:.3g} m at {default_dx(speed_mps) * 1e3:.3g} mm"
+                       f"{', held whole for the obstacles' if whole_grid else ''}); at most "
                        f"{MAX_HFIELD_CELLS:.3g}: drive slower or shorter")
     kept_s = duration_s if record_s is None else min(record_s, duration_s)
     values = n_runs * (kept_s + lead_s) / dt_s * CHANNELS_PER_STEP
@@ -113,7 +118,8 @@ def scenario_from_args(args) -> Scenario:
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
-                     2 if args.tires == "both" else 1, None if args.obstacle else args.record_s)
+                     2 if args.tires == "both" else 1, None if args.obstacle else args.record_s,
+                     whole_grid=bool(args.obstacle))
     obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
     if args.terrain == "flat":
         if args.alpha is not None or args.beta is not None:

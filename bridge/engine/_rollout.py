@@ -345,6 +345,7 @@ class _Run:
         self._check_start(hf, wx, wy)
         x_rear0 = float(min(wx[2], wx[3]))
         self.t_start = analysis_start_s(hf, x_rear0, self.V)
+        self.duration_s = float(duration_s)
         self.total_s = self.t_start + duration_s
         self.nstep = int(round(self.total_s / self.dt))
         self.n0 = int(round(self.t_start / self.dt))
@@ -500,10 +501,27 @@ class _Run:
         periods ahead before each chunk, so that the grid lies under the wheels; chunks
         are cut short enough to stay on it."""
         from_m, n_cells = self.wrap
+        # the terrain serves the distance it was synthesised for, as a whole grid would
+        have_m = float(hf.meta["speed_mps"]) * float(hf.meta["duration_s"])
+        if self.V * self.duration_s > have_m * (1 + 1e-9):
+            raise EngineError(
+                f"terrain: synthesised for {have_m:.1f} m analysed, {self.duration_s:g} s at "
+                f"{self.V:g} m/s need {self.V * self.duration_s:.1f} m; synthesize it with "
+                f"duration_s >= {self.V * self.duration_s / float(hf.meta['speed_mps']):.1f}")
+        # a wheel that reaches past the guard would read the ramp or the grid's end where
+        # the surface is periodic: the disc profile's R - r plus the sphere, or the sphere
+        reach = self.r + float(hf.meta.get("disc_radius_m") or 0.0) + hf.dx_m
+        if reach > WRAP_GUARD_M:
+            raise EngineError(f"terrain: a wheel reaching {reach:.2f} m does not fit a repeating "
+                              f"grid's {WRAP_GUARD_M:g} m guard; synthesize it with period_max_s=None")
         self.m = copy.copy(self.m)          # the caller's model is never moved
         g = [i for i in range(self.m.ngeom) if self.m.geom_type[i] == mujoco.mjtGeom.mjGEOM_HFIELD]
-        if len(g) != 1:
-            raise EngineError(f"engine: a wrapped terrain needs one hfield geom; the model has {len(g)}")
+        if len(g) != 1 or self.m.body_bvhnum[0] > 1:
+            # several world geoms share one compiled bounding-volume tree, which a moved
+            # hfield would leave behind
+            raise EngineError(f"engine: a repeating terrain needs the hfield as the world's one "
+                              f"geom; the model has {len(g)} hfield geom(s) and "
+                              f"{int(self.m.body_bvhnum[0])} world volumes")
         self.ground_geom, self.ground_x = g[0], float(self.m.geom_pos[g[0], 0])
         self.period_m = n_cells * hf.dx_m
         self.wrap_lo = from_m + self.r      # the wheels' centres stay in [lo, hi] + k period

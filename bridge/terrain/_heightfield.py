@@ -54,7 +54,7 @@ from ..io import load_npz, save_npz
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
            "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S",
-           "PERIOD_MAX_S", "WRAP_GUARD_M"]
+           "PERIOD_MAX_S", "WRAP_GUARD_M", "WRAP_SPARE_S"]
 
 # Lead-in (docs/twin.md, 'Lead-in'): the vehicle starts at rest on a flat stretch,
 # the roughness fades in over LEAD_RAMP_S seconds of travel (raised cosine, slow
@@ -490,11 +490,11 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     if track_model not in analytic.TRACK_MODELS:
         raise HeightfieldError(f"track_model: {track_model!r}; expected one of "
                                f"{', '.join(analytic.TRACK_MODELS)}")
-    if period_max_s is not None and not (np.isfinite(period_max_s) and period_max_s > 0):
-        raise HeightfieldError(f"period_max_s: {period_max_s!r} must be finite and > 0 s, or None")
     lo, hi = band_hz
     if not (0 < lo < hi):
         raise HeightfieldError(f"band_hz: {band_hz!r} must satisfy 0 < lo < hi")
+    if period_max_s is not None and not (np.isfinite(period_max_s) and period_max_s > 0):
+        raise HeightfieldError(f"period_max_s: {period_max_s!r} must be finite and > 0 s, or None")
     dx = default_dx(speed_mps) if dx_m is None else float(dx_m)
     if not (np.isfinite(dx) and dx > 0):
         raise HeightfieldError(f"dx_m: {dx_m!r} must be finite and > 0")
@@ -516,6 +516,11 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     n_per = 1
     if lead_in and period_max_s is not None:
         n_per = max(1, int(np.ceil(duration_s / period_max_s * (1 - 1e-12))))
+    if n_per > 1 and duration_s / n_per < 1.0 / lo:
+        # the repeated period would drop the band's low end (its first component is 1/period)
+        raise HeightfieldError(f"period_max_s: {period_max_s:g} s repeats a period of "
+                               f"{duration_s / n_per:g} s, shorter than 1 / the band's {lo:g} Hz; "
+                               f"give period_max_s >= {1.0 / lo:g} s or None")
     P = speed_mps * duration_s / n_per
     N = sfft.next_fast_len(int(np.ceil(P / dx)))
     dx = P / N

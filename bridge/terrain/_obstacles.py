@@ -85,9 +85,8 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     if rows is None:
         raise HeightfieldError("obstacles: this heightfield has no two-track layout")
     if hf.wrap is not None:     # an obstacle on it would come back every period
-        raise HeightfieldError("obstacles: this heightfield repeats one period "
-                               f"({hf.meta['periods']} in the run); synthesize it with "
-                               "period_max_s=None to lay obstacles on it")
+        raise HeightfieldError("obstacles: this heightfield repeats one period along the "
+                               "run; synthesize it with period_max_s=None to lay obstacles on it")
     T = float(hf.meta["half_track_m"])
     z = np.array(hf.z_m, float)
     x = hf.x_m
