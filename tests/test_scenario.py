@@ -104,3 +104,30 @@ def test_every_rollout_output_records_its_scenario(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert Scenario.from_dict(summary["scenario"]) == s
     assert summary["terrain_seed"] == 3 and summary["model"] == "3dof"
+
+
+def test_a_scenario_whose_terrain_repeats_hashes_its_period(scenario):
+    """Past TERRAIN_PERIOD_MAX_S the terrain repeats one period (docs/twin.md 'Long runs'):
+    such a scenario's key is not the formula of before (a campaign resumed across that
+    change must not take its old rows), and any other keeps its key of before."""
+    import hashlib
+    import json
+
+    def old_key(s):      # Scenario.key before terrains repeated, typed out
+        d = s.to_dict()
+        d.pop("params_source")
+        for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
+            if d[k] == default:
+                d.pop(k)
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+    from skidder.bridge.scenario import TERRAIN_PERIOD_MAX_S
+    from skidder.bridge.terrain import PERIOD_MAX_S
+    assert PERIOD_MAX_S == TERRAIN_PERIOD_MAX_S == 600.0
+    for d in (300.0, 600.0):
+        s = scenario.replace(duration_s=d)
+        assert s.key == old_key(s)
+    long_ = scenario.replace(duration_s=3600.0)
+    assert long_.key != old_key(long_)
+    logs = scenario.replace(duration_s=3600.0, obstacles=("log:x=40,d=0.3",))   # held whole
+    assert logs.key == old_key(logs)

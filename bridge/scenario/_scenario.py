@@ -23,7 +23,8 @@ from skidder import analytic
 from skidder.analytic import SkidderError
 
 __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
-           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S"]
+           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
+           "TERRAIN_PERIOD_MAX_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
@@ -43,6 +44,10 @@ DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 1
 # centre (20 Hz band: the level-3 error is dominated above 1 Hz), and keeps a both-mode
 # rollout of an hour under 0.5 GB (benchmarks/memory.py; 60 s measured 0.50 GiB)
 RECORD_S = 30.0
+# A run longer than this repeats one terrain period of at most this much travel
+# (skidder.bridge.terrain.PERIOD_MAX_S, docs/twin.md 'Long runs'): it decides the result,
+# so it is part of such a scenario's key
+TERRAIN_PERIOD_MAX_S = 600.0
 MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
 
@@ -296,12 +301,16 @@ class Scenario:
     def key(self) -> str:
         """A stable hash of everything that decides the result (not the provenance text).
         A scenario without obstacles, point tires and linear elements hashes as before
-        those fields existed (campaign keys stay valid)."""
+        those fields existed (campaign keys stay valid); one whose terrain repeats a
+        period (longer than TERRAIN_PERIOD_MAX_S, no obstacles) hashes that period too, so
+        that its rows from before terrains repeated are not taken for its own."""
         d = self.to_dict()
         d.pop("params_source")
         for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
             if d[k] == default:
                 d.pop(k)
+        if self.duration_s > TERRAIN_PERIOD_MAX_S and not self.obstacles:
+            d["terrain_period_max_s"] = TERRAIN_PERIOD_MAX_S
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

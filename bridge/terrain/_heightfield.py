@@ -50,6 +50,7 @@ from skidder import analytic
 from skidder.analytic import SkidderError
 
 from ..io import load_npz, save_npz
+from ..scenario import TERRAIN_PERIOD_MAX_S
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
@@ -72,7 +73,7 @@ SYNTH_BAND_HZ = (0.1, 25.0)  # component band at the design speed (covers 0.5-20
 # orthogonal over it, and the grid holds one period whatever the duration (an 8-hour
 # shift held whole took ~1.3 GB). 600 s keeps every run up to the default 300 s, and
 # 600 s itself, on the terrain it always had.
-PERIOD_MAX_S = 600.0
+PERIOD_MAX_S = TERRAIN_PERIOD_MAX_S    # the scenario's, which hashes it (Scenario.key)
 WRAP_GUARD_M = 2.0      # a wrapped grid's margin past the ramp and before its end (> R)
 WRAP_SPARE_S = 12.0     # a wrapped grid's travel beyond one period: the engine's chunk room
 
