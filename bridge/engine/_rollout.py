@@ -345,7 +345,6 @@ class _Run:
         self._check_start(hf, wx, wy)
         x_rear0 = float(min(wx[2], wx[3]))
         self.t_start = analysis_start_s(hf, x_rear0, self.V)
-        self.duration_s = float(duration_s)
         self.total_s = self.t_start + duration_s
         self.nstep = int(round(self.total_s / self.dt))
         self.n0 = int(round(self.t_start / self.dt))
@@ -360,7 +359,7 @@ class _Run:
         self.wrap = hf.wrap
         self.max_chunk_steps = None
         if self.wrap is not None:
-            self._setup_wrap(hf, wx)
+            self._setup_wrap(hf, wx, float(duration_s))
         elif x_need > x_have:
             raise EngineError(
                 f"terrain: too short for {duration_s:g} s analysed at {self.V:g} m/s: the front "
@@ -495,7 +494,7 @@ class _Run:
         self._last_q = None            # q of the last processed step (error messages)
         self.wall = 0.0
 
-    def _setup_wrap(self, hf: Heightfield, wx: np.ndarray) -> None:
+    def _setup_wrap(self, hf: Heightfield, wx: np.ndarray, duration_s: float) -> None:
         """A terrain that repeats one period past its grid (Heightfield.wrap): the run gets
         its own copy of the model, whose hfield geom `place_ground` moves a whole number of
         periods ahead before each chunk, so that the grid lies under the wheels; chunks
@@ -503,11 +502,12 @@ class _Run:
         from_m, n_cells = self.wrap
         # the terrain serves the distance it was synthesised for, as a whole grid would
         have_m = float(hf.meta["speed_mps"]) * float(hf.meta["duration_s"])
-        if self.V * self.duration_s > have_m * (1 + 1e-9):
+        need_m = self.V * duration_s
+        if need_m > have_m * (1 + 1e-9):
             raise EngineError(
-                f"terrain: synthesised for {have_m:.1f} m analysed, {self.duration_s:g} s at "
-                f"{self.V:g} m/s need {self.V * self.duration_s:.1f} m; synthesize it with "
-                f"duration_s >= {self.V * self.duration_s / float(hf.meta['speed_mps']):.1f}")
+                f"terrain: synthesised for {have_m:.1f} m analysed, {duration_s:g} s at "
+                f"{self.V:g} m/s need {need_m:.1f} m; synthesize it with "
+                f"duration_s >= {need_m / float(hf.meta['speed_mps']):.1f}")
         # a wheel that reaches past the guard would read the ramp or the grid's end where
         # the surface is periodic: the disc profile's R - r plus the sphere, or the sphere
         reach = self.r + float(hf.meta.get("disc_radius_m") or 0.0) + hf.dx_m

@@ -515,7 +515,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     # realisation's band power equals its expectation (no cross terms), up to Welch's
     # segmentation
     n_per = 1
-    if lead_in and period_max_s is not None:
+    if lead_in and period_max_s is not None:     # (a whole multiple's rounding is not one more)
         n_per = max(1, int(np.ceil(duration_s / period_max_s * (1 - 1e-12))))
     if n_per > 1 and duration_s / n_per < 1.0 / lo:
         # the repeated period would drop the band's low end (its first component is 1/period)
@@ -530,7 +530,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         # from a guard past the ramp the surface is periodic: the grid holds one period
         # from there, the vehicle's length and WRAP_SPARE_S of travel (the engine moves
         # the hfield a period ahead between its chunks, skidder.bridge.engine)
-        wrap = {"from_m": ramp_end + WRAP_GUARD_M, "period_cells": N, "period_m": P}
+        wrap = {"from_m": ramp_end + WRAP_GUARD_M, "period_cells": N}
         x_need = (wrap["from_m"] + P + params.WB1 + params.WB2 + speed_mps * WRAP_SPARE_S
                   + 2 * WRAP_GUARD_M)
     M = N if not lead_in else int(np.ceil((x_need - x0) / dx))
