@@ -7,7 +7,7 @@ Prints, measured in this process on the same model:
 - its real-time factor at dt = 1 ms on one thread, target >= 40x,
 - 4 seeds on 2 threads against the same 4 seeds on 1 thread, target >= 1.8x (beside the estimate 2 N / (N + P) from the measured native and Python CPU per step).
 
-Usage: python benchmarks/rollout.py [--duration-s 30]
+Usage: python benchmarks/rollout.py [--duration-s 30] [--record-s S]
 """
 
 from __future__ import annotations
@@ -51,13 +51,14 @@ def native_steps_per_s(specs, nstep: int, nthread: int) -> float:
 
 
 def project_steps_per_s(specs, duration_s: float, nthread: int,
-                        chunk_s: float = CHUNK_S) -> tuple[float, float]:
+                        chunk_s: float = CHUNK_S, record_s: float | None = None) -> tuple[float, float]:
     """(steps/s of the whole call, wall s) for simulate() over specs."""
     t0 = time.perf_counter()
-    res = simulate(specs, duration_s=duration_s, nthread=nthread, progress=False, chunk_s=chunk_s)
+    res = simulate(specs, duration_s=duration_s, nthread=nthread, progress=False, chunk_s=chunk_s,
+                   record_s=record_s)
     wall = time.perf_counter() - t0
     res = res if isinstance(res, list) else [res]
-    return sum(r.time_s.size for r in res) / wall, wall
+    return sum(r.total_steps for r in res) / wall, wall
 
 
 def main(argv=None) -> int:
@@ -66,7 +67,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (medians)")
     ap.add_argument("--chunk-s", type=float, default=CHUNK_S,
                     help=f"simulated seconds per native call (default {CHUNK_S:g})")
+    ap.add_argument("--record-s", type=float, default=None,
+                    help="analysed seconds kept at full rate (default: all, the most Python work "
+                         "a step; `skidder rollout` keeps 30 s of its 300 s)")
     args = ap.parse_args(argv)
+    kw = {"chunk_s": args.chunk_s, "record_s": args.record_s}
     p = analytic.load_params("table3")
     psd = analytic.terrain("forestry")
     hfs = [synthesize(psd, p, speed_mps=V, duration_s=args.duration_s, seed=s) for s in range(4)]
@@ -80,14 +85,14 @@ def main(argv=None) -> int:
     rec = {k: [] for k in ("raw", "one", "four1", "four2", "n1", "n2", "cpu_main", "cpu_native")}
     for _ in range(args.repeats):
         rec["raw"].append(raw_steps_per_s(ems[0], nstep))
-        rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1, chunk_s=args.chunk_s)[0])
+        rec["one"].append(project_steps_per_s(specs[0], args.duration_s, nthread=1, **kw)[0])
         th0, pr0 = time.thread_time(), time.process_time()
-        four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1, chunk_s=args.chunk_s)
+        four1, _ = project_steps_per_s(specs, args.duration_s, nthread=1, **kw)
         main_s = time.thread_time() - th0
         rec["cpu_main"].append(main_s / (4 * nstep))
         rec["cpu_native"].append((time.process_time() - pr0 - main_s) / (4 * nstep))
         rec["four1"].append(four1)
-        rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2, chunk_s=args.chunk_s)[0])
+        rec["four2"].append(project_steps_per_s(specs, args.duration_s, nthread=2, **kw)[0])
         rec["n1"].append(native_steps_per_s(specs, nstep // 2, 1))
         rec["n2"].append(native_steps_per_s(specs, nstep // 2, 2))
     med = {k: float(np.median(v)) for k, v in rec.items()}
@@ -96,7 +101,8 @@ def main(argv=None) -> int:
     r_nat = np.median(np.array(rec["n2"]) / np.array(rec["n1"]))
     print(f"13-DOF bonded over a forestry heightfield ({hfs[0].z_m.shape[1]} x "
           f"{hfs[0].z_m.shape[0]} grid), dt = {dt * 1e3:g} ms, {nstep} steps per run, "
-          f"{args.chunk_s:g} s chunks; "
+          f"{args.chunk_s:g} s chunks, "
+          f"{'all' if args.record_s is None else f'{args.record_s:g} s'} of each recorded; "
           f"medians of {args.repeats} interleaved repeats")
     print(f"raw mj_step loop          : {med['raw']:10.0f} steps/s (baseline)")
     print(f"project rollout, 1 thread : {med['one']:10.0f} steps/s = {r_one:.2f} x raw "
