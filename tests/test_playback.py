@@ -224,16 +224,26 @@ def test_load_scene_errors(tmp_path, make, match):
 
 @pytest.mark.slow
 def test_psd_figure_png_and_svg(run, tmp_path):
-    _, _, _, results, comps = run
-    paths = pbm.figures(results, comps, tmp_path)
+    params, _, _, _, comps = run
+    paths = pbm.figures(comps, tmp_path)
     assert [p.name for p in paths] == ["psd_comparison.png", "psd_comparison.svg"]
     assert paths[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     svg = paths[1].read_text(encoding="utf-8")
     for text in ("seat z", "pitch", "roll", "95 % confidence band", "one-sided contact", "(m/s²)²/Hz"):
         assert text in svg, text
     # a single comparison draws one engine curve
-    pbm.figures(results["bonded"], comps["bonded"], tmp_path / "one")
+    pbm.figures(comps["bonded"], tmp_path / "one")
     assert "one-sided contact" not in (tmp_path / "one" / "psd_comparison.svg").read_text(encoding="utf-8")
+    # the title names the analysed duration the spectra cover, not the shorter record's
+    # (a 300 s run recorded for 30 s was titled "30 s analysed")
+    hf3 = synthesize(analytic.terrain("forestry"), params, speed_mps=V, duration_s=3 * DURATION_S, seed=3)
+    em3 = build(params, vehicle="13dof", tires="bonded", hfield=hf3, speed_mps=V)
+    part = simulate(RunSpec(em3, hf3, V), duration_s=3 * DURATION_S, record_s=DURATION_S / 2,
+                    progress=False)
+    assert not part.recorded_all
+    pbm.figures(compare(part, analytic.model13(params), hf3, budget=False), tmp_path / "part")
+    svg = (tmp_path / "part" / "psd_comparison.svg").read_text(encoding="utf-8")
+    assert f"{3 * DURATION_S:.0f} s analysed" in svg
 
 
 # --- skidder view ---------------------------------------------------------------

@@ -436,7 +436,7 @@ _CHANNEL_LABELS = {"z": "seat z", "theta": "pitch \u03b8", "phi": "roll \u03c6"}
 _UNITS = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
 
 
-def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
+def figures(comparison, out_dir, *, band_hz=None) -> list[Path]:
     """Engine vs analytic acceleration PSDs with the 95 % band (cf. the paper's Fig. 9).
 
     One panel per channel (seat z, m/s²; pitch θ and roll φ, rad/s²), log-log over
@@ -444,7 +444,6 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
 
     Parameters
     ----------
-    result : RolloutResult, or mapping tire mode -> RolloutResult (for the title)
     comparison : skidder.bridge.compare.Comparison, or mapping tire mode -> Comparison;
         with both "bonded" and "contact", the contact run is the dashed curve
     out_dir : folder (created if missing)
@@ -457,7 +456,6 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
     comps = dict(comparison) if isinstance(comparison, Mapping) else {comparison.tires: comparison}
     if not comps:
         raise SceneError("comparison: empty mapping; expected tire mode -> Comparison")
-    results = dict(result) if isinstance(result, Mapping) else {getattr(result, "tires", ""): result}
     main = comps.get("bonded") or next(iter(comps.values()))
     contact = comps.get("contact") if "bonded" in comps else None
     lo, hi = BAND_HZ if band_hz is None else band_hz
@@ -469,10 +467,9 @@ def figures(result, comparison, out_dir, *, band_hz=None) -> list[Path]:
     def by_channel(comp, attr):
         return {_CHANNEL_LABELS[c]: np.asarray(getattr(comp.channels[c], attr))[sel] for c in RIDE_CHANNELS}
 
-    r = results.get(main.tires) or next(iter(results.values()))
-    duration = (r.time_s.size * r.dt_s - r.analysis_start_s) if r is not None else float("nan")
+    # the window the Welch estimate (and so nu) covers: the whole analysed run, not the record
     title = (f"Engine vs analytic PSDs: {main.vehicle}, {main.speed_mps * 3.6:.3g} km/h, "
-             f"{duration:.0f} s analysed, \u03bd = {main.nu:.0f}")
+             f"{main.analysed_s:.0f} s analysed, \u03bd = {main.nu:.0f}")
     labels = {"engine": f"engine (MuJoCo), {main.tires} tires"}
     if contact is not None:
         labels["contact"] = "engine, one-sided contact"

@@ -36,7 +36,7 @@ def write_rollout_outputs(run, out_dir, *, summary: dict | None = None) -> list[
         mode = "contact" if "contact" in run.results else "bonded"
         write_playback(run.results[mode], run.engines[mode], run.hfield, stage)
         save_rollout_scene(run.results[mode], run.engines[mode], run.hfield, stage)
-        figures(run.results, run.comparisons, stage)
+        figures(run.comparisons, stage)
         names = list(ROLLOUT_FILES)
         for i, ps in enumerate(getattr(run, "passages", ()), start=1):
             fig = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
