@@ -83,12 +83,22 @@ def test_sampled_design_is_reproducible(tmp_path):
     assert sorted(np.floor((v[::2] - 3.0) / 6.0 * 5).astype(int)) == [0, 1, 2, 3, 4]
 
 
+def test_sampled_speeds_above_the_limit_are_refused(tmp_path):
+    text = SPEC.replace("terrains = [", "#").replace("speeds_kmh = [5.0]\n", "") + \
+        "[sample]\nn = 5\nspeed_kmh = [3.0, 250.0]\nalpha = [1e-5, 1e-3]\n"
+    with pytest.raises(CampaignError, match=r"sample\.speed_kmh: 250\.0; expected a number > 0 and <= 200"):
+        load_spec(_write(tmp_path, text))
+
+
 # ----------------------------------------------------------------------------- bad specs
 BAD = [
     ('seed = 11', 'seed = -1', r"campaign\.seed: -1"),
     ('seeds = 2', 'seeds = 0', r"campaign\.seeds: 0"),
     ('duration_s = 16.0', 'duration_s = 3.0', r"campaign\.duration_s: 3\.0"),
+    # the limits the CLI and the Scenario hold: an 8 h shift, 200 km/h
+    ('duration_s = 16.0', 'duration_s = 30000.0', r"campaign\.duration_s: 30000\.0; expected a number >= 16 and <= 28800"),
     ('speeds_kmh = [5.0]', 'speeds_kmh = [-5.0]', r"campaign\.speeds_kmh: -5\.0"),
+    ('speeds_kmh = [5.0]', 'speeds_kmh = [5.0, 250.0]', r"campaign\.speeds_kmh: 250\.0; expected a number > 0 and <= 200"),
     ('vehicles = ["3dof"]', 'vehicles = ["tank"]', r"campaign\.vehicles: 'tank'"),
     ('tires = ["contact"]', 'tires = ["slick"]', r"campaign\.tires: 'slick'"),
     ('name = "t"', 'name = "t"\nspeed = 3', r"campaign\.speed: 3; expected one of"),

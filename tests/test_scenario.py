@@ -60,7 +60,9 @@ def test_key_is_stable_and_sees_every_field(scenario):
     ({"vehicle": "6dof"}, "vehicle: '6dof'"),
     ({"speed_mps": 0.0}, "speed_mps: 0.0"),
     ({"speed_mps": float("nan")}, "speed_mps: nan"),
-    ({"duration_s": 10.0}, r"duration_s: 10.0; expected >= 16 s"),
+    ({"duration_s": 10.0}, r"duration_s: 10.0; expected 16 \.\. 28800 s"),
+    ({"duration_s": 28_801.0}, r"duration_s: 28801.0; expected 16 \.\. 28800 s"),
+    ({"speed_mps": 201 / 3.6}, r"speed_mps: 55\.83.*; expected finite, in \(0, 55\.56\] m/s \(0 \.\. 200 km/h\)"),
     ({"dt_s": 0.01}, r"dt_s: 0.01; expected in \(0, 0.005\] s"),
     ({"seed": -1}, "seed: -1; expected an integer >= 0"),
     ({"seed": 1.5}, "seed: 1.5"),
@@ -69,11 +71,17 @@ def test_key_is_stable_and_sees_every_field(scenario):
     ({"tires": ("glued",)}, "tires"),
     ({"alpha": -1.0}, "alpha: -1.0"),
     ({"param_values": (("kz", 1.0),)}, "param_values"),
-], ids=["vehicle", "speed-0", "speed-nan", "duration", "dt", "seed-neg", "seed-float", "track",
+], ids=["vehicle", "speed-0", "speed-nan", "duration", "duration-long", "speed-fast", "dt", "seed-neg", "seed-float", "track",
         "tires-twice", "tires-unknown", "alpha", "params-missing"])
 def test_bad_fields_name_themselves(scenario, change, match):
     with pytest.raises(ScenarioError, match=match):
         scenario.replace(**change)
+
+
+def test_the_limits_themselves_are_accepted(scenario):
+    # the CLI's --speed-kmh 200 arrives as 200 / 3.6 m/s, which times 3.6 may round up an ulp
+    assert scenario.replace(speed_mps=200 / 3.6).speed_kmh == pytest.approx(200.0, rel=1e-15)
+    assert scenario.replace(duration_s=28_800.0).duration_s == 28_800.0
 
 
 def test_a_set_for_the_other_vehicle_is_refused():

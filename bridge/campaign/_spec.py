@@ -26,8 +26,8 @@ import numpy as np
 
 from skidder import analytic
 from skidder.analytic import SkidderError
-from skidder.bridge.scenario import (DEFAULT_DT_S, MAX_DT_S, MIN_DURATION_S, TIRE_MODES, VEHICLES,
-                                     Scenario, ScenarioError)
+from skidder.bridge.scenario import (DEFAULT_DT_S, MAX_DT_S, MAX_DURATION_S, MAX_SPEED_KMH,
+                                     MIN_DURATION_S, TIRE_MODES, VEHICLES, Scenario, ScenarioError)
 
 __all__ = ["CampaignError", "CampaignSpec", "CampaignRun", "load_spec", "run_seed",
            "SAMPLE_STREAM"]
@@ -156,13 +156,13 @@ def _fail(name, value, expected):
     raise CampaignError(f"{name}: {value!r}; expected {expected}")
 
 
-def _number(name, v, *, lo=None, positive=False):
+def _number(name, v, *, lo=None, hi=None, positive=False):
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         _fail(name, v, "a finite number")
-    if positive and v <= 0:
-        _fail(name, v, "a number > 0")
-    if lo is not None and v < lo:
-        _fail(name, v, f"a number >= {lo:g}")
+    low = "> 0" if positive else (f">= {lo:g}" if lo is not None else None)
+    if (positive and v <= 0) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        _fail(name, v, "a number " + (f"{low} and <= {hi:g}" if low and hi is not None
+                                      else (low or f"<= {hi:g}")))
     return float(v)
 
 
@@ -263,7 +263,8 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     seed = c.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         _fail("campaign.seed", seed, "an integer >= 0")
-    duration = _number("campaign.duration_s", c.get("duration_s", 300.0), lo=MIN_DURATION_S)
+    duration = _number("campaign.duration_s", c.get("duration_s", 300.0), lo=MIN_DURATION_S,
+                       hi=MAX_DURATION_S)
     dt = _number("campaign.dt_s", c.get("dt_s", DEFAULT_DT_S), positive=True)
     if dt > MAX_DT_S:
         _fail("campaign.dt_s", dt, f"a step in (0, {MAX_DT_S:g}] s")
@@ -310,7 +311,7 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     est = _number("campaign.est_steps_per_s", c.get("est_steps_per_s", 20e3), positive=True)
     sample = raw.get("sample")
     if sample is None:
-        speeds = tuple(_number("campaign.speeds_kmh", v, positive=True)
+        speeds = tuple(_number("campaign.speeds_kmh", v, positive=True, hi=MAX_SPEED_KMH)
                        for v in _list("campaign.speeds_kmh", c.get("speeds_kmh", [5.0])))
         terrains = tuple(_terrain(f"terrains[{i}]", t)
                          for i, t in enumerate(_list("terrains", raw.get("terrains", ["forestry"]))))
@@ -328,7 +329,8 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
             r = sample.get(k)
             if not (isinstance(r, list) and len(r) == 2):
                 _fail(f"sample.{k}", r, "[lo, hi]")
-            lo, hi = (_number(f"sample.{k}", x, positive=True) for x in r)
+            lo, hi = (_number(f"sample.{k}", x, positive=True,
+                              hi=MAX_SPEED_KMH if k == "speed_kmh" else None) for x in r)
             if not lo <= hi:
                 _fail(f"sample.{k}", r, "lo <= hi")
             rng[k] = (lo, hi)

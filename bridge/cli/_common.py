@@ -18,6 +18,7 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import SkidderError
 from skidder.bridge.io import to_json, write_atomic  # noqa: F401  (re-exported for the commands)
+from skidder.bridge.scenario import MAX_SPEED_KMH
 
 KMH = 1 / 3.6
 
@@ -27,7 +28,6 @@ class CLIError(SkidderError):
 
 
 SEED_MAX = 2**63 - 1          # a JSON reader's int64 holds every recorded seed
-MAX_SPEED_KMH = 200.0         # terrain PSDs are of rough ground; no skidder goes faster
 
 
 def bounded(name: str, lo: float, hi: float, *, unit: str = "", lo_open: bool = True,

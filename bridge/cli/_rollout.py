@@ -11,7 +11,7 @@ from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
                                      RECORD_S,
-                                     MAX_DT_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
+                                     MAX_DT_S, MAX_DURATION_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
                                      parse_obstacle)
 from skidder.bridge.terrain import (LEAD_RAMP_S, LEAD_SETTLE_S, PERIOD_MAX_S, WRAP_SPARE_S,
                                     default_dx)
@@ -20,7 +20,6 @@ from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args,
                       load_vehicle, speed_from_args, terrain_from_args, to_json)
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
-MAX_DURATION_S = 28_800.0     # an 8 h working shift, the A(8) reference duration
 
 # Limits that protect the machine, checked against what the run would allocate
 # before it starts (the default run: ~1.8e5 heightfield cells, ~6e7 recorded values)

@@ -24,7 +24,7 @@ from skidder.analytic import SkidderError
 
 __all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
            "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
-           "TERRAIN_PERIOD_MAX_S"]
+           "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
@@ -50,6 +50,8 @@ RECORD_S = 30.0
 TERRAIN_PERIOD_MAX_S = 600.0
 MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
+MAX_DURATION_S = 28_800.0    # an 8 h working shift, the A(8) reference duration
+MAX_SPEED_KMH = 200.0        # terrain PSDs are of rough ground; no skidder goes faster
 
 
 class ScenarioError(SkidderError):
@@ -202,10 +204,13 @@ class Scenario:
             fail("alpha", self.alpha, "a finite number > 0 (m³)")
         if not (isinstance(self.beta, float) and math.isfinite(self.beta)):
             fail("beta", self.beta, "a finite number")
-        if not (math.isfinite(self.speed_mps) and self.speed_mps > 0):
-            fail("speed_mps", self.speed_mps, "finite and > 0 m/s")
-        if not (math.isfinite(self.duration_s) and self.duration_s >= MIN_DURATION_S):
-            fail("duration_s", self.duration_s, f">= {MIN_DURATION_S:g} s (two 8 s Welch segments)")
+        # km/h -> m/s -> km/h may round 200 up by an ulp: the limit allows for it
+        if not (math.isfinite(self.speed_mps) and 0 < self.speed_mps * 3.6 <= MAX_SPEED_KMH * (1 + 1e-12)):
+            fail("speed_mps", self.speed_mps, f"finite, in (0, {MAX_SPEED_KMH / 3.6:.4g}] m/s "
+                 f"(0 .. {MAX_SPEED_KMH:g} km/h)")
+        if not (math.isfinite(self.duration_s) and MIN_DURATION_S <= self.duration_s <= MAX_DURATION_S):
+            fail("duration_s", self.duration_s, f"{MIN_DURATION_S:g} .. {MAX_DURATION_S:g} s (two 8 s "
+                 "Welch segments .. an 8 h shift)")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= MAX_DT_S):
             fail("dt_s", self.dt_s, f"in (0, {MAX_DT_S:g}] s")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
