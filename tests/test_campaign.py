@@ -143,6 +143,39 @@ def test_intervals_are_student_t():
     assert k == 3 and m == pytest.approx(np.mean([0.1, 0.1, -1 / 30]), rel=1e-12)
 
 
+def _cell_rows(speed, errors, liftoff):
+    """Validity rows of one terrain x speed cell: contact rms = (1 + e) x analytic."""
+    return [{"error": None, "design": "nominal", "vehicle": "13dof", "params_set": "shipped",
+             "tires": "contact", "speed_kmh": speed, "alpha": 1e-4, "beta": 1.75,
+             "terrain": "forestry", "liftoff_contact_max": lf,
+             **{f"rms_analytic_{c}": 2.0 for c in ("z", "theta", "phi")},
+             **{f"rms_contact_{c}": 2.0 * (1 + e) for c in ("z", "theta", "phi")}}
+            for e, lf in zip(errors, liftoff)]
+
+
+def test_validity_intervals_stay_in_range_and_give_a_verdict():
+    from scipy import stats
+    from skidder.bridge.campaign._report import _validity
+    straddle, below, above = [0.01, -0.19], [0.02, 0.03, -0.025], [0.30, 0.32, -0.31]
+    rows = (_cell_rows(2.0, straddle, [0.0, 0.0]) + _cell_rows(5.0, below, [0.0, 0.0, 0.01])
+            + _cell_rows(10.0, above, [0.9, 1.0, 0.95]))
+    z = _validity(rows)[0]["channels"]["z"]
+
+    def t_interval(x):
+        x = np.abs(x)
+        h = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size)
+        return x.mean(), x.mean() - h, x.mean() + h
+    m, lo, hi = t_interval(np.array(straddle))
+    assert lo < 0                      # the t interval of |e| reaches below zero here
+    assert (z["mean"][0][0], z["lo"][0][0], z["hi"][0][0]) == pytest.approx((m, 0.0, hi), rel=1e-12)
+    for j, x in ((1, below), (2, above)):     # inside the range: the plain t interval
+        assert (z["lo"][0][j], z["hi"][0][j]) == pytest.approx(t_interval(np.array(x))[1:], rel=1e-12)
+    # mean 10 % with a wide interval: not decided; 2.5 % +- 1 %: holds; 31 % +- 2.5 %: fails
+    assert z["verdict"][0] == ["undecided", "holds", "fails"]
+    lift = _validity(rows)[0]["liftoff"]
+    assert lift["lo"][0][1] == 0.0 and lift["hi"][0][2] == 1.0    # a fraction stays in [0, 1]
+
+
 def test_an_engine_error_is_a_row(monkeypatch):
     from skidder.bridge import studies
     from skidder.bridge.engine import EngineError

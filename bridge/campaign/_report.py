@@ -39,6 +39,22 @@ def mean_ci(x, level: float = 0.95) -> tuple[float, float, float]:
     return (m, m - h, m + h)
 
 
+def _bounded(ci, lo: float, hi: float = math.inf) -> tuple[float, float, float]:
+    """A mean's interval intersected with the range its quantity can take (an |error| is
+    >= 0, a fraction in [0, 1]): the t interval of a few skewed draws can reach past it,
+    and a bound no value can have says nothing (coverage is kept: the true mean is inside)."""
+    m, a, b = ci
+    return m, (max(a, lo) if math.isfinite(a) else a), (min(b, hi) if math.isfinite(b) else b)
+
+
+def _verdict(lo: float, hi: float, threshold: float) -> str | None:
+    """Whether the 95 % interval of the error lies below the threshold, above it, or
+    straddles it (the seeds cannot tell); None for an empty cell."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return None
+    return "holds" if hi < threshold else ("fails" if lo >= threshold else "undecided")
+
+
 def paired_change(design, nominal) -> tuple[float, float, float, int]:
     """Mean relative change design/nominal - 1 over paired draws (the same terrain
     realisation for both), its 95 % interval, and the number of pairs."""
@@ -77,18 +93,20 @@ def _validity(rows) -> list[dict]:
             bonded = np.full((nt, nv), np.nan)
             for (ti, vi), cs in cell.items():
                 errs = [abs(c[f"rms_contact_{ch}"] / c[f"rms_analytic_{ch}"] - 1) for c in cs]
-                arr["mean"][ti, vi], arr["lo"][ti, vi], arr["hi"][ti, vi] = mean_ci(errs)
+                arr["mean"][ti, vi], arr["lo"][ti, vi], arr["hi"][ti, vi] = _bounded(mean_ci(errs), 0.0)
                 b = [abs(c[f"rms_bonded_{ch}"] / c[f"rms_analytic_{ch}"] - 1) for c in cs
                      if c.get(f"rms_bonded_{ch}") is not None]
                 bonded[ti, vi] = mean_ci(b)[0]
                 n[ti, vi] = len(cs)
             out["channels"][ch] = {**{k: v.tolist() for k, v in arr.items()},
                                    "bonded_mean": bonded.tolist(),
-                                   "holds": (arr["mean"] < VALIDITY_THRESHOLD).tolist()}
+                                   "holds": (arr["mean"] < VALIDITY_THRESHOLD).tolist(),
+                                   "verdict": [[_verdict(a, b, VALIDITY_THRESHOLD) for a, b in zip(ra, rb)]
+                                               for ra, rb in zip(arr["lo"], arr["hi"])]}
         lift = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
         for (ti, vi), cs in cell.items():
-            lift["mean"][ti, vi], lift["lo"][ti, vi], lift["hi"][ti, vi] = mean_ci(
-                [c["liftoff_contact_max"] for c in cs])
+            lift["mean"][ti, vi], lift["lo"][ti, vi], lift["hi"][ti, vi] = _bounded(mean_ci(
+                [c["liftoff_contact_max"] for c in cs]), 0.0, 1.0)
         out["liftoff"] = {k: v.tolist() for k, v in lift.items()}
         out["n_seeds"] = n.tolist()
         maps.append(out)
@@ -180,7 +198,10 @@ def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
     validity_map : per (vehicle, parameter set, tire modes), on the terrain x speed grid of
         the nominal design: the contact run's band-rms error |rms_contact/rms_analytic - 1|
         per channel (mean over seeds and its 95 % interval), the bonded run's, the
-        worst tire's lift-off fraction, and whether the error stays below 10 %
+        worst tire's lift-off fraction, whether the mean error stays below 10 % (``holds``)
+        and what the interval says (``verdict``: "holds" wholly below, "fails" wholly at or
+        above, "undecided" across it). Intervals of an |error| or a fraction are cut to the
+        range the quantity can take ([0, inf), [0, 1])
     designs : per design other than the nominal and per cell, the paired relative change
         design/nominal - 1 over seeds of each objective (weighted and unweighted rms of
         z, theta, phi), from the contact and bonded engine runs and from the analytic
@@ -194,4 +215,5 @@ def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
             "units": {"rms": {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"},
                       "errors, changes and fractions": "relative, 0-1",
                       "speed_kmh": "km/h", "alpha": "m^3 (n in cycles/m)"},
-            "intervals": "Student-t 95 % of the mean over seeds (paired over seeds for designs)"}
+            "intervals": "Student-t 95 % of the mean over seeds (paired over seeds for designs); "
+                         "those of |errors| and fractions cut to [0, inf) and [0, 1]"}
