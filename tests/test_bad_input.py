@@ -65,6 +65,11 @@ BAD = [
     (["rollout", "--duration-s", "1e300"], r"--duration-s: 1e300 must be in \[16, 28800\] s"),
     (["rollout", "--duration-s", "1"], r"--duration-s: 1 must be in \[16, 28800\]"),
     (["rollout", "--record-s", "0"], r"--record-s: 0 must be in \[1, 28800\] s"),
+    # a record longer than the run is refused, not cut to it (obstacle runs too)
+    (["rollout", "--record-s", "100", "--duration-s", "20"],
+     r"--record-s: 100 s is longer than the run; expected at most --duration-s \(20 s\)"),
+    (["rollout", "--record-s", "100", "--duration-s", "20", "--obstacle", "log:x=10,d=0.1"],
+     r"--record-s: 100 s is longer than the run"),
     (["rollout", "--dt-s", "1e-9"], r"--dt-s: 1e-9 must be in \[1e-05, 0\.005\] s"),
     (["rollout", "--speed-kmh", "1e6"], r"--speed-kmh: 1e6 must be in \(0, 200\]"),
     # (a terrain without obstacles holds one period of at most 600 s: never this large)

@@ -67,6 +67,8 @@ ERRORS = [
     (["response", "--band-hz", "5", "1"], "--band-hz: 5.0 1.0 must satisfy 0 < LO < HI"),
     (["response", "--alpha", "1e-4"], "--beta: missing"),
     (["response", "--terrain", "mud"], "unknown name 'mud'"),
+    # rollout's list adds "flat"; the suggestion stays at the end
+    (["rollout", "--terrain", "forrestry"], "iso-H, or flat; did you mean 'forestry'?"),
     (["response", "--terrain", "pasture", "--alpha", "1e-4", "--beta", "2"], "one or the other"),
     (["response", "--alpha=-1e-4", "--beta", "2"], "--alpha: -1e-4 must be in (0, 1] m^3"),
     (["response", "--speed-kmh", "fast"], "argument --speed-kmh: 'fast' is not a number"),

@@ -76,9 +76,9 @@ def register(sub) -> None:
                    "rms, lift-off and findings cover all of it in memory that does not grow with it")
     p.add_argument("--record-s", type=bounded("record", 1.0, MAX_DURATION_S, unit="s",
                                               lo_open=False),
-                   default=RECORD_S,
-                   help=f"analysed seconds kept at full rate, s, 1 .. {MAX_DURATION_S:g} "
-                   f"(default {RECORD_S:g}): the "
+                   default=None,
+                   help=f"analysed seconds kept at full rate, s, 1 .. --duration-s "
+                   f"(default {RECORD_S:g}, or all of a shorter run): the "
                    "same-realisation check (L3 err), the time-domain tensile fraction and the "
                    "playback use them; with --obstacle the whole run is kept (the passages); "
                    f"steps x channels kept <= {MAX_RECORDED_VALUES:.3g}")
@@ -111,13 +111,25 @@ def register(sub) -> None:
     p.set_defaults(func=run_rollout)
 
 
+def record_s_from_args(args) -> float:
+    """--record-s, or the default RECORD_S; a record asked longer than the run is refused,
+    not cut to it."""
+    if args.record_s is None:
+        return RECORD_S
+    if args.record_s > args.duration_s:
+        raise CLIError(f"--record-s: {args.record_s:g} s is longer than the run; expected at most "
+                       f"--duration-s ({args.duration_s:g} s)")
+    return args.record_s
+
+
 def scenario_from_args(args) -> Scenario:
     """The Scenario the rollout options describe (duration and step were bounded while
     parsing; the machine's limits are checked here, before any work)."""
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
+    record_s = record_s_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
-                     2 if args.tires == "both" else 1, None if args.obstacle else args.record_s,
+                     2 if args.tires == "both" else 1, None if args.obstacle else record_s,
                      whole_grid=bool(args.obstacle))
     obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
     if args.terrain == "flat":
@@ -130,7 +142,8 @@ def scenario_from_args(args) -> Scenario:
         except SkidderError as exc:
             if args.terrain is None:
                 raise
-            raise CLIError(f"{exc}, or flat") from None
+            names, sep, hint = str(exc).partition("; did you mean")   # "flat" joins the list
+            raise CLIError(f"{names}, or flat{sep}{hint}") from None
     return Scenario.create(params, vehicle=args.model, terrain=psd,
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
@@ -146,7 +159,7 @@ def run_rollout(args) -> int:
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files)     # before any work
     scenario = scenario_from_args(args)
-    run = run_twin(scenario, record_s=args.record_s)
+    run = run_twin(scenario, record_s=record_s_from_args(args))
     summary = run.summary()
     write_rollout_outputs(run, out, summary=summary)
     if args.json:
