@@ -102,6 +102,10 @@ BAD = [
     ('vehicles = ["3dof"]', 'vehicles = ["tank"]', r"campaign\.vehicles: 'tank'"),
     ('tires = ["contact"]', 'tires = ["slick"]', r"campaign\.tires: 'slick'"),
     ('name = "t"', 'name = "t"\nspeed = 3', r"campaign\.speed: 3; expected one of"),
+    ('speeds_kmh = [5.0]', 'speed_kmh = [5.0]',
+     r"campaign\.speed_kmh: \[5\.0\]; expected one of .*; did you mean 'speeds_kmh'\?$"),
+    ('terrains = [', 'terrain = [', r"terrain: .*; expected one of the keys campaign, designs, "
+     r"sample, terrains; did you mean 'terrains'\?$"),
     ('"forestry"', '"moon"', r"terrains\[0\]: .*moon"),
     ('alpha = 4e-4', 'alpha = -4e-4', r"terrains\[1\]\.alpha: -0\.0004"),
 ]
@@ -371,3 +375,13 @@ def test_embedded_workers_run_without_dasks_malloc_trim():
         client.restart()
         assert list(client.run(env).values()) == [(None, "1")]
     assert _no_children() == []
+
+
+def test_a_campaign_without_contact_runs_says_why_it_has_no_map(tmp_path, capsys):
+    from skidder.bridge.cli._campaign import _print_summary
+    _print_summary({"n_runs": 1, "n_errors": 0, "validity_map": [], "designs": []}, tmp_path, [])
+    out = capsys.readouterr().out
+    assert out.startswith("1 run, 0 with an engine error\nno validity map: ")
+    # with contact rows there is a map and no such line; with only failed runs, nothing to explain
+    _print_summary({"n_runs": 2, "n_errors": 2, "validity_map": [], "designs": []}, tmp_path, [])
+    assert "no validity map" not in capsys.readouterr().out

@@ -16,6 +16,7 @@ drive the same terrain realisation, so their difference is paired.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import tomllib
@@ -156,6 +157,12 @@ def _fail(name, value, expected):
     raise CampaignError(f"{name}: {value!r}; expected {expected}")
 
 
+def _unknown_key(prefix, key, value, known, what="one of"):
+    close = difflib.get_close_matches(key, sorted(known), n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    _fail(f"{prefix}{key}", value, f"{what} " + ", ".join(sorted(known)) + hint)
+
+
 def _number(name, v, *, lo=None, hi=None, positive=False):
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         _fail(name, v, "a finite number")
@@ -250,13 +257,13 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     """A `CampaignSpec` from the parsed TOML tables."""
     unknown = sorted(set(raw) - TOP_KEYS)
     if unknown:
-        _fail(unknown[0], raw[unknown[0]], "one of the tables " + ", ".join(sorted(TOP_KEYS)))
+        _unknown_key("", unknown[0], raw[unknown[0]], TOP_KEYS, "one of the keys")
     c = raw.get("campaign")
     if not isinstance(c, dict):
         _fail("campaign", c, "a [campaign] table")
     unknown = sorted(set(c) - CAMPAIGN_KEYS)
     if unknown:
-        _fail(f"campaign.{unknown[0]}", c[unknown[0]], "one of " + ", ".join(sorted(CAMPAIGN_KEYS)))
+        _unknown_key("campaign.", unknown[0], c[unknown[0]], CAMPAIGN_KEYS)
     name = c.get("name", "campaign")
     if not isinstance(name, str) or not name:
         _fail("campaign.name", name, "a non-empty string")

@@ -60,7 +60,10 @@ def _report(out: Path, as_json: bool) -> int:
 
 
 def _print_summary(s, out, paths) -> None:
-    print(f"{s['n_runs']} runs, {s['n_errors']} with an engine error")
+    print(f"{s['n_runs']} run{'' if s['n_runs'] == 1 else 's'}, {s['n_errors']} with an engine error")
+    if not s["validity_map"] and s["n_runs"] > s["n_errors"]:
+        print("no validity map: it sets contact runs against the linear model, and this campaign "
+              "has none (tires = [\"contact\"] or [\"both\"])")
     for m in s["validity_map"]:
         print(f"validity map ({m['vehicle']} {m['params_set']}, tires {m['tires']}): "
               "|contact/linear - 1| of the band rms, mean over seeds")
@@ -110,7 +113,8 @@ def run_campaign_cmd(args) -> int:
         return 0
     res = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers,
                        batch_size=args.batch_size, progress=True)
-    print(f"campaign {spec.name}: {res.ran} runs made, {res.skipped} found finished, "
+    print(f"campaign {spec.name}: {res.ran} run{'' if res.ran == 1 else 's'} made, "
+          f"{res.skipped} found finished, "
           f"{res.errors} with an engine error, {res.wall_s:.1f} s; table {res.path}",
           file=sys.stderr)
     if args.no_report:
