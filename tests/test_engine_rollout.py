@@ -146,6 +146,14 @@ def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
         assert {"rms_analytic", "rms_engine_contact", "ratio_contact"} <= set(s["channels"][ch])
     assert {"steps_per_s", "terrain_seed", "parameters", "scenario", "units"} <= set(s)
     assert (tmp_path / "spectra.csv").is_file() and (tmp_path / "terrain.npz").is_file()
+    # the table's NOTE says the assumption fails and how far the rms went with it
+    from skidder.bridge.cli._rollout import _print_table
+    capsys.readouterr()
+    _print_table(s, tmp_path)
+    note = [line for line in capsys.readouterr().out.splitlines() if line.startswith("NOTE:")]
+    worst = max(abs(s["channels"][ch]["ratio_contact"] - 1) for ch in ("z", "theta", "phi"))
+    assert len(note) == 1 and "the engine's tires lift off" in note[0]
+    assert f"differs from the linear model's by up to {worst:.1%} here" in note[0]
 
 
 def test_terrain_too_short_is_an_error():

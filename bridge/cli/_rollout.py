@@ -227,18 +227,26 @@ def _print_table(s, out) -> None:
                   + (f"; linear error vs contact: peak {e[ch]['peak']:+.1%}, VDV {e[ch]['vdv']:+.1%}"
                      if e else ""))
         print("  airborne per wheel 1-4: " + ", ".join(f"{a:.3f}" for a in ps["airborne_s_per_wheel"])
-              + " s; linear model " + {True: "usable", False: "NOT usable", None: "(no contact run)"}[
-                  ps["linear_usable"]] + f" (usable: |error| <= {ps['linear_usable_threshold']:.0%} "
-              + "on " + ", ".join(ps["excited_channels"]) + " and no lift-off)")
+              + " s; linear model " + (
+                  "not judged (no contact run to judge it by)" if ps["linear_usable"] is None else
+                  ("usable" if ps["linear_usable"] else "NOT usable")
+                  + f" (usable: |error| <= {ps['linear_usable_threshold']:.0%} on "
+                  + ", ".join(ps["excited_channels"]) + " and no lift-off)"))
     if not s["linear_model_valid"]:
         why = []
         if s["tensile_fraction_linear"] >= 1e-3:
             why.append("its tire forces would pull (tensile)")
         if (s["contact_loss_fraction"] or 0.0) >= 1e-3:
             why.append("the engine's tires lift off")
-        print("NOTE: the linear model is outside its validity here: " + " and ".join(why)
+        # the assumption is judged, not the rms: say how far the rms went, so that a
+        # small lift-off with agreeing spectra (a validity map's "holds") reads as such
+        off = [abs(d["ratio_contact"] - 1) for d in s["channels"].values()
+               if d.get("ratio_contact") is not None]
+        rms = (f" (the contact run's band rms differs from the linear model's by up to "
+               f"{max(off):.1%} here)" if off and not s.get("passages") else "")
+        print("NOTE: the linear model's assumption fails here: " + " and ".join(why)
               + "; the contact-mode engine run is the truth, the bonded run and the analytic "
-              "spectra assume the tires never leave the ground.")
+              "spectra assume the tires never leave the ground" + rms + ".")
     passages = "".join(f", passage{i}.png/svg/csv" for i in range(1, len(s.get("passages", [])) + 1))
     print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
           f"terrain.npz, psd_comparison.png/svg, playback.html, scene.npz{passages}")
