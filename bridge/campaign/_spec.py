@@ -166,10 +166,10 @@ def _unknown_key(prefix, key, value, known, what="one of"):
 def _number(name, v, *, lo=None, hi=None, positive=False):
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         _fail(name, v, "a finite number")
-    low = "> 0" if positive else (f">= {lo:g}" if lo is not None else None)
     if (positive and v <= 0) or (lo is not None and v < lo) or (hi is not None and v > hi):
-        _fail(name, v, "a number " + (f"{low} and <= {hi:g}" if low and hi is not None
-                                      else (low or f"<= {hi:g}")))
+        bounds = (["> 0"] if positive else []) + ([f">= {lo:g}"] if lo is not None else []) \
+            + ([f"<= {hi:g}"] if hi is not None else [])
+        _fail(name, v, "a number " + " and ".join(bounds))
     return float(v)
 
 

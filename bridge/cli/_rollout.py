@@ -122,12 +122,12 @@ def record_s_from_args(args) -> float:
     return args.record_s
 
 
-def scenario_from_args(args) -> Scenario:
+def scenario_from_args(args, record_s: float) -> Scenario:
     """The Scenario the rollout options describe (duration and step were bounded while
-    parsing; the machine's limits are checked here, before any work)."""
+    parsing; the machine's limits, with the record_s kept, are checked here, before any
+    work)."""
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
-    record_s = record_s_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
                      2 if args.tires == "both" else 1, None if args.obstacle else record_s,
                      whole_grid=bool(args.obstacle))
@@ -158,8 +158,9 @@ def run_rollout(args) -> int:
     files = ROLLOUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files)     # before any work
-    scenario = scenario_from_args(args)
-    run = run_twin(scenario, record_s=record_s_from_args(args))
+    record_s = record_s_from_args(args)
+    scenario = scenario_from_args(args, record_s)
+    run = run_twin(scenario, record_s=record_s)
     summary = run.summary()
     write_rollout_outputs(run, out, summary=summary)
     if args.json:
