@@ -106,12 +106,26 @@ def test_level2_modes(built, case):
     ze, zp = _matched(ze, zp)
     le, lp = np.log(ze.astype(complex)) / h, np.log(zp.astype(complex)) / h
     # (a) like for like (discrete maps): the analytic rows + tire bodies on MuJoCo's
-    # soft contact + K_geo, integrated as implicitfast, reproduce the engine.
-    # Measured residual with the contact time constant 4 dt, d = 0.8: <= 1.3e-3 on
-    # vehicle modes, <= 1.7e-3 on the contact modes (13-DOF; 3-DOF <= 1.9e-4); with
-    # 2 dt, d = 0.9 it was 3.3e-4 / 7.4e-4, so it grows with the contact compliance
-    # (not identified; independent of FD step and solver tolerance); 3e-3.
-    assert np.max(np.abs(le - lp) / np.abs(lp)) < 3e-3
+    # soft contact + K_geo, integrated as implicitfast integrates them on the installed
+    # release, reproduce the engine. MuJoCo >= 4.2 integrates the cross-branch (tire)
+    # tendons' damping explicitly and the prediction does the same: measured 5.6e-9
+    # (centred differences of mj_step with eps 1e-7), bound 1e-6. Before 4.2 that damping
+    # was integrated partly implicitly (4.2's changelog calls it a bug), which the
+    # all-implicit prediction does not model: measured 1.3e-3 on 13-DOF contact,
+    # 2.0e-4 on 3-DOF contact, 5.6e-9 bonded (docs/engine.md, 'MuJoCo releases'); 3e-3.
+    bound = 1e-6 if lz.CROSS_BRANCH_DAMPING_EXPLICIT else 3e-3
+    own = np.max(np.abs(le - lp) / np.abs(lp))
+    assert own < bound
+    # and the release's rule is what makes it hold: the other rule misses by >= 5e-3
+    # wherever a tire tendon's damping acts on a body the engine moves (not 3-DOF bonded,
+    # whose tire rows are the 1e12 ground points and whose vehicle has no cross-branch
+    # tendon of its own)
+    if case != ("table3-unsuspended", "3dof", "bonded"):
+        zo = np.linalg.eigvals(lz.predicted_transition(
+            em, K_geo=li.K_geo, explicit_cross_branch=not lz.CROSS_BRANCH_DAMPING_EXPLICIT)[0])
+        ze2, zo = _matched(np.linalg.eigvals(lz.engine_transition(em)), zo)
+        lo, le2 = np.log(zo.astype(complex)) / h, np.log(ze2.astype(complex)) / h
+        assert np.max(np.abs(le2 - lo) / np.abs(lo)) > max(1e-3, 10 * own)
 
     # (b) against analytic.modes: each analytic mode has an engine mode whose
     # offset is the integrator's plus the documented model differences.
@@ -149,24 +163,54 @@ def test_level2_modes(built, case):
         assert abs(np.sum(cl.real) / -np.sum(w_a) - 1) <= gm_a * h + 0.01
 
 
+def test_cross_branch_tendons(built):
+    """The tire tendons join the carriage's tire body to the vehicle: two branches. The
+    loop-closing bushing tendons join link_left to the sprung mass, its ancestor, and the
+    lateral tire tendons act on the vehicle's joints alone (their ground end is the
+    y-fixed carriage): one branch each."""
+    for veh in ("13dof", "3dof"):
+        m = built[(veh, "contact")][0].model
+        xb = lz.cross_branch_tendons(m)
+        names = [m.tendon(t).name for t in range(m.ntendon)]
+        assert {n for n, x in zip(names, xb) if x} == {f"tire{i}" for i in range(1, 5)}, names
+        C = lz.implicit_damping(m, explicit_cross_branch=True)
+        C_all = lz.implicit_damping(m, explicit_cross_branch=False)
+        assert np.linalg.norm(C_all - C) > 0
+
+
 def test_integrator_error_matches_prediction(built):
-    """implicitfast's frequency error on the augmented model is about -zeta w h/2."""
+    """implicitfast's frequency error on the augmented model is about -(zeta_i - zeta_e) w h/2.
+
+    zeta_i is the part of a mode's damping integrated implicitly, zeta_e the explicit
+    part: none before MuJoCo 4.2, the cross-branch tire tendons' from 4.2 on
+    (docs/engine.md, 'MuJoCo releases'). A scalar oscillator shows both signs: implicit
+    damping -zeta w h/2, explicit +zeta w h/2."""
     em, lin, li = built[("13dof", "bonded")]
     h = em.model.opt.timestep
     Phi, M, K, C = lz.predicted_transition(em, K_geo=li.K_geo)
+    Ce = lz.explicit_damping_x(em)
     from scipy.linalg import eig
     A_aug = np.block([[np.zeros_like(M), np.eye(len(M))],
                       [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    lc = eig(A_aug, right=False)
+    lc, vc = eig(A_aug)
     ld = np.log(np.linalg.eigvals(Phi).astype(complex)) / h
-    ld, lc = _matched(ld, lc)
+    from scipy.optimize import linear_sum_assignment
+    r, c = linear_sum_assignment(np.abs(ld[:, None] - lc[None, :]))
+    ld, lc, vc = ld[r], lc[c], vc[:, c]
     osc = (lc.imag > 1.0) & (np.abs(lc) < 2 * np.pi * 30)     # vehicle modes, oscillatory
     w = np.abs(lc[osc])
     zeta = -lc[osc].real / w
+    phi = vc[:len(M), osc]
+    # each mode's explicit share of 2 zeta w: the Rayleigh quotient phi^H Ce phi / phi^H M phi
+    zeta_e = np.real(np.einsum("im,ij,jm->m", phi.conj(), Ce, phi)
+                     / np.einsum("im,ij,jm->m", phi.conj(), M, phi)) / (2 * w)
     rel_w = (np.abs(ld[osc]) - w) / w
     # first-order estimate; the exact error differs by O((w h)^2) and by the
-    # implicit damping's O(zeta^2 w h): within half the estimate + 1e-4
-    assert np.all(np.abs(rel_w + zeta * w * h / 2) <= 0.5 * zeta * w * h / 2 + 1e-4)
+    # implicit damping's O(zeta^2 w h): within half of zeta w h/2 + 1e-4
+    assert np.all(np.abs(rel_w + (zeta - 2 * zeta_e) * w * h / 2) <= 0.5 * zeta * w * h / 2 + 1e-4)
+    if lz.CROSS_BRANCH_DAMPING_EXPLICIT:
+        # the tire tendons carry a real share (C_T on the unsprung rows): the split matters
+        assert np.max(zeta_e / zeta) > 0.1
 
 
 # ----------------------------------------------------------------- files

@@ -16,8 +16,10 @@ Level 1 (structure) and level 2 (modes) of the cross-check (docs/engine.md):
   (centred differences of ``mj_step``) and the same map predicted from the *analytic* model
   (its a, b, k, c rows) plus the documented additions: the tire bodies on
   MuJoCo's soft contact and gravity's geometric stiffness, integrated as
-  implicitfast does (damping implicit, stiffness and constraint explicit).
-  Eigenvalues are compared through z = exp(lam dt) (STYLE.md item 9).
+  implicitfast does on the installed release (stiffness and constraint explicit;
+  damping implicit, except, from MuJoCo 4.2.0 on, the damping of tendons that span
+  two kinematic branches: `implicit_damping`). Eigenvalues are compared through
+  z = exp(lam dt) (STYLE.md item 9).
 """
 
 from __future__ import annotations
@@ -30,11 +32,23 @@ import numpy as np
 
 from skidder import analytic
 
-from ._mjcf import (EngineModel, GROUND_FOLLOW_HZ, TIRE_BODIES, SOLIMP_D, _tire_dofs,
-                    _vehicle_dofs)
+from ._mjcf import (EngineModel, GROUND_FOLLOW_HZ, TIRE_BODIES, SOLIMP_D, _tendon_matrix,
+                    _tire_dofs, _vehicle_dofs)
 
 __all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",
-           "contact_gains"]
+           "contact_gains", "cross_branch_tendons", "implicit_damping", "explicit_damping_x",
+           "CROSS_BRANCH_DAMPING_EXPLICIT"]
+
+
+def _release(version: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in version.split(".")[:3] if x.isdigit())
+
+
+# MuJoCo 4.2.0 stopped integrating the velocity forces of cross-branch tendons (and
+# actuators) partly implicitly under implicit / implicitfast: they are explicit now
+# (its changelog, bug fix 42). Our tire tendons span carriage -> tire body and
+# carriage -> vehicle, two branches; docs/engine.md, 'MuJoCo releases'.
+CROSS_BRANCH_DAMPING_EXPLICIT = _release(mujoco.__version__) >= (4, 2, 0)
 
 
 @dataclass(frozen=True)
@@ -203,8 +217,49 @@ def contact_gains(em: EngineModel) -> tuple[float, float, float]:
     return kappa, b, k
 
 
+def cross_branch_tendons(m: mujoco.MjModel) -> np.ndarray:
+    """(ntendon,) bool: the fixed tendons whose dofs do not all lie on one path from the
+    root of the kinematic tree (the tendon couples two branches, so its J^T c J falls
+    outside the tree's mass-matrix sparsity). Measured to be the set MuJoCo 4.2
+    integrates explicitly: with it, `predicted_transition` reproduces 4.2's bonded
+    13-DOF one-step map to 1e-9."""
+    Jt = _tendon_matrix(m)
+    out = np.zeros(m.ntendon, dtype=bool)
+    for t in range(m.ntendon):
+        dofs = np.flatnonzero(Jt[t])
+        path = set()
+        j = int(max(dofs, key=lambda k: _depth(m, k)))
+        while j >= 0:
+            path.add(j)
+            j = int(m.dof_parentid[j])
+        out[t] = not set(dofs.tolist()) <= path
+    return out
+
+
+def _depth(m, dof: int) -> int:
+    n = 0
+    while dof >= 0:
+        dof = int(m.dof_parentid[dof])
+        n += 1
+    return n
+
+
+def implicit_damping(m: mujoco.MjModel, *, explicit_cross_branch: bool | None = None) -> np.ndarray:
+    """(nv, nv) the damping implicitfast integrates implicitly, N·s/m (N·m·s/rad):
+    joint damping plus the fixed tendons' J^T c J, less the cross-branch tendons where
+    the release integrates those explicitly (``explicit_cross_branch`` None: the
+    installed release, `CROSS_BRANCH_DAMPING_EXPLICIT`)."""
+    if explicit_cross_branch is None:
+        explicit_cross_branch = CROSS_BRANCH_DAMPING_EXPLICIT
+    Jt = _tendon_matrix(m)
+    cs = m.tendon_damping[:, 0] if m.tendon_damping.ndim == 2 else m.tendon_damping
+    keep = ~cross_branch_tendons(m) if explicit_cross_branch else np.ones(m.ntendon, dtype=bool)
+    C = np.diag(m.dof_damping[:, 0] if m.dof_damping.ndim == 2 else m.dof_damping)
+    return C + Jt[keep].T @ (cs[keep, None] * Jt[keep])
+
+
 def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
-                         contact: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                         contact: bool | None = None, explicit_cross_branch: bool | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The one-step map predicted from the analytic model and the documented additions.
 
     Coordinates X = [q, z_t] (z_t the four tire-body heights): the analytic
@@ -213,7 +268,10 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
     model) or, bonded, the prescribed ground points (mass ``ground_mass_kg``, the
     drift correction A w_f² as an explicit stiffness), and optionally K_geo
     (n_q, n_q). Integrated as
-    implicitfast: v' = v + h (M + h C)⁻¹ F(x, v), x' = x + h v'.
+    implicitfast: v' = v + h (M + h C_i)⁻¹ F(x, v), x' = x + h v', with C_i the part of
+    C the installed release integrates implicitly (`implicit_damping`, mapped to X
+    through the design-pose joint map; all of C before MuJoCo 4.2). ``explicit_cross_branch``
+    overrides the release's rule (None: the installed one).
 
     Returns
     -------
@@ -251,7 +309,8 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
     elif em.tires == "bonded":
         t = np.arange(n, N)
         Kp[t, t] += mt * (2 * np.pi * GROUND_FOLLOW_HZ) ** 2
-    B = np.linalg.inv(M + h * C)
+    C_i = C - explicit_damping_x(em, explicit_cross_branch=explicit_cross_branch)
+    B = np.linalg.inv(M + h * C_i)
     I = np.eye(N)
     Phi = np.block([[I - h * h * B @ Kp, h * (I - h * B @ Cp)],
                     [-h * B @ Kp, I - h * B @ Cp]])
@@ -259,3 +318,19 @@ def predicted_transition(em: EngineModel, *, K_geo: np.ndarray | None = None,
     return Phi, M, Kp, Cp
 
 
+
+
+def explicit_damping_x(em: EngineModel, *, explicit_cross_branch: bool | None = None) -> np.ndarray:
+    """(n_q + 4, n_q + 4) the damping the release integrates explicitly, in the coordinates
+    X = [q, z_t] of `predicted_transition` (zeros before MuJoCo 4.2): vehicle joints from
+    q through the design-pose map, each tire slide its body's height (linear elements:
+    the tire bodies ride the z-fixed carriage)."""
+    m = em.model
+    A_full = (implicit_damping(m, explicit_cross_branch=False)
+              - implicit_damping(m, explicit_cross_branch=explicit_cross_branch))
+    n = len(em.coords)
+    veh, tire = _vehicle_dofs(m), _tire_dofs(m)
+    T = np.zeros((m.nv, n + 4))
+    T[veh, :n] = np.linalg.inv(em.qmap[:, veh])
+    T[tire, n + np.arange(4)] = 1.0
+    return T.T @ A_full @ T
