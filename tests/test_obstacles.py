@@ -211,39 +211,62 @@ def test_engine_wheel_centre_over_a_log_follows_the_circle():
     log of radius a follows the circle of radius R + a about its axis.
 
     The engine's sphere (radius r) rides the grid's rolling-disc profile of radius R - r,
-    so its centre traces the R-disc's centre minus (R - r). Measured from the engine: the
-    sphere bottom (tire_z_m, with the contact penetration) + R, corrected by the
-    penetration along the surface normal, c F / cos(slope) (constant impedance: depth
-    linear in force; c the engine's own compliance measured on the flat ground before
-    the log; slope of the circle at the wheel). Tolerance: the grid's vertex term (as the
-    numpy check, dx = 2 mm here), the tire body's inertia at 1 km/h that the quasi-static
-    correction ignores (< 0.5 g on 20 kg: 100 N x c ~ 1 µm), and 0.05 mm for the scatter
-    of MuJoCo's per-prism contact depth (measured 0.04 mm; docs/twin.md, 'Contact on the
-    heightfield'): 1/40 of the grid step.
+    so its centre traces the R-disc's centre minus (R - r). Measured from the engine,
+    stepped as the twin steps it (the model `run_twin` builds, from its initial state):
+    the sphere centre lifted out of its penetration, p / n_z with p and n the deepest
+    of its contacts (MuJoCo's own depth and normal), + R - r. The penetration is read,
+    not modelled: how many prisms share the load, and so how deep the sphere sinks
+    under it, changed in MuJoCo 4.2 (flat ground: 3-6 contacts on 4.1, one on 4.2), and
+    a compliance measured on the flat would miss by 1.2-1.6 mm on the log there
+    (docs/engine.md, 'MuJoCo releases'). Tolerance: the grid's vertex term (as the numpy
+    check, dx = 2 mm here), 1e-6 m for the tire body's inertia at 1 km/h, and 0.05 mm for
+    the scatter of MuJoCo's per-prism contact depth (measured 0.04 mm; docs/twin.md,
+    'Contact on the heightfield'): 1/40 of the grid step.
     """
-    from skidder.bridge.studies import run_twin
+    import mujoco
+    from skidder.bridge.engine import build, initial_state
+    from skidder.bridge.studies._twin import scenario_heightfield
     a = 0.1
     s = Scenario.create(terrain="flat", obstacles=[f"log:x=0.5,d={2 * a}"], speed_mps=1 / 3.6,
                         duration_s=24, tires=("contact",), tire_shape="disc")
-    run = run_twin(s, progress=False)
-    r = run.results["contact"]
     p = s.params
-    xc = run.hfield.meta["obstacle_origin_m"] + 0.5
-    u = r.wheel_x_m[:, 0] - xc
+    hf = scenario_heightfield(s)
+    em = build(p, vehicle=s.vehicle, tires="contact", hfield=hf, speed_mps=s.speed_mps,
+               timestep_s=s.dt_s)
+    m, d = em.model, mujoco.MjData(em.model)
+    state, _ = initial_state(em, s.speed_mps)
+    mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    g = m.geom("tire1_sphere").id
+    r = float(m.geom_size[g, 0])
+    xc = hf.meta["obstacle_origin_m"] + 0.5
     reach = 2 * np.sqrt(p.R * a)
-    F, tz = r.tire_force_n[:, 0], r.tire_z_m[:, 0]
-    flat = (u < -reach - 0.1) & (r.time_s > 5)
-    c = np.median((r.wheel_path_m[flat, 0] - tz[flat]) / F[flat])
+    # step past the log (the run's lead-in comes first, so not duration_s alone)
+    mujoco.mj_forward(m, d)
+    n_step = int(np.ceil((xc + reach - d.geom_xpos[g, 0] + 0.05) / s.speed_mps / s.dt_s))
+    wx, lifted = np.full(n_step, np.nan), np.full(n_step, np.nan)
+    for k in range(n_step):
+        mujoco.mj_step(m, d)
+        x, z = d.geom_xpos[g, 0], d.geom_xpos[g, 2]
+        wx[k] = x
+        if abs(x - xc) >= reach:
+            continue
+        mine = [c for c in range(d.ncon) if g in d.contact[c].geom]
+        if mine:
+            con = d.contact[min(mine, key=lambda c: d.contact[c].dist)]
+            n_z = abs(con.frame[2])
+            lifted[k] = z - con.dist / n_z
+    u = wx - xc
     on = np.abs(u) < 0.95 * reach
-    cos_slope = np.sqrt((p.R + a) ** 2 - u[on] ** 2) / (p.R + a)
-    centre = tz[on] + c * F[on] / cos_slope + p.R
+    assert np.all(np.isfinite(lifted[on])), "the wheel left the log"
+    centre = lifted[on] + p.R - r
     circle = a + np.sqrt((p.R + a) ** 2 - u[on] ** 2)
-    dx = run.hfield.dx_m
+    dx = hf.dx_m
     tol = (dx / 2) ** 2 / 2 * (1 / a + 1 / p.R) / ((p.R - a) / (p.R + a)) ** 3 + 1e-6 + 5e-5
     err = centre - circle
     assert np.max(np.abs(err)) <= tol, (np.max(np.abs(err)), tol)
     # and the wheel really climbed it: the centre rose by the log's diameter
     assert np.max(centre) - p.R == pytest.approx(2 * a, abs=tol)
+    assert on.sum() > 1000                         # the whole crossing, not a few steps
 
 
 @pytest.mark.engine
@@ -406,9 +429,16 @@ def test_geometric_contact_normal_acts_through_the_wheel_centre():
 
     The wheel centre from the frame's pose and the Params geometry, independently of
     where the model put its sphere; set on the log's R + a circle (docs/obstacles.md,
-    exact check) 1 mm low so that it touches. A sphere normal passes through the
-    sphere's centre exactly: 1e-9 m (rounding). The bug it catches, a contact point at
-    ground level, misses by (R - r) sin(tilt): 4.4 cm measured on the shallowest contact."""
+    exact check) 1 mm low so that it touches. The sphere meets several prisms. Its
+    deepest contact is the sphere against the surface, whose normal passes through the
+    sphere's centre exactly: 1e-9 m (rounding). From MuJoCo 4.2 on, the other prisms'
+    contacts carry the deepest face's normal at their own points (its changelog: hits
+    projected onto exterior faces), so they pass the centre at up to the contact cap's
+    half-width sqrt(2 r p) (p the deepest penetration); the solved forces' resultant
+    then passes within that width times sum |F_i| / |sum F_i| (measured 0.02-0.5 mm on
+    4.2, 0 on 4.1; docs/engine.md, 'MuJoCo releases'). The bug it catches, a contact
+    point at ground level, misses by (R - r) sin(tilt): 4.4 cm measured on the
+    shallowest contact, and every contact misses by it."""
     import mujoco
     from skidder.bridge.engine import build
     from skidder.bridge.studies._twin import scenario_heightfield
@@ -429,22 +459,33 @@ def test_geometric_contact_normal_acts_through_the_wheel_centre():
     mujoco.mj_forward(m, d)
     sp = m.body("sprung").id
     H = p.R + p.h1 + p.h
+    r_sphere = float(m.geom_size[m.geom("tire1_sphere").id, 0])
     tilt = {}
-    for c in range(d.ncon):
-        con = d.contact[c]
-        b = [m.geom_bodyid[g] for g in con.geom]
-        for i, y in ((1, -p.T), (2, p.T)):
-            if m.body(f"tire{i}").id not in b:
-                continue
-            slide = d.qpos[m.joint(f"tire{i}_z").qposadr[0]]
-            centre = d.xpos[sp] + d.xmat[sp].reshape(3, 3) @ np.array([p.WB1, y, -H + p.R + slide])
-            n = con.frame[:3]
-            off = centre - con.pos
-            miss = np.linalg.norm(off - (off @ n) * n)      # distance of the centre from the normal line
-            assert miss < 1e-9, (i, miss)
-            tilt[i] = max(tilt.get(i, 0.0), abs(n[0]))
-    # the sphere meets several prisms (normals scatter about the face's); the steepest
-    # must be steep, or the test could not tell the centre from the ground point
+    f6 = np.zeros(6)
+    for i, y in ((1, -p.T), (2, p.T)):
+        body = m.body(f"tire{i}").id
+        slide = d.qpos[m.joint(f"tire{i}_z").qposadr[0]]
+        centre = d.xpos[sp] + d.xmat[sp].reshape(3, 3) @ np.array([p.WB1, y, -H + p.R + slide])
+        mine = [c for c in range(d.ncon) if body in [m.geom_bodyid[g] for g in d.contact[c].geom]]
+        assert mine, i
+        deepest = min(mine, key=lambda c: d.contact[c].dist)
+        con = d.contact[deepest]
+        n = con.frame[:3]
+        off = centre - con.pos
+        miss = np.linalg.norm(off - (off @ n) * n)      # distance of the centre from the normal line
+        assert miss < 1e-9, (i, miss)
+        tilt[i] = abs(n[0])
+        # the resultant of the solved contact forces about the centre
+        F, Mc, F_abs = np.zeros(3), np.zeros(3), 0.0
+        for c in mine:
+            mujoco.mj_contactForce(m, d, c, f6)
+            f = d.contact[c].frame.reshape(3, 3).T @ f6[:3]
+            F += f
+            Mc += np.cross(d.contact[c].pos - centre, f)
+            F_abs += np.linalg.norm(f)
+        arm = np.linalg.norm(Mc) / np.linalg.norm(F)
+        assert arm <= np.sqrt(2 * r_sphere * -con.dist) * F_abs / np.linalg.norm(F), (i, arm)
+    # the steepest must be steep, or the test could not tell the centre from the ground point
     assert sorted(tilt) == [1, 2] and min(tilt.values()) > np.sin(np.radians(15)), tilt
 
 
