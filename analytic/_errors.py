@@ -6,7 +6,12 @@ line above all) catch the type, never a module name or the words of a message.
 
 from __future__ import annotations
 
-__all__ = ["SkidderError", "RecordError"]
+__all__ = ["SkidderError", "RecordError", "quoted", "cut_message", "QUOTE_MAX", "MESSAGE_MAX"]
+
+#: Characters of a value a message quotes: a value of megabytes must not be echoed whole.
+QUOTE_MAX = 60
+#: Characters of a whole message: the last guard, for values quoted without `quoted`.
+MESSAGE_MAX = 1000
 
 
 class SkidderError(ValueError):
@@ -16,3 +21,25 @@ class SkidderError(ValueError):
 class RecordError(SkidderError):
     """A record, its column map or its geometry is invalid; the message names the
     file, the column and the row where they apply."""
+
+
+def quoted(value, limit: int = QUOTE_MAX) -> str:
+    """``repr(value)``, cut to about ``limit`` characters with its full length stated.
+
+    ``quoted("x" * 100, 20)`` gives ``'xxxxxxxxxxxxxxxxx... (100 characters)``.
+    """
+    if isinstance(value, (str, bytes)) and len(value) > limit:
+        # cut before repr: repr of a 50 MB string would itself be 50 MB
+        return repr(value[:max(limit - 3, 1)])[:-1] + f"... ({len(value):,} characters)"
+    text = repr(value)
+    if len(text) > limit:
+        return text[:max(limit - 3, 1)] + f"... ({len(text):,} characters)"
+    return text
+
+
+def cut_message(text: str, limit: int = MESSAGE_MAX) -> str:
+    """``text`` on one line, at most about ``limit`` characters (the rest said, not shown)."""
+    text = " ".join(str(text).split("\n")) if "\n" in str(text) else str(text)
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"... ({len(text) - limit:,} more characters)"

@@ -41,7 +41,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (exit code 2)."""
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        from skidder.analytic import cut_message    # argparse echoes a bad value whole
+        self.exit(2, f"{self.prog}: error: {cut_message(message)}\n")
 
 
 def _version() -> str:
@@ -101,7 +102,7 @@ def main(argv=None) -> int:
 
 def _main(argv, ctrl_c) -> int:
     # everything heavy is imported here, under the handler: Ctrl-C at any moment is clean
-    from skidder.analytic import SkidderError
+    from skidder.analytic import SkidderError, cut_message
 
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -117,7 +118,7 @@ def _main(argv, ctrl_c) -> int:
     except SkidderError as exc:
         if ctrl_c.seen:
             raise
-        print(f"skidder {args.command}: error: {exc}", file=sys.stderr)
+        print(f"skidder {args.command}: error: {cut_message(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:
         if ctrl_c.seen:
@@ -125,7 +126,8 @@ def _main(argv, ctrl_c) -> int:
         # the file system refused what the up-front checks could not foresee (a disk
         # filled, a folder removed meanwhile): one line, as for bad input
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"skidder {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"skidder {args.command}: error: {cut_message(where + str(exc.strerror or exc))}",
+              file=sys.stderr)
         return 2
 
 

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from skidder import analytic
-from skidder.analytic import SkidderError
+from skidder.analytic import SkidderError, quoted  # noqa: F401  (quoted: for the commands)
 from skidder.bridge.io import to_json, write_atomic  # noqa: F401  (re-exported for the commands)
 from skidder.bridge.scenario import MAX_SPEED_KMH
 
@@ -37,12 +37,12 @@ def bounded(name: str, lo: float, hi: float, *, unit: str = "", lo_open: bool = 
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+            raise argparse.ArgumentTypeError(f"{quoted(text)} is not a number") from None
         ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
         if not ok:
             br = "(" if lo_open else "["
             raise argparse.ArgumentTypeError(
-                f"{text} must be in {br}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+                f"{quoted(text)[1:-1]} must be in {br}{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
                 + (f" ({why})" if why else ""))
         return v
     parse.__name__ = name
@@ -55,7 +55,7 @@ def bounded_int(name: str, lo: int, hi: int, *, why: str = ""):
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+            raise argparse.ArgumentTypeError(f"{quoted(text)} is not an integer") from None
         if not lo <= v <= hi:
             top = "2^63-1" if hi == SEED_MAX else f"{hi:,}"
             raise argparse.ArgumentTypeError(f"{v} must be an integer in {lo} .. {top}"

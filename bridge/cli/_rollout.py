@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 
 import numpy as np
 
@@ -11,8 +12,8 @@ from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
                                      RECORD_S,
-                                     MAX_DT_S, MAX_DURATION_S, MIN_DURATION_S, TIRE_SHAPES, Scenario,
-                                     parse_obstacle)
+                                     MAX_DT_S, MAX_DURATION_S, MAX_OBSTACLES, MIN_DURATION_S,
+                                     TIRE_SHAPES, Scenario, diverging_combination, parse_obstacle)
 from skidder.bridge.terrain import (LEAD_RAMP_S, LEAD_SETTLE_S, PERIOD_MAX_S, WRAP_SPARE_S,
                                     default_dx)
 
@@ -54,6 +55,27 @@ def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, 
                        "shorter record, a larger --dt-s or one --tires mode")
 
 
+def _obstacle_spec(text: str) -> str:
+    """--obstacle SPEC checked while parsing (canonical SPEC text)."""
+    try:
+        return parse_obstacle(text).spec
+    except SkidderError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+class _ObstacleAction(argparse.Action):
+    """Appends an --obstacle, refusing the one past MAX_OBSTACLES at once (not after
+    parsing hundreds)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        have = list(getattr(namespace, self.dest, None) or [])
+        if len(have) >= MAX_OBSTACLES:
+            raise argparse.ArgumentError(self, f"more than {MAX_OBSTACLES} obstacles; expected at "
+                                         f"most {MAX_OBSTACLES} (each adds a passage analysis "
+                                         "and three files)")
+        setattr(namespace, self.dest, have + [values])
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "rollout", help="drive the MuJoCo twin over a generated terrain and compare with the linear model",
@@ -90,8 +112,10 @@ def register(sub) -> None:
                    "parallel threads (default both)")
     add_out_args(p, writes="spectra.csv, summary.json, terrain.npz, psd_comparison.png/svg, "
                  "playback.html and scene.npz (for `skidder view`)", default="skidder-out")
-    p.add_argument("--obstacle", action="append", default=[], metavar="SPEC",
-                   help="a discrete obstacle, repeatable; x is the distance from the front axle "
+    p.add_argument("--obstacle", action=_ObstacleAction, type=_obstacle_spec, default=[],
+                   metavar="SPEC",
+                   help=f"a discrete obstacle, repeatable, at most {MAX_OBSTACLES}, none overlapping "
+                   "another on a track; x is the distance from the front axle "
                    "at the analysis start, m: log:x=40,d=0.3[,angle=10] (across both tracks; "
                    "angle of its axis to the lateral, deg), stump:x=60,h=0.2,l=0.4,side=left, "
                    "rock:x=60,h=0.1,l=0.5,side=right (smooth bump), "
@@ -144,6 +168,10 @@ def scenario_from_args(args, record_s: float) -> Scenario:
                 raise
             names, sep, hint = str(exc).partition("; did you mean")   # "flat" joins the list
             raise CLIError(f"{names}, or flat{sep}{hint}") from None
+    # a run the docs measured to diverge is no result: refused before it, not reported after
+    why = diverging_combination(obstacles, args.tire_shape, args.elements)
+    if why:
+        raise CLIError(f"--tire-shape: {args.tire_shape}: {why}; expected --tire-shape disc")
     return Scenario.create(params, vehicle=args.model, terrain=psd,
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,

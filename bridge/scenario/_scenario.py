@@ -224,13 +224,17 @@ class Scenario:
             fail("tire_shape", self.tire_shape, "one of " + ", ".join(TIRE_SHAPES))
         if self.elements not in ELEMENTS:
             fail("elements", self.elements, "one of " + ", ".join(ELEMENTS))
-        from ._obstacles import ObstacleError, parse_obstacle
+        from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obstacle
+        if len(self.obstacles) > MAX_OBSTACLES:
+            fail("obstacles", f"{len(self.obstacles)} obstacles", f"at most {MAX_OBSTACLES} (each "
+                 "adds a passage analysis and three files)")
         canon = []
         for i, o in enumerate(self.obstacles):
             try:
                 canon.append(parse_obstacle(o).spec)
             except ObstacleError as exc:
                 raise ScenarioError(f"obstacles[{i}]: {exc}") from None
+        check_obstacles(canon, self.params.T)          # overlap (ObstacleError names both)
         object.__setattr__(self, "obstacles", tuple(canon))
         if canon:
             # the rear wheels must leave the farthest obstacle (x from the front axle at
