@@ -18,7 +18,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._errors import SkidderError
+from ._errors import SkidderError, quoted
 
 __all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR", "FIELDS",
            "VEHICLES"]
@@ -246,6 +246,9 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
                     f"{where}: {key} unit {raw['unit']!r} differs from the expected "
                     f"{FIELDS[key]['unit']!r} (values are SI)")
             value, note = raw["value"], raw.get("note", f"set in {where}")
+            if not isinstance(note, str):
+                raise ParameterError(f"{where}: {key}.note: {quoted(note)} "
+                                     f"({type(note).__name__}); expected text (a provenance note)")
         else:
             value, note = raw, f"set in {where}"
         _check_value(key, value, where)

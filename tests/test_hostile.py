@@ -11,7 +11,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from skidder.analytic import quoted
@@ -112,3 +117,94 @@ def test_rollout_refuses_obstacles_before_the_run(extra, match, capsys, tmp_path
     monkeypatch.chdir(tmp_path)
     _one_line(capsys, ["rollout", "--terrain", "flat", "--duration-s", "60", *extra], match)
     assert not list(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------ explorer options
+EXPLORE_BAD = [
+    (["--engine-duration-s", "1e9"], "must be in [16, 28800] s"),
+    (["--engine-duration-s", "20000"], "beyond the rollout's limits"),
+    (["--port", "1_0"], "'1_0' is not an integer"),
+    (["--speed-kmh", "1e6"], "must be in (0, 200] km/h"),
+    (["--pareto", "{nan}"], "NaN is not a number of strict JSON"),
+    (["--pareto", "{inf}"], "front[0].design.kz = inf; expected a finite number"),
+    (["--params", "{note}"], "kz.note: 5 (int); expected text"),
+]
+
+
+def _front_doc(design_kz="160000.0"):
+    o = '{"z": 1.0, "theta": 0.5, "phi": 0.5}'
+    return ('{"objective": "weighted", "front": [{"design": {"kz": %s}, "objectives": %s}], '
+            '"nominal": {"objectives": %s}, "optimum": {"objectives": %s}, '
+            '"terrain": {"alpha": 1e-4, "beta": 1.75, "name": "forestry"}, "speed_kmh": 5, '
+            '"track_model": "paper-mean", "band_hz": [0.5, 20]}' % (design_kz, o, o, o))
+
+
+@pytest.mark.parametrize("extra, match", EXPLORE_BAD, ids=["duration-1e9", "duration-memory", "port-underscore",
+                                                           "speed", "pareto-nan", "pareto-inf", "note-not-text"])
+def test_explore_options_share_the_rollout_limits(extra, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nan.json").write_text(_front_doc("NaN"))
+    (tmp_path / "inf.json").write_text(_front_doc("1e999"))
+    (tmp_path / "note.toml").write_text('base = "table3"\n[values]\nkz = { value = 160000.0, note = 5 }\n')
+    extra = [a.replace("{nan}", "nan.json").replace("{inf}", "inf.json").replace("{note}", "note.toml")
+             for a in extra]
+    _one_line(capsys, ["explore", *extra], match)
+
+
+def test_a_clean_front_still_loads(tmp_path):
+    from skidder.bridge.explorer import load_pareto
+    (tmp_path / "f.json").write_text(_front_doc())
+    assert load_pareto(tmp_path / "f.json").names == ("kz",)
+
+
+# ------------------------------------------------------------------ a small rollout's folder
+@pytest.fixture(scope="module")
+def rollout_dir(tmp_path_factory):
+    """One small rollout, as a user runs it (16 s, bonded tires): ~6 s here."""
+    d = tmp_path_factory.mktemp("rollout") / "out"
+    r = subprocess.run([sys.executable, "-m", "skidder.bridge.cli", "rollout", "--duration-s", "16",
+                        "--tires", "bonded", "--out", str(d)], capture_output=True, text=True,
+                       timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
+    assert r.returncode == 0, r.stderr
+    return d
+
+
+def _scene_variant(src: Path, dst: Path, kind: str) -> Path:
+    dst.mkdir()
+    data = (src / "scene.npz").read_bytes()
+    if kind == "truncated":
+        (dst / "scene.npz").write_bytes(data[: len(data) // 2])
+    elif kind == "not-a-zip":
+        (dst / "scene.npz").write_bytes(b"hello, not a scene\n" * 50)
+    elif kind == "empty":
+        (dst / "scene.npz").write_bytes(b"")
+    elif kind == "bad-crc":
+        (dst / "scene.npz").write_bytes(data[:1000] + bytes(1000) + data[2000:])
+    else:
+        with np.load(src / "scene.npz") as f:
+            a = {k: f[k] for k in f.files}
+        if kind == "missing-array":
+            del a["body_pos"]
+        elif kind == "wrong-shape":
+            a["body_pos"] = a["body_pos"][:, :2]
+        elif kind == "zero-quaternion":
+            a["body_quat"] = np.zeros_like(a["body_quat"])
+        elif kind == "text-times":
+            a["times_s"] = np.array(["t"] * a["times_s"].size)
+        elif kind == "bad-meta":
+            a["meta"] = np.array("{not json")
+        elif kind == "unknown-part":
+            a["part_kind"] = np.array(["blob"] * a["part_kind"].size)
+        np.savez(dst / "scene.npz", **a)
+    return dst
+
+
+SCENE_BAD = ["truncated", "not-a-zip", "empty", "bad-crc", "missing-array", "wrong-shape",
+             "zero-quaternion", "text-times", "bad-meta", "unknown-part"]
+
+
+@pytest.mark.parametrize("kind", SCENE_BAD)
+def test_view_refuses_a_corrupt_scene_in_one_line(kind, rollout_dir, tmp_path, capsys):
+    d = _scene_variant(rollout_dir, tmp_path / kind, kind)
+    line = _one_line(capsys, ["view", str(d), "--port", "0"], "scene.npz: not a")
+    assert "rollout scene" in line

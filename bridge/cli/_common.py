@@ -35,6 +35,8 @@ def bounded(name: str, lo: float, hi: float, *, unit: str = "", lo_open: bool = 
     """An argparse ``type`` for a float in (lo, hi] (or [lo, hi]): checked while parsing."""
     def parse(text: str) -> float:
         try:
+            if "_" in text:                  # float() reads "1_0" as 10
+                raise ValueError(text)
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{quoted(text)} is not a number") from None
@@ -53,6 +55,8 @@ def bounded_int(name: str, lo: int, hi: int, *, why: str = ""):
     """An argparse ``type`` for an integer in [lo, hi]."""
     def parse(text: str) -> int:
         try:
+            if "_" in text:                  # int() reads "1_0" as 10
+                raise ValueError(text)
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{quoted(text)} is not an integer") from None

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from skidder.analytic import SkidderError
+
 from ._common import CLIError, bounded, bounded_int
 
 # skidder.bridge.display's SCENE_FILE and MAX_PLAYBACK_S, written here so that the
@@ -46,7 +48,10 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.max_duration_s) and args.max_duration_s > 0):
         raise CLIError(f"--max-duration-s: {args.max_duration_s!r} must be finite and > 0 s")
     scene = load_rollout_scene(args.dir)
-    playback = scene.playback(exaggeration=args.exaggeration, max_duration_s=args.max_duration_s)
+    try:
+        playback = scene.playback(exaggeration=args.exaggeration, max_duration_s=args.max_duration_s)
+    except SkidderError as exc:       # arrays that load but draw nothing: name the file
+        raise CLIError(f"{args.dir}/{SCENE_FILE}: not a playable rollout scene ({exc})") from None
     try:
         viz.serve(playback, port=args.port, open_browser=args.open)
     except viz.PortInUseError:

@@ -16,6 +16,7 @@ and ``psd_comparison.png``/``.svg`` (`figures`, cf. the paper's Fig. 9).
 from __future__ import annotations
 
 import zipfile
+import zlib
 
 import json
 import math
@@ -27,7 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from skidder import viz
-from skidder.analytic import SkidderError
+from skidder.analytic import SkidderError, cut_message
 
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ
@@ -220,6 +221,15 @@ class RolloutScene:
         for name, arr, d in (("body_pos", self.body_pos, 3), ("body_quat", self.body_quat, 4)):
             if np.shape(arr) != (t.size, nb, d):
                 raise SceneError(f"{name}: expected shape ({t.size}, {nb}, {d}), got {np.shape(arr)}")
+        for name, arr in (("body_pos", self.body_pos), ("body_quat", self.body_quat)):
+            if not np.issubdtype(np.asarray(arr).dtype, np.number) or not np.isfinite(arr).all():
+                raise SceneError(f"{name}: expected finite numbers")
+        # a zero quaternion is no orientation (it cannot be normalised)
+        if np.any(np.linalg.norm(np.asarray(self.body_quat, float), axis=-1) < 1e-6):
+            raise SceneError("body_quat: a zero quaternion; expected unit quaternions (w, x, y, z)")
+        for p in self.parts:
+            if not (np.all(np.isfinite(p.quat)) and np.linalg.norm(p.quat) > 1e-6):
+                raise SceneError(f"parts: {p.name!r} quaternion {p.quat!r}; expected a unit quaternion")
         missing = sorted({p.body for p in self.parts} - set(self.body_names))
         if missing:
             raise SceneError(f"parts: bodies {missing} have no poses (body_names {list(self.body_names)})")
@@ -406,6 +416,12 @@ def load_rollout_scene(out_dir) -> RolloutScene:
     if not path.is_file():
         raise SceneError(f"DIR: {str(d)!r} holds no rollout scene ({SCENE_FILE}); "
                          "write one with `skidder rollout --out DIR`")
+    with open(path, "rb") as fh:
+        magic = fh.read(4)
+    if magic != b"PK\x03\x04":           # np.load would try other formats and say odd things
+        raise SceneError(f"{path}: not a skidder rollout scene (not a zip archive, as a .npz is: "
+                         f"{'empty' if not magic else 'starts with ' + repr(magic)}); write one with "
+                         "`skidder rollout --out DIR`")
     try:
         with np.load(path, allow_pickle=False) as f:
             fmt = str(f["format"])
@@ -425,10 +441,14 @@ def load_rollout_scene(out_dir) -> RolloutScene:
                 body_pos=f["body_pos"], body_quat=f["body_quat"], parts=tuple(parts),
                 terrain=(f["terrain_x_m"], f["terrain_y_m"], f["terrain_z_m"]),
                 title=str(f["title"]), meta=json.loads(str(f["meta"])))
-    except SceneError:
-        raise
-    except (KeyError, ValueError, OSError, IndexError, zipfile.BadZipFile) as exc:
-        raise SceneError(f"{path}: not a skidder rollout scene ({type(exc).__name__}: {exc})") from None
+    except SkidderError as exc:          # the scene's own checks name the array, not the file
+        if str(exc).startswith(str(path)):
+            raise
+        raise SceneError(f"{path}: not a skidder rollout scene ({cut_message(exc, 200)})") from None
+    except (KeyError, ValueError, OSError, IndexError, TypeError, EOFError, zlib.error,
+            zipfile.BadZipFile, NotImplementedError) as exc:
+        raise SceneError(f"{path}: not a skidder rollout scene ({type(exc).__name__}: "
+                         f"{cut_message(exc, 200)})") from None
 
 
 # --------------------------------------------------------------------- figures

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from skidder import analytic
-from skidder.analytic import SkidderError
+from skidder.analytic import SkidderError, cut_message, quoted
+
 __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "evaluate",
            "vehicle_model", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "FREQ_STEP_HZ", "BAND_HZ", "TENSILE_WARN", "KMH"]
@@ -329,24 +330,54 @@ def load_pareto(path: str | Path) -> ParetoFront:
         raise ExplorerError(f"--pareto: {str(path)!r} does not exist; expected an optimize.json "
                             "written by `skidder optimize --out DIR`")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        # strict JSON, as skidder writes it: NaN and Infinity are not numbers of a front
+        doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
         obj = lambda d: np.array([float(d["objectives"][c]) for c in _CH])  # noqa: E731
         front = np.array([obj(d) for d in doc["front"]])
         t = doc["terrain"]
-        return ParetoFront(
+        for i, d in enumerate(doc["front"]):
+            for k, v in d["design"].items():
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ExplorerError(f"--pareto: {str(path)!r}: front[{i}].design.{k} = "
+                                        f"{quoted(v)}; expected a finite number")
+        if doc["objective"] not in ("weighted", "unweighted"):
+            raise ExplorerError(f"--pareto: {str(path)!r}: objective {quoted(doc['objective'])}; "
+                                "expected 'weighted' or 'unweighted'")
+        return _finite_front(path, ParetoFront(
             path=str(path), objective=str(doc["objective"]),
             names=tuple(doc["front"][0]["design"]) if doc["front"] else (),
             front=front.reshape(-1, 3), nominal=obj(doc["nominal"]), optimum=obj(doc["optimum"]),
             terrain=analytic.TerrainPSD(float(t["alpha"]), float(t["beta"]), str(t["name"])),
             speed_mps=float(doc["speed_kmh"]) * KMH, track_model=str(doc["track_model"]),
             seed=int(doc.get("terrain_seed", 0)), band_hz=tuple(float(b) for b in doc["band_hz"]),
-            params=str(doc.get("params", "")))
-    except (json.JSONDecodeError, KeyError, TypeError, IndexError, ValueError) as exc:
-        if isinstance(exc, ExplorerError):
+            params=str(doc.get("params", ""))))
+    except (json.JSONDecodeError, KeyError, TypeError, IndexError, ValueError, AttributeError) as exc:
+        if isinstance(exc, SkidderError):
             raise
         raise ExplorerError(f"--pareto: {str(path)!r} is not an optimize.json "
-                            f"({type(exc).__name__}: {exc}); expected the file `skidder optimize "
+                            f"({type(exc).__name__}: {cut_message(exc, 200)}); expected the file `skidder optimize "
                             "--out DIR` writes") from None
+
+
+def _refuse_constant(name):
+    raise ValueError(f"{name} is not a number of strict JSON")
+
+
+def _finite_front(path: Path, front: ParetoFront) -> ParetoFront:
+    for what, arr in (("front", front.front), ("nominal", front.nominal), ("optimum", front.optimum)):
+        bad = ~np.isfinite(arr) | (arr < 0)
+        if bad.any():
+            where = np.argwhere(bad)[0]
+            raise ExplorerError(f"--pareto: {str(path)!r}: {what} objective {arr[tuple(where)]!r} at "
+                                f"{where.tolist()}; expected finite rms >= 0")
+    for name, v in (("terrain alpha", front.terrain.alpha), ("speed_kmh", front.speed_mps / KMH)):
+        if not (math.isfinite(v) and v > 0):
+            raise ExplorerError(f"--pareto: {str(path)!r}: {name} {v!r}; expected finite and > 0")
+    lo, hi = front.band_hz
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ExplorerError(f"--pareto: {str(path)!r}: band_hz {list(front.band_hz)!r}; expected "
+                            "0 < LO < HI, finite")
+    return front
 
 
 def pareto_point(front: ParetoFront, params: analytic.Params) -> np.ndarray:
