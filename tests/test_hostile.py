@@ -9,11 +9,18 @@ non-strict JSON, and 50 MB values echoed whole in messages.
 
 from __future__ import annotations
 
+import base64
+import http.client
 import json
 import math
 import os
+import re
+import select
+import signal
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -208,3 +215,148 @@ def test_view_refuses_a_corrupt_scene_in_one_line(kind, rollout_dir, tmp_path, c
     d = _scene_variant(rollout_dir, tmp_path / kind, kind)
     line = _one_line(capsys, ["view", str(d), "--port", "0"], "scene.npz: not a")
     assert "rollout scene" in line
+
+
+# ------------------------------------------------------------------ the served pages
+def _serve(argv, log_path: Path):
+    """Start a server as a user does; (process, port, log file)."""
+    err = open(log_path, "w+")
+    proc = subprocess.Popen([sys.executable, "-m", "skidder.bridge.cli", *argv, "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=err, text=True,
+                            env=dict(os.environ, MPLBACKEND="Agg"))
+    ready, _, _ = select.select([proc.stdout], [], [], 60)
+    line = proc.stdout.readline() if ready else ""
+    if "http://127.0.0.1:" not in line:
+        proc.kill()
+        err.seek(0)
+        pytest.fail(f"server did not start: {line!r} {err.read()[-2000:]}")
+    return proc, int(line.split()[2].rsplit(":", 1)[1].strip("/")), err
+
+
+def _stop(proc):
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def _get(port, host, path="/"):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    try:
+        c.putrequest("GET", path, skip_host=True)
+        c.putheader("Host", host)
+        c.endheaders()
+        r = c.getresponse()
+        return r.status, r.read()
+    finally:
+        c.close()
+
+
+def _ws(port, host, origin, *, protocol=None):
+    """A raw websocket handshake; (socket, status line)."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    head = (f"GET /ws HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\nOrigin: {origin}\r\n")
+    if protocol:
+        head += f"Sec-WebSocket-Protocol: {protocol}\r\n"
+    s.sendall((head + "\r\n").encode())
+    resp = b""
+    while b"\r\n\r\n" not in resp:
+        chunk = s.recv(65536)
+        if not chunk:
+            break
+        resp += chunk
+    return s, resp.split(b"\r\n", 1)[0].decode()
+
+
+def _frame(payload: bytes, opcode: int = 1) -> bytes:
+    mask = os.urandom(4)
+    return (bytes([0x80 | opcode, 0x80 | len(payload)]) + mask
+            + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+
+
+def _flood(s, n: int, time_s: float = 10.0) -> int:
+    """Send up to n one-byte text frames within time_s; how many went."""
+    t_end = time.monotonic() + time_s
+    sent = 0
+    try:
+        for _ in range(n):
+            if time.monotonic() > t_end:
+                break
+            s.sendall(_frame(b"x"))
+            sent += 1
+    except OSError:               # the server closed the session: that is the point
+        pass
+    return sent
+
+
+def _token(page: bytes) -> str:
+    m = re.search(rb'"token":\s*"([^"]+)"', page)
+    assert m, "no session token in the page"
+    return m.group(1).decode()
+
+
+FOREIGN_HOSTS = ["evil.example:{port}", "evil.example", "127.0.0.1", "localhost:1", "127.0.0.1.evil:{port}"]
+
+
+def _check_hosts_and_flood(proc, port, err, paths, ws_protocol):
+    own = [f"127.0.0.1:{port}", f"localhost:{port}"]
+    for path in paths:
+        for host in FOREIGN_HOSTS:
+            status, _ = _get(port, host.format(port=port), path)
+            assert status in (400, 403), (path, host, status)
+    for host in own:
+        assert _get(port, host, "/")[0] == 200
+    # websocket: a foreign Origin or Host is refused in the handshake
+    for host, origin in ((own[0], "http://evil.example"), (f"evil.example:{port}", f"http://evil.example:{port}")):
+        s, status = _ws(port, host, origin)
+        s.close()
+        assert " 403 " in status, (host, origin, status)
+    # a flood of malformed frames: one session closed, a bounded log, the others served
+    size0 = os.path.getsize(err.name)
+    s, status = _ws(port, own[0], f"http://{own[0]}", protocol=ws_protocol(port))
+    assert " 101 " in status, status
+    _flood(s, 2000)
+    s.close()
+    for _ in range(200):                         # bounded: 200 more refused requests
+        _get(port, "evil.example", "/")
+    time.sleep(0.5)
+    growth = os.path.getsize(err.name) - size0
+    log = Path(err.name).read_text()
+    assert "Traceback" not in log, log[-3000:]
+    # per kind of line (refused, session, each library logger) 20 a minute of ~200 characters
+    assert growth < 20_000, (growth, log[-2000:])
+    assert proc.poll() is None
+    s2, status = _ws(port, own[1], f"http://{own[1]}", protocol=ws_protocol(port))
+    s2.close()
+    assert " 101 " in status
+    assert _get(port, own[0], "/")[0] == 200
+
+
+def test_explorer_answers_only_its_own_host_and_survives_a_flood(tmp_path):
+    proc, port, err = _serve(["explore"], tmp_path / "explore.log")
+    try:
+        def protocol(port):
+            return "bokeh, " + _token(_get(port, f"127.0.0.1:{port}", "/")[1])
+        _check_hosts_and_flood(proc, port, err, ["/", "/autoload.js", "/ws", "/static/js/bokeh.min.js",
+                                                 "/engine/00/playback.html", "/nope"], protocol)
+        # a handshake without Bokeh's subprotocol: one line, no traceback
+        s, status = _ws(port, f"127.0.0.1:{port}", f"http://127.0.0.1:{port}")
+        s.close()
+    finally:
+        _stop(proc)
+    log = Path(err.name).read_text()
+    assert "Traceback" not in log and "websocket session closed" in log, log[-2000:]
+
+
+def test_viewer_answers_only_its_own_host_and_survives_a_flood(rollout_dir, tmp_path):
+    proc, port, err = _serve(["view", str(rollout_dir)], tmp_path / "view.log")
+    try:
+        _check_hosts_and_flood(proc, port, err, ["/", "/main.min.js", "/ws", "/favicon.ico", "/nope"],
+                               lambda port: None)
+    finally:
+        _stop(proc)
+    assert "websocket closed: unexpected" in Path(err.name).read_text()

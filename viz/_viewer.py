@@ -22,6 +22,7 @@ import time
 import webbrowser
 
 from ._scene import Playback, _page, _Scene, _viewer_js, build_scene
+from ._served import BoundedLog, own_hosts
 from ._util import PortInUseError, ViewerError, VizError
 
 __all__ = ["LiveViewer", "serve", "HOST"]
@@ -84,7 +85,9 @@ class LiveViewer:
                                      f"choose another port, or port=0 for any free one") from None
             raise ViewerError(f"port {port} on {HOST} cannot be bound: {exc.strerror}") from None
         self.port = self._sockets[0].getsockname()[1]
-        self._hosts = {f"{HOST}:{self.port}", f"localhost:{self.port}"}
+        self._hosts = own_hosts(HOST, self.port)
+        self._log = BoundedLog("skidder viewer").attach("tornado.access", "tornado.application",
+                                                          "tornado.general")
         self._lock = threading.Lock()
         self._commands: list[bytes] = []
         self._page = ""
@@ -199,6 +202,7 @@ class LiveViewer:
         self._thread.join(_CLOSE_TIMEOUT_S)
         for s in self._sockets:
             s.close()
+        self._log.detach()
         if self._thread.is_alive():
             raise RuntimeError(f"viewer thread on {HOST}:{self.port} did not stop in {_CLOSE_TIMEOUT_S} s")
 
@@ -221,8 +225,9 @@ def _make_app(viewer: LiveViewer):
 
     class _Guard:
         def prepare(self):
-            if self.request.host not in viewer._hosts:
-                raise tornado.web.HTTPError(403, f"unexpected Host header {self.request.host!r}")
+            # a page elsewhere cannot reach the viewer by DNS rebinding: it sends its own Host
+            if self.request.host.lower() not in viewer._hosts:
+                raise tornado.web.HTTPError(403, f"unexpected Host header {self.request.host[:100]!r}")
 
     class PageHandler(_Guard, tornado.web.RequestHandler):
         def get(self):
@@ -245,27 +250,37 @@ def _make_app(viewer: LiveViewer):
                 self.write_message(c, binary=True)
 
         def on_message(self, message):
-            pass
+            # the page only listens: a message from it is malformed by definition
+            if not getattr(self, "_refused", False):
+                self._refused = True
+                viewer._log.line(f"websocket closed: unexpected {len(message)}-byte message", kind="session")
+                self.close(1008, "the viewer takes no messages")
 
         def on_close(self):
             viewer._clients.discard(self)
 
-    class NoIcon(tornado.web.RequestHandler):
+    class NoIcon(_Guard, tornado.web.RequestHandler):
         def get(self):
             self.set_status(204)
 
+    class NotFound(_Guard, tornado.web.RequestHandler):
+        def prepare(self):
+            super().prepare()                   # a foreign Host gets 403 on every path
+            raise tornado.web.HTTPError(404)
+
     def log_request(handler):
-        # Quiet by default (a viewer is not a web service); refusals are worth a line.
+        # Quiet by default (a viewer is not a web service); refusals are worth a line,
+        # a bounded number of them a minute
         if handler.get_status() >= 400:
-            print(f"skidder viewer: {handler.get_status()} {handler.request.method} {handler.request.uri}",
-                  file=sys.stderr)
+            viewer._log.line(f"{handler.get_status()} {handler.request.method} "
+                             f"{handler.request.uri[:100]} (Host {handler.request.host[:100]!r})")
 
     return tornado.web.Application([
         (r"/", PageHandler),
         (r"/main\.min\.js", ScriptHandler),
         (r"/ws", SceneSocket),
         (r"/favicon\.ico", NoIcon),
-    ], log_function=log_request)
+    ], log_function=log_request, default_handler_class=NotFound)
 
 
 def serve(playback: Playback, *, port: int = 7000, open_browser: bool = False, fps: float = 30.0,

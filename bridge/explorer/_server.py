@@ -20,6 +20,7 @@ import threading
 from pathlib import Path
 
 from skidder import analytic
+from skidder.viz import BoundedLog, own_hosts
 from ._design import CONTROLS, KMH, ExplorerError, load_pareto
 from ._engine import DEFAULT_ENGINE_DURATION_S, EngineJob
 
@@ -103,8 +104,10 @@ class ExplorerApp:
 
         settings.resources.set_value("server")      # BokehJS from this server, never a CDN
         io_loop = io_loop or IOLoop.current()
-        hosts = [f"{HOST}:{self.port}", f"localhost:{self.port}"]
-        app = BokehTornado(
+        hosts = sorted(own_hosts(HOST, self.port))
+        # refusals and malformed messages: one line each, a bounded number a minute
+        self._log = BoundedLog("skidder explore").attach(*_LIBRARY_LOGGERS)
+        app = _guarded_tornado(self._log, frozenset(hosts))(
             {"/": Application(FunctionHandler(self.make_document))},
             extra_websocket_origins=hosts,
             extra_patterns=[(r"/engine/([0-9a-f]+)/playback\.html", _playback_handler(),
@@ -130,6 +133,8 @@ class ExplorerApp:
             self._server.stop(wait=False)
         for s in self._sockets:
             s.close()
+        if getattr(self, "_log", None) is not None:
+            self._log.detach()
         shutil.rmtree(self._work, ignore_errors=True)
 
 
@@ -142,6 +147,84 @@ def _bind(port: int):
             raise ExplorerError(f"--port: {port} on {HOST} is already in use; choose another with "
                                 "--port N, or --port 0 for any free one") from None
         raise ExplorerError(f"--port: {port} on {HOST} cannot be bound: {exc.strerror}") from None
+
+
+# the loggers through which tornado and Bokeh report refused or malformed requests
+_LIBRARY_LOGGERS = ("tornado.access", "tornado.application", "tornado.general",
+                    "bokeh.server.views.ws", "bokeh.server.protocol_handler", "bokeh.server.tornado")
+
+
+def _guarded_tornado(log: BoundedLog, hosts: frozenset):
+    """BokehTornado answering only its own Host, with a websocket handler that closes
+    a session on its first malformed message (one log line, no traceback)."""
+    import tornado.web
+    from bokeh.server.tornado import BokehTornado
+    from bokeh.server.views.ws import WSHandler
+
+    class Refused(tornado.web.RequestHandler):
+        def initialize(self, status_code):
+            self.status_code = status_code
+
+        def prepare(self):
+            log.line(f"refused {self.request.method} {self.request.uri[:100]!r}: Host "
+                     f"{self.request.host[:100]!r} is not this server's ({', '.join(sorted(hosts))})")
+            raise tornado.web.HTTPError(self.status_code)
+
+        def log_exception(self, *args):
+            pass                                 # the line above said it
+
+    class StrictWS(WSHandler):
+        _refused = False
+
+        def _refuse(self, why: str) -> None:
+            if not self._refused:
+                self._refused = True
+                log.line(f"websocket session closed: {why}", kind="session")
+                self.close(1008, "malformed message")      # policy violation
+
+        def open(self):
+            try:
+                super().open()
+            except Exception as exc:            # noqa: BLE001 - a refused handshake, said once
+                self._refuse(f"handshake refused ({type(exc).__name__}: {exc})")
+
+        async def on_message(self, fragment):
+            if self._refused:
+                return None                     # frames after the refusal are dropped unread
+            if self.receiver is None or self.connection is None:
+                return self._refuse("a message before the session opened")
+            try:
+                message = await self.receiver.consume(fragment)
+            except Exception as exc:            # noqa: BLE001 - any malformed message closes it
+                return self._refuse(f"malformed message ({type(exc).__name__}: {exc})")
+            if message is None:
+                return None                     # more fragments to come
+            try:
+                work = await self.handler.handle(message, self.connection)
+                if work:
+                    await self._schedule(work)
+            except Exception as exc:            # noqa: BLE001
+                return self._refuse(f"message {message.msgtype!r} not handled "
+                                    f"({type(exc).__name__}: {exc})")
+            return None
+
+        def _protocol_error(self, message):
+            self._refuse(f"protocol error: {message}")
+
+        def _internal_error(self, message):
+            self._refuse(f"error: {message}")
+
+    class Guarded(BokehTornado):
+        def find_handler(self, request, **kwargs):
+            # a page elsewhere cannot reach the server by DNS rebinding: it sends its own Host
+            if request.host.lower() not in hosts:
+                return self.get_handler_delegate(request, Refused, {"status_code": 403})
+            delegate = super().find_handler(request, **kwargs)
+            if getattr(delegate, "handler_class", None) is WSHandler:
+                delegate.handler_class = StrictWS
+            return delegate
+
+    return Guarded
 
 
 def _playback_handler():
