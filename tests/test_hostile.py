@@ -360,3 +360,49 @@ def test_viewer_answers_only_its_own_host_and_survives_a_flood(rollout_dir, tmp_
     finally:
         _stop(proc)
     assert "websocket closed: unexpected" in Path(err.name).read_text()
+
+
+# ------------------------------------------------------------------ --out replaces only skidder's files
+def test_out_replaces_only_what_skidder_wrote(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "modes.json").write_text('{"mine": true}\n')
+    _one_line(capsys, ["modes", "--out", "d"], "'d/modes.json' exists and was not written by skidder")
+    assert (d / "modes.json").read_text() == '{"mine": true}\n'          # kept
+    assert _rc(["modes", "--out", "d", "--force"]) == 0
+    capsys.readouterr()
+    assert "mine" not in (d / "modes.json").read_text()
+    manifest = json.loads((d / ".skidder-manifest.json").read_text())
+    assert set(manifest["files"]) == {"modes.json"}
+    assert _rc(["modes", "--out", "d"]) == 0                            # its own: replaced
+    capsys.readouterr()
+    with open(d / "modes.json", "a") as f:
+        f.write(" ")
+    _one_line(capsys, ["modes", "--out", "d"], "was changed since skidder wrote it")
+    # a single-file output: the folder's manifest decides too
+    (tmp_path / "r.md").write_text("my notes\n")
+    _one_line(capsys, ["reproduce", "--out", "r.md"], "'r.md' exists and was not written by skidder")
+    assert (tmp_path / "r.md").read_text() == "my notes\n"
+
+
+def test_rollout_refuses_a_users_summary_before_the_work(tmp_path, capsys):
+    (tmp_path / "summary.json").write_text('{"my": "results"}\n')
+    _one_line(capsys, ["rollout", "--duration-s", "16", "--out", str(tmp_path)],
+              "summary.json' exists and was not written by skidder")
+    assert json.loads((tmp_path / "summary.json").read_text()) == {"my": "results"}
+
+
+def _strict(text):
+    def refuse(c):
+        raise ValueError(f"{c} is not strict JSON")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_every_json_file_a_rollout_writes_is_strict(rollout_dir):
+    files = [p for p in rollout_dir.iterdir() if p.suffix == ".json"]
+    assert {"summary.json", ".skidder-manifest.json"} <= {p.name for p in files}
+    for p in files:
+        _strict(p.read_text())
+    with np.load(rollout_dir / "scene.npz") as f:
+        _strict(str(f["meta"]))

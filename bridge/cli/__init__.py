@@ -110,6 +110,7 @@ def _main(argv, ctrl_c) -> int:
         # reported by the subcommand's parser, so that the message names it
         sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    from skidder.bridge.io import record_outputs
     try:
         rc = int(args.func(args) or 0)
         for line in getattr(args, "deprecations", ()):
@@ -129,6 +130,9 @@ def _main(argv, ctrl_c) -> int:
         print(f"skidder {args.command}: error: {cut_message(where + str(exc.strerror or exc))}",
               file=sys.stderr)
         return 2
+    finally:
+        # what this command wrote counts as skidder's (it may replace it next time)
+        record_outputs()
 
 
 def _interrupted(exc: BaseException) -> bool:

@@ -55,8 +55,8 @@ def _plot_out(args, files, *, figure: str | None = None):
     if legacy is not None:
         if figure is not None:
             warn_deprecated(args, "--plot FILE", f"--out DIR --plot (writes DIR/{figure})")
-            return (out_dir("--out", args.out, files=files) if args.out else None,
-                    out_file("--plot", legacy, suffixes=(".png", ".svg")))
+            return (out_dir("--out", args.out, files=files, force=args.force) if args.out else None,
+                    out_file("--plot", legacy, suffixes=(".png", ".svg"), force=args.force))
         warn_deprecated(args, "--plot DIR", "--out DIR --plot")
         if args.out and args.out != legacy:
             raise CLIError(f"--plot: {legacy!r} and --out {args.out!r} name two folders; "
@@ -64,7 +64,7 @@ def _plot_out(args, files, *, figure: str | None = None):
         args.out = legacy
     if args.plot and not args.out:
         raise CLIError("--plot: needs --out DIR for the figures")
-    folder = out_dir("--out", args.out, files=files) if args.out else None
+    folder = out_dir("--out", args.out, files=files, force=args.force) if args.out else None
     fig = folder / figure if (folder is not None and args.plot and figure) else None
     return folder, fig
 

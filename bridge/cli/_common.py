@@ -159,10 +159,18 @@ def add_out_args(p: argparse.ArgumentParser, *, writes: str, plot: str | None = 
     p.add_argument("--out", metavar="DIR", default=default,
                    help=f"write {writes} into DIR (checked before the work, created at the "
                    "end" + (f"; default {default}" if default else "") + ")")
+    add_force_arg(p)
     if plot is not None:
         kw = dict(nargs="?", const=True) if old_plot else dict(action="store_true")
         p.add_argument("--plot", default=False, **kw,
                        help=f"also write {plot} into --out DIR")
+
+
+def add_force_arg(p: argparse.ArgumentParser) -> None:
+    """--force: replace output files that skidder did not write (skidder.bridge.io.MANIFEST_NAME)."""
+    p.add_argument("--force", action="store_true",
+                   help="replace existing output files that skidder did not write there, or "
+                   "that changed since (without it they are refused; skidder's own are replaced)")
 
 
 UNITS_RIDE = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2",

@@ -238,7 +238,7 @@ def run_optimize(args) -> int:
     if args.resume and checkpoint is None:
         raise CLIError("--resume: needs --checkpoint FILE")
     if checkpoint is not None:
-        out_file("--checkpoint", checkpoint)
+        out_file("--checkpoint", checkpoint, force=args.force)
         if args.resume and not checkpoint.is_file():
             raise CLIError(f"--checkpoint: {str(checkpoint)!r} does not exist (nothing to resume)")
         if not args.resume and checkpoint.exists():
@@ -246,7 +246,7 @@ def run_optimize(args) -> int:
                            "it, or remove it")
     if args.plot and args.out is None:
         raise CLIError("--plot: needs --out DIR for the figure")
-    folder = (out_dir("--out", args.out, files=("optimize.json", "pareto_front.png"))
+    folder = (out_dir("--out", args.out, files=("optimize.json", "pareto_front.png"), force=args.force)
               if args.out is not None else None)
     params, inputs, band, settings = _inputs(args)
 

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from ._common import add_force_arg
+
 DEFAULT_SETS = ("table3", "table3-unsuspended")
 
 
@@ -25,6 +27,7 @@ def register(subparsers) -> None:
                    help="write <name>.xml and <name>-contact.xml into DIR (checked before the "
                    "work, created at the end; default: the current folder)")
     p.add_argument("--json", action="store_true", help="print the written paths as JSON")
+    add_force_arg(p)
     p.set_defaults(func=run)
 
 
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from skidder.bridge.engine import write_mjcf
     from skidder.bridge.io import out_dir
     files = tuple(f"{Path(n).stem}{s}.xml" for n in args.names for s in ("", "-contact"))
-    out = out_dir("--out", args.out, files=files)
+    out = out_dir("--out", args.out, files=files, force=args.force)
     for name in args.names:
         load_params(name)               # every set readable before the first file is written
     out.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ from skidder import analytic
 from skidder.analytic import load_params, model3
 from skidder.bridge.io import out_dir, out_file
 
-from ._common import (KMH, CLIError, add_band_arg, add_out_args, add_terrain_args, bounded,
+from ._common import (KMH, CLIError, add_band_arg, add_force_arg, add_out_args, add_terrain_args, bounded,
                       bounded_int, speed_from_args, terrain_from_args, to_json, warn_deprecated,
                       write_atomic)
 
@@ -122,6 +122,7 @@ def register(sub) -> None:
                      help="write the record as CSV (a .csv name)")
     out.add_argument("--npz", metavar="FILE", default=None,
                      help="write the record as .npz (a .npz name)")
+    add_force_arg(p)
     p.set_defaults(func=run_record)
 
 
@@ -155,17 +156,17 @@ def _outputs(args, json_name: str, figure: str, *, legacy_plot: str):
     json_path = fig = folder = None
     if args.out is not None and Path(args.out).suffix.lower() == ".json":
         warn_deprecated(args, "--out FILE.json", f"--out DIR (writes DIR/{json_name})")
-        json_path = out_file("--out", args.out)
+        json_path = out_file("--out", args.out, force=args.force)
     elif args.out is not None:
-        folder = out_dir("--out", args.out, files=(json_name, figure))
+        folder = out_dir("--out", args.out, files=(json_name, figure), force=args.force)
         json_path = folder / json_name
     if isinstance(args.plot, str):
         if legacy_plot == "dir":
             warn_deprecated(args, "--plot DIR", "--out DIR --plot")
-            fig = out_dir("--plot", args.plot, files=(figure,)) / figure
+            fig = out_dir("--plot", args.plot, files=(figure,), force=args.force) / figure
         else:
             warn_deprecated(args, "--plot FILE", f"--out DIR --plot (writes DIR/{figure})")
-            fig = out_file("--plot", args.plot, suffixes=(".png", ".svg"))
+            fig = out_file("--plot", args.plot, suffixes=(".png", ".svg"), force=args.force)
     elif args.plot:
         if folder is None:
             raise CLIError("--plot: needs --out DIR for the figure")
@@ -335,8 +336,8 @@ def run_record(args) -> int:
 
     from ._rollout import check_engine_run
 
-    path = (out_file("--csv", args.csv, suffixes=(".csv",)) if args.csv is not None
-            else out_file("--npz", args.npz, suffixes=(".npz",)))
+    path = (out_file("--csv", args.csv, suffixes=(".csv",), force=args.force) if args.csv is not None
+            else out_file("--npz", args.npz, suffixes=(".npz",), force=args.force))
     speed = speed_from_args(args)
     psd = terrain_from_args(args)
     duration = args.duration_s

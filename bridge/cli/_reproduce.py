@@ -7,7 +7,7 @@ from pathlib import Path
 from skidder import analytic
 from skidder.bridge.io import out_dir, out_file, to_json, write_atomic
 
-from ._common import warn_deprecated
+from ._common import add_force_arg, warn_deprecated
 
 
 def register(sub) -> None:
@@ -21,6 +21,7 @@ def register(sub) -> None:
                    help="write the markdown report DIR/reproduction.md (checked before the work; "
                    "default: print it); in a checkout, --out docs regenerates the shipped one")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
+    add_force_arg(p)
     p.set_defaults(func=run)
 
 
@@ -30,9 +31,9 @@ def run(args) -> int:
     path = None
     if args.out is not None and Path(args.out).suffix.lower() == ".md":
         warn_deprecated(args, "--out FILE.md", "--out DIR (writes DIR/reproduction.md)")
-        path = out_file("--out", args.out)
+        path = out_file("--out", args.out, force=args.force)
     elif args.out is not None:
-        path = out_dir("--out", args.out, files=("reproduction.md",)) / "reproduction.md"
+        path = out_dir("--out", args.out, files=("reproduction.md",), force=args.force) / "reproduction.md"
     analytic.load_params(args.params).require("13dof", "reproduce (the paper's 13-DOF results)")
     md, data = build_report(args.params)
     if path is not None:

@@ -9,7 +9,7 @@ import numpy as np
 from skidder.analytic import SkidderError
 
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
-from skidder.bridge.io import out_dir
+from skidder.bridge.io import MANIFEST_NAME, out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
                                      RECORD_S,
                                      MAX_DT_S, MAX_DURATION_S, MAX_OBSTACLES, MIN_DURATION_S,
@@ -185,7 +185,7 @@ def run_rollout(args) -> int:
 
     files = ROLLOUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
                                   for e in ("png", "svg", "csv"))
-    out = out_dir("--out", args.out, files=files)     # before any work
+    out = out_dir("--out", args.out, files=files, force=args.force)     # before any work
     record_s = record_s_from_args(args)
     scenario = scenario_from_args(args, record_s)
     run = run_twin(scenario, record_s=record_s)
@@ -278,4 +278,5 @@ def _print_table(s, out) -> None:
               "spectra assume the tires never leave the ground" + rms + ".")
     passages = "".join(f", passage{i}.png/svg/csv" for i in range(1, len(s.get("passages", [])) + 1))
     print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
-          f"terrain.npz, psd_comparison.png/svg, playback.html, scene.npz{passages}")
+          f"terrain.npz, psd_comparison.png/svg, playback.html, scene.npz{passages}, "
+          f"{MANIFEST_NAME}")

@@ -20,7 +20,6 @@ import threading
 from pathlib import Path
 
 from skidder import analytic
-from skidder.viz import BoundedLog, own_hosts
 from ._design import CONTROLS, KMH, ExplorerError, load_pareto
 from ._engine import DEFAULT_ENGINE_DURATION_S, EngineJob
 
@@ -102,6 +101,8 @@ class ExplorerApp:
         from tornado.httpserver import HTTPServer
         from tornado.ioloop import IOLoop
 
+        from skidder.viz import BoundedLog, own_hosts   # not at start-up: viz loads matplotlib
+
         settings.resources.set_value("server")      # BokehJS from this server, never a CDN
         io_loop = io_loop or IOLoop.current()
         hosts = sorted(own_hosts(HOST, self.port))
@@ -154,7 +155,7 @@ _LIBRARY_LOGGERS = ("tornado.access", "tornado.application", "tornado.general",
                     "bokeh.server.views.ws", "bokeh.server.protocol_handler", "bokeh.server.tornado")
 
 
-def _guarded_tornado(log: BoundedLog, hosts: frozenset):
+def _guarded_tornado(log, hosts: frozenset):
     """BokehTornado answering only its own Host, with a websocket handler that closes
     a session on its first malformed message (one log line, no traceback)."""
     import tornado.web

@@ -14,19 +14,40 @@ costs a fraction of a second, not the whole run. The checks:
 - that folder is writable: probed by creating and removing a temporary file, the
   only test that also sees read-only mounts and dropped privileges.
 
-Folders are not created here: a refused or interrupted run leaves none behind.
+- an existing file is one skidder wrote there: listed, with the same SHA-256, in
+  the folder's manifest (MANIFEST_NAME); any other file of that name, the user's own
+  or one changed since, is refused unless ``force`` (the commands' ``--force``).
+
+Folders are not created here: a refused or interrupted run leaves none behind. The
+paths checked are claimed; `record_outputs` (the command line calls it when a
+command ends) lists the claimed files this run wrote in their folder's manifest,
+written atomically.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import stat
 import tempfile
+import threading
+import time
 from pathlib import Path
 
-from ._io import OutputError
+from ._io import OutputError, write_atomic
 
-__all__ = ["OutputPathError", "out_file", "out_dir", "name_max"]
+__all__ = ["OutputPathError", "out_file", "out_dir", "name_max", "MANIFEST_NAME",
+           "record_outputs", "read_manifest"]
+
+#: The file in an output folder that lists what skidder wrote there, with SHA-256 hashes.
+MANIFEST_NAME = ".skidder-manifest.json"
+MANIFEST_FORMAT = "skidder-manifest/1"
+
+# (folder, names, time the claim was made) for each checked output path of this process;
+# emptied by record_outputs
+_claims: list[tuple[Path, tuple[str, ...], int]] = []
+_claims_lock = threading.Lock()
 
 
 class OutputPathError(OutputError):
@@ -94,7 +115,77 @@ def _check_existing_file(option: str, p: Path) -> None:
                               "(it would be replaced)")
 
 
-def out_file(option: str, path, *, suffixes: tuple[str, ...] | None = None) -> Path:
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_manifest(folder) -> dict:
+    """{name: {"sha256", "bytes"}} of the files skidder wrote in ``folder`` ({} if none or
+    unreadable: then nothing there counts as skidder's)."""
+    try:
+        doc = json.loads((Path(folder) / MANIFEST_NAME).read_text(encoding="utf-8"),
+                         parse_constant=lambda c: None)
+    except (OSError, ValueError):
+        return {}
+    files = doc.get("files") if isinstance(doc, dict) and doc.get("format") == MANIFEST_FORMAT else None
+    return files if isinstance(files, dict) else {}
+
+
+def _check_owned(option: str, p: Path, force: bool) -> None:
+    """Refuse to replace a regular file skidder did not write (or that changed since)."""
+    if force or not p.is_file():
+        return
+    entry = read_manifest(p.parent).get(p.name)
+    if isinstance(entry, dict) and entry.get("bytes") == p.stat().st_size \
+            and entry.get("sha256") == _sha256(p):
+        return
+    why = ("changed since skidder wrote it" if isinstance(entry, dict)
+           else f"not written by skidder (not in {MANIFEST_NAME})")
+    raise OutputPathError(f"{option}: {str(p)!r} exists and was {why}; it would be replaced: "
+                          "move it, choose another path, or pass --force to replace it")
+
+
+def _claim(folder: Path, names: tuple[str, ...]) -> None:
+    with _claims_lock:
+        _claims.append((folder, names, time.time_ns()))
+
+
+def record_outputs() -> list[Path]:
+    """List in each claimed folder's manifest the claimed files written since their claim
+    (sha256, size); forget the claims. Returns the manifests written."""
+    with _claims_lock:
+        claims = list(_claims)
+        _claims.clear()
+    by_folder: dict[Path, dict] = {}
+    for folder, names, t0 in claims:
+        for name in names:
+            f = folder / name
+            try:
+                st = os.stat(f)
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode) and st.st_mtime_ns >= t0 - 2_000_000_000:  # coarse clocks
+                by_folder.setdefault(folder, {})[name] = {"sha256": _sha256(f), "bytes": st.st_size}
+    written = []
+    for folder, new in by_folder.items():
+        files = {k: v for k, v in read_manifest(folder).items() if (folder / k).is_file()}
+        files.update(new)
+        doc = {"format": MANIFEST_FORMAT, "note": "files skidder wrote here; it replaces only "
+               "these, unchanged (--force for others)", "files": dict(sorted(files.items()))}
+        try:
+            written.append(write_atomic(folder / MANIFEST_NAME,
+                                        json.dumps(doc, indent=1, allow_nan=False) + "\n"))
+        except OSError:
+            pass                     # the outputs stand; they will just not count as skidder's
+    return written
+
+
+def out_file(option: str, path, *, suffixes: tuple[str, ...] | None = None,
+             force: bool = False) -> Path:
     """Check an output file path before the work; return it as a `Path`.
 
     Parameters
@@ -102,6 +193,7 @@ def out_file(option: str, path, *, suffixes: tuple[str, ...] | None = None) -> P
     option : the command-line option (or field) named in messages, e.g. ``"--out"``
     path : str or Path
     suffixes : accepted suffixes (lower case, with the dot), or None for any
+    force : replace an existing file that skidder did not write (``--force``)
 
     Raises
     ------
@@ -121,14 +213,17 @@ def out_file(option: str, path, *, suffixes: tuple[str, ...] | None = None) -> P
         raise OutputPathError(f"{option}: folder {str(parent)!r} {what}; expected an existing "
                               "folder for the file")
     _check_writable(option, parent, str(parent))
+    _check_owned(option, p, force)
+    _claim(parent, (p.name,))
     return p
 
 
-def out_dir(option: str, path, *, files: tuple[str, ...] = ()) -> Path:
+def out_dir(option: str, path, *, files: tuple[str, ...] = (), force: bool = False) -> Path:
     """Check an output folder before the work (it need not exist yet); return it.
 
     ``files`` are the names the command will write inside it; each is checked
-    like `out_file` where it already exists. The folder is not created.
+    like `out_file` where it already exists (``force`` as there). The folder is not
+    created.
 
     Raises
     ------
@@ -149,4 +244,6 @@ def out_dir(option: str, path, *, files: tuple[str, ...] = ()) -> Path:
     if p.is_dir():
         for name in files:
             _check_existing_file(option, p / name)
+            _check_owned(option, p / name, force)
+    _claim(p, tuple(files))
     return p
