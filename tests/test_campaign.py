@@ -57,8 +57,8 @@ def test_seed_is_the_seedsequence_of_the_coordinates():
 
 
 def test_seeds_do_not_depend_on_order_designs_or_tires(tmp_path):
-    spec = load_spec(_write(tmp_path, SPEC.replace('tires = ["contact"]', 'tires = ["contact", "both"]')
-                            + "[designs.soft]\nkz = 1.5e5\n"))
+    spec = load_spec(_write(tmp_path, SPEC.replace('tires = ["contact"]', 'tires = ["contact", "bonded"]')
+                            + "[designs.stiff]\nKT = 9e5\n"))
     runs = spec.runs()
     by_coords = {}
     for r in runs:
@@ -66,8 +66,8 @@ def test_seeds_do_not_depend_on_order_designs_or_tires(tmp_path):
         assert r.scenario.seed == run_seed(11, r.coords)
     assert all(len(s) == 1 for s in by_coords.values())       # designs paired, tires paired
     assert len(runs) == 2 * 2 * 2 * 2                          # designs x tires x terrains x seeds
-    again = load_spec(_write(tmp_path, SPEC.replace('tires = ["contact"]', 'tires = ["contact", "both"]')
-                             + "[designs.soft]\nkz = 1.5e5\n", "again.toml")).runs()
+    again = load_spec(_write(tmp_path, SPEC.replace('tires = ["contact"]', 'tires = ["contact", "bonded"]')
+                             + "[designs.stiff]\nKT = 9e5\n", "again.toml")).runs()
     assert [r.scenario.key for r in runs] == [r.scenario.key for r in again]
 
 
@@ -385,3 +385,256 @@ def test_a_campaign_without_contact_runs_says_why_it_has_no_map(tmp_path, capsys
     # with contact rows there is a map and no such line; with only failed runs, nothing to explain
     _print_summary({"n_runs": 2, "n_errors": 2, "validity_map": [], "designs": []}, tmp_path, [])
     assert "no validity map" not in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------- hostile input
+# (old, new, match): each refused with one line naming the field, the value, what is expected
+HOSTILE = [
+    ('name = "t"', 'name = "../../escaped"', r"campaign\.name: '\.\./\.\./escaped'; expected a name"),
+    ('name = "t"', 'name = "a/b"', r"campaign\.name: 'a/b'; expected a name of 1 to 64"),
+    ('name = "t"', 'name = "tab\\there"', r"campaign\.name: 'tab\\there'; expected a name"),
+    ('name = "t"', 'name = "' + "n" * 65 + '"', r"campaign\.name: 'n{65}'; expected a name of 1 to 64"),
+    ('speeds_kmh = [5.0]', 'speeds_kmh = [5.0, 5.0]', r"campaign\.speeds_kmh: \[5\.0, 5\.0\]; expected each value once \('5' twice\)"),
+    ('tires = ["contact"]', 'tires = ["both", "bonded"]', r"campaign\.tires: \['both', 'bonded'\]; expected each value once \('bonded' twice\)"),
+    ('vehicles = ["3dof"]', 'vehicles = ["3dof", "3dof"]', r"campaign\.vehicles: .*each value once"),
+    ('seeds = 2', 'seeds = 1000000000000', r"campaign\.seeds: 1000000000000; expected a count in 1 \.\. 100,000"),
+    ('speeds_kmh = [5.0]\nseeds = 2', 'seeds = 1000\nspeeds_kmh = [' + ", ".join(f"{1 + i * 0.1:.1f}" for i in range(1000)) + ']',
+     r"campaign: 2,000,000 runs \(.*\); expected at most 100,000"),
+]
+HOSTILE_TAIL = [  # appended to SPEC after [campaign]
+    ("[sample]\nn = 3\nspeed_kmh = [2, 9]\nalpha = [1e-5, 1e-3]\n",
+     r"sample: .*; expected it alone: a sampled design replaces terrains and campaign\.speeds_kmh "
+     r"\(remove terrains and campaign\.speeds_kmh\)"),
+    ("[designs]\nfront = [0]\n", r"designs\.front: \[0\]; expected it only beside designs\.optimize"),
+    ("[designs.nominal]\nKT = 9e5\n", r"designs\.nominal: \{'KT': 900000\.0\}; expected a design name other than nominal"),
+    ("[designs.compromise]\nKT = 9e5\n", r"designs\.compromise: .*reserved"),
+    ("[designs.soft]\nkz = 1.5e5\n", r"designs\.soft\.kz: 150000\.0; expected a field the 3-DOF vehicle has: kz "
+     r"belongs to the 13-DOF suspension"),
+    ("[designs.soft]\nKTT = 9e5\n", r"designs\.soft\.KTT: 900000\.0; expected a field of analytic\.Params; did you mean 'KT'\?"),
+    ("[designs]\noptimise = 'o.json'\n", r"designs\.optimise: 'o\.json'; expected a table .*; did you mean 'optimize'\?"),
+]
+
+
+@pytest.mark.parametrize("old, new, match", HOSTILE, ids=[h[2].split(":")[0].replace("\\", "") + f"-{i}"
+                                                          for i, h in enumerate(HOSTILE)])
+def test_hostile_spec_values_are_refused(tmp_path, old, new, match):
+    assert old in SPEC
+    with pytest.raises(CampaignError, match=match):
+        load_spec(_write(tmp_path, SPEC.replace(old, new, 1)))
+
+
+@pytest.mark.parametrize("tail, match", HOSTILE_TAIL, ids=[h[1].split(":")[0].replace("\\", "")
+                                                          for h in HOSTILE_TAIL])
+def test_hostile_design_tables_are_refused(tmp_path, tail, match):
+    with pytest.raises(CampaignError, match=match):
+        load_spec(_write(tmp_path, SPEC + tail))
+
+
+def test_sample_keys_are_checked(tmp_path):
+    text = SPEC.replace("terrains = [", "#").replace("speeds_kmh = [5.0]\n", "") + \
+        "[sample]\nn = 5\nspeeds_kmh = [3.0, 9.0]\nalpha = [1e-5, 1e-3]\n"
+    with pytest.raises(CampaignError, match=r"sample\.speeds_kmh: \[3\.0, 9\.0\]; expected one of "
+                       r"alpha, beta, n, speed_kmh; did you mean 'speed_kmh'\?"):
+        load_spec(_write(tmp_path, text))
+
+
+def test_a_huge_value_is_quoted_short(tmp_path):
+    import tomllib
+
+    from skidder.bridge.campaign import spec_from_dict
+    raw = tomllib.loads(SPEC)               # a file that big is refused unread (its size)
+    raw["campaign"]["name"] = "x" * 50_000_000
+    with pytest.raises(CampaignError) as exc:
+        spec_from_dict(raw)
+    msg = str(exc.value)
+    assert len(msg) < 300 and msg.startswith("campaign.name: 'xxx") and "…" in msg
+
+
+def test_spec_files_that_are_not_campaign_files(tmp_path):
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    big = tmp_path / "big.toml"
+    big.write_text(SPEC + "#" * (1 << 20))
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(SPEC.encode() + "# m\xe4\xdfig\n".encode("latin-1"))
+    deep = tmp_path / "deep.toml"
+    deep.write_text(SPEC.replace("seeds = 2", "seeds = " + "[" * 5000 + "]" * 5000))
+    deep_ok = tmp_path / "deep-ok.toml"      # parses, but deeper than a campaign needs
+    deep_ok.write_text(SPEC.replace("seeds = 2", "seeds = " + "[" * 40 + "]" * 40))
+    cases = [(fifo, r"spec: '.*fifo\.toml' is not a regular file"),
+             (big, r"spec: '.*big\.toml' has 1,04\d,\d{3} bytes; expected at most 1,048,576"),
+             (latin, r"spec: '.*latin\.toml' is not UTF-8 text \(byte \d+"),
+             (deep, r"spec: '.*deep\.toml' nests tables or lists too deeply"),
+             (deep_ok, r"spec: tables or lists nested more than 16 deep"),
+             (tmp_path, r"is a folder; expected a campaign file")]
+    for path, match in cases:
+        t0 = time.monotonic()
+        with pytest.raises(CampaignError, match=match):
+            load_spec(path)
+        assert time.monotonic() - t0 < 2.0           # a FIFO is not waited on
+
+
+def test_dry_run_counts_without_expanding_and_speaks_json(tmp_path, capsys):
+    from skidder.bridge.cli import main
+    p = _write(tmp_path, SPEC.replace("seeds = 2", "seeds = 50000"))
+    t0 = time.monotonic()
+    assert main(["campaign", str(p), "--dry-run", "--json"]) == 0
+    assert time.monotonic() - t0 < 1.0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n_runs"] == 100_000 and doc["n_distinct"] == 100_000 and doc["estimate_s"] > 0
+    # the count from the axes is the expansion's
+    small = load_spec(_write(tmp_path, SPEC + "[designs.same]\nKT = 4e5\n", "s.toml"))
+    runs = small.runs()
+    assert small.n_runs == len(runs) and small.n_distinct() == len({r.scenario.key for r in runs})
+
+
+BAD_SCHEDULERS = [("garbage", r"--scheduler: 'garbage'; expected tcp://HOST:PORT"),
+                  ("http://127.0.0.1:8786", r"--scheduler: 'http://127\.0\.0\.1:8786'; .*only tcp"),
+                  ("tcp://[::1", r"--scheduler: 'tcp://\[::1'; expected tcp://HOST:PORT"),
+                  ("tcp://127.0.0.1:99999", r"--scheduler: 'tcp://127\.0\.0\.1:99999'; expected"),
+                  ("tcp://127.0.0.1", r"--scheduler: 'tcp://127\.0\.0\.1'; expected")]
+
+
+@pytest.mark.parametrize("address, match", BAD_SCHEDULERS, ids=[b[0] for b in BAD_SCHEDULERS])
+def test_scheduler_address_is_checked_first(tmp_path, capsys, address, match):
+    import re
+
+    from skidder.bridge.cli import main
+    p = _write(tmp_path, SPEC)
+    assert main(["campaign", str(p), "--scheduler", address, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(match, err[0]), err
+    assert not (tmp_path / "o").exists()
+
+
+def _server(mode):
+    import socket
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    held = []
+
+    def loop():
+        while True:
+            try:
+                c, _ = s.accept()
+            except OSError:
+                return
+            held.append(c)
+            if mode == "garbage":
+                c.sendall(b"SSH-2.0-OpenSSH_9.6\r\n" * 4)
+    threading.Thread(target=loop, daemon=True).start()
+    return s, f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+def test_a_scheduler_that_is_not_one_is_one_line_in_bounded_time():
+    import socket
+
+    from skidder.bridge.campaign._runner import _probe
+    free = socket.socket()
+    free.bind(("127.0.0.1", 0))
+    closed = f"tcp://127.0.0.1:{free.getsockname()[1]}"
+    free.close()
+    silent, silent_addr = _server("silent")
+    garbage, garbage_addr = _server("garbage")
+    try:
+        for address, match in ((closed, "nothing listens there"),
+                               (silent_addr, "no Dask scheduler answered within 1 s"),
+                               (garbage_addr, "something listens there, but not a Dask scheduler")):
+            t0 = time.monotonic()
+            with pytest.raises(CampaignError, match=match):
+                _probe(address, timeout_s=1.0)
+            assert time.monotonic() - t0 < 3.0
+    finally:
+        silent.close()
+        garbage.close()
+
+
+def _fake_rows(spec):
+    from skidder.bridge.campaign import result_columns
+    return [{**{c: None for c in result_columns()}, "key": r.scenario.key, "error": "fake"}
+            for r in spec.runs()]
+
+
+def test_a_folder_belongs_to_one_campaign(tmp_path):
+    from skidder.bridge.campaign._runner import _same_campaign, _strict_json
+    from skidder.bridge.campaign._table import write_batch
+    first = load_spec(_write(tmp_path, SPEC))
+    out = tmp_path / "out"
+    write_batch(out, _fake_rows(first)[:3])
+    (out / "campaign.json").write_text(_strict_json({"name": "t", "seed": 11, "spec": first.source}))
+    longer = load_spec(_write(tmp_path, SPEC.replace("duration_s = 16.0", "duration_s = 20.0"), "b.toml"))
+    t0 = time.monotonic()
+    with pytest.raises(CampaignError, match=r"out: '.*out' holds campaign 't'; campaign 't' is another spec "
+                       r"\(campaign\.duration_s: 16\.0 there, 20\.0 here\) and 3 of the 3 finished runs "
+                       r"there are not among its runs; use another --out"):
+        run_campaign(longer, out, n_workers=1, progress=False)
+    assert time.monotonic() - t0 < 5.0                        # before any cluster
+    assert len(read_results(out)) == 3 and json.loads((out / "campaign.json").read_text())["spec"] \
+        == json.loads(_strict_json(first.source))
+    # an extended axis keeps every finished run (seeds depend on coordinates only): it continues
+    wider = load_spec(_write(tmp_path, SPEC.replace("speeds_kmh = [5.0]", "speeds_kmh = [5.0, 8.0]"), "c.toml"))
+    done = read_results(out)
+    _same_campaign(out, wider, {r.scenario.key for r in wider.runs()}, done)
+
+
+def test_a_second_campaign_on_the_same_folder_is_refused_at_once(tmp_path):
+    from skidder.bridge.campaign._runner import _folder_lock
+    spec = load_spec(_write(tmp_path, SPEC))
+    with _folder_lock(tmp_path / "out"):
+        t0 = time.monotonic()
+        with pytest.raises(CampaignError, match=rf"out: '.*out' is in use by another campaign "
+                           rf"\(process {os.getpid()}\); wait for it to end"):
+            run_campaign(spec, tmp_path / "out", n_workers=1, progress=False)
+        assert time.monotonic() - t0 < 5.0
+    with _folder_lock(tmp_path / "out"):      # released with its holder
+        pass
+
+
+def test_foreign_parts_and_tables_are_refused_naming_the_file(tmp_path, capsys):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from skidder.bridge.campaign import result_columns
+    from skidder.bridge.cli import main
+    from skidder.bridge.io import OutputError
+    out = tmp_path / "out"
+    (out / "results").mkdir(parents=True)
+    pq.write_table(pa.Table.from_pylist([{"key": "a", "x": 1.0}]), out / "results" / "part-a.parquet")
+    with pytest.raises(OutputError, match=r"part-a\.parquet': not a campaign result part of this "
+                       r"version \(missing vehicle, params_name, terrain \.\.\.\)"):
+        read_results(out, columns=result_columns())
+    (out / "campaign.json").write_text('{"seed": 1}')
+    tables = {"empty": b"", "truncated": None, "foreign": None, "folder": None}
+    buf = tmp_path / "t.parquet"
+    pq.write_table(pa.Table.from_pylist([{"a": 1}]), buf)
+    for kind in tables:
+        table = out / "campaign.parquet"
+        if table.is_dir():
+            table.rmdir()
+        elif table.exists():
+            table.unlink()
+        if kind == "empty":
+            table.write_bytes(b"")
+        elif kind == "truncated":
+            table.write_bytes(buf.read_bytes()[:-20])
+        elif kind == "foreign":
+            table.write_bytes(buf.read_bytes())
+        else:
+            table.mkdir()
+        assert main(["campaign", "report", str(out)]) == 2, kind
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "campaign.parquet" in err[0], (kind, err)
+        assert {"empty": "not a readable campaign table", "truncated": "not a readable campaign table",
+                "foreign": "not a campaign table of this version", "folder": "is a folder"}[kind] in err[0]
+
+
+def test_workers_and_batch_size_have_bounds(tmp_path, capsys):
+    from skidder.bridge.cli import main
+    p = _write(tmp_path, SPEC)
+    for argv, match in ((["--workers", "1000"], rf"--workers: 1000; expected 1 \.\. {4 * os.cpu_count()}"),
+                        (["--batch-size", "1000000"], r"--batch-size: 1000000; expected 1 \.\. 1000")):
+        assert main(["campaign", str(p), "--out", str(tmp_path / "o"), *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        import re
+        assert len(err) == 1 and re.search(match, err[0]), err

@@ -27,14 +27,15 @@ CHANNELS = tuple(RIDE_CHANNELS)
 
 def mean_ci(x, level: float = 0.95) -> tuple[float, float, float]:
     """(mean, lo, hi): the Student-t interval of the mean of independent draws ``x``;
-    lo = hi = mean for one draw (no spread is known), NaNs for none."""
+    lo, hi NaN for one draw (its spread is unknown: a zero-width interval would claim a
+    certainty no single seed has), all NaN for none."""
     from scipy import stats
     x = np.asarray([v for v in x if v is not None and math.isfinite(v)], float)
     if x.size == 0:
         return (math.nan, math.nan, math.nan)
     m = float(x.mean())
     if x.size == 1:
-        return (m, m, m)
+        return (m, math.nan, math.nan)
     h = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
     return (m, m - h, m + h)
 
@@ -47,12 +48,21 @@ def _bounded(ci, lo: float, hi: float = math.inf) -> tuple[float, float, float]:
     return m, (max(a, lo) if math.isfinite(a) else a), (min(b, hi) if math.isfinite(b) else b)
 
 
-def _verdict(lo: float, hi: float, threshold: float) -> str | None:
-    """Whether the 95 % interval of the error lies below the threshold, above it, or
-    straddles it (the seeds cannot tell); None for an empty cell."""
+def _verdict(lo: float, hi: float, threshold: float, n: int) -> tuple[str | None, str | None]:
+    """(verdict, why): whether the 95 % interval of the error lies below the threshold,
+    above it, or straddles it (the seeds cannot tell); undecided with fewer than two seeds
+    (no interval); None for an empty cell."""
+    if n == 0:
+        return None, "no run"
+    if n < 2:
+        return "undecided", "1 seed: no interval (a t interval needs 2 or more)"
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        return None
-    return "holds" if hi < threshold else ("fails" if lo >= threshold else "undecided")
+        return None, "no finite interval"
+    if hi < threshold:
+        return "holds", None
+    if lo >= threshold:
+        return "fails", None
+    return "undecided", f"the interval straddles {threshold:.0%}: add seeds or lengthen the runs"
 
 
 def paired_change(design, nominal) -> tuple[float, float, float, int]:
@@ -88,6 +98,8 @@ def _validity(rows) -> list[dict]:
                "beta": [t[1] for t in terr], "n_seeds": np.zeros((nt, nv), int).tolist(),
                "threshold": VALIDITY_THRESHOLD, "channels": {}, "liftoff": {}}
         n = np.zeros((nt, nv), int)
+        for (ti, vi), cs in cell.items():
+            n[ti, vi] = len(cs)
         for ch in CHANNELS:
             arr = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
             bonded = np.full((nt, nv), np.nan)
@@ -97,12 +109,15 @@ def _validity(rows) -> list[dict]:
                 b = [abs(c[f"rms_bonded_{ch}"] / c[f"rms_analytic_{ch}"] - 1) for c in cs
                      if c.get(f"rms_bonded_{ch}") is not None]
                 bonded[ti, vi] = mean_ci(b)[0]
-                n[ti, vi] = len(cs)
+            verdicts = [[_verdict(arr["lo"][i, j], arr["hi"][i, j], VALIDITY_THRESHOLD, n[i, j])
+                         for j in range(nv)] for i in range(nt)]
             out["channels"][ch] = {**{k: v.tolist() for k, v in arr.items()},
                                    "bonded_mean": bonded.tolist(),
                                    "holds": (arr["mean"] < VALIDITY_THRESHOLD).tolist(),
-                                   "verdict": [[_verdict(a, b, VALIDITY_THRESHOLD) for a, b in zip(ra, rb)]
-                                               for ra, rb in zip(arr["lo"], arr["hi"])]}
+                                   "verdict": [[v for v, _ in row] for row in verdicts],
+                                   "why": [[w for _, w in row] for row in verdicts]}
+            if "bonded" not in tires.split("+"):
+                out["channels"][ch]["bonded_why"] = f"no bonded run (tires {tires})"
         lift = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
         for (ti, vi), cs in cell.items():
             lift["mean"][ti, vi], lift["lo"][ti, vi], lift["hi"][ti, vi] = _bounded(mean_ci(
@@ -191,6 +206,18 @@ def _table4(rows, campaign_seed: int, draws: int) -> list[dict]:
     return out
 
 
+def _unique(rows) -> tuple[list[dict], int]:
+    """Rows without repeats of a run (key, design, parameter set), and how many went."""
+    seen, out = set(), []
+    for r in rows:
+        k = (r.get("key"), r.get("design"), r.get("params_set"))
+        if k[0] is not None and k in seen:
+            continue
+        seen.add(k)
+        out.append(r)
+    return out, len(rows) - len(out)
+
+
 def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
                     table4_draws: int = TABLE4_DRAWS) -> dict:
     """The summary of a campaign table (JSON-ready).
@@ -207,8 +234,14 @@ def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
         z, theta, phi), from the contact and bonded engine runs and from the analytic
         reference over the same heightfields, with 95 % intervals
     table4_spread : analytic ride rms over Eq. 10 draws per cell (mean, std, 2.5-97.5 %)
+    duplicates_dropped : rows that repeated a run (its scenario key, design and parameter
+        set) already in the table: dropped, so that a copy is not counted as a seed
+
+    A bound that cannot be had (one seed) is NaN here and null in the JSON files.
     """
+    rows, dropped = _unique(rows)
     return {"n_runs": len(rows), "n_errors": sum(1 for r in rows if r.get("error")),
+            "duplicates_dropped": dropped,
             "errors": [{"run": r["run"], "error": r["error"]} for r in rows if r.get("error")],
             "validity_map": _validity(rows), "designs": _designs(rows),
             "table4_spread": _table4(rows, campaign_seed, table4_draws),
@@ -216,4 +249,5 @@ def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
                       "errors, changes and fractions": "relative, 0-1",
                       "speed_kmh": "km/h", "alpha": "m^3 (n in cycles/m)"},
             "intervals": "Student-t 95 % of the mean over seeds (paired over seeds for designs); "
-                         "those of |errors| and fractions cut to [0, inf) and [0, 1]"}
+                         "those of |errors| and fractions cut to [0, inf) and [0, 1]; none "
+                         "(null) from one seed"}

@@ -10,21 +10,41 @@ that fails numerically (`EngineError`) is a row with its error.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import json
 import os
 import platform
+import socket
+import struct
 import sys
 import time
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from skidder.analytic import RIDE_CHANNELS, SkidderError
-from skidder.bridge.io import to_json, write_atomic
+from skidder.bridge.io import OutputError, to_json, write_atomic
 
-from ._spec import CampaignRun, CampaignSpec
+from ._spec import CampaignError, CampaignRun, CampaignSpec, quoted
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
 __all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "worker_environ",
-           "comparable", "confirm_designs"]
+           "comparable", "confirm_designs", "scheduler_address", "result_columns",
+           "label_columns", "max_workers", "MAX_BATCH_SIZE", "FLUSH_S", "CONNECT_S",
+           "WAIT_REPORT_S", "WORKERS_PER_CORE", "LOCK_NAME"]
+
+MAX_BATCH_SIZE = 1000      # rows per part; a part is written within FLUSH_S whatever its size
+FLUSH_S = 5.0              # a finished run is on disk within this (a run takes seconds)
+POLL_S = 0.2               # the loop's wake-up: flushes, reports and Ctrl-C act within it
+CONNECT_S = 5.0            # connecting to a --scheduler, and its first answer
+# a scheduler without workers: said after the first, then every second interval
+WAIT_REPORT_S = (5.0, 60.0)
+WORKERS_PER_CORE = 4       # an embedded cluster's cap: more processes than that only contend
+LOCK_NAME = ".campaign.lock"
+CLOSE_S = 3.0              # closing the embedded cluster after an interrupt
+# a Dask TCP message starts with its length and its frame count (distributed.comm.tcp);
+# a scheduler's handshake is well under a kilobyte
+_DASK_FRAME_MAX = 1 << 20
 
 TIRES = ("tire1", "tire2", "tire3", "tire4")
 RMS_KINDS = ("unweighted", "weighted")
@@ -166,6 +186,23 @@ def _inputs(s) -> dict:
             "scenario": s.to_json()}
 
 
+_INPUT_COLUMNS = ("vehicle", "params_name", "terrain", "alpha", "beta", "speed_kmh", "speed_mps",
+                  "duration_s", "dt_s", "seed", "track_model", "tires", "scenario")
+_LABEL_COLUMNS = ("run", "campaign", "design", "params_set", "coord_terrain", "coord_speed",
+                  "replicate", "design_values")
+
+
+def result_columns() -> tuple:
+    """The columns of a result row (`run_one`), in order: a part file must have exactly these."""
+    return ("key", *_INPUT_COLUMNS, *_versions(), "error", *_outputs(None),
+            "wall_s", "engine_s", "steps_per_s", "worker")
+
+
+def label_columns() -> tuple:
+    """The columns `_labelled` adds to a result row in the table."""
+    return _LABEL_COLUMNS
+
+
 def _labelled(run: CampaignRun, result: dict, campaign: str) -> dict:
     return {"run": run.index, "campaign": campaign, "design": run.design,
             "params_set": run.params_set, "coord_terrain": run.coords[0],
@@ -197,101 +234,376 @@ def worker_environ() -> dict:
     return env
 
 
+def max_workers() -> int:
+    """The most workers an embedded cluster takes: `WORKERS_PER_CORE` x the cores."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
 def local_cluster(n_workers: int | None = None):
     """An embedded LocalCluster: worker processes, one thread each, on 127.0.0.1, no
-    dashboard, `worker_environ` (each nanny keeps it for the workers it restarts)."""
+    dashboard, `worker_environ` (each nanny keeps it for the workers it restarts).
+    ``n_workers``: 1 .. `max_workers` (default one per core)."""
     import logging
 
     import dask
     from dask.distributed import LocalCluster
     n = n_workers or os.cpu_count() or 1
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= max_workers():
+        raise CampaignError(f"workers: {quoted(n)}; expected 1 .. {max_workers()} "
+                            f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores)")
     with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address=None, silence_logs=logging.ERROR)
 
 
+def scheduler_address(text, *, name: str = "scheduler") -> str:
+    """``tcp://HOST:PORT`` from a scheduler address (``HOST:PORT`` alone is taken as tcp),
+    checked before anything connects; `CampaignError` names ``name`` otherwise."""
+    expected = "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786"
+    if not isinstance(text, str) or not text or not text.isprintable() or len(text) > 300:
+        raise CampaignError(f"{name}: {quoted(text)}; expected {expected}")
+    try:
+        u = urlsplit(text if "://" in text else f"tcp://{text}")
+        port = u.port
+    except ValueError as exc:               # 'tcp://[::1', a port that is not a number
+        raise CampaignError(f"{name}: {quoted(text)}; expected {expected} ({exc})") from None
+    if u.scheme != "tcp":
+        raise CampaignError(f"{name}: {quoted(text)}; expected {expected} (scheme "
+                            f"{quoted(u.scheme)}: only tcp is supported)")
+    if not u.hostname or port is None or not 1 <= port <= 65535 or u.path or u.query \
+            or u.username or u.fragment:
+        raise CampaignError(f"{name}: {quoted(text)}; expected {expected}")
+    host = f"[{u.hostname}]" if ":" in u.hostname else u.hostname
+    return f"tcp://{host}:{port}"
+
+
+def _probe(address: str, *, timeout_s: float) -> None:
+    """Connect to ``address`` and read the first bytes of its answer: a Dask scheduler
+    sends its handshake at once. A closed port, silence or a foreign protocol is one line
+    (distributed's own Client waits out its retries on the first and, on the others, hangs
+    or reads a length from the foreign bytes, e.g. an allocation of 3 EiB)."""
+    u = urlsplit(address)
+    try:
+        with socket.create_connection((u.hostname, u.port), timeout=timeout_s) as s:
+            s.settimeout(timeout_s)
+            head = b""
+            while len(head) < 16:
+                chunk = s.recv(16 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except ConnectionRefusedError:
+        raise CampaignError(f"scheduler: {address}: nothing listens there (connection refused); "
+                            "start it, e.g. `dask scheduler --host 127.0.0.1`") from None
+    except TimeoutError:
+        raise CampaignError(f"scheduler: {address}: no Dask scheduler answered within "
+                            f"{timeout_s:g} s") from None
+    except OSError as exc:
+        raise CampaignError(f"scheduler: {address}: cannot connect "
+                            f"({exc.strerror or type(exc).__name__})") from None
+    if len(head) == 16:
+        total, n_frames = struct.unpack("<QQ", head)
+        if 1 <= n_frames <= 64 and 8 * (n_frames + 1) <= total <= _DASK_FRAME_MAX:
+            return
+    raise CampaignError(f"scheduler: {address}: something listens there, but not a Dask "
+                        "scheduler (its answer is not a Dask handshake)")
+
+
+def _connect(scheduler: str, timeout_s: float):
+    from dask.distributed import Client
+    address = scheduler_address(scheduler)
+    _probe(address, timeout_s=timeout_s)
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as exc:
+        raise CampaignError(f"scheduler: {address}: cannot connect within {timeout_s:g} s "
+                            f"({quoted(str(exc), 60)[1:-1]})") from None
+
+
+def _import_distributed() -> None:
+    """Import dask.distributed with SIGINT blocked in this thread: a Ctrl-C meanwhile waits
+    the second the import takes instead of interrupting it halfway (dask then prints the
+    half-import's traceback as a warning, over the 'interrupted' line)."""
+    import signal
+    import threading
+    if "distributed" in sys.modules or threading.current_thread() is not threading.main_thread():
+        import distributed  # noqa: F401
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        import dask.distributed  # noqa: F401
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)    # a pending Ctrl-C acts here
+
+
+def _start_cluster(n_workers):
+    """`local_cluster`, closed again whatever stops its start-up (Ctrl-C included): an
+    instance interrupted half-built is closed here, quietly, not by distributed's atexit
+    hook (which prints a traceback over the 'interrupted' line)."""
+    from distributed.deploy.spec import SpecCluster
+    before = set(SpecCluster._instances)
+    try:
+        return local_cluster(n_workers)
+    except BaseException:
+        for c in set(SpecCluster._instances) - before:
+            _close_quietly(c)
+        raise
+
+
+def _ignore_sigint(worker=None) -> None:
+    import signal
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _ignore_ctrl_c_plugin():
+    """A worker plugin for the embedded cluster's workers (restarted ones too): they share
+    the terminal's process group, so a Ctrl-C reaches each; the campaign closes them
+    itself, and their own KeyboardInterrupt would print a traceback each over the one line.
+    (A worker still starting has not run it yet: docs/campaigns.md, 'Ctrl-C'.)"""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class IgnoreCtrlC(WorkerPlugin):
+        name = "skidder-ignore-ctrl-c"
+
+        def setup(self, worker):
+            _ignore_sigint(worker)
+    return IgnoreCtrlC()
+
+
+def _shut_down(client, cluster, cancel) -> None:
+    """Close the client and the embedded cluster; after an error or an interrupt (``cancel``:
+    the futures left), or if a Ctrl-C comes while closing, quietly and bounded in time."""
+    try:
+        if cancel is None:
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+            return
+    except BaseException:
+        if cluster is not None:
+            _close_quietly(cluster)
+        raise
+    if client is not None:
+        with contextlib.suppress(Exception):
+            if cancel:
+                client.cancel(cancel, force=True)
+            client.close(timeout=CLOSE_S)
+    if cluster is not None:
+        _close_quietly(cluster)
+
+
+def _close_quietly(cluster) -> None:
+    """Close a cluster after an interrupt: its workers may have had the Ctrl-C too and be
+    closing already, which distributed's close asserts against; what is left, it marks
+    closed so that the atexit hook does not try again."""
+    from distributed.core import Status
+    try:
+        # a worker inside a rollout cannot stop at once; its process ends with ours
+        cluster.close(timeout=CLOSE_S)
+    except Exception:
+        pass
+    finally:
+        cluster.status = Status.closed
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path):
+    """An exclusive, non-blocking lock on ``out/.campaign.lock`` for the whole campaign: a
+    second campaign on the same folder is refused at once (the lock goes with the process,
+    so a killed campaign leaves none)."""
+    import fcntl
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputError(f"out: {quoted(str(out), tail=True)} is not a directory") from None
+    except OSError as exc:
+        raise OutputError(f"out: {quoted(str(out), tail=True)}: {exc.strerror}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            held = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            raise CampaignError(f"out: {quoted(str(out), tail=True)} is in use by another campaign"
+                                + (f" (process {held})" if held.isdigit() else "")
+                                + "; wait for it to end, or use another folder") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _first_difference(a, b, where=""):
+    """The first place two parsed specs differ, as 'key: there, here' (or None)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b), key=str):
+            d = _first_difference(a.get(k), b.get(k), f"{where}.{k}" if where else str(k))
+            if d:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _first_difference(x, y, f"{where}[{i}]")
+            if d:
+                return d
+        return None
+    return None if a == b else f"{where or 'spec'}: {quoted(a, 40)} there, {quoted(b, 40)} here"
+
+
+def _same_campaign(out: Path, spec: CampaignSpec, keys: set, done: dict) -> None:
+    """A folder belongs to one campaign. Another spec may continue in it only while every
+    finished row is a run of the new spec too (an axis extended, a seed added: the seeds
+    depend on coordinates only, so those rows stay valid); otherwise it is refused,
+    naming both, before anything is written."""
+    path = out / "campaign.json"
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+        old_name, old_spec = old["name"], old["spec"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise OutputError(f"out: {quoted(str(path), tail=True)} is not a campaign's record; use another "
+                          "folder") from None
+    new_spec = json.loads(_strict_json(spec.source))
+    if old_spec == new_spec and old_name == spec.name:
+        return
+    lost = [k for k in done if k not in keys]
+    if lost:
+        diff = _first_difference(old_spec, new_spec) or f"name {quoted(old_name)} there"
+        raise CampaignError(
+            f"out: {quoted(str(out), tail=True)} holds campaign {quoted(old_name, 40)}; campaign "
+            f"{quoted(spec.name, 40)} is another spec ({diff}) and {len(lost)} of the "
+            f"{len(done)} finished runs there are not among its runs; use another --out")
+
+
+def _strict_json(obj) -> str:
+    return to_json(obj, strict=True)
+
+
 def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None = None,
                  n_workers: int | None = None, batch_size: int | None = None,
-                 flush_s: float = 30.0, progress: bool = True, on_row=None,
-                 retries: int = 1, timeout_s: float = 60.0) -> CampaignResult:
+                 flush_s: float = FLUSH_S, progress: bool = True, on_row=None,
+                 retries: int = 1, timeout_s: float = CONNECT_S, notify=None) -> CampaignResult:
     """Run every unfinished run of ``spec`` and write ``out/campaign.parquet``.
 
     Parameters
     ----------
-    scheduler : address of a running dask scheduler (``tcp://host:port``); default an
-        embedded `local_cluster` that is closed afterwards
-    n_workers : workers of the embedded cluster (default one per core)
-    batch_size : rows per Parquet part (default 2 x workers); a part is also written
-        when ``flush_s`` seconds have passed since the last
+    scheduler : address of a running dask scheduler (``tcp://host:port``), checked and
+        probed before anything else (`scheduler_address`); default an embedded
+        `local_cluster` that is closed afterwards
+    n_workers : workers of the embedded cluster, 1 .. `max_workers` (default one per core)
+    batch_size : rows per Parquet part, 1 .. `MAX_BATCH_SIZE` (default 2 x workers); a part
+        is also written once its oldest row has waited ``flush_s`` seconds, whether or not
+        another run finishes: a killed campaign loses its runs in flight and at most the
+        last ``flush_s`` seconds of finished ones
     on_row : called with each finished row (e.g. to stop: raise KeyboardInterrupt)
     retries : task retries on an exception other than EngineError; a killed worker's
         run is reassigned by the scheduler in any case
-    timeout_s : bounded wait to connect to the scheduler, s
+    timeout_s : bounded wait to connect to the scheduler and for its first answer, s
+    notify : called with a line of news while waiting (a scheduler without workers,
+        after `WAIT_REPORT_S`); default: stderr
 
+    The folder is locked for the campaign (`LOCK_NAME`): a second campaign on it is
+    refused at once, as is another spec whose runs would not include the finished ones.
     Ctrl-C (KeyboardInterrupt) writes the finished rows, cancels the rest, closes the
     embedded cluster (no worker or scheduler process remains) and re-raises.
     """
-    from dask.distributed import Client, as_completed
+    _import_distributed()
+    from dask.distributed import as_completed
 
     out = Path(out)
     t_start = time.perf_counter()
+    if scheduler is not None:
+        scheduler = scheduler_address(scheduler)
+    elif n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= max_workers()):
+        raise CampaignError(f"workers: {quoted(n_workers)}; expected 1 .. {max_workers()} "
+                            f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores)")
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int)
+                                   or not 1 <= batch_size <= MAX_BATCH_SIZE):
+        raise CampaignError(f"batch_size: {quoted(batch_size)}; expected 1 .. {MAX_BATCH_SIZE}")
     runs = spec.runs()
-    write_atomic(out / "campaign.json", to_json({
-        "name": spec.name, "seed": spec.seed, "n_runs": len(runs), "spec": spec.source,
-        "seeds": "numpy.random.SeedSequence(entropy=campaign seed, spawn_key=(terrain, speed, "
-                 "replicate)).generate_state(1, uint64) >> 1"}) + "\n")
-    done = read_results(out)
-    todo: dict[str, object] = {}
-    for r in runs:
-        if r.scenario.key not in done:
-            todo.setdefault(r.scenario.key, r.scenario)
-    skipped = len({r.scenario.key for r in runs}) - len(todo)
-    cluster = None
-    client = None
-    complete = False
-    buf: list[dict] = []
-    last = time.monotonic()
-    bar = None
-    futures = []
-    try:
-        if todo:
-            if scheduler is None:
-                cluster = local_cluster(n_workers)
-                client = Client(cluster, timeout=timeout_s)
-            else:
-                client = Client(scheduler, timeout=timeout_s)
-            nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
-            bs = batch_size or 2 * nw
-            if progress:
-                from tqdm import tqdm
-                bar = tqdm(total=len(todo), unit="run", file=sys.stderr, desc=spec.name,
-                           dynamic_ncols=True)
-            futures = [client.submit(run_one, sc, key=f"skidder-run-{k}", pure=False,
-                                     retries=retries) for k, sc in todo.items()]
-            for fut in as_completed(futures):
-                row = fut.result()
-                done[row["key"]] = row
-                buf.append(row)
-                if bar is not None:
-                    bar.update(1)
-                if on_row is not None:
-                    on_row(row)
-                if len(buf) >= bs or time.monotonic() - last > flush_s:
-                    write_batch(out, buf)
-                    buf, last = [], time.monotonic()
-        complete = True
-    finally:
-        write_batch(out, buf)           # finished runs are kept, whatever stopped us
-        if bar is not None:
-            bar.close()
-        if client is not None:
-            if not complete and futures:
-                client.cancel(futures, force=True)
-            client.close()
-        if cluster is not None:
-            cluster.close()
-    rows = [_labelled(r, done[r.scenario.key], spec.name) for r in runs]
-    path = write_table(out, rows)
+    keys = {r.scenario.key for r in runs}
+    with _folder_lock(out):
+        done = read_results(out, columns=result_columns())
+        _same_campaign(out, spec, keys, done)
+        write_atomic(out / "campaign.json", _strict_json({
+            "name": spec.name, "seed": spec.seed, "n_runs": len(runs), "spec": spec.source,
+            "seeds": "numpy.random.SeedSequence(entropy=campaign seed, spawn_key=(terrain, speed, "
+                     "replicate)).generate_state(1, uint64) >> 1"}) + "\n")
+        todo: dict[str, object] = {}
+        for r in runs:
+            if r.scenario.key not in done:
+                todo.setdefault(r.scenario.key, r.scenario)
+        skipped = len(keys) - len(todo)
+        cluster = None
+        client = None
+        complete = False
+        buf: list[dict] = []
+        bar = None
+        futures = []
+        try:
+            if todo:
+                if scheduler is None:
+                    cluster = _start_cluster(n_workers)
+                    from dask.distributed import Client
+                    client = Client(cluster, timeout=timeout_s)
+                    client.register_plugin(_ignore_ctrl_c_plugin())
+                else:
+                    client = _connect(scheduler, timeout_s)
+                nw = max(1, len(client.nthreads()))
+                bs = batch_size or min(MAX_BATCH_SIZE, 2 * nw)
+                if progress:
+                    from tqdm import tqdm
+                    bar = tqdm(total=len(todo), unit="run", file=sys.stderr, desc=spec.name,
+                               dynamic_ncols=True)
+                say = notify or (bar.write if bar is not None else
+                                 (lambda line: print(line, file=sys.stderr, flush=True)))
+                futures = [client.submit(run_one, sc, key=f"skidder-run-{k}", pure=False,
+                                         retries=retries) for k, sc in todo.items()]
+                ac = as_completed(futures)
+                buf_t0 = last_row = time.monotonic()
+                next_check = last_row + WAIT_REPORT_S[0]
+                while not ac.is_empty():
+                    if ac.has_ready():
+                        row = next(ac).result()
+                        done[row["key"]] = row
+                        if not buf:
+                            buf_t0 = time.monotonic()
+                        buf.append(row)
+                        last_row = time.monotonic()
+                        next_check = last_row + WAIT_REPORT_S[0]
+                        if bar is not None:
+                            bar.update(1)
+                        if on_row is not None:
+                            on_row(row)
+                    else:
+                        time.sleep(POLL_S)
+                    now = time.monotonic()
+                    if buf and (len(buf) >= bs or now - buf_t0 >= flush_s):
+                        write_batch(out, buf)
+                        buf = []
+                    if now >= next_check:
+                        if client.nthreads():
+                            next_check = now + WAIT_REPORT_S[0]
+                        else:           # else silence: queued runs wait for workers forever
+                            where = client.scheduler.address
+                            say(f"campaign {spec.name}: waiting for workers: the scheduler at "
+                                f"{where} has none ({now - last_row:.0f} s without a finished "
+                                f"run); start some, e.g. `dask worker {where} --nthreads 1`")
+                            next_check = now + WAIT_REPORT_S[1]
+            complete = True
+        finally:
+            write_batch(out, buf)           # finished runs are kept, whatever stopped us
+            if bar is not None:
+                bar.close()
+            _shut_down(client, cluster, futures if not complete else None)
+        rows = [_labelled(r, done[r.scenario.key], spec.name) for r in runs]
+        path = write_table(out, rows)
     return CampaignResult(rows, len(todo), skipped, path, time.perf_counter() - t_start, complete)
 
 

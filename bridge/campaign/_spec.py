@@ -19,6 +19,9 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import os
+import reprlib
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,8 +33,9 @@ from skidder.analytic import SkidderError
 from skidder.bridge.scenario import (DEFAULT_DT_S, MAX_DT_S, MAX_DURATION_S, MAX_SPEED_KMH,
                                      MIN_DURATION_S, TIRE_MODES, VEHICLES, Scenario, ScenarioError)
 
-__all__ = ["CampaignError", "CampaignSpec", "CampaignRun", "load_spec", "run_seed",
-           "SAMPLE_STREAM"]
+__all__ = ["CampaignError", "CampaignSpec", "CampaignRun", "load_spec", "spec_from_dict", "run_seed",
+           "quoted", "SAMPLE_STREAM", "MAX_RUNS", "MAX_SPEC_BYTES", "MAX_NAME_CHARS", "QUOTE_CHARS",
+           "RESERVED_DESIGNS"]
 
 # spawn_key of the stream that draws a sampled design's points (distinct from every
 # grid coordinate, which has three entries)
@@ -42,7 +46,21 @@ EST_LEAD_IN_S = 24.0
 TOP_KEYS = {"campaign", "terrains", "designs", "sample"}
 CAMPAIGN_KEYS = {"name", "seed", "duration_s", "dt_s", "speeds_kmh", "seeds", "vehicles", "tires",
                  "params", "track_model", "est_steps_per_s"}
+SAMPLE_KEYS = {"n", "speed_kmh", "alpha", "beta"}
 DESIGN_FIELDS = ("ky", "kz", "kt", "cz")
+# the 13-DOF vehicle's rear axle, links and torsio-elastic suspension: the 3-DOF vehicle has
+# these fields (inherited from its base set) but no part they act on, so a design changing
+# them would rerun the same vehicle under another name
+SUSPENSION_FIELDS = ("mur", "Ir", "m3", "m4", "I3", "I4", "kz", "ky", "kt", "cz", "cy", "ct",
+                     "h", "h1", "L0", "L1")
+RESERVED_DESIGNS = ("nominal", "compromise", "front-N")
+# Counted from the axis lengths before anything is expanded: expanding takes ~0.15 ms a
+# run (15 s at the cap), and 10^5 rollouts of at least 16 s are days of a large cluster
+MAX_RUNS = 100_000
+MAX_SPEC_BYTES = 1 << 20        # a campaign file is a few hundred bytes
+MAX_SPEC_DEPTH = 16             # tables and lists within each other (a spec needs 4)
+MAX_NAME_CHARS = 64             # the name is a folder name: campaign-<name>
+QUOTE_CHARS = 80                # what a message quotes of a value
 
 
 class CampaignError(SkidderError):
@@ -110,7 +128,7 @@ class CampaignSpec:
                                         seed=run_seed(self.seed, coords),
                                         track_model=self.track_model, tires=tires)
                                 except ScenarioError as exc:
-                                    raise CampaignError(f"run {len(out)} ({dname}, {vehicle}): "
+                                    raise CampaignError(f"run {len(out)} ({_key(dname)}, {vehicle}): "
                                                         f"{exc}") from None
                                 out.append(CampaignRun(len(out), coords, r, dname, pname,
                                                        tuple(values), sc))
@@ -132,13 +150,39 @@ class CampaignSpec:
         return [((i, i), analytic.TerrainPSD(float(a), s["beta"], f"sample-{i}"), float(v))
                 for i, (v, a) in enumerate(zip(speeds, alphas))]
 
+    @property
+    def n_points(self) -> int:
+        """(terrain, speed) points: the grid's or the sample's."""
+        return self.sample["n"] if self.sample is not None else len(self.terrains) * len(self.speeds_kmh)
+
+    @property
+    def n_runs(self) -> int:
+        """Runs, counted from the axis lengths (nothing is expanded)."""
+        return (len(self.vehicles) * len(self.params) * len(self.designs) * len(self.tires)
+                * self.n_points * len(self.replicates))
+
+    def n_distinct(self) -> int:
+        """Distinct scenarios (`Scenario.key`) among the runs, without expanding them: runs
+        that differ only in their label (a design equal to the nominal) are one scenario."""
+        combos = 0
+        for vehicle in self.vehicles:
+            seen = set()
+            for pname, params in self.params:
+                base = params if params is not None else analytic.load_params(
+                    "table3" if vehicle == "13dof" else "table3-unsuspended")
+                for _, values in self.designs:
+                    p = base.replace(**dict(values)) if values else base
+                    seen.add((p.name, tuple(getattr(p, f) for f in analytic.FIELDS)))
+            combos += len(seen)
+        return combos * len(self.tires) * self.n_points * len(self.replicates)
+
     def estimate_s(self, n_workers: int) -> float:
         """Rough wall time, s: simulated steps (lead-in included) over the measured
-        engine rate of one single-threaded worker, spread over ``n_workers``."""
-        total = 0.0
-        for r in self.runs():
-            steps = (r.scenario.duration_s + EST_LEAD_IN_S) / r.scenario.dt_s * len(r.scenario.tires)
-            total += steps * (1.0 if r.scenario.vehicle == "13dof" else 0.6)
+        engine rate of one single-threaded worker, spread over ``n_workers``. From the
+        axis lengths: nothing is expanded."""
+        steps = (self.duration_s + EST_LEAD_IN_S) / self.dt_s * sum(len(t) for t in self.tires)
+        per_vehicle = len(self.params) * len(self.designs) * self.n_points * len(self.replicates)
+        total = sum(steps * per_vehicle * (1.0 if v == "13dof" else 0.6) for v in self.vehicles)
         return total / self.est_steps_per_s / max(1, n_workers)
 
 
@@ -153,14 +197,44 @@ def run_seed(campaign_seed: int, coords) -> int:
 
 
 # ----------------------------------------------------------------------------- parsing
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxtuple = 3, 8, 8, 8
+_REPR.maxstring = _REPR.maxother = QUOTE_CHARS + 2
+
+
+def quoted(value, limit: int = QUOTE_CHARS, *, tail: bool = False) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters with an ellipsis.
+
+    Every campaign message quotes through this: a 50 MB name, or a list nested 900
+    deep, is shown by its first characters, not echoed whole (nor recursed into).
+    ``tail``: keep the end instead (a path: its file name says most).
+    """
+    if tail and isinstance(value, str):
+        text = repr(value[-(limit + 1):])
+        return text if len(value) <= limit else "…" + text[-(limit - 1):]
+    text = repr(value[:limit + 1]) if isinstance(value, str) else _REPR.repr(value)
+    return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
 def _fail(name, value, expected):
-    raise CampaignError(f"{name}: {value!r}; expected {expected}")
+    raise CampaignError(f"{name}: {quoted(value)}; expected {expected}")
 
 
-def _unknown_key(prefix, key, value, known, what="one of"):
-    close = difflib.get_close_matches(key, sorted(known), n=1)
+def _distinct(name, values, label=repr, *, shown=None):
+    """Refuse a list that holds a value twice, naming the first repeated one."""
+    seen = set()
+    for v in values:
+        if v in seen:
+            _fail(name, values if shown is None else shown,
+                  f"each value once ({quoted(label(v), 40)} twice)")
+        seen.add(v)
+
+
+def _unknown_key(prefix, key, value, known, what="one of", *, listed=True):
+    close = difflib.get_close_matches(key[:QUOTE_CHARS], sorted(known), n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    _fail(f"{prefix}{key}", value, f"{what} " + ", ".join(sorted(known)) + hint)
+    _fail(f"{prefix}{_key(key)}", value,
+          what + (" " + ", ".join(sorted(known)) if listed else "") + hint)
 
 
 def _number(name, v, *, lo=None, hi=None, positive=False):
@@ -212,6 +286,7 @@ def _designs(d, base_dir: Path):
         if not isinstance(opt, str):
             _fail("designs.optimize", opt, "the path of an optimize.json")
         path = (base_dir / opt) if not Path(opt).is_absolute() else Path(opt)
+        quoted_path = quoted(str(path))
         try:
             o = json.loads(path.read_text())
             nominal = o["nominal"]["design"]
@@ -226,35 +301,113 @@ def _designs(d, base_dir: Path):
             for i in idx:
                 out[f"front-{i}"] = tuple((k, float(v)) for k, v in sorted(front[i]["design"].items()))
         except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise CampaignError(f"designs.optimize: {str(path)!r} is not a readable optimize.json "
-                                f"({type(exc).__name__}: {exc})") from None
+            raise CampaignError(f"designs.optimize: {quoted_path} is not a readable optimize.json "
+                                f"({type(exc).__name__}: {quoted(str(exc))[1:-1]})") from None
+    elif "front" in d:
+        _fail("designs.front", d["front"], "it only beside designs.optimize (it picks that "
+              "optimize.json's Pareto points)")
     for label, values in d.items():
         if label in ("optimize", "front"):
             continue
+        where = f"designs.{_key(label)}"
         if not isinstance(values, dict) or not values:
-            _fail(f"designs.{label}", values, "a table of parameter values, e.g. {kz = 1.5e5}")
+            close = difflib.get_close_matches(label, ["optimize", "front"], n=1)
+            _fail(where, values, "a table of parameter values, e.g. {kz = 1.5e5}"
+                  + (f"; did you mean {close[0]!r}?" if close else ""))
+        if label in ("nominal", "compromise") or label.startswith("front-"):
+            _fail(where, values, "a design name other than " + ", ".join(RESERVED_DESIGNS)
+                  + " (reserved: the campaign's nominal, an optimize.json's compromise and "
+                  "Pareto points)")
         for k, v in values.items():
             if k not in analytic.FIELDS:
-                _fail(f"designs.{label}.{k}", v, "a field of analytic.Params")
-            _number(f"designs.{label}.{k}", v)
+                _unknown_key(f"{where}.", k, v, analytic.FIELDS, "a field of analytic.Params",
+                             listed=False)
+            _number(f"{where}.{k}", v)
         out[label] = tuple((k, float(v)) for k, v in sorted(values.items()))
     return tuple(out.items())
 
 
+def _key(k: str) -> str:
+    """A TOML key as a message shows it (cut: a key can be as long as the file)."""
+    return quoted(k)[1:-1]
+
+
 def load_spec(path: str | Path) -> CampaignSpec:
-    """Read and check a campaign file (TOML). `CampaignError` names the bad field."""
+    """Read and check a campaign file (TOML). `CampaignError` names the bad field.
+
+    The file must be a regular file of at most `MAX_SPEC_BYTES`, UTF-8, nested at most
+    `MAX_SPEC_DEPTH` deep; it is opened without blocking (a FIFO is refused, not waited on).
+    """
     path = Path(path)
+    shown = quoted(str(path))
     try:
-        raw = tomllib.loads(path.read_text())
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as exc:
-        raise CampaignError(f"spec: cannot read {str(path)!r} ({exc.strerror})") from None
+        raise CampaignError(f"spec: cannot read {shown} ({exc.strerror})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise CampaignError(f"spec: {shown} is {kind}; expected a campaign file (TOML)")
+        if st.st_size > MAX_SPEC_BYTES:
+            raise CampaignError(f"spec: {shown} has {st.st_size:,} bytes; expected at most "
+                                f"{MAX_SPEC_BYTES:,} (a campaign file is a few hundred)")
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(MAX_SPEC_BYTES + 1)
+    except OSError as exc:
+        raise CampaignError(f"spec: cannot read {shown} ({exc.strerror})") from None
+    finally:
+        os.close(fd)
+    if len(data) > MAX_SPEC_BYTES:       # grew since fstat
+        raise CampaignError(f"spec: {shown} has more than {MAX_SPEC_BYTES:,} bytes")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"spec: {shown} is not UTF-8 text (byte {exc.start}: "
+                            f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8") from None
+    try:
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"spec: {str(path)!r} is not TOML ({exc})") from None
+        raise CampaignError(f"spec: {shown} is not TOML ({quoted(str(exc))[1:-1]})") from None
+    except RecursionError:
+        raise CampaignError(f"spec: {shown} nests tables or lists too deeply; expected at most "
+                            f"{MAX_SPEC_DEPTH} levels") from None
     return spec_from_dict(raw, base_dir=path.parent)
 
 
+def _depth(obj) -> int:
+    """How deep lists and tables nest in ``obj`` (iterative: the input may be deep)."""
+    deepest, stack = 0, [(obj, 0)]
+    while stack:
+        o, d = stack.pop()
+        deepest = max(deepest, d)
+        if d > MAX_SPEC_DEPTH:
+            break
+        if isinstance(o, dict):
+            stack.extend((v, d + 1) for v in o.values())
+        elif isinstance(o, list):
+            stack.extend((v, d + 1) for v in o)
+    return deepest
+
+
+def _name(name) -> str:
+    """A campaign's name names its default folder, campaign-<name>, in the working folder."""
+    ok = (isinstance(name, str) and 0 < len(name) <= MAX_NAME_CHARS and name.isprintable()
+          and not any(c in name for c in "/\\") and ".." not in name)
+    if not ok:
+        _fail("campaign.name", name, f"a name of 1 to {MAX_NAME_CHARS} printable characters "
+              "without '/', '\\' or '..' (it names the folder campaign-<name>)")
+    return name
+
+
 def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
-    """A `CampaignSpec` from the parsed TOML tables."""
+    """A `CampaignSpec` from the parsed TOML tables.
+
+    Its size (`CampaignSpec.n_runs`, the product of the axis lengths) is checked against
+    `MAX_RUNS` before anything is expanded."""
+    if _depth(raw) > MAX_SPEC_DEPTH:
+        raise CampaignError(f"spec: tables or lists nested more than {MAX_SPEC_DEPTH} deep; "
+                            "a campaign file needs 4")
     unknown = sorted(set(raw) - TOP_KEYS)
     if unknown:
         _unknown_key("", unknown[0], raw[unknown[0]], TOP_KEYS, "one of the keys")
@@ -264,12 +417,10 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     unknown = sorted(set(c) - CAMPAIGN_KEYS)
     if unknown:
         _unknown_key("campaign.", unknown[0], c[unknown[0]], CAMPAIGN_KEYS)
-    name = c.get("name", "campaign")
-    if not isinstance(name, str) or not name:
-        _fail("campaign.name", name, "a non-empty string")
+    name = _name(c.get("name", "campaign"))
     seed = c.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        _fail("campaign.seed", seed, "an integer >= 0")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        _fail("campaign.seed", seed, "an integer in 0 .. 2^63-1")
     duration = _number("campaign.duration_s", c.get("duration_s", 300.0), lo=MIN_DURATION_S,
                        hi=MAX_DURATION_S)
     dt = _number("campaign.dt_s", c.get("dt_s", DEFAULT_DT_S), positive=True)
@@ -277,29 +428,37 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
         _fail("campaign.dt_s", dt, f"a step in (0, {MAX_DT_S:g}] s")
     seeds = c.get("seeds", 1)
     if isinstance(seeds, int) and not isinstance(seeds, bool):
-        if seeds < 1:
-            _fail("campaign.seeds", seeds, "a count >= 1 or a list of replicate numbers")
-        replicates = tuple(range(seeds))
+        if not 1 <= seeds <= MAX_RUNS:
+            _fail("campaign.seeds", seeds, f"a count in 1 .. {MAX_RUNS:,} (the cap on a "
+                  "campaign's runs) or a list of replicate numbers")
+        replicates = range(seeds)           # a tuple once the whole size is known
     else:
         seeds = _list("campaign.seeds", seeds)
-        if not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds) \
-                or len(set(seeds)) != len(seeds):
-            _fail("campaign.seeds", seeds, "distinct integers >= 0")
+        if len(seeds) > MAX_RUNS or not all(
+                isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**32 for s in seeds):
+            _fail("campaign.seeds", seeds, f"at most {MAX_RUNS:,} integers in 0 .. 2^32-1")
+        _distinct("campaign.seeds", seeds)
         replicates = tuple(seeds)
     vehicles = tuple(_list("campaign.vehicles", c.get("vehicles", ["13dof"])))
     for v in vehicles:
         if v not in VEHICLES:
             _fail("campaign.vehicles", v, "one of " + ", ".join(VEHICLES))
+    _distinct("campaign.vehicles", vehicles)
     tires = []
-    for t in _list("campaign.tires", c.get("tires", ["both"])):
+    tire_entries = _list("campaign.tires", c.get("tires", ["both"]))
+    for t in tire_entries:
         if t == "both":
             tires.append(TIRE_MODES)
         elif t in TIRE_MODES:
             tires.append((t,))
         else:
             _fail("campaign.tires", t, "bonded, contact or both")
+    # a mode in two entries ("both" and "bonded") would run it twice under one label
+    _distinct("campaign.tires", [m for t in tires for m in t], label=str, shown=tire_entries)
     params = c.get("params", [None])
     params = params if isinstance(params, list) else [params]
+    if not params:
+        _fail("campaign.params", params, "a non-empty list")
     psets = []
     for p in params:
         if p is None:
@@ -312,6 +471,7 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
             psets.append((p, analytic.load_params(q)))
         except SkidderError as exc:
             raise CampaignError(f"campaign.params: {exc}") from None
+    _distinct("campaign.params", [name for name, _ in psets], label=str)
     track = c.get("track_model", "paper")
     if track not in analytic.TRACK_MODELS:
         _fail("campaign.track_model", track, "one of " + ", ".join(analytic.TRACK_MODELS))
@@ -320,17 +480,25 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     if sample is None:
         speeds = tuple(_number("campaign.speeds_kmh", v, positive=True, hi=MAX_SPEED_KMH)
                        for v in _list("campaign.speeds_kmh", c.get("speeds_kmh", [5.0])))
+        _distinct("campaign.speeds_kmh", list(speeds), label=lambda v: f"{v:g}")
         terrains = tuple(_terrain(f"terrains[{i}]", t)
                          for i, t in enumerate(_list("terrains", raw.get("terrains", ["forestry"]))))
-        labels = [t[0] for t in terrains]
-        if len(set(labels)) != len(labels):
-            _fail("terrains", labels, "distinct terrains")
+        _distinct("terrains", [t[0] for t in terrains], label=str)
+        n_points = len(terrains) * len(speeds)
     else:
         if not isinstance(sample, dict):
             _fail("sample", sample, "a table {n, speed_kmh = [lo, hi], alpha = [lo, hi], beta}")
+        beside = [k for k, there in (("terrains", raw), ("campaign.speeds_kmh", c))
+                  if k.rsplit(".", 1)[-1] in there]
+        if beside:
+            _fail("sample", sample, f"it alone: a sampled design replaces terrains and "
+                  f"campaign.speeds_kmh (remove {' and '.join(beside)})")
+        unknown = sorted(set(sample) - SAMPLE_KEYS)
+        if unknown:
+            _unknown_key("sample.", unknown[0], sample[unknown[0]], SAMPLE_KEYS)
         n = sample.get("n")
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            _fail("sample.n", n, "an integer >= 1")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
+            _fail("sample.n", n, f"an integer in 1 .. {MAX_RUNS:,}")
         rng = {}
         for k in ("speed_kmh", "alpha"):
             r = sample.get(k)
@@ -343,8 +511,22 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
             rng[k] = (lo, hi)
         sample = {"n": n, **rng, "beta": _number("sample.beta", sample.get("beta", 1.7528))}
         speeds, terrains = (), ()
+        n_points = n
+    designs = _designs(raw.get("designs"), base_dir)
+    if "3dof" in vehicles:
+        for dname, values in designs:
+            for k, v in values:
+                if k in SUSPENSION_FIELDS:
+                    _fail(f"designs.{_key(dname)}.{k}", v, "a field the 3-DOF vehicle has: "
+                          f"{k} belongs to the 13-DOF suspension, and campaign.vehicles holds "
+                          "3dof (run such designs on 13dof only)")
+    n_runs = len(vehicles) * len(psets) * len(designs) * len(tires) * n_points * len(replicates)
+    if n_runs > MAX_RUNS:
+        raise CampaignError(
+            f"campaign: {n_runs:,} runs ({len(vehicles)} vehicles x {len(psets)} parameter sets x "
+            f"{len(designs)} designs x {len(tires)} tire entries x {n_points:,} points x "
+            f"{len(replicates):,} seeds); expected at most {MAX_RUNS:,} (split it into campaigns)")
     return CampaignSpec(name=name, seed=seed, duration_s=duration, dt_s=dt, terrains=terrains,
-                        speeds_kmh=speeds, replicates=replicates, vehicles=vehicles,
-                        tires=tuple(tires), params=tuple(psets),
-                        designs=_designs(raw.get("designs"), base_dir), track_model=track,
-                        sample=sample, est_steps_per_s=est, source=raw)
+                        speeds_kmh=speeds, replicates=tuple(replicates), vehicles=vehicles,
+                        tires=tuple(tires), params=tuple(psets), designs=designs,
+                        track_model=track, sample=sample, est_steps_per_s=est, source=raw)

@@ -55,8 +55,11 @@ def _design_figure(entries: list[dict], out: Path) -> list[Path]:
                     if not np.isfinite(c["mean"]):
                         continue
                     yy = y + (k - 1) * 0.25
-                    ax.errorbar([c["mean"]], [yy], xerr=[[c["mean"] - c["lo"]], [c["hi"] - c["mean"]]],
-                                fmt="o", color=color, capsize=3, label=label if y == 0 else None)
+                    # one seed has no interval: the point alone
+                    err = ([[c["mean"] - c["lo"]], [c["hi"] - c["mean"]]]
+                           if np.isfinite(c["lo"]) and np.isfinite(c["hi"]) else None)
+                    ax.errorbar([c["mean"]], [yy], xerr=err, fmt="o", color=color, capsize=3,
+                                label=label if y == 0 else None)
                 ticks.append(y)
                 names.append(f"{e['design']} {ch}\n{e['terrain']} {e['speed_kmh']:g} km/h")
                 y += 1
@@ -92,7 +95,8 @@ def write_campaign_report(summary: dict, out_dir: str | Path) -> list[Path]:
     """Write ``summary.json`` and the figures of a campaign report into ``out_dir``:
     ``validity_map[-k].png/svg`` (one per vehicle, parameter set and tire modes),
     ``design_changes.png/svg`` (when the campaign has designs), ``table4_spread.png/svg``.
-    Returns the paths written."""
+    Returns the paths written. ``summary.json`` is strict JSON: a NaN of the summary (a
+    bound from one seed, a mean of no runs) is null there."""
     out = Path(out_dir)
     paths = []
     maps = summary.get("validity_map", [])
@@ -108,5 +112,5 @@ def write_campaign_report(summary: dict, out_dir: str | Path) -> list[Path]:
                                                        for kind, r in e["rms"].items()}}
                                          for e in summary.get("table4_spread", [])],
             "figures": [p.name for p in paths]}
-    paths.append(write_atomic(out / "summary.json", to_json(slim) + "\n"))
+    paths.append(write_atomic(out / "summary.json", to_json(slim, strict=True) + "\n"))
     return paths

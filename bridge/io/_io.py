@@ -64,9 +64,27 @@ def json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def to_json(obj) -> str:
-    """Indented JSON with numpy scalars and arrays converted."""
+def to_json(obj, *, strict: bool = False) -> str:
+    """Indented JSON with numpy scalars and arrays converted.
+
+    ``strict``: standard JSON, which has no NaN or infinity: each non-finite float becomes
+    null (say beside it why, where it is not obvious)."""
+    if strict:
+        return json.dumps(_finite(obj), indent=2, default=json_default, allow_nan=False)
     return json.dumps(obj, indent=2, default=json_default)
+
+
+def _finite(obj):
+    """``obj`` with every non-finite float (numpy's included) as None."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
 
 
 def save_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) -> Path:
