@@ -42,7 +42,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 LONG = "x" * 300            # longer than NAME_MAX (255) on every common file system
 SUBCOMMANDS = ("modes", "response", "reproduce", "sensitivity", "optimize", "exposure",
-               "identify", "record", "mjcf", "rollout", "view")
+               "identify", "record", "mjcf", "rollout", "view", "explore")
 NOBODY = 65534            # owner of the read-only fixtures
 
 
@@ -217,6 +217,26 @@ def _cases() -> list[Case]:
         C("view-exaggeration-neg", ["view", "scene", "--exaggeration", "-1"], ("scene",)),
         C("view-max-duration-1e300", ["view", "scene", "--max-duration-s", "1e300", "--port", "1"], ("scene",)),
         C("view-corrupt-scene", ["view", "badscene"], ("badscene",)),
+        # ---- hostile use: served pages, outputs, obstacles (issue: campaigns, folders, pages)
+        C("view-empty-scene", ["view", "emptyscene"], ("emptyscene",)),
+        C("view-text-scene", ["view", "textscene"], ("textscene",)),
+        C("view-zero-quat-scene", ["view", "zeroquat", "--port", "0"], ("zeroquat",)),
+        C("rollout-obstacle-underscore", ["rollout", "--obstacle", "log:x=1_0,d=0.3"]),
+        C("rollout-obstacles-300", ["rollout", "--terrain", "flat", "--tire-shape", "disc"]
+          + [a for i in range(300) for a in ("--obstacle", f"log:x={i},d=0.3")]),
+        C("rollout-obstacles-overlap", ["rollout", "--terrain", "flat", "--tire-shape", "disc",
+                                        "--duration-s", "60", "--obstacle", "log:x=10,d=0.3",
+                                        "--obstacle", "log:x=10.1,d=0.3"]),
+        C("rollout-point-tires-log", ["rollout", "--terrain", "flat", "--duration-s", "60",
+                                      "--elements", "geometric", "--obstacle", "log:x=10,d=0.3"]),
+        C("rollout-out-users-summary", ["rollout", "--duration-s", "16", "--out", "userout"],
+          ("userout",), out_path=True),
+        C("modes-out-users-file", ["modes", "--out", "userout"], ("userout",), out_path=True),
+        C("explore-engine-duration-1e9", ["explore", "--engine-duration-s", "1e9"]),
+        C("explore-port-underscore", ["explore", "--port", "1_0"]),
+        C("explore-pareto-nan", ["explore", "--pareto", "nanfront.json"], ("nanfront.json",)),
+        C("explore-note-not-text", ["explore", "--params", "note5.toml"], ("note5.toml",)),
+        C("response-speed-100kb", ["response", "--speed-kmh", "9" * 100_000 + "x"]),
         # ---- the top level
         C("top-no-command", []),
         C("top-unknown-command", ["frobnicate"]),
@@ -325,6 +345,28 @@ def _setup(name: str, tmp: Path, fix: Path) -> None:
         os.mknod(p, stat.S_IFCHR | 0o666, os.makedev(1, 3))    # a /dev/null of our own
     elif name == "scene":
         shutil.copytree(fix / "scene", p)
+    elif name in ("emptyscene", "textscene", "zeroquat"):
+        p.mkdir()
+        if name == "zeroquat":
+            import numpy as np
+            with np.load(fix / "scene" / "scene.npz") as z:
+                arrays = {k: z[k] for k in z.files}
+            arrays["body_quat"] = np.zeros_like(arrays["body_quat"])
+            np.savez(p / "scene.npz", **arrays)
+        else:
+            (p / "scene.npz").write_bytes(b"" if name == "emptyscene" else b"not a scene\n" * 40)
+    elif name == "userout":
+        p.mkdir()
+        for f in ("summary.json", "modes.json"):
+            (p / f).write_text('{"the user\'s": "own"}\n')
+    elif name == "nanfront.json":
+        o = '{"z": 1.0, "theta": 0.5, "phi": 0.5}'
+        p.write_text('{"objective": "weighted", "front": [{"design": {"kz": NaN}, "objectives": %s}], '
+                     '"nominal": {"objectives": %s}, "optimum": {"objectives": %s}, "terrain": '
+                     '{"alpha": 1e-4, "beta": 1.75, "name": "forestry"}, "speed_kmh": 5, '
+                     '"track_model": "paper-mean", "band_hz": [0.5, 20]}' % (o, o, o))
+    elif name == "note5.toml":
+        p.write_text('base = "table3"\n[values]\nkz = { value = 160000.0, note = 5 }\n')
     elif name == "badscene":
         p.mkdir()
         (p / "scene.npz").write_bytes(b"PK\x03\x04 broken")
@@ -483,7 +525,7 @@ def main(argv=None) -> int:
     results = []
     try:
         _make_records(fix, src)
-        if any("scene" in c.setup for c in cases):
+        if any({"scene", "zeroquat"} & set(c.setup) for c in cases):
             _make_scene(fix, cli, env)
         for c in cases:
             r = run_case(c, cli, fix, env, args.timeout, args.mem_gb, src)

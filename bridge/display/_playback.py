@@ -423,7 +423,8 @@ def load_rollout_scene(out_dir) -> RolloutScene:
                          f"{'empty' if not magic else 'starts with ' + repr(magic)}); write one with "
                          "`skidder rollout --out DIR`")
     try:
-        with np.load(path, allow_pickle=False) as f:
+        # our own handle: np.load leaves its file open when the archive is broken
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as f:
             fmt = str(f["format"])
             if fmt != SCENE_FORMAT:
                 raise SceneError(f"{path}: format {fmt!r}, expected {SCENE_FORMAT!r}")

@@ -282,7 +282,7 @@ class Scenario:
         return cls(param_values=tuple(params.items()), **kw)
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True, allow_nan=False)  # strict JSON
 
     @classmethod
     def from_json(cls, text: str) -> "Scenario":
