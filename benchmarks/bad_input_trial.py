@@ -55,6 +55,42 @@ class Case:
     nobody: bool = False       # run without root's permission bypass (DROP_CAPS)
     check: str | None = None   # extra check for valid inputs (see CHECKS)
     out_path: bool = False     # an output-path refusal: must come before the work (< 3 s)
+    left: str | None = None    # known and not fixed: why (counted apart, still run)
+
+
+# a small campaign file and its hostile variants (the campaign cases' "spec:<name>" fixtures)
+SPEC = """\
+terrains = ["forestry"]
+[campaign]
+name = "t"
+seed = 11
+duration_s = 16.0
+vehicles = ["3dof"]
+tires = ["contact"]
+speeds_kmh = [5.0]
+seeds = 2
+"""
+SPECS = {
+    "ok": SPEC,
+    "escape": SPEC.replace('name = "t"', 'name = "../../escaped"'),
+    "ctrl-name": SPEC.replace('name = "t"', 'name = "a\\u0007b"'),
+    "long-name": SPEC.replace('name = "t"', 'name = "' + "n" * 500_000 + '"'),
+    "seeds-1e12": SPEC.replace("seeds = 2", "seeds = 1000000000000"),
+    "seeds-1e6": SPEC.replace("seeds = 2", "seeds = 1000000"),
+    "grid-1e6": SPEC.replace("speeds_kmh = [5.0]\nseeds = 2", "seeds = 1000\nspeeds_kmh = ["
+                             + ", ".join(f"{1 + i * 0.1:.1f}" for i in range(1000)) + "]"),
+    "cap": SPEC.replace("seeds = 2", "seeds = 100000"),
+    "dup-speeds": SPEC.replace("speeds_kmh = [5.0]", "speeds_kmh = [5.0, 5.0]"),
+    "both-bonded": SPEC.replace('tires = ["contact"]', 'tires = ["both", "bonded"]'),
+    "sample-unknown": SPEC.replace('terrains = ["forestry"]\n', "").replace("speeds_kmh = [5.0]\n", "")
+    + "[sample]\nn = 4\nspeeds_kmh = [2, 9]\nalpha = [1e-5, 1e-3]\n",
+    "sample-beside": SPEC + "[sample]\nn = 4\nspeed_kmh = [2, 9]\nalpha = [1e-5, 1e-3]\n",
+    "design-unknown": SPEC + "[designs.soft]\nKTT = 9e5\n",
+    "front-alone": SPEC + "[designs]\nfront = [0]\n",
+    "design-nominal": SPEC + "[designs.nominal]\nKT = 9e5\n",
+    "kz-on-3dof": SPEC + "[designs.soft]\nkz = 1.5e5\n",
+    "deep": SPEC.replace("seeds = 2", "seeds = " + "[" * 5000 + "]" * 5000),
+}
 
 
 def _cases() -> list[Case]:
@@ -237,6 +273,39 @@ def _cases() -> list[Case]:
         C("explore-pareto-nan", ["explore", "--pareto", "nanfront.json"], ("nanfront.json",)),
         C("explore-note-not-text", ["explore", "--params", "note5.toml"], ("note5.toml",)),
         C("response-speed-100kb", ["response", "--speed-kmh", "9" * 100_000 + "x"]),
+        # ---- campaign: its folder, its size, its scheduler, its file (docs/campaigns.md)
+        C("campaign-name-escapes", ["campaign", "spec.toml"], ("spec:escape",)),
+        C("campaign-name-control-char", ["campaign", "spec.toml", "--dry-run"], ("spec:ctrl-name",)),
+        C("campaign-name-500k", ["campaign", "spec.toml", "--dry-run"], ("spec:long-name",)),
+        C("campaign-seeds-1e12", ["campaign", "spec.toml", "--dry-run"], ("spec:seeds-1e12",)),
+        C("campaign-seeds-1e6-dry-run", ["campaign", "spec.toml", "--dry-run"], ("spec:seeds-1e6",)),
+        C("campaign-grid-1e6-dry-run", ["campaign", "spec.toml", "--dry-run"], ("spec:grid-1e6",)),
+        C("campaign-at-cap-dry-run-json", ["campaign", "spec.toml", "--dry-run", "--json"], ("spec:cap",),
+          valid=True, check="json-dry-run"),
+        C("campaign-duplicate-speeds", ["campaign", "spec.toml", "--dry-run"], ("spec:dup-speeds",)),
+        C("campaign-tires-both-bonded", ["campaign", "spec.toml", "--dry-run"], ("spec:both-bonded",)),
+        C("campaign-sample-unknown-key", ["campaign", "spec.toml", "--dry-run"], ("spec:sample-unknown",)),
+        C("campaign-sample-beside-terrains", ["campaign", "spec.toml", "--dry-run"], ("spec:sample-beside",)),
+        C("campaign-design-unknown-field", ["campaign", "spec.toml", "--dry-run"], ("spec:design-unknown",)),
+        C("campaign-front-without-optimize", ["campaign", "spec.toml", "--dry-run"], ("spec:front-alone",)),
+        C("campaign-design-named-nominal", ["campaign", "spec.toml", "--dry-run"], ("spec:design-nominal",)),
+        C("campaign-suspension-design-3dof", ["campaign", "spec.toml", "--dry-run"], ("spec:kz-on-3dof",)),
+        C("campaign-spec-deep", ["campaign", "spec.toml", "--dry-run"], ("spec:deep",)),
+        C("campaign-spec-fifo", ["campaign", "fifo.toml", "--dry-run"], ("fifo.toml",)),
+        C("campaign-spec-big", ["campaign", "big.toml", "--dry-run"], ("big.toml",)),
+        C("campaign-spec-latin1", ["campaign", "latin1-spec.toml", "--dry-run"], ("latin1-spec.toml",)),
+        C("campaign-scheduler-garbage", ["campaign", "spec.toml", "--scheduler", "garbage"], ("spec:ok",)),
+        C("campaign-scheduler-http", ["campaign", "spec.toml", "--scheduler", "http://127.0.0.1:8786"], ("spec:ok",)),
+        C("campaign-scheduler-ipv6-open", ["campaign", "spec.toml", "--scheduler", "tcp://[::1"], ("spec:ok",)),
+        C("campaign-scheduler-closed-port", ["campaign", "spec.toml", "--scheduler", "tcp://127.0.0.1:1"], ("spec:ok",)),
+        C("campaign-workers-1000", ["campaign", "spec.toml", "--workers", "1000"], ("spec:ok",)),
+        C("campaign-batch-1e6", ["campaign", "spec.toml", "--batch-size", "1000000"], ("spec:ok",)),
+        C("campaign-other-spec-into-folder", ["campaign", "spec.toml", "--out", "fold"], ("spec:ok", "fold")),
+        C("campaign-foreign-part", ["campaign", "spec.toml", "--out", "parts"], ("spec:ok", "parts")),
+        C("campaign-report-empty", ["campaign", "report", "rep-empty"], ("rep-empty",)),
+        C("campaign-report-truncated", ["campaign", "report", "rep-truncated"], ("rep-truncated",)),
+        C("campaign-report-foreign", ["campaign", "report", "rep-foreign"], ("rep-foreign",)),
+        C("campaign-report-folder", ["campaign", "report", "rep-folder"], ("rep-folder",)),
         # ---- the top level
         C("top-no-command", []),
         C("top-unknown-command", ["frobnicate"]),
@@ -367,11 +436,58 @@ def _setup(name: str, tmp: Path, fix: Path) -> None:
                      '"track_model": "paper-mean", "band_hz": [0.5, 20]}' % (o, o, o))
     elif name == "note5.toml":
         p.write_text('base = "table3"\n[values]\nkz = { value = 160000.0, note = 5 }\n')
+    elif name.startswith("spec:"):
+        (tmp / "spec.toml").write_text(SPECS[name[5:]])
+    elif name == "fifo.toml":
+        os.mkfifo(p)
+    elif name == "big.toml":
+        p.write_text(SPEC + "#" * (2 << 20))
+    elif name == "latin1-spec.toml":
+        p.write_bytes(SPEC.encode() + "# m\xe4\xdfig\n".encode("latin-1"))
+    elif name in ("fold", "parts") or name.startswith("rep-"):
+        _campaign_folder(name, tmp)
     elif name == "badscene":
         p.mkdir()
         (p / "scene.npz").write_bytes(b"PK\x03\x04 broken")
     else:
         raise KeyError(name)
+
+
+def _campaign_folder(name: str, tmp: Path) -> None:
+    """A campaign folder as a hostile user leaves it (made by skidder's own writers)."""
+    code = (
+        "import sys, json\n"
+        "from pathlib import Path\n"
+        "import pyarrow as pa, pyarrow.parquet as pq\n"
+        "from skidder.bridge.campaign import spec_from_dict, result_columns, label_columns\n"
+        "from skidder.bridge.campaign._table import write_batch\n"
+        "import tomllib\n"
+        "name, tmp, spec = sys.argv[1], Path(sys.argv[2]), sys.argv[3]\n"
+        "out = tmp / name\n"
+        "out.mkdir()\n"
+        "raw = tomllib.loads(spec.replace('duration_s = 16.0', 'duration_s = 20.0'))\n"
+        "s = spec_from_dict(raw)\n"
+        "rows = [{**{c: None for c in result_columns()}, 'key': r.scenario.key, 'error': 'x'}\n"
+        "        for r in s.runs()]\n"
+        "if name == 'fold':\n"
+        "    write_batch(out, rows)\n"
+        "    (out / 'campaign.json').write_text(json.dumps({'name': 't', 'seed': 11, 'spec': raw}))\n"
+        "elif name == 'parts':\n"
+        "    (out / 'results').mkdir()\n"
+        "    pq.write_table(pa.Table.from_pylist([{'key': 'a', 'x': 1}]), out / 'results' / 'part-a.parquet')\n"
+        "else:\n"
+        "    (out / 'campaign.json').write_text('{\"seed\": 1}')\n"
+        "    t = out / 'campaign.parquet'\n"
+        "    buf = tmp / 'x.parquet'\n"
+        "    pq.write_table(pa.Table.from_pylist([{'a': 1}]), buf)\n"
+        "    kind = name[4:]\n"
+        "    if kind == 'empty': t.write_bytes(b'')\n"
+        "    elif kind == 'truncated': t.write_bytes(buf.read_bytes()[:-20])\n"
+        "    elif kind == 'foreign': t.write_bytes(buf.read_bytes())\n"
+        "    else: t.mkdir()\n"
+        "    buf.unlink()\n")
+    subprocess.run([sys.executable, "-c", code, name, str(tmp), SPEC], check=True,
+                   env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
 
 # ----------------------------------------------------------------------------- running
@@ -408,6 +524,13 @@ def _check(name: str, tmp: Path, stdout: str, t0: float, src: Path) -> str | Non
             return "stdout is not JSON"
         ok = isinstance(doc, dict) and isinstance(doc.get("records"), list)
         return None if ok else "one record's --json is not {'records': [...]}, as two records' is"
+    if name == "json-dry-run":
+        try:
+            doc = json.loads(stdout)
+        except json.JSONDecodeError:
+            return "--dry-run --json did not print JSON"
+        late = time.time() - t0 > 1.5     # the process's start-up included
+        return ("no n_runs" if "n_runs" not in doc else "took over 1.5 s" if late else None)
     if name == "mjcf-cwd":
         changed = [p.name for p in (src / "mjcf").glob("*.xml") if p.stat().st_mtime > t0]
         if changed:
@@ -553,9 +676,17 @@ def main(argv=None) -> int:
                               f"left {r.get('left')}", flush=True)
     finally:
         shutil.rmtree(fix, ignore_errors=True)
+    by_id = {c.id: c for c in cases}
     counts = {k: sum(r["outcome"] == k for r in results)
               for k in ("clean", "traceback", "accepted", "hang", "noisy")}
+    valid = sum(1 for r in results if r["outcome"] == "clean" and r["id"] in by_id
+                and by_id[r["id"]].valid)
+    left = [(r["id"], by_id[r["id"]].left) for r in results
+            if r["id"] in by_id and by_id[r["id"]].left]
     counts["finished-first"] = sum(r["outcome"] == "finished-first" for r in results)
+    print(f"attempts {len(results)} / clean refusals {counts['clean'] - valid} / by design "
+          f"(valid inputs doing what they should) {valid} / left with reason {len(left)}"
+          + "".join(f"\n  left: {i}: {why}" for i, why in left))
     print(f"tried {len(results)} / clean {counts['clean']} / tracebacks {counts['traceback']} / "
           f"accepted {counts['accepted']} / hangs {counts['hang']} / noisy {counts['noisy']}"
           + (f" / finished before the interrupt {counts['finished-first']}"

@@ -638,3 +638,133 @@ def test_workers_and_batch_size_have_bounds(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         import re
         assert len(err) == 1 and re.search(match, err[0]), err
+
+
+# ----------------------------------------------------------------------------- honest intervals
+@pytest.mark.parametrize("n", [1, 2, 7])
+def test_a_cell_has_an_interval_only_from_two_seeds(n):
+    from scipy import stats
+    from skidder.bridge.campaign._report import _validity
+    rng = np.random.default_rng(5)
+    e = rng.uniform(0.2, 0.4, n)            # |errors| well above zero: the plain t interval
+    z = _validity(_cell_rows(5.0, list(e), [0.0] * n))[0]["channels"]["z"]
+    assert z["mean"][0][0] == pytest.approx(e.mean(), rel=1e-12)
+    if n == 1:
+        assert np.isnan(z["lo"][0][0]) and np.isnan(z["hi"][0][0])
+        assert z["verdict"][0][0] == "undecided" and z["why"][0][0].startswith("1 seed: no interval")
+    else:
+        h = stats.t.ppf(0.975, n - 1) * e.std(ddof=1) / np.sqrt(n)
+        assert (z["lo"][0][0], z["hi"][0][0]) == pytest.approx((e.mean() - h, e.mean() + h), rel=1e-12)
+
+
+def test_copies_of_a_run_are_not_seeds(tmp_path):
+    from scipy import stats
+    rows = _cell_rows(5.0, [0.2, 0.3, 0.25], [0.0] * 3)
+    for i, r in enumerate(rows):
+        r.update(key=f"k{i}", replicate=i, run=i, design_values="{}", scenario=None)
+    s = campaign_report(rows + [dict(rows[0]), dict(rows[1])], table4_draws=0)
+    assert s["duplicates_dropped"] == 2 and s["n_runs"] == 3
+    m = s["validity_map"][0]
+    assert m["n_seeds"] == [[3]]
+    e = np.array([0.2, 0.3, 0.25])
+    h = stats.t.ppf(0.975, 2) * e.std(ddof=1) / np.sqrt(3)
+    assert m["channels"]["z"]["hi"][0][0] == pytest.approx(e.mean() + h, rel=1e-9)
+
+
+def test_summary_json_is_strict(tmp_path):
+    from skidder.bridge.display import write_campaign_report
+    rows = _cell_rows(5.0, [0.2], [0.0])            # one seed, contact only
+    rows[0].update(key="k0", replicate=0, run=0, design_values="{}", scenario=None)
+    s = campaign_report(rows, table4_draws=0)
+    write_campaign_report(s, tmp_path)
+
+    def no_constant(name):
+        raise AssertionError(f"{name} in summary.json")
+    doc = json.loads((tmp_path / "summary.json").read_text(), parse_constant=no_constant)
+    z = doc["validity_map"][0]["channels"]["z"]
+    assert z["bonded_mean"] == [[None]] and z["bonded_why"] == "no bonded run (tires contact)"
+    assert z["lo"] == [[None]] and z["verdict"] == [["undecided"]]
+
+
+# ----------------------------------------------------------------------------- processes
+def _cli(tmp_path, *argv):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.Popen([sys.executable, "-m", "skidder.bridge.cli", "campaign", *argv],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+def _parts(out):
+    return sorted((out / "results").glob("part-*.parquet")) if (out / "results").is_dir() else []
+
+
+@pytest.mark.slow
+@pytest.mark.engine
+def test_a_killed_campaign_keeps_its_finished_runs_whatever_the_batch(tmp_path):
+    # 16 runs on one worker (1-3 s each): with a batch of 1000, the first part must appear
+    # within FLUSH_S of the first finished run, while most runs are still to come
+    _write(tmp_path, SPEC.replace("seeds = 2", "seeds = 8"))
+    p = _cli(tmp_path, "spec.toml", "--out", "o", "--workers", "1", "--batch-size", "1000")
+    try:
+        deadline = time.monotonic() + 90
+        while not _parts(tmp_path / "o") and p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert p.poll() is None, "the campaign ended before any part was written"
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    kept = read_results(tmp_path / "o")
+    assert 1 <= len(kept) < 16
+
+
+@pytest.mark.slow
+@pytest.mark.engine
+@pytest.mark.parametrize("when", ["start-up", "mid-run"])
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, when):
+    _write(tmp_path, SPEC.replace("seeds = 2", "seeds = 3"))
+    p = _cli(tmp_path, "spec.toml", "--out", "o", "--workers", "1", "--batch-size", "1")
+    try:
+        if when == "start-up":
+            time.sleep(1.0)                   # importing, or starting the cluster
+        else:
+            deadline = time.monotonic() + 90
+            while not _parts(tmp_path / "o") and time.monotonic() < deadline:
+                time.sleep(0.2)
+        os.killpg(p.pid, signal.SIGINT)       # as a terminal's Ctrl-C: the whole group
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert p.returncode == 130 and lines == ["skidder campaign: interrupted"], err[-2000:]
+    if when == "mid-run":
+        assert 1 <= len(read_results(tmp_path / "o")) < 6      # finished rows kept
+
+
+@pytest.mark.slow
+def test_a_scheduler_without_workers_is_reported_while_waiting(tmp_path):
+    sched_file = tmp_path / "scheduler.json"
+    sched = _dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                  "--scheduler-file", str(sched_file))
+    p = None
+    try:
+        deadline = time.monotonic() + 30
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        _write(tmp_path, SPEC)
+        p = _cli(tmp_path, "spec.toml", "--out", "o", "--scheduler", address)
+        line, deadline = "", time.monotonic() + 40
+        while "waiting for workers" not in line and time.monotonic() < deadline:
+            line = p.stderr.readline()
+        assert f"waiting for workers: the scheduler at {address} has none" in line
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+        assert p.returncode == 130 and err.strip() == "skidder campaign: interrupted", err[-1000:]
+    finally:
+        for proc in (p, sched):
+            if proc is not None and proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)

@@ -311,8 +311,7 @@ def _probe(address: str, *, timeout_s: float) -> None:
 
 def _connect(scheduler: str, timeout_s: float):
     from dask.distributed import Client
-    address = scheduler_address(scheduler)
-    _probe(address, timeout_s=timeout_s)
+    address = scheduler_address(scheduler)          # probed by run_campaign, before the folder
     try:
         return Client(address, timeout=timeout_s)
     except (OSError, TimeoutError) as exc:
@@ -520,6 +519,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
     t_start = time.perf_counter()
     if scheduler is not None:
         scheduler = scheduler_address(scheduler)
+        _probe(scheduler, timeout_s=timeout_s)       # before anything is written
     elif n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= max_workers()):
         raise CampaignError(f"workers: {quoted(n_workers)}; expected 1 .. {max_workers()} "
                             f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores)")
@@ -528,6 +528,8 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
         raise CampaignError(f"batch_size: {quoted(batch_size)}; expected 1 .. {MAX_BATCH_SIZE}")
     runs = spec.runs()
     keys = {r.scenario.key for r in runs}
+    if out.is_dir():        # refused before the lock file, too, is made in someone's folder
+        _same_campaign(out, spec, keys, read_results(out, columns=result_columns()))
     with _folder_lock(out):
         done = read_results(out, columns=result_columns())
         _same_campaign(out, spec, keys, done)
