@@ -277,9 +277,10 @@ def run_optimize(args) -> int:
             path = folder / "pareto_front.png"
             pareto_figure(res, path)
             out["figure"] = str(path)
-        write_atomic(folder / "optimize.json", to_json(out) + "\n")
+        # strict: an engine interval from one seed is null (NaN is not JSON)
+        write_atomic(folder / "optimize.json", to_json(out, strict=True) + "\n")
     if args.json:
-        print(to_json(out))
+        print(to_json(out, strict=True))
         return 0
     _print_optimum(res, settings)
     if "engine" in out:
@@ -292,7 +293,7 @@ def run_optimize(args) -> int:
                 for c in RMS_CHANNELS:
                     d = cell["change"][kind][c]
                     print(f"    {kind:10} {c:6} " + "   ".join(
-                        f"{src} {d[src]['mean']:+.1%} [{d[src]['lo']:+.1%}, {d[src]['hi']:+.1%}]"
+                        f"{src} {d[src]['mean']:+.1%} [{_pct(d[src]['lo'])}, {_pct(d[src]['hi'])}]"
                         for src in ("analytic", "bonded", "contact") if d[src]["n"]))
     return 0
 
@@ -331,3 +332,8 @@ def pareto_figure(res, path) -> None:
     F = np.vstack([res.front_F, res.compromise_F])
     save_figure(viz.plot_pareto(F, names, highlight=len(F) - 1, pairs=pairs,
                                 reference=res.nominal_F, highlight_label="Eq. (20) optimum"), path)
+
+
+def _pct(v) -> str:
+    """A signed percentage, or '—' where there is none (an interval from one seed)."""
+    return "—" if v is None or v != v else f"{v:+.1%}"
