@@ -9,9 +9,10 @@ Each private module lists its public names in ``__all__``; this package
 re-exports exactly those (docs/architecture.md).
 """
 
-from . import (_batch, _errors, _exposure, _identify, _iso2631, _models, _params, _recfile,
-               _recsynth, _response, _ride, _sensitivity, _terrain, _welch)
+from . import (_batch, _errors, _exposure, _identify, _iso2631, _json, _models, _params,
+               _recfile, _recsynth, _response, _ride, _sensitivity, _terrain, _welch)
 from ._errors import *        # noqa: F401,F403  SkidderError, RecordError
+from ._json import *          # noqa: F401,F403  strict JSON (no NaN)
 from ._params import *        # noqa: F401,F403  parameter sets (TOML with provenance)
 from ._models import *        # noqa: F401,F403  M, C, K, CF, KF from the Appendix rows
 from ._response import *      # noqa: F401,F403  modes, H(jw), output PSDs, tire forces
@@ -26,7 +27,7 @@ from ._identify import *      # noqa: F401,F403  terrain identification (Eqs. 14
 from ._batch import *         # noqa: F401,F403  many designs at once
 from ._sensitivity import *   # noqa: F401,F403  Table 5, Sobol indices
 
-__all__ = [name for mod in (_errors, _params, _models, _response, _terrain, _ride, _iso2631,
+__all__ = [name for mod in (_errors, _json, _params, _models, _response, _terrain, _ride, _iso2631,
                             _welch, _recfile, _exposure, _recsynth, _identify, _batch,
                             _sensitivity)
            for name in mod.__all__]

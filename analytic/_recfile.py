@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ._errors import RecordError
+from ._json import strict_json
 from ._params import Params
 
 __all__ = ["ACC_CHANNELS", "TIME_COLUMN", "UNITS", "Geometry", "geometry_from_params",
@@ -647,7 +648,7 @@ def record_to_csv(record: Record, *, comments: Mapping | None = None) -> str:
     buf = io.StringIO()
     meta = dict(record.meta) | dict(comments or {})
     if meta:
-        buf.write("# meta: " + json.dumps(meta, sort_keys=True) + "\n")
+        buf.write("# meta: " + strict_json(meta, sort_keys=True) + "\n")
     buf.write(",".join([TIME_COLUMN, *ACC_CHANNELS]) + "\n")
     data = np.column_stack([record.time_s(), record.acc])
     np.savetxt(buf, data, delimiter=",", fmt="%.9g")
@@ -659,7 +660,7 @@ def record_to_npz(record: Record) -> bytes:
     buf = io.BytesIO()
     arrays = {ch: record.acc[:, j] for j, ch in enumerate(ACC_CHANNELS)}
     np.savez(buf, time_s=record.time_s(), **arrays,
-             meta_json=np.array(json.dumps(record.meta, sort_keys=True)))
+             meta_json=np.array(strict_json(record.meta, sort_keys=True)))
     return buf.getvalue()
 
 

@@ -406,3 +406,36 @@ def test_every_json_file_a_rollout_writes_is_strict(rollout_dir):
         _strict(p.read_text())
     with np.load(rollout_dir / "scene.npz") as f:
         _strict(str(f["meta"]))
+
+
+def test_json_writers_turn_missing_values_into_null(tmp_path):
+    """Non-finite floats anywhere (nested, numpy, inside an object written through its
+    as_dict) come out as null; a writer that passed NaN through would fail the strict parse.
+    The record formats' meta too: a CSV record's '# meta:' line and an npz record's
+    meta_json."""
+    from dataclasses import dataclass
+
+    from skidder.analytic import ACC_CHANNELS, Record, record_to_csv, record_to_npz
+    from skidder.bridge.io import load_npz, save_npz, to_json
+
+    @dataclass
+    class Holder:
+        x: float
+
+        def as_dict(self):
+            return {"x": self.x}
+
+    doc = {"a": float("nan"), "b": [1.0, np.inf], "c": np.array([2.0, -np.inf]),
+           "d": np.float64("nan"), "e": Holder(float("nan")), "f": "text"}
+    parsed = _strict(to_json(doc))
+    assert parsed == {"a": None, "b": [1.0, None], "c": [2.0, None], "d": None,
+                      "e": {"x": None}, "f": "text"}
+    save_npz(tmp_path / "s.npz", {"z": np.zeros(2)}, {"ratio": float("nan"), "n": 3})
+    _, meta = load_npz(tmp_path / "s.npz")
+    assert meta == {"ratio": None, "n": 3}
+    rec = Record(acc=np.zeros((8, len(ACC_CHANNELS))), fs_hz=100.0, meta={"speed_kmh": float("nan"), "seed": 1})
+    line = record_to_csv(rec).splitlines()[0]
+    assert _strict(line.removeprefix("# meta: ")) == {"seed": 1, "speed_kmh": None}
+    (tmp_path / "r.npz").write_bytes(record_to_npz(rec))
+    with np.load(tmp_path / "r.npz") as f:
+        assert _strict(str(f["meta_json"])) == {"seed": 1, "speed_kmh": None}

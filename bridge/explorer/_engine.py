@@ -18,6 +18,8 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from skidder.analytic import strict_json
+
 __all__ = ["EngineJob", "EngineState", "DEFAULT_ENGINE_DURATION_S", "CANCEL_GRACE_S"]
 
 #: Analysed seconds of the check: 7 Welch segments of 8 s at 75 % overlap give
@@ -60,7 +62,7 @@ class EngineJob:
         self.dir = Path(job_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         (self.dir / "design.toml").write_text(design_toml, encoding="utf-8")
-        (self.dir / "job.json").write_text(json.dumps(spec), encoding="utf-8")
+        (self.dir / "job.json").write_text(strict_json(spec), encoding="utf-8")
         self.state = EngineState()
         self._on_update = on_update
         self._cancelled = False

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from skidder.analytic import strict_json
+
 MODES = ("bonded", "contact")
 # the share of the progress bar each phase fills
 PHASES = {"terrain": 0.0, "build": 0.05, "rollout": 0.10, "compare": 0.85, "playback": 0.92}
@@ -35,7 +37,7 @@ _out_lock = threading.Lock()
 
 def emit(**msg) -> None:
     with _out_lock:
-        sys.__stdout__.write(json.dumps(msg) + "\n")
+        sys.__stdout__.write(strict_json(msg) + "\n")
         sys.__stdout__.flush()
 
 
@@ -138,7 +140,7 @@ def run(job_dir: Path) -> dict:
         write_playback(ok[mode], specs[mode].engine, hf, job_dir,
                        title=f"skidder explore: {mode} tires, {V * 3.6:.3g} km/h")
         out["playback"] = mode
-    (job_dir / "result.json").write_text(json.dumps(out))
+    (job_dir / "result.json").write_text(strict_json(out))
     return out
 
 

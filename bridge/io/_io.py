@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skidder.analytic import SkidderError
+from skidder.analytic import SkidderError, strict_json
 
 __all__ = ["OutputError", "write_atomic", "staged_folder", "json_default", "to_json", "save_npz",
            "load_npz"]
@@ -64,27 +64,14 @@ def json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def to_json(obj, *, strict: bool = False) -> str:
-    """Indented JSON with numpy scalars and arrays converted.
+def to_json(obj) -> str:
+    """Indented standard JSON with numpy scalars and arrays converted.
 
-    ``strict``: standard JSON, which has no NaN or infinity: each non-finite float becomes
-    null (say beside it why, where it is not obvious)."""
-    if strict:
-        return json.dumps(_finite(obj), indent=2, default=json_default, allow_nan=False)
-    return json.dumps(obj, indent=2, default=json_default)
-
-
-def _finite(obj):
-    """``obj`` with every non-finite float (numpy's included) as None."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
+    Standard JSON has no NaN or infinity: each non-finite float becomes null (say beside
+    it why, where it is not obvious; `skidder.analytic.strict_json`). Every JSON file and
+    ``--json`` output of skidder goes through here."""
+    # through plain JSON first: objects json_default turns into dicts are walked too
+    return strict_json(json.loads(json.dumps(obj, default=json_default)), indent=2)
 
 
 def save_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) -> Path:
@@ -93,7 +80,7 @@ def save_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) 
     if "meta" in arrays:
         raise ValueError("save_npz: 'meta' is reserved for the JSON metadata")
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays, meta=np.array(json.dumps(dict(meta), default=json_default)))
+    np.savez_compressed(buf, **arrays, meta=np.array(to_json(dict(meta))))
     return write_atomic(path, buf.getvalue())
 
 
