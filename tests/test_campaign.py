@@ -557,12 +557,13 @@ def _fake_rows(spec):
 
 
 def test_a_folder_belongs_to_one_campaign(tmp_path):
-    from skidder.bridge.campaign._runner import _same_campaign, _strict_json
+    from skidder.bridge.campaign._runner import _same_campaign
+    from skidder.bridge.io import to_json
     from skidder.bridge.campaign._table import write_batch
     first = load_spec(_write(tmp_path, SPEC))
     out = tmp_path / "out"
     write_batch(out, _fake_rows(first)[:3])
-    (out / "campaign.json").write_text(_strict_json({"name": "t", "seed": 11, "spec": first.source}))
+    (out / "campaign.json").write_text(to_json({"name": "t", "seed": 11, "spec": first.source}))
     longer = load_spec(_write(tmp_path, SPEC.replace("duration_s = 16.0", "duration_s = 20.0"), "b.toml"))
     t0 = time.monotonic()
     with pytest.raises(CampaignError, match=r"out: '.*out' holds campaign 't'; campaign 't' is another spec "
@@ -571,7 +572,7 @@ def test_a_folder_belongs_to_one_campaign(tmp_path):
         run_campaign(longer, out, n_workers=1, progress=False)
     assert time.monotonic() - t0 < 5.0                        # before any cluster
     assert len(read_results(out)) == 3 and json.loads((out / "campaign.json").read_text())["spec"] \
-        == json.loads(_strict_json(first.source))
+        == json.loads(to_json(first.source))
     # an extended axis keeps every finished run (seeds depend on coordinates only): it continues
     wider = load_spec(_write(tmp_path, SPEC.replace("speeds_kmh = [5.0]", "speeds_kmh = [5.0, 8.0]"), "c.toml"))
     done = read_results(out)

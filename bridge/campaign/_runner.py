@@ -22,10 +22,10 @@ import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from skidder.analytic import RIDE_CHANNELS, SkidderError
+from skidder.analytic import RIDE_CHANNELS, SkidderError, quoted
 from skidder.bridge.io import OutputError, to_json, write_atomic
 
-from ._spec import CampaignError, CampaignRun, CampaignSpec, quoted
+from ._spec import CampaignError, CampaignRun, CampaignSpec
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
 __all__ = ["run_one", "run_campaign", "CampaignResult", "local_cluster", "worker_environ",
@@ -468,7 +468,7 @@ def _same_campaign(out: Path, spec: CampaignSpec, keys: set, done: dict) -> None
     except (OSError, ValueError, KeyError, TypeError):
         raise OutputError(f"out: {quoted(str(path), tail=True)} is not a campaign's record; use another "
                           "folder") from None
-    new_spec = json.loads(_strict_json(spec.source))
+    new_spec = json.loads(to_json(spec.source))
     if old_spec == new_spec and old_name == spec.name:
         return
     lost = [k for k in done if k not in keys]
@@ -478,10 +478,6 @@ def _same_campaign(out: Path, spec: CampaignSpec, keys: set, done: dict) -> None
             f"out: {quoted(str(out), tail=True)} holds campaign {quoted(old_name, 40)}; campaign "
             f"{quoted(spec.name, 40)} is another spec ({diff}) and {len(lost)} of the "
             f"{len(done)} finished runs there are not among its runs; use another --out")
-
-
-def _strict_json(obj) -> str:
-    return to_json(obj, strict=True)
 
 
 def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None = None,
@@ -533,7 +529,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
     with _folder_lock(out):
         done = read_results(out, columns=result_columns())
         _same_campaign(out, spec, keys, done)
-        write_atomic(out / "campaign.json", _strict_json({
+        write_atomic(out / "campaign.json", to_json({
             "name": spec.name, "seed": spec.seed, "n_runs": len(runs), "spec": spec.source,
             "seeds": "numpy.random.SeedSequence(entropy=campaign seed, spawn_key=(terrain, speed, "
                      "replicate)).generate_state(1, uint64) >> 1"}) + "\n")

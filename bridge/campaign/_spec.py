@@ -20,7 +20,6 @@ import difflib
 import json
 import math
 import os
-import reprlib
 import stat
 import tomllib
 from dataclasses import dataclass, field
@@ -29,12 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from skidder import analytic
-from skidder.analytic import SkidderError
+from skidder.analytic import QUOTE_MAX, SkidderError, quoted
 from skidder.bridge.scenario import (DEFAULT_DT_S, MAX_DT_S, MAX_DURATION_S, MAX_SPEED_KMH,
                                      MIN_DURATION_S, TIRE_MODES, VEHICLES, Scenario, ScenarioError)
 
 __all__ = ["CampaignError", "CampaignSpec", "CampaignRun", "load_spec", "spec_from_dict", "run_seed",
-           "quoted", "SAMPLE_STREAM", "MAX_RUNS", "MAX_SPEC_BYTES", "MAX_NAME_CHARS", "QUOTE_CHARS",
+           "SAMPLE_STREAM", "MAX_RUNS", "MAX_SPEC_BYTES", "MAX_NAME_CHARS",
            "RESERVED_DESIGNS"]
 
 # spawn_key of the stream that draws a sampled design's points (distinct from every
@@ -60,7 +59,6 @@ MAX_RUNS = 100_000
 MAX_SPEC_BYTES = 1 << 20        # a campaign file is a few hundred bytes
 MAX_SPEC_DEPTH = 16             # tables and lists within each other (a spec needs 4)
 MAX_NAME_CHARS = 64             # the name is a folder name: campaign-<name>
-QUOTE_CHARS = 80                # what a message quotes of a value
 
 
 class CampaignError(SkidderError):
@@ -197,25 +195,6 @@ def run_seed(campaign_seed: int, coords) -> int:
 
 
 # ----------------------------------------------------------------------------- parsing
-_REPR = reprlib.Repr()
-_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxtuple = 3, 8, 8, 8
-_REPR.maxstring = _REPR.maxother = QUOTE_CHARS + 2
-
-
-def quoted(value, limit: int = QUOTE_CHARS, *, tail: bool = False) -> str:
-    """``repr(value)`` for a message, cut to ``limit`` characters with an ellipsis.
-
-    Every campaign message quotes through this: a 50 MB name, or a list nested 900
-    deep, is shown by its first characters, not echoed whole (nor recursed into).
-    ``tail``: keep the end instead (a path: its file name says most).
-    """
-    if tail and isinstance(value, str):
-        text = repr(value[-(limit + 1):])
-        return text if len(value) <= limit else "…" + text[-(limit - 1):]
-    text = repr(value[:limit + 1]) if isinstance(value, str) else _REPR.repr(value)
-    return text if len(text) <= limit else text[:limit - 1] + "…"
-
-
 def _fail(name, value, expected):
     raise CampaignError(f"{name}: {quoted(value)}; expected {expected}")
 
@@ -231,7 +210,7 @@ def _distinct(name, values, label=repr, *, shown=None):
 
 
 def _unknown_key(prefix, key, value, known, what="one of", *, listed=True):
-    close = difflib.get_close_matches(key[:QUOTE_CHARS], sorted(known), n=1)
+    close = difflib.get_close_matches(key[:QUOTE_MAX], sorted(known), n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     _fail(f"{prefix}{_key(key)}", value,
           what + (" " + ", ".join(sorted(known)) if listed else "") + hint)

@@ -17,9 +17,8 @@ import stat
 import uuid
 from pathlib import Path
 
+from skidder.analytic import quoted
 from skidder.bridge.io import OutputError, write_atomic
-
-from ._spec import quoted
 
 __all__ = ["TIMING_COLUMNS", "write_batch", "read_results", "write_table", "read_table",
            "RESULTS_DIR", "TABLE_NAME"]

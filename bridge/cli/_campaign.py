@@ -10,7 +10,7 @@ import sys
 import threading
 from pathlib import Path
 
-from ._common import CLIError, to_json
+from ._common import CLIError, quoted, to_json
 
 
 def register(sub) -> None:
@@ -45,8 +45,7 @@ def register(sub) -> None:
 def _report(out: Path, as_json: bool) -> int:
     import json
 
-    from skidder.bridge.campaign import (campaign_report, label_columns, quoted, read_table,
-                                         result_columns)
+    from skidder.bridge.campaign import campaign_report, label_columns, read_table, result_columns
     from skidder.bridge.display import write_campaign_report
 
     if not out.is_dir():
@@ -62,7 +61,7 @@ def _report(out: Path, as_json: bool) -> int:
     summary = campaign_report(rows, campaign_seed=seed)
     paths = write_campaign_report(summary, out)
     if as_json:
-        print(to_json({k: v for k, v in summary.items() if k != "table4_spread"}, strict=True))
+        print(to_json({k: v for k, v in summary.items() if k != "table4_spread"}))
     else:
         _print_summary(summary, out, paths)
     return 0
@@ -148,7 +147,7 @@ def _dry_run(spec, args, scheduler) -> int:
     if args.json:
         print(to_json({"campaign": spec.name, "n_runs": n, "n_distinct": unique,
                        "estimate_s": est, "workers": nw,
-                       "est_steps_per_s": spec.est_steps_per_s}, strict=True))
+                       "est_steps_per_s": spec.est_steps_per_s}))
         return 0
     print(f"campaign {spec.name}: {n} run{'' if n == 1 else 's'} ({unique} distinct scenarios), "
           f"estimated {est:.0f} s ({est / 60:.1f} min) on {nw} worker(s) at "

@@ -237,13 +237,15 @@ def run_optimize(args) -> int:
     checkpoint = Path(args.checkpoint) if args.checkpoint is not None else None
     if args.resume and checkpoint is None:
         raise CLIError("--resume: needs --checkpoint FILE")
-    if checkpoint is not None:
-        out_file("--checkpoint", checkpoint, force=args.force)
+    if checkpoint is not None and not checkpoint.is_dir():     # a folder: out_file says so
         if args.resume and not checkpoint.is_file():
             raise CLIError(f"--checkpoint: {str(checkpoint)!r} does not exist (nothing to resume)")
         if not args.resume and checkpoint.exists():
             raise CLIError(f"--checkpoint: {str(checkpoint)!r} exists; add --resume to continue "
                            "it, or remove it")
+    if checkpoint is not None:
+        # --resume names the file as this run's own: a killed run never wrote its manifest
+        out_file("--checkpoint", checkpoint, force=args.force or args.resume)
     if args.plot and args.out is None:
         raise CLIError("--plot: needs --out DIR for the figure")
     folder = (out_dir("--out", args.out, files=("optimize.json", "pareto_front.png"), force=args.force)
@@ -278,9 +280,9 @@ def run_optimize(args) -> int:
             pareto_figure(res, path)
             out["figure"] = str(path)
         # strict: an engine interval from one seed is null (NaN is not JSON)
-        write_atomic(folder / "optimize.json", to_json(out, strict=True) + "\n")
+        write_atomic(folder / "optimize.json", to_json(out) + "\n")
     if args.json:
-        print(to_json(out, strict=True))
+        print(to_json(out))
         return 0
     _print_optimum(res, settings)
     if "engine" in out:

@@ -112,5 +112,5 @@ def write_campaign_report(summary: dict, out_dir: str | Path) -> list[Path]:
                                                        for kind, r in e["rms"].items()}}
                                          for e in summary.get("table4_spread", [])],
             "figures": [p.name for p in paths]}
-    paths.append(write_atomic(out / "summary.json", to_json(slim, strict=True) + "\n"))
+    paths.append(write_atomic(out / "summary.json", to_json(slim) + "\n"))
     return paths
