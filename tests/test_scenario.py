@@ -139,3 +139,21 @@ def test_a_scenario_whose_terrain_repeats_hashes_its_period(scenario):
     assert long_.key != old_key(long_)
     logs = scenario.replace(duration_s=3600.0, obstacles=("log:x=40,d=0.3",))   # held whole
     assert logs.key == old_key(logs)
+
+
+def test_the_obstacle_parser_does_not_import_the_scenario():
+    """The room has one arrow between its two modules: `Scenario` stores the parser's
+    SPECs, the parser raises the room's error from its own module (no import circle)."""
+    import ast
+    from pathlib import Path
+
+    import skidder.bridge.scenario as room
+
+    def imported(name):
+        tree = ast.parse((Path(room.__file__).parent / f"{name}.py").read_text(encoding="utf-8"))
+        return {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level}
+
+    assert "_scenario" not in imported("_obstacles")
+    assert "_obstacles" in imported("_scenario")
+    assert imported("_errors") == set()
+    assert room.ObstacleError.__mro__[1] is room.ScenarioError

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 from skidder.analytic import quoted
 
-from ._scenario import ScenarioError
+from ._errors import ScenarioError
 
 __all__ = ["Obstacle", "ObstacleError", "OBSTACLE_KINDS", "MAX_OBSTACLES", "parse_obstacle",
            "check_obstacles", "diverging_combination"]

@@ -20,9 +20,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from skidder import analytic
-from skidder.analytic import SkidderError
 
-__all__ = ["Scenario", "ScenarioError", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
+from ._errors import ScenarioError
+from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obstacle
+
+__all__ = ["Scenario", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
            "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
            "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S"]
 
@@ -52,10 +54,6 @@ MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
 MAX_DURATION_S = 28_800.0    # an 8 h working shift, the A(8) reference duration
 MAX_SPEED_KMH = 200.0        # terrain PSDs are of rough ground; no skidder goes faster
-
-
-class ScenarioError(SkidderError):
-    """A scenario field is invalid; the message names the field, the value and what is expected."""
 
 
 def _num(name: str, v) -> float:
@@ -224,7 +222,6 @@ class Scenario:
             fail("tire_shape", self.tire_shape, "one of " + ", ".join(TIRE_SHAPES))
         if self.elements not in ELEMENTS:
             fail("elements", self.elements, "one of " + ", ".join(ELEMENTS))
-        from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obstacle
         if len(self.obstacles) > MAX_OBSTACLES:
             fail("obstacles", f"{len(self.obstacles)} obstacles", f"at most {MAX_OBSTACLES} (each "
                  "adds a passage analysis and three files)")
