@@ -2,12 +2,14 @@
 
 The MjSpec builder (`build`, `write_mjcf`), native rollouts (`simulate`) and the
 linearisation of the engine model at equilibrium (`linearise`). Imports no viz.
-docs/engine.md, docs/twin.md.
+docs/engine.md (its table 'The modules' says which private module does what), docs/twin.md.
 """
 
-from . import _linearise, _mjcf, _rollout
+from . import _build, _ground, _linearise, _model, _rollout
+from ._build import *       # noqa: F401,F403  build: spec, equilibrium, tables; write_mjcf
+from ._ground import *      # noqa: F401,F403  the ground under the wheels (bonded schedule)
 from ._linearise import *   # noqa: F401,F403  level 1-2 cross-check: M, K, C, modes
-from ._mjcf import *        # noqa: F401,F403  the multibody built with mujoco.MjSpec
+from ._model import *       # noqa: F401,F403  EngineModel, EngineError, the model's constants
 from ._rollout import *     # noqa: F401,F403  native, chunked rollouts
 
-__all__ = [name for mod in (_mjcf, _rollout, _linearise) for name in mod.__all__]
+__all__ = [name for mod in (_model, _build, _ground, _rollout, _linearise) for name in mod.__all__]

@@ -32,8 +32,8 @@ import numpy as np
 
 from skidder import analytic
 
-from ._mjcf import (EngineModel, GROUND_FOLLOW_HZ, TIRE_BODIES, SOLIMP_D, _tendon_matrix,
-                    _tire_dofs, _vehicle_dofs)
+from ._coords import _tendon_matrix, _tire_dofs, _vehicle_dofs
+from ._model import EngineModel, GROUND_FOLLOW_HZ, TIRE_BODIES, SOLIMP_D
 
 __all__ = ["Linearisation", "linearise", "engine_transition", "predicted_transition",
            "contact_gains", "cross_branch_tendons", "implicit_damping", "explicit_damping_x",

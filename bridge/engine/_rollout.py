@@ -37,7 +37,8 @@ from skidder import analytic
 from skidder.bridge.scenario import DEFAULT_DURATION_S
 from skidder.bridge.terrain import WRAP_GUARD_M, Heightfield, analysis_start_s
 
-from ._mjcf import EngineError, ground_schedule
+from ._ground import ground_schedule
+from ._model import EngineError
 
 __all__ = ["RolloutResult", "RunSpec", "simulate", "initial_state",
            "POSE_STRIDE_S", "ENERGY_LIMIT", "STREAM_CHANNELS"]
