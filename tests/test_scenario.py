@@ -124,6 +124,7 @@ def test_a_scenario_whose_terrain_repeats_hashes_its_period(scenario):
     def old_key(s):      # Scenario.key before terrains repeated, typed out
         d = s.to_dict()
         d.pop("params_source")
+        d.pop("record_s")      # to_dict had no record_s then
         for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
             if d[k] == default:
                 d.pop(k)
@@ -157,3 +158,95 @@ def test_the_obstacle_parser_does_not_import_the_scenario():
     assert "_obstacles" in imported("_scenario")
     assert imported("_errors") == set()
     assert room.ObstacleError.__mro__[1] is room.ScenarioError
+
+
+# ------------------------------------------------------------------ the record
+def _key_before_record_s(s):
+    """Scenario.key as written before record_s was a field, typed out (docs/campaigns.md)."""
+    import hashlib
+
+    d = s.to_dict()
+    d.pop("params_source")
+    d.pop("record_s")                          # to_dict had no record_s then
+    for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
+        if d[k] == default:
+            d.pop(k)
+    if s.duration_s > 600.0 and not s.obstacles:
+        d["terrain_period_max_s"] = 600.0
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def test_record_s_keeps_the_keys_of_before_where_the_default_applies(scenario):
+    from skidder.bridge.scenario import RECORD_S
+    # computed by the code of before (commit 7f0ae97) for Scenario.create()
+    assert Scenario.create().key == "de83ba322691ea2e"
+    for s in (Scenario.create(), scenario, scenario.replace(duration_s=3600.0),
+              Scenario.create(vehicle="3dof", duration_s=16.0, tires="contact")):
+        assert s.record_s == RECORD_S and s.key == _key_before_record_s(s)
+    # what a record keeps decides the key, not the number asked: a run shorter than the
+    # default record keeps all of itself either way, and obstacles keep the whole run
+    short = Scenario.create(duration_s=20.0)
+    assert short.record_kept_s is None and short.replace(record_s=25.0).key == short.key
+    logs = scenario.replace(obstacles=("log:x=40,d=0.3",))
+    assert logs.record_kept_s is None and logs.replace(record_s=5.0).key == logs.key
+
+
+def test_a_record_that_keeps_other_seconds_changes_the_key(scenario):
+    keys = {scenario.key}
+    for r in (60.0, 10.0, scenario.duration_s):      # the last keeps the whole run
+        s = scenario.replace(record_s=r)
+        assert s.key != _key_before_record_s(s)
+        keys.add(s.key)
+    assert len(keys) == 4
+    assert scenario.replace(record_s=60.0).record_kept_s == 60.0
+    assert scenario.replace(record_s=1e4).record_kept_s is None
+    assert scenario.replace(record_s=1e4).key == scenario.replace(record_s=120.0).key
+
+
+def test_record_s_round_trips_and_old_files_read_as_the_default(scenario):
+    from skidder.bridge.scenario import RECORD_S
+    s = scenario.replace(record_s=12.5)
+    assert Scenario.from_json(s.to_json()) == s and Scenario.from_toml(s.to_toml()) == s
+    assert Scenario.from_toml(s.to_toml()).record_s == 12.5
+    d = scenario.to_dict()
+    del d["record_s"]                        # a summary.json written before the field
+    assert Scenario.from_dict(d).record_s == RECORD_S
+    assert Scenario.from_dict(dict(d, record_s=45)).record_s == 45.0   # TOML/JSON integer
+
+
+@pytest.mark.parametrize("value, match", [
+    (0.5, r"record_s: 0\.5; expected a number 1 \.\. 28800 s"),
+    (28_801.0, r"record_s: 28801\.0; expected a number 1 \.\. 28800 s"),
+    (float("nan"), r"record_s: nan"),
+    ("30", r"record_s: '30'"),
+    (True, r"record_s: True"),
+], ids=["short", "long", "nan", "text", "bool"])
+def test_bad_record_s_names_itself(scenario, value, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario.replace(record_s=value)
+
+
+def test_a_campaign_table_with_keys_of_before_resumes_without_running(tmp_path):
+    """A table whose rows carry the keys of before record_s: every run is found finished,
+    no cluster starts, and the rows come back as they were written."""
+    pytest.importorskip("distributed")
+    from skidder.bridge.campaign import load_spec, read_table, run_campaign
+    from skidder.bridge.campaign._runner import result_columns
+    from skidder.bridge.campaign._table import write_batch
+
+    spec_path = tmp_path / "c.toml"
+    spec_path.write_text('terrains = ["forestry", "pasture"]\n[campaign]\nname = "old"\nseed = 3\n'
+                         'duration_s = 120.0\nvehicles = ["3dof"]\ntires = ["contact"]\n'
+                         'speeds_kmh = [5.0]\nseeds = 2\n')
+    spec = load_spec(spec_path)
+    runs = spec.runs()
+    rows = []
+    for i, r in enumerate(runs):
+        row = dict.fromkeys(result_columns())
+        row.update(key=_key_before_record_s(r.scenario), scenario=r.scenario.to_json(),
+                   seed=r.scenario.seed, rms_analytic_z=0.1 + i, error=None)
+        rows.append(row)
+    write_batch(tmp_path / "out", rows)
+    res = run_campaign(spec, tmp_path / "out", n_workers=1, progress=False)
+    assert (res.ran, res.skipped, res.complete) == (0, len(runs), True)
+    assert [r["rms_analytic_z"] for r in read_table(tmp_path / "out")] == [0.1 + i for i in range(len(runs))]

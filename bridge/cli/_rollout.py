@@ -11,9 +11,9 @@ from skidder.analytic import SkidderError
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
 from skidder.bridge.io import MANIFEST_NAME, out_dir
 from skidder.bridge.scenario import (DEFAULT_DT_S, DEFAULT_DURATION_S, ELEMENTS, FLAT_TERRAIN,
-                                     RECORD_S,
                                      MAX_DT_S, MAX_DURATION_S, MAX_OBSTACLES, MIN_DURATION_S,
-                                     TIRE_SHAPES, Scenario, diverging_combination, parse_obstacle)
+                                     MIN_RECORD_S, RECORD_S, TIRE_SHAPES, Scenario,
+                                     diverging_combination, kept_record_s, parse_obstacle)
 from skidder.bridge.terrain import (LEAD_RAMP_S, LEAD_SETTLE_S, PERIOD_MAX_S, WRAP_SPARE_S,
                                     default_dx)
 
@@ -96,10 +96,10 @@ def register(sub) -> None:
                    help=f"analysed duration after the lead-in, s, {MIN_DURATION_S:g} .. "
                    f"{MAX_DURATION_S:g} (an 8 h shift; default {DEFAULT_DURATION_S:g}). The spectra, "
                    "rms, lift-off and findings cover all of it in memory that does not grow with it")
-    p.add_argument("--record-s", type=bounded("record", 1.0, MAX_DURATION_S, unit="s",
+    p.add_argument("--record-s", type=bounded("record", MIN_RECORD_S, MAX_DURATION_S, unit="s",
                                               lo_open=False),
                    default=None,
-                   help=f"analysed seconds kept at full rate, s, 1 .. --duration-s "
+                   help=f"analysed seconds kept at full rate, s, {MIN_RECORD_S:g} .. --duration-s "
                    f"(default {RECORD_S:g}, or all of a shorter run): the "
                    "same-realisation check (L3 err), the time-domain tensile fraction and the "
                    "playback use them; with --obstacle the whole run is kept (the passages); "
@@ -137,7 +137,7 @@ def register(sub) -> None:
 
 def record_s_from_args(args) -> float:
     """--record-s, or the default RECORD_S; a record asked longer than the run is refused,
-    not cut to it."""
+    not cut to it (what a record keeps is the Scenario's to decide: `record_kept_s`)."""
     if args.record_s is None:
         return RECORD_S
     if args.record_s > args.duration_s:
@@ -146,14 +146,16 @@ def record_s_from_args(args) -> float:
     return args.record_s
 
 
-def scenario_from_args(args, record_s: float) -> Scenario:
+def scenario_from_args(args) -> Scenario:
     """The Scenario the rollout options describe (duration and step were bounded while
-    parsing; the machine's limits, with the record_s kept, are checked here, before any
-    work)."""
+    parsing; the machine's limits, with the record the scenario keeps, are checked here,
+    before any work)."""
     params, _ = load_vehicle(args)
     speed = speed_from_args(args)
+    record_s = record_s_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
-                     2 if args.tires == "both" else 1, None if args.obstacle else record_s,
+                     2 if args.tires == "both" else 1,
+                     kept_record_s(record_s, duration_s=args.duration_s, obstacles=args.obstacle),
                      whole_grid=bool(args.obstacle))
     obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
     if args.terrain == "flat":
@@ -176,7 +178,7 @@ def scenario_from_args(args, record_s: float) -> Scenario:
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
                            tires=args.tires, obstacles=obstacles, tire_shape=args.tire_shape,
-                           elements=args.elements)
+                           elements=args.elements, record_s=record_s)
 
 
 def run_rollout(args) -> int:
@@ -186,9 +188,8 @@ def run_rollout(args) -> int:
     files = ROLLOUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files, force=args.force)     # before any work
-    record_s = record_s_from_args(args)
-    scenario = scenario_from_args(args, record_s)
-    run = run_twin(scenario, record_s=record_s)
+    scenario = scenario_from_args(args)
+    run = run_twin(scenario)
     summary = run.summary()
     write_rollout_outputs(run, out, summary=summary)
     if args.json:

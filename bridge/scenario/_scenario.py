@@ -25,8 +25,8 @@ from ._errors import ScenarioError
 from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obstacle
 
 __all__ = ["Scenario", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
-           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
-           "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S"]
+           "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
+           "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S", "kept_record_s"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
@@ -46,6 +46,7 @@ DEFAULT_DURATION_S = 300.0   # 147 Welch segments of 8 s at 75 % overlap: nu ~ 1
 # centre (20 Hz band: the level-3 error is dominated above 1 Hz), and keeps a both-mode
 # rollout of an hour under 0.5 GB (benchmarks/memory.py; 60 s measured 0.50 GiB)
 RECORD_S = 30.0
+MIN_RECORD_S = 1.0           # two cycles of the band's lowest frequency
 # A run longer than this repeats one terrain period of at most this much travel
 # (skidder.bridge.terrain.PERIOD_MAX_S, docs/twin.md 'Long runs'): it decides the result,
 # so it is part of such a scenario's key
@@ -54,6 +55,13 @@ MIN_DURATION_S = 16.0        # two 8 s Welch segments
 MAX_DT_S = 5e-3              # the tire-contact time constant is 4 dt: coarser steps miss it
 MAX_DURATION_S = 28_800.0    # an 8 h working shift, the A(8) reference duration
 MAX_SPEED_KMH = 200.0        # terrain PSDs are of rough ground; no skidder goes faster
+
+
+def kept_record_s(record_s: float, *, duration_s: float, obstacles) -> float | None:
+    """The analysed seconds a rollout keeps at full rate, s; None: the whole run (with
+    obstacles, whose passages need their time histories, or a record_s at least as long
+    as the run). The one rule; `Scenario.record_kept_s` applies it."""
+    return None if obstacles or record_s >= duration_s else float(record_s)
 
 
 def _num(name: str, v) -> float:
@@ -92,6 +100,9 @@ class Scenario:
         "geometric" (contact runs: the wheels ride frame and axle, the ground normal acts
         through the wheel centre, the closing bushing and the lateral tire springs act on
         the true relative positions; docs/obstacles.md)
+    record_s : analysed seconds kept at full rate, s (level 3, the time-domain tensile
+        fraction, the playback); a record as long as the run, or any run with obstacles,
+        keeps the whole run (`record_kept_s`)
     """
 
     params_name: str
@@ -109,6 +120,7 @@ class Scenario:
     obstacles: tuple = ()
     tire_shape: str = "point"
     elements: str = "linear"
+    record_s: float = RECORD_S
     params_source: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -129,7 +141,7 @@ class Scenario:
                duration_s: float = DEFAULT_DURATION_S, dt_s: float = DEFAULT_DT_S,
                seed: int = 0, track_model: str = "paper",
                tires: tuple | list | str = TIRE_MODES, obstacles=(), tire_shape: str = "point",
-               elements: str = "linear") -> "Scenario":
+               elements: str = "linear", record_s: float = RECORD_S) -> "Scenario":
         """A Scenario from a parameter set (object, shipped name or TOML path; default the
         vehicle's shipped set) and a terrain (a `TerrainPSD` or a preset name; default
         forestry)."""
@@ -152,7 +164,8 @@ class Scenario:
                    terrain=psd.name or "custom", alpha=float(psd.alpha), beta=float(psd.beta),
                    speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
                    seed=seed, track_model=track_model, tires=tuple(tires),
-                   obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements)
+                   obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements,
+                   record_s=float(record_s))
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed, checked like a new one."""
@@ -176,6 +189,15 @@ class Scenario:
     @property
     def speed_kmh(self) -> float:
         return self.speed_mps * 3.6
+
+    @property
+    def record_kept_s(self) -> float | None:
+        """The analysed seconds the rollout keeps at full rate, s; None: the whole run
+        (`kept_record_s`)."""
+        return self._kept(self.record_s)
+
+    def _kept(self, record_s: float) -> float | None:
+        return kept_record_s(record_s, duration_s=self.duration_s, obstacles=self.obstacles)
 
     # ------------------------------------------------------------ validation
     def _check(self) -> None:
@@ -222,6 +244,10 @@ class Scenario:
             fail("tire_shape", self.tire_shape, "one of " + ", ".join(TIRE_SHAPES))
         if self.elements not in ELEMENTS:
             fail("elements", self.elements, "one of " + ", ".join(ELEMENTS))
+        if isinstance(self.record_s, bool) or not isinstance(self.record_s, float) or not (
+                math.isfinite(self.record_s) and MIN_RECORD_S <= self.record_s <= MAX_DURATION_S):
+            fail("record_s", self.record_s, f"a number {MIN_RECORD_S:g} .. {MAX_DURATION_S:g} s "
+                 "(at least the run's duration_s keeps the whole run)")
         if len(self.obstacles) > MAX_OBSTACLES:
             fail("obstacles", f"{len(self.obstacles)} obstacles", f"at most {MAX_OBSTACLES} (each "
                  "adds a passage analysis and three files)")
@@ -256,7 +282,8 @@ class Scenario:
                 "speed_mps": self.speed_mps, "duration_s": self.duration_s, "dt_s": self.dt_s,
                 "seed": self.seed, "track_model": self.track_model, "tires": list(self.tires),
                 "obstacles": list(self.obstacles), "tire_shape": self.tire_shape,
-                "elements": self.elements, "params": dict(self.param_values)}
+                "elements": self.elements, "record_s": self.record_s,
+                "params": dict(self.param_values)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenario":
@@ -273,7 +300,7 @@ class Scenario:
         if not isinstance(params, dict):
             raise ScenarioError("params: missing table of parameter values")
         kw = {k: v for k, v in d.items() if k in fields}
-        for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s"):
+        for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s", "record_s"):
             if k in kw and isinstance(kw[k], int) and not isinstance(kw[k], bool):
                 kw[k] = float(kw[k])      # TOML and JSON may write 5.0 as 5
         return cls(param_values=tuple(params.items()), **kw)
@@ -309,9 +336,15 @@ class Scenario:
         A scenario without obstacles, point tires and linear elements hashes as before
         those fields existed (campaign keys stay valid); one whose terrain repeats a
         period (longer than TERRAIN_PERIOD_MAX_S, no obstacles) hashes that period too, so
-        that its rows from before terrains repeated are not taken for its own."""
+        that its rows from before terrains repeated are not taken for its own. The record
+        enters as what it keeps (`record_kept_s`), and only where that differs from what
+        the default RECORD_S keeps: every scenario from before record_s was a field ran
+        with the default and keeps its key."""
         d = self.to_dict()
         d.pop("params_source")
+        d.pop("record_s")
+        if self.record_kept_s != self._kept(RECORD_S):
+            d["record_s"] = self.record_kept_s          # None (JSON null): the whole run
         for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
             if d[k] == default:
                 d.pop(k)

@@ -16,7 +16,7 @@ from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, compare
 from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
-from skidder.bridge.scenario import RECORD_S, Scenario
+from skidder.bridge.scenario import Scenario
 
 from ._passage import PASSAGE_UNITS, passage_analysis
 from skidder.bridge.terrain import (PERIOD_MAX_S, default_dx, disc_profile_heightfield,
@@ -152,12 +152,10 @@ def _findings(r) -> dict:
 
 
 def run_twin(scenario: Scenario, *, progress: bool | None = None,
-             record_s: float | None = RECORD_S, nthread: int | None = None,
-             budget: bool = True) -> TwinRun:
+             nthread: int | None = None, budget: bool = True) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
-    record_s : analysed seconds kept at full rate (None: all). With obstacles the
-        whole run is kept: the passages need their time histories.
+    The record kept at full rate is the scenario's (`Scenario.record_kept_s`).
     nthread : as `engine.simulate` (1: one core, the tire modes one after the other)
     budget : level 3's error budget (`compare`), two more linear responses per mode; a
         campaign's table does not carry it
@@ -177,10 +175,8 @@ def run_twin(scenario: Scenario, *, progress: bool | None = None,
                            timestep_s=s.dt_s,
                            elements=s.elements if t == "contact" else "linear"),
                      hf, s.speed_mps, label=t) for t in s.tires]
-    if s.obstacles or (record_s is not None and record_s >= s.duration_s):
-        record_s = None
-    results = simulate(specs, duration_s=s.duration_s, progress=progress, record_s=record_s,
-                       nthread=nthread)
+    results = simulate(specs, duration_s=s.duration_s, progress=progress,
+                       record_s=s.record_kept_s, nthread=nthread)
     comps = {t: compare(r, lin, hf, budget=budget) for t, r in zip(s.tires, results)}
     res = dict(zip(s.tires, results))
     passages = tuple(passage_analysis(res, lin, hf)) if s.obstacles else ()
