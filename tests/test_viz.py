@@ -277,6 +277,30 @@ def test_html_is_deterministic():
     assert viz.playback_html(_box_playback()) == viz.playback_html(_box_playback())
 
 
+def test_packed_commands_match_umsgpack(monkeypatch):
+    # the compiled msgpack packer must write what meshcat's own packer (umsgpack, float32)
+    # writes, byte for byte: the front end decodes these bytes; every command kind of a
+    # scene (terrain mesh with typed-array ext records, boxes, cylinders, transforms,
+    # properties, the animation with repetitions = inf)
+    import umsgpack
+    from skidder.viz import _scene
+
+    lowered = []
+    pack = _scene._pack_command
+
+    def spy(cmd):
+        lowered.append(cmd.lower())
+        return pack(cmd)
+
+    monkeypatch.setattr(_scene, "_pack_command", spy)
+    scene = _scene.build_scene(viz.demo_playback(5.0, vertical_exaggeration=2.0))
+    kinds = {c["type"] for c in lowered}
+    assert kinds == {"set_object", "set_transform", "set_property", "set_animation"}, kinds
+    assert len(scene.commands) == len(lowered) > 20
+    for got, obj in zip(scene.commands, lowered):
+        assert got == umsgpack.packb(obj, force_float_precision="single")
+
+
 def test_sixty_second_playback_under_10_mb(tmp_path):
     pb = viz.demo_playback(60.0, rate_hz=200.0, vertical_exaggeration=2.0)
     assert len(pb.shapes) == 10

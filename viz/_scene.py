@@ -19,6 +19,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import msgpack
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -395,10 +396,30 @@ def _import_meshcat():
     return meshcat
 
 
+def _ext(obj):
+    # meshcat's lower() wraps typed arrays in umsgpack.Ext; msgpack writes the same
+    # ext record from its own type
+    import umsgpack
+
+    if isinstance(obj, umsgpack.Ext):
+        return msgpack.ExtType(obj.type, obj.data)
+    raise TypeError(f"cannot pack a {type(obj).__name__} into a meshcat command")
+
+
+def _pack_command(cmd) -> bytes:
+    """One meshcat command (``SetObject``, ``SetAnimation`` ...) as msgpack bytes, floats
+    as float32.
+
+    The compiled ``msgpack`` packer writes the same bytes as meshcat's own (pure-Python)
+    umsgpack with ``force_float_precision="single"``, about 20 times faster
+    (tests/test_viz.py ``test_packed_commands_match_umsgpack``).
+    """
+    return msgpack.packb(cmd.lower(), use_single_float=True, default=_ext)
+
+
 def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
     """meshcat commands for ``playback``: terrain, bodies, first pose, animation."""
     _import_meshcat()
-    import umsgpack
     from meshcat import geometry as g
     from meshcat.animation import Animation, AnimationClip, AnimationTrack
     from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
@@ -424,15 +445,12 @@ def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
     if k != 1.0:
         frames = {n: exaggerate_poses(p, k) for n, p in frames.items()}
 
-    def pack(cmd) -> bytes:
-        return umsgpack.packb(cmd.lower(), force_float_precision="single")
-
     def path(*parts):
         return MPath(tuple(p for part in parts for p in part.strip("/").split("/")))
 
     cmds = [
-        pack(SetProperty("visible", False, path("Grid"))),
-        pack(SetProperty("visible", False, path("Axes"))),
+        _pack_command(SetProperty("visible", False, path("Grid"))),
+        _pack_command(SetProperty("visible", False, path("Axes"))),
     ]
     margin = 2.0 + max(s.half_extent_m for s in playback.shapes)
     if terrain is not None:
@@ -444,7 +462,7 @@ def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
         mat = g.MeshLambertMaterial(vertexColors=True)
         obj = g.Mesh(geom, mat)
         geom.uuid, mat.uuid, obj.uuid = (_det_uuid("terrain", s) for s in ("geometry", "material", "object"))
-        cmds.append(pack(SetObject(obj, path=path(_ROOT, "terrain"))))
+        cmds.append(_pack_command(SetObject(obj, path=path(_ROOT, "terrain"))))
 
     for name in playback._names:
         s = shapes[name]
@@ -459,8 +477,8 @@ def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
         obj = g.Mesh(geom, mat)
         geom.uuid, mat.uuid, obj.uuid = (_det_uuid("body", name, x) for x in ("geometry", "material", "object"))
         p = path(_ROOT, "bodies", name)
-        cmds.append(pack(SetObject(obj, path=p)))
-        cmds.append(pack(SetTransform(_pose_matrix(frames[name][0]), p)))
+        cmds.append(_pack_command(SetObject(obj, path=p)))
+        cmds.append(_pack_command(SetTransform(_pose_matrix(frames[name][0]), p)))
 
     # The scene follows the vehicle: the root frame moves by minus the bodies'
     # horizontal centroid, so the camera and its orbit target stay on the
@@ -482,7 +500,7 @@ def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
             tracks={"position": AnimationTrack("position", "vector3", frame_idx, p[:, :3].tolist()),
                     "quaternion": AnimationTrack("quaternion", "quaternion", frame_idx, quat_xyzw.tolist())},
             fps=fps, name=name)
-    cmds.append(pack(SetTransform(_translation(root_pos[0]), path(_ROOT))))
+    cmds.append(_pack_command(SetTransform(_translation(root_pos[0]), path(_ROOT))))
 
     # Camera: behind-left of the vehicle, above it, at a distance set by its size.
     first = np.stack([frames[n][0, :3] for n in playback._names]) - centroid[0]
@@ -490,10 +508,10 @@ def build_scene(playback: Playback, *, fps: float = 30.0) -> _Scene:
     size = max(2.0 * reach, 1.0)   # m, about the vehicle's length
     cam_world = np.array([-0.6 * size, 0.85 * size, 0.4 * size])
     cam_local = [cam_world[0], cam_world[2], -cam_world[1]]   # meshcat's camera frame is y-up
-    cmds.append(pack(SetProperty("position", [float(c) for c in cam_local],
+    cmds.append(_pack_command(SetProperty("position", [float(c) for c in cam_local],
                                  path("Cameras", "default", "rotated", "<object>"))))
     # Infinite repetitions: the clip loops until the page is closed.
-    cmds.append(pack(SetAnimation(Animation(clips=clips, default_framerate=fps), play=True,
+    cmds.append(_pack_command(SetAnimation(Animation(clips=clips, default_framerate=fps), play=True,
                                   repetitions=math.inf)))
     return _Scene(commands=cmds, title=playback.title, label=_scale_label(k),
                   t0_s=float(playback.times_s[0]), duration_s=(n_frame - 1) / fps)
