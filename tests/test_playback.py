@@ -19,7 +19,7 @@ import pytest
 from skidder import analytic
 from skidder import viz
 from skidder.bridge import display as pbm
-from skidder.bridge.compare import compare
+from skidder.bridge.compare import analytic_reference, compare
 from skidder.bridge.terrain import synthesize
 from skidder.bridge.engine import build
 from skidder.bridge.engine import RunSpec, simulate
@@ -42,7 +42,8 @@ def run():
     engines = {t: build(params, vehicle="13dof", tires=t, hfield=hf, speed_mps=V) for t in MODES}
     results = dict(zip(MODES, simulate([RunSpec(engines[t], hf, V, label=t) for t in MODES],
                                        duration_s=DURATION_S, progress=False)))
-    comps = {t: compare(results[t], analytic.model13(params), hf, budget=False) for t in MODES}
+    ref = analytic_reference(analytic.model13(params), hf, V, results["bonded"].dt_s)
+    comps = {t: compare(results[t], ref, budget=False) for t in MODES}
     return params, hf, engines, results, comps
 
 
@@ -154,6 +155,22 @@ def test_playback_html_is_self_contained(run, tmp_path):
     assert "13dof table3, contact tires" in text
 
 
+def test_one_scene_writes_both_files(run, tmp_path):
+    # write_rollout_outputs builds the scene once for playback.html and scene.npz: the
+    # files are those of the result's own calls, byte for byte
+    _, hf, engines, results, _ = run
+    args = (results["contact"], engines["contact"], hf)
+    scene = pbm.rollout_scene(*args)
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d, src in ((a, args), (b, (scene, None, None))):
+        pbm.write_playback(*src, d)
+        pbm.save_rollout_scene(*src, d)
+        pbm.write_playback(*src, d / "titled", title="t <1>")
+    for name in ("playback.html", "scene.npz", "titled/playback.html"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    assert "t &lt;1&gt;" in (b / "titled/playback.html").read_text(encoding="utf-8")
+
+
 def test_playback_size_for_60_s_under_10_mb(run):
     """Size grows linearly with the shown time (the terrain mesh is capped): measure the
     cost per second on two windows of this run and extrapolate to a 60 s rollout,
@@ -241,7 +258,8 @@ def test_psd_figure_png_and_svg(run, tmp_path):
     part = simulate(RunSpec(em3, hf3, V), duration_s=3 * DURATION_S, record_s=DURATION_S / 2,
                     progress=False)
     assert not part.recorded_all
-    pbm.figures(compare(part, analytic.model13(params), hf3, budget=False), tmp_path / "part")
+    ref3 = analytic_reference(analytic.model13(params), hf3, V, part.dt_s)
+    pbm.figures(compare(part, ref3, budget=False), tmp_path / "part")
     svg = (tmp_path / "part" / "psd_comparison.svg").read_text(encoding="utf-8")
     assert f"{3 * DURATION_S:.0f} s analysed" in svg
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import zipfile
 import zlib
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping
@@ -339,6 +340,12 @@ def rollout_scene(result, engine_model, heightfield, *, title: str | None = None
                         meta=meta)
 
 
+def _scene_of(result, engine_model, heightfield, title) -> RolloutScene:
+    if isinstance(result, RolloutScene):
+        return result if title is None else dataclasses.replace(result, title=str(title))
+    return rollout_scene(result, engine_model, heightfield, title=title)
+
+
 def write_playback(result, engine_model, heightfield, out_dir, *, exaggeration: float = 1.0,
                    max_duration_s: float | None = MAX_PLAYBACK_S, fps: float = 30.0,
                    title: str | None = None) -> Path:
@@ -353,11 +360,14 @@ def write_playback(result, engine_model, heightfield, out_dir, *, exaggeration: 
         default keeps the file under 10 MB (docs/viewer.md)
     fps : animation frame rate, frames/s
 
+    A `RolloutScene` may be passed as ``result`` with ``engine_model`` and
+    ``heightfield`` None (a caller that writes scene.npz too builds it once).
+
     Returns
     -------
     pathlib.Path of the file.
     """
-    scene = rollout_scene(result, engine_model, heightfield, title=title)
+    scene = _scene_of(result, engine_model, heightfield, title)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     pb = scene.playback(exaggeration=exaggeration, max_duration_s=max_duration_s)
@@ -373,10 +383,7 @@ def save_rollout_scene(result, engine_model, heightfield, out_dir, *,
     and meta; `load_rollout_scene` reads it back. A `RolloutScene` may be passed
     as ``result`` with ``engine_model`` and ``heightfield`` None.
     """
-    if isinstance(result, RolloutScene):
-        scene = result
-    else:
-        scene = rollout_scene(result, engine_model, heightfield, title=title)
+    scene = _scene_of(result, engine_model, heightfield, title)
     x, y, z = scene.terrain
     parts = scene.parts
     size = np.full((len(parts), 3), np.nan)

@@ -9,7 +9,7 @@ from skidder.bridge.io import staged_folder, to_json, write_atomic
 
 from ._figures import save_figure
 
-from ._playback import figures, save_rollout_scene, write_playback
+from ._playback import figures, rollout_scene, save_rollout_scene, write_playback
 
 __all__ = ["write_rollout_outputs", "ROLLOUT_FILES", "passage_figure"]
 
@@ -34,8 +34,9 @@ def write_rollout_outputs(run, out_dir, *, summary: dict | None = None) -> list[
         write_atomic(stage / "summary.json", to_json(summary) + "\n")
         run.hfield.save(stage / "terrain.npz")
         mode = "contact" if "contact" in run.results else "bonded"
-        write_playback(run.results[mode], run.engines[mode], run.hfield, stage)
-        save_rollout_scene(run.results[mode], run.engines[mode], run.hfield, stage)
+        scene = rollout_scene(run.results[mode], run.engines[mode], run.hfield)
+        write_playback(scene, None, None, stage)
+        save_rollout_scene(scene, None, None, stage)
         figures(run.comparisons, stage)
         names = list(ROLLOUT_FILES)
         for i, ps in enumerate(getattr(run, "passages", ()), start=1):
