@@ -52,8 +52,8 @@ def test_spec_round_trips_and_scenario_carries_it():
     assert s.replace(tire_shape="point").key != s.key
     plain = Scenario.create()
     d = plain.to_dict()
-    for k in ("obstacles", "tire_shape", "elements", "params_source"):
-        d.pop(k)
+    for k in ("obstacles", "tire_shape", "elements", "params_source", "record_s"):
+        d.pop(k)            # fields that came later (record_s: to_dict had none then)
     import hashlib
     import json
     assert plain.key == hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
