@@ -235,7 +235,7 @@ def test_chained_chunks_are_one_native_call(tires):
     assert res.time_s.size % int(round(chunk_s / res.dt_s)) != 0
     run = _Run(spec, 3.0)
     m = spec.engine.model
-    ctrl = (run.ctrl_chunk(0, run.nstep)[None] if tires == "bonded"
+    ctrl = (run.ground.ctrl_chunk(0, run.nstep)[None] if tires == "bonded"
             else (run.ctrl[None, None] if m.nu else None))
     with mujoco.rollout.Rollout(nthread=0) as ro:
         _, sd = ro.rollout(m, mujoco.MjData(m), run.state0[None], ctrl, nstep=run.nstep)

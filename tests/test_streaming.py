@@ -62,7 +62,7 @@ def test_flight_counter_chunk_by_chunk_is_the_whole_series_finder():
     """Flights (>= FLIGHT_MIN_STEPS steps off the ground) decided per chunk with M - 1 steps
     of margin either side equal `_flights` on the whole series, including runs that
     straddle chunk edges and runs of exactly M - 1 and M steps at the edges."""
-    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights, _runs
+    from skidder.bridge.engine._flights import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights, _runs
 
     rng = np.random.default_rng(11)
     n, n0, n_rec = 20_000, 3_000, 12_345
@@ -92,7 +92,7 @@ def test_flight_finder_is_the_definition_step_by_step(p_lost):
     """`_flights`, the reference of the counter tests, against its definition applied step by
     step: a step is in a flight when the run of lost steps through it is >= M long
     (edges of the array included; an off-by-one in a run's end or length fails)."""
-    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _flights, _runs
+    from skidder.bridge.engine._flights import FLIGHT_MIN_STEPS as M, _flights, _runs
 
     rng = np.random.default_rng(int(p_lost * 100))
     raw = rng.random((3_000, 3)) < p_lost
@@ -119,7 +119,7 @@ def test_flight_finder_is_the_definition_step_by_step(p_lost):
 
 
 def test_flight_counter_with_uneven_chunks():
-    from skidder.bridge.engine._rollout import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights
+    from skidder.bridge.engine._flights import FLIGHT_MIN_STEPS as M, _FlightCounter, _flights
 
     rng = np.random.default_rng(5)
     n = 6_000
@@ -177,7 +177,7 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
 
 
 def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
-    """The rollout's gravity removal (`_Run._remove_gravity`: g R^T e_z from the sites'
+    """The rollout's gravity removal (`_layout._Columns.remove_gravity`: g R^T e_z from the sites'
     worldz sensors) against scipy's Rotation of MuJoCo's own site frames, at a pose turned
     about every axis, on every accelerometer (the world axis taken in the wrong frame, a
     component or site mixed up, or a sign slip, turns gravity the wrong way)."""
@@ -200,8 +200,8 @@ def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
     d.qpos[hinge] += rng.uniform(-0.4, 0.4, len(hinge))
     mujoco.mj_forward(m, d)
     sens = d.sensordata[None, :].copy()
-    phys = sens[:, :run.nphys].copy()
-    run._remove_gravity(phys, sens)
+    phys = sens[:, :run.cols.nphys].copy()
+    run.cols.remove_gravity(phys, sens)
     up = -m.opt.gravity
     n_acc = 0
     for i in range(m.nsensor):
@@ -215,7 +215,7 @@ def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
         np.testing.assert_allclose(phys[0, adr:adr + 3], want, rtol=0, atol=1e-13)
         n_acc += 1
     assert n_acc == 5
-    other = np.setdiff1d(np.arange(run.nphys), run.g_cols)
+    other = np.setdiff1d(np.arange(run.cols.nphys), run.cols.g_cols)
     np.testing.assert_array_equal(phys[0, other], sens[0, other])    # the rest untouched
 
 
@@ -263,7 +263,7 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     em = build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=V)
     spec = RunSpec(em, hf, V)
     run = _Run(spec, dur)
-    assert run.flat_ribbons == flat
+    assert run.ground.flat_ribbons == flat
     r = simulate(spec, duration_s=dur, progress=False)
     want = hf.elevation(r.wheel_x_m, r.wheel_y_m)
     if flat:   # np.interp against the triangle formula: rounding of x ~ 40 m over dx, 1e-13 m
@@ -274,7 +274,7 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     M, K = np.asarray(lin.M), np.asarray(lin.K)
     E = 0.5 * (np.einsum("ni,ij,nj->n", r.qdot, M, r.qdot) + np.einsum("ni,ij,nj->n", r.q, K, r.q))
     # the rollout's from Cholesky factors: the same sums in another order, rounding only
-    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / run.E_ref, rel=1e-12)
+    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / run.monitor.E_ref, rel=1e-12)
 
 
 @pytest.mark.engine

@@ -1,9 +1,20 @@
-"""The ground under the wheels during a run: the bonded ground schedule (docs/engine.md,
-'Tire modes')."""
+"""The ground under the wheels during a run.
+
+`ground_schedule`, the control that moves a bonded ground point along its path
+(docs/engine.md, 'Tire modes'); `_Ground`, the elevation each wheel traverses and each
+bonded ground point follows; `_Wrap`, a terrain that repeats past its grid (the hfield
+moved a period ahead between chunks); the checks that the wheels start on the lead-in
+and the grid is long enough.
+"""
 
 from __future__ import annotations
 
+import copy
+
+import mujoco
 import numpy as np
+
+from skidder.bridge.terrain import WRAP_GUARD_M, Heightfield
 
 from ._model import GROUND_FOLLOW_HZ, EngineError
 
@@ -31,3 +42,176 @@ def ground_schedule(em: "EngineModel", z0_m: np.ndarray, dt_s: float) -> np.ndar
     acc = (z[1:] - 2 * z[:-1] + prev) / dt_s**2
     w = 2 * np.pi * GROUND_FOLLOW_HZ
     return acc + w * w * z[:-1]
+
+
+def check_start(hf: Heightfield, wx: np.ndarray, wy: np.ndarray, r: float) -> None:
+    """The wheels (sphere centres wx, wy (4,), radius r) start on the flat lead-in, on the tracks."""
+    T = hf.meta.get("half_track_m")
+    flat = hf.meta.get("flat_end_m")
+    if flat is None or T is None:
+        raise EngineError("terrain: not a synthesised two-track heightfield (no lead-in meta)")
+    if np.any(wx - r < hf.x0_m + hf.dx_m) or np.any(wx + r > flat):
+        raise EngineError(f"terrain: the wheels start at x = {np.round(wx, 2).tolist()} m, "
+                          f"not on the flat lead-in [{hf.x0_m:.2f}, {flat:.2f}] m "
+                          "(synthesize with the vehicle's x_start_m)")
+    want = np.array([-T, T, -T, T])
+    if np.any(np.abs(wy - want) > 1e-6):
+        raise EngineError(f"terrain: the wheels start at y = {np.round(wy, 4).tolist()} m, "
+                          f"not on the tracks y = -T, +T = {-T}, {T} m")
+
+
+def check_length(hf: Heightfield, wx: np.ndarray, r: float, V: float, total_s: float,
+                 duration_s: float) -> None:
+    """A grid that does not repeat holds the run: the front wheels stay on it."""
+    x_need = float(max(wx)) + V * total_s + r
+    x_have = hf.x_end_m - (np.ceil(r / hf.dx_m) + 1) * hf.dx_m
+    if x_need > x_have:
+        raise EngineError(
+            f"terrain: too short for {duration_s:g} s analysed at {V:g} m/s: the front "
+            f"wheels reach x = {x_need:.2f} m, the grid ends at {hf.x_end_m:.2f} m; "
+            f"synthesize it with duration_s >= {duration_s + (x_need - x_have) / V:.1f}")
+
+
+class _Ground:
+    """The elevation under the wheels: what the record's path reads and the bonded ground
+    points follow (made per chunk, beside the native calls).
+
+    wx0, wy0 (4,): the wheels' centres at the design pose; ymax: a wheel's allowed
+    lateral offset from its track; track_y (4,): the tracks' y; flat_ribbons: whether
+    each ribbon is flat across y (the path is then the line along the track).
+    """
+
+    def __init__(self, hf: Heightfield, em, r: float, wx: np.ndarray, wy: np.ndarray,
+                 V: float, dt: float):
+        self.hf, self.em, self.r, self.V, self.dt = hf, em, r, V, dt
+        # bonded: the ground points' schedule along the surface under each wheel point
+        # (the carriage holds V exactly: no contact acts on it in this mode), made per chunk
+        self.bonded = em.tires == "bonded"
+        # disc tires (docs/obstacles.md): the grid carries the rolling-disc profile of
+        # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
+        # point follows that same traced profile, not the grid itself
+        self.disc = hf.meta.get("disc_radius_m") is not None
+        self.ymax = 0.5 * hf.dy_m - self.r      # a wheel's allowed lateral offset
+        T = hf.meta["half_track_m"]
+        self.track_y = np.array([-T, T, -T, T])
+        self.flat_ribbons = False
+        if self.bonded and not self.disc:
+            lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
+            # the wheels on one line (front and rear of a track) interpolated together
+            self.lines = [(np.array([i for i, yi in enumerate(wy.tolist()) if yi == y]), line)
+                          for y, line in lines.items()]
+            # the record's path, the surface under the wheel centres: where each ribbon
+            # (its track +- the allowed lateral offset, _monitor) lies between two
+            # equal grid rows, the surface does not vary across y there and is the line
+            # along the track (3x cheaper than the general triangle interpolation)
+            z, ymax = hf.quantised(), self.ymax
+            rows = [int(np.clip(np.floor((y - hf.y0_m) / hf.dy_m), 0, z.shape[0] - 2))
+                    for y in self.track_y.tolist()]
+            self.flat_ribbons = all(
+                hf.y0_m + r * hf.dy_m <= y - ymax and y + ymax <= hf.y0_m + (r + 1) * hf.dy_m
+                and np.array_equal(z[r], z[r + 1]) for r, y in zip(rows, self.track_y.tolist()))
+        self.wx0, self.wy0 = wx, wy
+
+    def wheel_paths(self, x: np.ndarray) -> np.ndarray:
+        """The sphere-dilated profile under each wheel's sphere at centre x (n, 4), m."""
+        return self.hf.wheel_path(x, ("right", "left", "right", "left"), self.r)
+
+    def ground(self, x, y):
+        """Bonded: the elevation each ground point follows (n, 4), m."""
+        return self.wheel_paths(x) if self.disc else self.hf.elevation(x, y)
+
+    def path(self, wx: np.ndarray, wy: np.ndarray) -> np.ndarray:
+        """The elevation traversed at sphere centres (wx, wy) (n, 4): bonded the surface
+        under the wheel points, which the ground points follow; contact the sphere-dilated
+        profile under each sphere (RolloutResult.wheel_path_m)."""
+        if self.flat_ribbons:
+            return self.along_lines(wx)
+        return self.ground(wx, wy) if self.bonded else self.wheel_paths(wx)
+
+    def along_lines(self, x: np.ndarray) -> np.ndarray:
+        """Bonded: the surface along each wheel point's start line at x (n, 4), m."""
+        out = np.empty(x.shape)
+        if self.hf.wrap is not None:
+            x = self.hf.wrap_x(x)
+        for cols, (xl, zl) in self.lines:
+            # wheel by wheel (the transpose): np.interp starts each search from the last
+            # point's interval, so sorted x costs O(1) a point; front and rear wheels
+            # interleaved jump a wheelbase each point, a full search (4x slower)
+            out[:, cols] = np.interp(x[:, cols].T, xl, zl).T
+        return out
+
+    def ctrl_chunk(self, i0: int, k: int) -> np.ndarray:
+        """Bonded: the ground schedule's controls of steps i0 .. i0 + k - 1 (k, 4)."""
+        a = max(i0 - 1, 0)                       # the second difference needs z0_{i0 - 1}
+        tk = np.arange(a, i0 + k + 1) * self.dt
+        xk = self.wx0[None, :] + self.V * tk[:, None]
+        # the wheel points keep their y: the disc's traced profile, or the surface along
+        # each line, interpolated
+        z0 = (self.ground(xk, np.broadcast_to(self.wy0, xk.shape)) if self.disc
+              else self.along_lines(xk))
+        u = ground_schedule(self.em, z0, self.dt)
+        return u[i0 - a:]
+
+
+class _Wrap:
+    """A terrain that repeats one period past its grid (Heightfield.wrap): the run gets
+    its own copy of the model (``model``), whose hfield geom `place_ground` moves a whole
+    number of periods ahead before each chunk, so that the grid lies under the wheels;
+    chunks are cut short enough to stay on it (``max_chunk_steps``)."""
+
+    def __init__(self, hf: Heightfield, m: mujoco.MjModel, V: float, r: float, dt: float,
+                 wx: np.ndarray, duration_s: float, centre_cols: slice):
+        self.V, self.r, self.dt = V, r, dt
+        from_m, n_cells = hf.wrap
+        # the terrain serves the distance it was synthesised for, as a whole grid would
+        have_m = float(hf.meta["speed_mps"]) * float(hf.meta["duration_s"])
+        need_m = self.V * duration_s
+        if need_m > have_m * (1 + 1e-9):
+            raise EngineError(
+                f"terrain: synthesised for {have_m:.1f} m analysed, {duration_s:g} s at "
+                f"{self.V:g} m/s need {need_m:.1f} m; synthesize it with "
+                f"duration_s >= {need_m / float(hf.meta['speed_mps']):.1f}")
+        # a wheel that reaches past the guard would read the ramp or the grid's end where
+        # the surface is periodic: the disc profile's R - r plus the sphere, or the sphere
+        reach = self.r + float(hf.meta.get("disc_radius_m") or 0.0) + hf.dx_m
+        if reach > WRAP_GUARD_M:
+            raise EngineError(f"terrain: a wheel reaching {reach:.2f} m does not fit a repeating "
+                              f"grid's {WRAP_GUARD_M:g} m guard; synthesize it with period_max_s=None")
+        self.model = copy.copy(m)           # the caller's model is never moved
+        g = [i for i in range(self.model.ngeom) if self.model.geom_type[i] == mujoco.mjtGeom.mjGEOM_HFIELD]
+        if len(g) != 1 or self.model.body_bvhnum[0] > 1:
+            # several world geoms share one compiled bounding-volume tree, which a moved
+            # hfield would leave behind
+            raise EngineError(f"engine: a repeating terrain needs the hfield as the world's one "
+                              f"geom; the model has {len(g)} hfield geom(s) and "
+                              f"{int(self.model.body_bvhnum[0])} world volumes")
+        self.ground_geom, self.ground_x = g[0], float(self.model.geom_pos[g[0], 0])
+        self.period_m = n_cells * hf.dx_m
+        self.wrap_lo = from_m + self.r      # the wheels' centres stay in [lo, hi] + k period
+        self.wrap_hi = hf.x_end_m - WRAP_GUARD_M - self.r
+        self.shift = 0
+        # the room a chunk has: the wheels' rear end placed at most one period past lo, the
+        # front at most hi; at 1.25 V (a carriage holds V within a few % on honest ground)
+        room = self.wrap_hi - (self.wrap_lo + self.period_m) - float(np.ptp(wx))
+        self.max_chunk_steps = int(room / (1.25 * self.V) / self.dt)
+        if self.max_chunk_steps < 1:
+            raise EngineError(f"terrain: its wrapped grid leaves {room:.2f} m of room for a chunk "
+                              f"at {self.V:g} m/s (synthesize it with this vehicle and speed)")
+        self.centre_x = np.arange(centre_cols.start, centre_cols.stop, 3)
+
+    def place_ground(self, x: np.ndarray) -> None:
+        """Before a chunk, wheels at centre x (4,): the hfield geom as many whole periods
+        ahead as the rear wheel has gone past its first period (the surface under every
+        wheel is unchanged: it is periodic there)."""
+        k = max(int(np.floor((float(x.min()) - self.wrap_lo) / self.period_m)), 0)
+        if k != self.shift:
+            self.model.geom_pos[self.ground_geom, 0] = self.ground_x + k * self.period_m
+            self.shift = k
+
+    def check_window(self, x: np.ndarray, i1: int) -> None:
+        """After a chunk, wheels at centre x (4,): still on the grid as placed."""
+        if float(x.max()) > self.wrap_hi + self.shift * self.period_m:
+            raise EngineError(f"engine: the vehicle outran its terrain's grid near t = {i1 * self.dt:.1f} s "
+                              f"(front wheel at x = {float(x.max()):.2f} m, the grid placed to "
+                              f"{self.wrap_hi + self.shift * self.period_m:.2f} m): its speed rose "
+                              f"25 % over {self.V:g} m/s")

@@ -138,11 +138,9 @@ def _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements="linear"):
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.gravity = [0.0, 0.0, -G]
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
-    # The solver scales its tolerance by the mean diagonal inertia, which the
-    # carriage's 1e10 armature inflates ~1e9-fold: at 1e-10 it accepts the warm
-    # start after 0 iterations and the contact ignores velocity changes of 1e-7
-    # m/s (measured: the tire row's dv'/dv = -26.4 instead of 0.0199). 1e-14
-    # restores one Newton iteration per step (exact for these linear constraints).
+    # the solver's tolerance is scaled by the mean inertia, which the carriage's armature
+    # inflates ~1e9-fold; 1e-14 restores one Newton iteration a step (docs/engine.md,
+    # 'Level 2: modes')
     spec.option.tolerance = 1e-14
     spec.option.iterations = 50
     geo = _geometry(p, vehicle)

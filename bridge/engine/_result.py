@@ -1,0 +1,129 @@
+"""What a run takes (`RunSpec`) and what it gives (`RolloutResult`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from skidder.bridge.terrain import Heightfield
+
+__all__ = ["RolloutResult", "RunSpec"]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: an engine model over its heightfield at constant speed.
+
+    engine : skidder.bridge.engine.EngineModel built with ``hfield=hfield``
+    hfield : the Heightfield the model was built over (for the traversed path)
+    speed_mps : carriage speed, m/s (sets the initial velocity)
+    label : free text carried into the result (e.g. "bonded seed 3")
+    """
+
+    engine: object
+    hfield: Heightfield
+    speed_mps: float
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Time-major outputs of one run (n_t samples at t_n = n dt, from t = 0).
+
+    The series are the run's record: its first n_t of ``total_steps`` samples (all of
+    them unless `simulate` was given ``record_s``). What covers the whole analysed
+    window, accumulated while the run went: ``ride_welch`` (analytic.WelchPSD of the
+    STREAM_CHANNELS: the seat accelerometer's z, the step accelerations of theta_s and
+    phi_s, the seat accelerometer's x and y, gravity removed; None under one Welch
+    segment), ``ride_vdv`` ({z, theta, phi}: VDV of the ISO-weighted signals, Wk, We,
+    We, weighted from rest at t = 0 and summed over the window, m/s^1.75 and
+    rad/s^1.75), `contact_loss_fraction`, `tensile_fraction`, `findings`.
+
+    time_s (n_t,); dt_s; analysis_start_s: first time of the analysed window, s.
+    q (n_t, n_q): analytic coordinates, qmap @ (qpos - qpos_design), m / rad;
+    qdot, qacc (n_t, n_q): their rates, m/s / rad/s, m/s² / rad/s² (qacc is the
+    engine's own step acceleration mapped by vmap).
+    sensors: name -> (n_t,) or (n_t, dim) sensor data; accelerometers with gravity
+    removed (the gravity vector expressed in the site frame subtracted), m/s².
+    tire_force_n (n_t, 4): ground force on wheels 1-4, N, compression positive:
+    contact mode the touch sensors (0 when lost); bonded the tire spring's force
+    on its prescribed ground point (negative where the linear tire would pull).
+    contact_lost (n_t, 4) bool: contact mode, tire force <= 0 for at least
+    FLIGHT_MIN_STEPS steps (the tire left the ground; shorter losses are the contact
+    passing a prism edge, counted as ``findings()["contact_chatter_fraction"]``);
+    bonded, never (the ground point cannot be left).
+    wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m (the engine's own, every step).
+    wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
+    (Heightfield.wheel_path, the sphere-dilated profile); bonded the surface under
+    the wheel point (Heightfield.elevation), which the ground points follow.
+    tire_z_m (n_t, 4): elevation of the ground point the sphere traces (sphere centre z
+    - ``contact_centre_m``: r, the sphere bottom; R with geometric elements), m (includes
+    the contact penetration).
+    pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
+    (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S of the record.
+    Every kinematic quantity comes out of the native rollout itself, as sensors
+    (EngineModel.kinematic_sensors): no pose is recomputed in Python.
+    """
+
+    time_s: np.ndarray
+    dt_s: float
+    analysis_start_s: float
+    q: np.ndarray
+    qdot: np.ndarray
+    qacc: np.ndarray
+    sensors: dict
+    tire_force_n: np.ndarray
+    contact_lost: np.ndarray
+    wheel_x_m: np.ndarray
+    wheel_y_m: np.ndarray
+    wheel_path_m: np.ndarray
+    tire_z_m: np.ndarray
+    pose_time_s: np.ndarray
+    body_names: tuple
+    body_pos: np.ndarray
+    body_quat: np.ndarray
+    vehicle: str
+    tires: str
+    speed_mps: float
+    sphere_radius_m: float
+    steps_per_s: float
+    label: str = ""
+    meta: dict = field(default_factory=dict)
+    total_steps: int = 0
+    ride_welch: object = None
+    ride_vdv: dict | None = None
+    loss_fraction: np.ndarray | None = None
+    tensile_fraction_window: np.ndarray | None = None
+
+    @property
+    def window(self) -> slice:
+        """Samples of the analysed window that the record holds."""
+        return slice(int(round(self.analysis_start_s / self.dt_s)), self.time_s.size)
+
+    @property
+    def recorded_all(self) -> bool:
+        """Whether the record holds the whole run (else its first part only)."""
+        return self.time_s.size >= self.total_steps
+
+    def contact_loss_fraction(self) -> np.ndarray:
+        """(4,) fraction of the analysed time each tire is off the ground (whole window)."""
+        return np.asarray(self.loss_fraction, float)
+
+    def tensile_fraction(self) -> np.ndarray:
+        """(4,) fraction of the analysed time the engine's tire force pulls (bonded only;
+        0 in contact mode, whose contact cannot pull; whole window)."""
+        return np.asarray(self.tensile_fraction_window, float)
+
+    def findings(self) -> dict:
+        """Large physical motion over the whole run: reported, never an error.
+
+        peak_pitch_rad, peak_roll_rad: max |theta_s|, |phi_s|; airborne_s (4,): time
+        each wheel is off the ground; all_airborne_s: time all four are;
+        longest_flight_s (4,); contact_chatter_fraction (4,): analysed time in contact
+        losses too short to be flights (numerical, reported apart); rollover: None or {"axis", "time_s", "angle_rad",
+        "limit_rad"} the first time the sprung mass tips past its static stability
+        angle (roll atan(T/H), pitch atan(WB1/H) nose down, atan(WB2/H) nose up, H
+        the cg height, T the wheel arm); peak_energy_ratio: max E / E_ref (ENERGY_LIMIT).
+        """
+        return dict(self.meta.get("findings", {}))

@@ -1,0 +1,90 @@
+"""Statistics over a run's whole analysed window, accumulated chunk by chunk.
+
+The Welch sums of STREAM_CHANNELS (analytic.WelchStream), the VDV of the ride
+channels (ISO 2631-1 §6.3.2) and the tensile counts of the tire forces: what a run
+measures over its whole window, in memory of one chunk.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from scipy import signal
+
+from skidder import analytic
+
+__all__ = ["STREAM_CHANNELS"]
+
+# the channels a rollout accumulates Welch sums of over its whole window: the ride
+# channels (analytic.RIDE_CHANNELS, z theta phi), then the seat's fore-aft and lateral
+# accelerations (Wd-weighted for the daily exposure A(8))
+STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
+
+
+@functools.lru_cache(maxsize=16)
+def _weighting_sos(name: str, fs_hz: float) -> np.ndarray:
+    """analytic.weighting_sos, designed once per process (~8 ms each; a campaign worker
+    starts hundreds of runs at one rate). Shared: not to be written to (scipy's sosfilt
+    takes no read-only array)."""
+    return analytic.weighting_sos(name, fs_hz)
+
+
+class _Window:
+    """The window's accumulators: Welch sums, VDV fourth powers, tensile counts.
+
+    dt: step, s; stream: the seat's columns (`_layout._Columns.stream`) or None (then
+    only the tensile counts); g_up: gravity, m/s²; i_angle: the columns of theta_s,
+    phi_s in q.
+    """
+
+    def __init__(self, dt: float, stream: dict | None, g_up: float, i_angle: tuple[int, int]):
+        self.dt, self.stream, self.g_up, self.i_angle = dt, stream, g_up, i_angle
+        # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
+        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
+        # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
+        # analytic.weight_signal on the whole record), fourth powers summed over the window
+        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt)
+                        for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
+        self.vdv_rows = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
+                         for w in self.vdv_sos}
+        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
+                       for w, sos in self.vdv_sos.items()}
+        self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
+        self.tensile = np.zeros(4)
+
+    def push(self, a: int, qacc: np.ndarray, phys: np.ndarray | None, sens: np.ndarray,
+             F: np.ndarray) -> None:
+        """One chunk: its steps from a on are in the window. qacc (nstep, n_q); phys: the
+        chunk's sensors with gravity removed when the record holds all of it, else None
+        (the seat's columns are then made from sens (nstep, nsensordata)); F (nstep, 4) N."""
+        nstep = sens.shape[0]
+        if self.stream is not None:
+            # channel-major (STREAM_CHANNELS): filters and FFTs run along contiguous rows
+            ride = np.empty((len(STREAM_CHANNELS), nstep))
+            ride[1] = qacc[:, self.i_angle[0]]
+            ride[2] = qacc[:, self.i_angle[1]]
+            seat = self.stream
+            if phys is not None:
+                ride[[0, 3, 4]] = phys[:, seat["cols"]].T
+            else:
+                ride[[0, 3, 4]] = sens[:, seat["cols"]].T
+                if seat["g_rows"]:
+                    ride[seat["g_rows"]] -= self.g_up * sens[:, seat["g_src"]].T
+            for w, sos in self.vdv_sos.items():
+                rows = self.vdv_rows[w]
+                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
+                y2 = np.square(y[:, a:])
+                self.vdv4[rows] += np.sum(y2 * y2, axis=1)
+            if a < nstep:
+                self.welch.push(ride[:, a:].T)
+        if a < nstep:
+            self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
+
+    def result(self) -> tuple:
+        """The window's Welch estimate (None under one segment) and VDV (None without the
+        seat's channels), m/s^1.75 and rad/s^1.75."""
+        welch = self.welch.result() if self.welch.n_segments else None
+        vdv = (dict(zip(analytic.RIDE_CHANNELS, (self.vdv4 * self.dt) ** 0.25))
+               if self.stream is not None and self.welch.n_samples else None)
+        return welch, vdv
