@@ -25,6 +25,7 @@ from urllib.parse import urlsplit
 from skidder.analytic import RIDE_CHANNELS, SkidderError, quoted
 from skidder.bridge.io import OutputError, to_json, write_atomic
 
+from ._host import HostedCluster
 from ._spec import CampaignError, CampaignRun, CampaignSpec
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
@@ -247,13 +248,18 @@ def local_cluster(n_workers: int | None = None):
 
     import dask
     from dask.distributed import LocalCluster
+    n = _worker_count(n_workers)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address=None, silence_logs=logging.ERROR)
+
+
+def _worker_count(n_workers) -> int:
     n = n_workers or os.cpu_count() or 1
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= max_workers():
         raise CampaignError(f"workers: {quoted(n)}; expected 1 .. {max_workers()} "
                             f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores)")
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}):
-        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                            dashboard_address=None, silence_logs=logging.ERROR)
+    return n
 
 
 def scheduler_address(text, *, name: str = "scheduler") -> str:
@@ -335,77 +341,25 @@ def _import_distributed() -> None:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)    # a pending Ctrl-C acts here
 
 
-def _start_cluster(n_workers):
-    """`local_cluster`, closed again whatever stops its start-up (Ctrl-C included): an
-    instance interrupted half-built is closed here, quietly, not by distributed's atexit
-    hook (which prints a traceback over the 'interrupted' line)."""
-    from distributed.deploy.spec import SpecCluster
-    before = set(SpecCluster._instances)
-    try:
-        return local_cluster(n_workers)
-    except BaseException:
-        for c in set(SpecCluster._instances) - before:
-            _close_quietly(c)
-        raise
-
-
-def _ignore_sigint(worker=None) -> None:
-    import signal
-    import threading
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _ignore_ctrl_c_plugin():
-    """A worker plugin for the embedded cluster's workers (restarted ones too): they share
-    the terminal's process group, so a Ctrl-C reaches each; the campaign closes them
-    itself, and their own KeyboardInterrupt would print a traceback each over the one line.
-    (A worker still starting has not run it yet: docs/campaigns.md, 'Ctrl-C'.)"""
-    from distributed.diagnostics.plugin import WorkerPlugin
-
-    class IgnoreCtrlC(WorkerPlugin):
-        name = "skidder-ignore-ctrl-c"
-
-        def setup(self, worker):
-            _ignore_sigint(worker)
-    return IgnoreCtrlC()
+def _start_cluster(n_workers) -> HostedCluster:
+    """`local_cluster` in a process session of its own (`HostedCluster`: a terminal's
+    Ctrl-C reaches the campaign, not the workers), closed again whatever stops its
+    start-up."""
+    return HostedCluster(_worker_count(n_workers))
 
 
 def _shut_down(client, cluster, cancel) -> None:
     """Close the client and the embedded cluster; after an error or an interrupt (``cancel``:
     the futures left), or if a Ctrl-C comes while closing, quietly and bounded in time."""
     try:
-        if cancel is None:
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
-            return
-    except BaseException:
-        if cluster is not None:
-            _close_quietly(cluster)
-        raise
-    if client is not None:
-        with contextlib.suppress(Exception):
-            if cancel:
-                client.cancel(cancel, force=True)
-            client.close(timeout=CLOSE_S)
-    if cluster is not None:
-        _close_quietly(cluster)
-
-
-def _close_quietly(cluster) -> None:
-    """Close a cluster after an interrupt: its workers may have had the Ctrl-C too and be
-    closing already, which distributed's close asserts against; what is left, it marks
-    closed so that the atexit hook does not try again."""
-    from distributed.core import Status
-    try:
-        # a worker inside a rollout cannot stop at once; its process ends with ours
-        cluster.close(timeout=CLOSE_S)
-    except Exception:
-        pass
+        if client is not None:
+            with contextlib.suppress(Exception):
+                if cancel:
+                    client.cancel(cancel, force=True)
+                client.close(timeout=CLOSE_S)
     finally:
-        cluster.status = Status.closed
+        if cluster is not None:
+            cluster.close()
 
 
 @contextlib.contextmanager
@@ -549,8 +503,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
                 if scheduler is None:
                     cluster = _start_cluster(n_workers)
                     from dask.distributed import Client
-                    client = Client(cluster, timeout=timeout_s)
-                    client.register_plugin(_ignore_ctrl_c_plugin())
+                    client = Client(cluster.scheduler_address, timeout=timeout_s)
                 else:
                     client = _connect(scheduler, timeout_s)
                 nw = max(1, len(client.nthreads()))
