@@ -16,7 +16,7 @@ from scipy import signal, stats
 from ._errors import RecordError
 
 __all__ = ["WelchPSD", "welch_psd", "welch_dof", "welch_band", "welch_expectation", "welch_segments",
-           "WelchStream"]
+           "WelchStream", "hann_kernel", "welch_expectation_cosines"]
 
 
 # --------------------------------------------------------------------------
@@ -181,12 +181,81 @@ class WelchStream:
                         dof=welch_dof(K, self.nperseg, self.noverlap))
 
 
+def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
+    """|W(nu)|² / (fs sum w²): the spectral kernel of scipy's periodic Hann, per Hz.
+
+    A cosine of amplitude a at f_k gives the Welch 'density' expectation
+    (a²/2) [K(f - f_k) + K(f + f_k)]; ∫ K dnu = 1 over one period fs. nu_hz any shape.
+
+    W = D(t)/2 + e^(-i pi/N) D(t - d)/4 + e^(i pi/N) D(t + d)/4, t = 2 pi nu / fs,
+    d = 2 pi / N, with the Dirichlet kernel D(t) = sin(N t/2) / sin(t/2). The three share
+    one numerator up to sign (sin(N (t -+ d)/2) = -sin(N t/2)): four sines per point,
+    not twelve (the engine comparison evaluates this on ~1e6 bin-cosine pairs per run).
+    """
+    N = nperseg
+    nu = np.asarray(nu_hz, float)
+    half = np.atleast_1d(np.pi * nu / fs_hz)            # t / 2
+    sn = np.sin(N * half)
+    dpi = np.pi / N
+
+    def dirichlet(x, num):       # num / sin(x) = sin(N x) / sin(x); its limit N where sin x = 0
+        s = np.sin(x)
+        small = np.abs(s) < 1e-12
+        out = num / np.where(small, 1.0, s)
+        if small.any():
+            xs = x[small]
+            out[small] = N * np.cos(N * xs) / np.cos(xs)       # l'Hopital
+        return out
+
+    d0 = dirichlet(half, sn)
+    dm = dirichlet(half - dpi, -sn)
+    dp = dirichlet(half + dpi, -sn)
+    re = 0.5 * d0 + 0.25 * np.cos(dpi) * (dm + dp)
+    im = 0.25 * np.sin(dpi) * (dp - dm)
+    sumw2 = 0.375 * N      # sum of the periodic Hann window squared
+    return ((re * re + im * im) / (fs_hz * sumw2)).reshape(nu.shape)
+
+
+def welch_expectation_cosines(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,
+                              *, reach_hz: float = 4.0, chunk: int = 64) -> np.ndarray:
+    """The Welch expectation of a sum of cosines: sum_k P_k [K(f - f_k) + K(f + f_k)].
+
+    freq_hz (n_f,) Welch bins; comp_freq_hz (n_k,) ascending, Hz; power (n_k, ...) mean
+    squares a_k²/2 of each cosine. Returns (n_f, ...) one-sided per Hz (units² of the
+    signal per Hz), K = `hann_kernel`. Cross terms between cosines average to zero over
+    the random phases; they are the scatter the confidence band covers. Only cosines
+    within reach_hz of a bin are summed: the Hann kernel there is below 1e-10 of its
+    peak (it falls as nu^-6), far under any ratio between a spectrum's peaks and valleys.
+    """
+    f = np.asarray(freq_hz, float)
+    fk = np.asarray(comp_freq_hz, float)
+    P = np.asarray(power, float)
+    out = np.zeros((f.size,) + P.shape[1:])
+    # bins per block so that a block's kernel matrix stays ~2e5 entries (~20 MB of
+    # temporaries): an hour's heightfield has ~3e4 cosines within reach of a bin
+    span = max(float(fk[-1] - fk[0]), 1e-12) if fk.size > 1 else 1.0
+    in_reach = max(1.0, 2 * reach_hz * fk.size / span)
+    chunk = int(np.clip(2e5 // in_reach, 1, chunk))
+    for i in range(0, f.size, chunk):
+        fb = f[i:i + chunk, None]
+        a = np.searchsorted(fk, fb[0, 0] - reach_hz)
+        b = np.searchsorted(fk, fb[-1, 0] + reach_hz)
+        lo_ = np.searchsorted(fk, reach_hz - fb[-1, 0]) if fb[0, 0] < reach_hz else fk.size
+        Kk = hann_kernel(fb - fk[None, a:b], fs_hz, nperseg)
+        out[i:i + chunk] = np.tensordot(Kk, P[a:b], axes=(1, 0))
+        if lo_ < fk.size:   # the negative-frequency image near 0 Hz
+            c = np.searchsorted(fk, reach_hz + 0.0)
+            Ki = hann_kernel(fb + fk[None, :c], fs_hz, nperseg)
+            out[i:i + chunk] += np.tensordot(Ki, P[:c], axes=(1, 0))
+    return out
+
+
 def welch_expectation(psd_fn, freq_hz, fs_hz: float, nperseg: int, *, half_width_bins: int = 8,
                       sub: int = 16) -> np.ndarray:
     """What a Hann-window Welch estimate of a PSD converges to at ``freq_hz``.
 
     ``E[P(f)] = ∫_0^∞ S(f') [K(f - f') + K(f + f')] df'`` with the window's spectral
-    kernel ``K = |W(f)|² / (fs Σ w²)`` (unit integral), truncated at
+    kernel ``K = |W(f)|² / (fs Σ w²)`` (`hann_kernel`), truncated at
     ± half_width_bins bins and renormalised, on ``sub`` points per bin.
 
     Parameters
@@ -201,10 +270,7 @@ def welch_expectation(psd_fn, freq_hz, fs_hz: float, nperseg: int, *, half_width
     f = np.asarray(freq_hz, dtype=float)
     df = fs_hz / nperseg
     delta = np.arange(-half_width_bins * sub, half_width_bins * sub + 1) * (df / sub)
-    w = signal.get_window("hann", nperseg)
-    nn = np.arange(nperseg)
-    W = np.exp(-2j * np.pi * np.outer(delta, nn) / fs_hz) @ w
-    kern = np.abs(W) ** 2
+    kern = hann_kernel(delta, fs_hz, nperseg)
     kern /= kern.sum()
     fp = np.abs(f[:, None] - delta[None, :])                # (n_freq, n_delta)
     fp = np.maximum(fp, 1e-9 * df)

@@ -234,9 +234,10 @@ def test_table_is_tidy_and_reports(reference, tmp_path):
                 "rms_contact_theta", "ratio_contact_phi", "in_band_contact_z",
                 "liftoff_contact_tire4", "tensile_linear_tire1"):
         assert col in r0
-    assert r0["ratio_contact_z"] == pytest.approx(r0["rms_contact_z"] / r0["rms_analytic_z"],
-                                                  rel=0.02)   # compare's Welch vs band_rms sums
     for r in rows:
+        # one band-rms integrator for both sides and the ratio (analytic.band_rms): exact
+        for ch in ("z", "theta", "phi"):
+            assert r[f"ratio_contact_{ch}"] == r[f"rms_contact_{ch}"] / r[f"rms_analytic_{ch}"]
         # eVDV, ISO 2631-1 6.3.3: 1.4 a_w,rms T^(1/4) over the analysed duration
         assert r["evdv_analytic_z"] == pytest.approx(1.4 * r["wrms_analytic_z"] * 16.0 ** 0.25,
                                                      rel=1e-12)

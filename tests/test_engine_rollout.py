@@ -22,7 +22,7 @@ import pytest
 
 from skidder import analytic
 from skidder.bridge import cli
-from skidder.bridge.compare import compare
+from skidder.bridge.compare import analytic_reference, compare
 from skidder.bridge.terrain import synthesize
 from skidder.bridge.engine import build
 from skidder.bridge.engine import EngineError, RunSpec, simulate
@@ -55,7 +55,8 @@ def _cases(cases, *, duration_s=DURATION_S, psd=FORESTRY):
         lins.append(lin)
         hfs.append(hf)
     results = simulate(specs, duration_s=duration_s, progress=False)
-    return [compare(r, lin, hf) for r, lin, hf in zip(results, lins, hfs)]
+    return [compare(r, analytic_reference(lin, hf, s.speed_mps, r.dt_s))
+            for r, lin, hf, s in zip(results, lins, hfs, specs)]
 
 
 CASES = {
@@ -307,7 +308,7 @@ def test_hann_kernel_is_the_windows_own_dft():
     one period. Tolerance: the direct sum's rounding, ~N ulps of the peak (8000 x 1e-16)."""
     from scipy import signal
 
-    from skidder.bridge.compare._compare import hann_kernel
+    from skidder.analytic import hann_kernel
 
     fs, N = 1000.0, 8000
     rng = np.random.default_rng(4)

@@ -72,9 +72,13 @@ def _versions() -> dict:
 
 
 def _band_rms(c, which: str, kind: str, wname: str, band_hz) -> float:
+    """Band rms of one channel's PSD: the comparison's own unweighted (so that the row's
+    ratio is exactly the quotient of its rms columns), or weighted by the same integrator."""
     from skidder.analytic import band_rms
+    if kind == "unweighted":
+        return float(getattr(c, f"rms_{which}"))
     return float(band_rms(c.freq_hz, getattr(c, f"psd_{which}"), band_hz=tuple(band_hz),
-                          weighting=wname if kind == "weighted" else None))
+                          weighting=wname))
 
 
 def _outputs(tw) -> dict:

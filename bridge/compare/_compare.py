@@ -17,19 +17,18 @@ import numpy as np
 from scipy import fft as sfft, signal, stats
 
 from skidder import analytic
-from skidder.analytic import welch_band
-
-from skidder.analytic import RIDE_CHANNELS, SkidderError, welch_psd
-from skidder.bridge.terrain import Heightfield, track_components, wheel_phasors
+from skidder.analytic import (RIDE_CHANNELS, SkidderError, band_rms, welch_band,
+                              welch_expectation_cosines, welch_psd)
+from skidder.bridge.terrain import Heightfield, wheel_phasors
 
 if TYPE_CHECKING:   # the comparison takes an engine result but needs no mujoco
     from skidder.bridge.engine import RolloutResult
 
 __all__ = ["CompareError", "WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ",
-           "hann_kernel", "analytic_welch",
-           "component_response", "channel_rows", "LinearFilter", "bandpass", "nrms_error",
+           "AnalyticReference", "analytic_reference",
+           "channel_rows", "LinearFilter", "bandpass", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
-           "tensile_fraction_components", "band_rms_interval"]
+           "band_rms_interval"]
 
 WELCH_SEG_S = 8.0           # 0.125 Hz resolution, as the paper
 WELCH_OVERLAP = 0.75
@@ -42,76 +41,6 @@ class CompareError(SkidderError):
     """An engine result and a linear model cannot be compared as asked."""
 
 
-# -------------------------------------------------------------------- Welch
-def hann_kernel(nu_hz, fs_hz: float, nperseg: int) -> np.ndarray:
-    """|W(nu)|² / (fs sum w²): the spectral kernel of scipy's periodic Hann, per Hz.
-
-    A cosine of amplitude a at f_k gives the Welch 'density' expectation
-    (a²/2) [K(f - f_k) + K(f + f_k)]; ∫ K dnu = 1 over one period fs.
-
-    W = D(t)/2 + e^(-i pi/N) D(t - d)/4 + e^(i pi/N) D(t + d)/4, t = 2 pi nu / fs,
-    d = 2 pi / N, with the Dirichlet kernel D(t) = sin(N t/2) / sin(t/2). The three share
-    one numerator up to sign (sin(N (t -+ d)/2) = -sin(N t/2)): four sines per point,
-    not twelve (level 4 evaluates this on ~1e6 bin-cosine pairs per run).
-    """
-    N = nperseg
-    nu = np.asarray(nu_hz, float)
-    half = np.atleast_1d(np.pi * nu / fs_hz)            # t / 2
-    sn = np.sin(N * half)
-    dpi = np.pi / N
-
-    def dirichlet(x, num):       # num / sin(x) = sin(N x) / sin(x); its limit N where sin x = 0
-        s = np.sin(x)
-        small = np.abs(s) < 1e-12
-        out = num / np.where(small, 1.0, s)
-        if small.any():
-            xs = x[small]
-            out[small] = N * np.cos(N * xs) / np.cos(xs)       # l'Hopital
-        return out
-
-    d0 = dirichlet(half, sn)
-    dm = dirichlet(half - dpi, -sn)
-    dp = dirichlet(half + dpi, -sn)
-    re = 0.5 * d0 + 0.25 * np.cos(dpi) * (dm + dp)
-    im = 0.25 * np.sin(dpi) * (dp - dm)
-    sumw2 = 0.375 * N      # sum of the periodic Hann window squared
-    return ((re * re + im * im) / (fs_hz * sumw2)).reshape(nu.shape)
-
-
-def analytic_welch(freq_hz, comp_freq_hz, power, fs_hz: float, nperseg: int,
-                   *, reach_hz: float = 4.0, chunk: int = 64) -> np.ndarray:
-    """The Welch expectation of a sum of cosines: sum_k P_k [K(f - f_k) + K(f + f_k)].
-
-    freq_hz (n_f,) Welch bins; comp_freq_hz (n_k,) ascending; power (n_k, ...) mean
-    squares a_k²/2 of each cosine. Returns (n_f, ...) per Hz. Cross terms between
-    cosines average to zero over the random phases; they are the scatter the band
-    covers. Only cosines within reach_hz of a bin are summed: the Hann kernel
-    there is below 1e-10 of its peak (it falls as nu^-6), far under any ratio
-    between the spectrum's peaks and valleys. comp_freq_hz must be ascending.
-    """
-    f = np.asarray(freq_hz, float)
-    fk = np.asarray(comp_freq_hz, float)
-    P = np.asarray(power, float)
-    out = np.zeros((f.size,) + P.shape[1:])
-    # bins per block so that a block's kernel matrix stays ~2e5 entries (~20 MB of
-    # temporaries): an hour's heightfield has ~3e4 cosines within reach of a bin
-    span = max(float(fk[-1] - fk[0]), 1e-12) if fk.size > 1 else 1.0
-    in_reach = max(1.0, 2 * reach_hz * fk.size / span)
-    chunk = int(np.clip(2e5 // in_reach, 1, chunk))
-    for i in range(0, f.size, chunk):
-        fb = f[i:i + chunk, None]
-        a = np.searchsorted(fk, fb[0, 0] - reach_hz)
-        b = np.searchsorted(fk, fb[-1, 0] + reach_hz)
-        lo_ = np.searchsorted(fk, reach_hz - fb[-1, 0]) if fb[0, 0] < reach_hz else fk.size
-        Kk = hann_kernel(fb - fk[None, a:b], fs_hz, nperseg)
-        out[i:i + chunk] = np.tensordot(Kk, P[a:b], axes=(1, 0))
-        if lo_ < fk.size:   # the negative-frequency image near 0 Hz
-            c = np.searchsorted(fk, reach_hz + 0.0)
-            Ki = hann_kernel(fb + fk[None, :c], fs_hz, nperseg)
-            out[i:i + chunk] += np.tensordot(Ki, P[:c], axes=(1, 0))
-    return out
-
-
 # -------------------------------------------------------------- linear model
 def channel_rows(model: analytic.LinearModel) -> np.ndarray:
     """(3, n_q) displacement rows of z (seat), theta, phi (analytic.RIDE_CHANNELS)."""
@@ -122,38 +51,7 @@ def channel_rows(model: analytic.LinearModel) -> np.ndarray:
 # (an hour's heightfield has ~9e4 cosines: 240 MB in one block)
 FREQ_BLOCK = 4096
 
-
-def component_response(model, freq_hz, U, rows, *, derivative: int = 2) -> np.ndarray:
-    """Complex amplitudes (n_k, n_out) of outputs rows·q^(derivative) to wheel phasors U (n_k, 4)."""
-    f = np.asarray(freq_hz, float)
-    rows = np.asarray(rows, float)
-    Y = np.empty((f.size, rows.shape[0]), dtype=complex)
-    for i in range(0, f.size, FREQ_BLOCK):
-        H = analytic.frf(model, f[i:i + FREQ_BLOCK])                    # (n, n_q, 4)
-        Y[i:i + FREQ_BLOCK] = np.einsum("oq,kqw,kw->ko", rows, H, U[i:i + FREQ_BLOCK])
-    return Y * ((2j * np.pi * f)[:, None] ** derivative)
-
-
 TIRES = tuple(f"tire{i}" for i in range(1, 5))
-
-
-def _tire_transfer(model, freq_hz) -> np.ndarray:
-    """(n_f, 4, 4): dynamic tire force F_i (tension positive, N) per unit wheel input w."""
-    return analytic.element_transfer(model, freq_hz, TIRES)
-
-
-def tensile_fraction_components(model, hf: Heightfield, speed_mps: float) -> np.ndarray:
-    """(4,) Gaussian estimate Phi(-W_i / sigma_i) of the time the linear tire forces pull.
-
-    sigma_i² = sum_k |F_ik|² / 2 over the heightfield's cosines (the spectrum the
-    engine is driven with, not a wider band); W_i = analytic.static_tire_loads.
-    """
-    f, U = wheel_phasors(hf, speed_mps, wheelbase_m=model.params.WB)
-    F = np.concatenate([np.einsum("kiw,kw->ki", _tire_transfer(model, f[i:i + FREQ_BLOCK]),
-                                  U[i:i + FREQ_BLOCK]) for i in range(0, f.size, FREQ_BLOCK)])
-    sigma = np.sqrt(np.sum(np.abs(F) ** 2, axis=0) / 2)
-    return stats.norm.cdf(-analytic.static_tire_loads(model) / sigma)
-
 
 class LinearFilter:
     """The linear model as a filter on wheel-path records of one length (cached FFT grid).
@@ -234,7 +132,8 @@ def engine_channels(result: RolloutResult, model: analytic.LinearModel) -> np.nd
 class ChannelComparison:
     """One channel. freq_hz (n_f,) Welch bins; psd_engine, psd_analytic (n_f,) per Hz
     (analytic: as Welch estimates it); band_lo, band_hi (n_f,) the 95 % band;
-    rms_* over BAND_HZ (units of the channel); in_band_fraction of the bins in BAND_HZ;
+    rms_* over BAND_HZ (units of the channel; `analytic.band_rms`, ratio their
+    quotient); in_band_fraction of the bins in BAND_HZ;
     nrms_error: same-realisation error (level 3) against the traversed path;
     budget: the same error against other inputs / predicted terms."""
 
@@ -308,14 +207,105 @@ def _linear_filter(model, n_samples: int, dt_s: float, rows) -> "LinearFilter":
     return lf
 
 
-def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield, *,
-            band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S, budget: bool = True) -> Comparison:
-    """Levels 3 and 4 for one rollout (docs/twin.md).
+@dataclass(frozen=True, eq=False)
+class AnalyticReference:
+    """The analytic side of one scenario, which every tire mode's run is compared with:
+    built once (`analytic_reference`) from the linear model and the heightfield.
+
+    model : the linear model; hfield : the heightfield the runs use; speed_mps, m/s;
+    dt_s : the engine's step, s (the Welch grid and the record's filter depend on it);
+    band_hz : the band of the band rms and the in-band fractions, Hz;
+    freq_hz (n_k,) : the heightfield's cosines at speed_mps, Hz;
+    response (n_k, 5) : complex amplitudes of the z (seat, m/s²), theta, phi (rad/s²),
+        seat x, seat y (m/s²) accelerations to each cosine;
+    welch_freq_hz (n_f,) : the Welch bins of seg_s segments at 1/dt_s, Hz; nperseg;
+    psd (n_f, 5) : Welch's expectation of those outputs (one-sided per Hz);
+    rms (3,) : band rms of z, theta, phi (`analytic.band_rms` over band_hz);
+    integrator_predicted (3,) : implicitfast's predicted same-realisation error;
+    tensile_fraction (4,) : the Gaussian estimate of the time the linear tire forces pull;
+    rows (3, n_q) : the displacement rows of z, theta, phi (`channel_rows`).
+    """
+
+    model: analytic.LinearModel
+    hfield: Heightfield
+    speed_mps: float
+    dt_s: float
+    band_hz: tuple
+    freq_hz: np.ndarray
+    response: np.ndarray
+    welch_freq_hz: np.ndarray
+    nperseg: int
+    psd: np.ndarray
+    rms: np.ndarray
+    integrator_predicted: np.ndarray
+    tensile_fraction: np.ndarray
+    rows: np.ndarray
+
+    def linear_filter(self, n_samples: int) -> LinearFilter:
+        """The linear model as a filter on records of n_samples at dt_s (shared: `_linear_filter`)."""
+        return _linear_filter(self.model, n_samples, self.dt_s, self.rows)
+
+
+def analytic_reference(model: analytic.LinearModel, hf: Heightfield, speed_mps: float,
+                       dt_s: float, *, band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S
+                       ) -> AnalyticReference:
+    """The `AnalyticReference` of a heightfield driven at speed_mps, for runs stepped at dt_s.
+
+    Level 4's analytic PSD as Welch estimates it: the heightfield's cosines (the same
+    cross-slope draws, regenerated once from its seed), through the linear model (one
+    frequency response per cosine, shared by the outputs and the tire forces), smeared by
+    the Hann kernel (`analytic.welch_expectation_cosines`); docs/twin.md.
+
+    Raises
+    ------
+    CompareError
+        The cosines do not cover the band at this speed (a heightfield made for another).
+    """
+    V = float(speed_mps)
+    fs = 1.0 / dt_s
+    fk, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
+    if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
+        raise CompareError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
+                           f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
+                           "synthesize it for this speed")
+    rows = channel_rows(model)
+    rows5 = np.vstack([rows, [model.output_row(r) for r in ("seat_x", "seat_y")]])
+    Y5 = np.empty((fk.size, rows5.shape[0]), dtype=complex)
+    F = np.empty((fk.size, 4), dtype=complex)
+    for i in range(0, fk.size, FREQ_BLOCK):
+        f, u = fk[i:i + FREQ_BLOCK], U[i:i + FREQ_BLOCK]
+        H = analytic.frf(model, f)                                       # (n, n_q, 4)
+        Y5[i:i + FREQ_BLOCK] = np.einsum("oq,kqw,kw->ko", rows5, H, u)
+        F[i:i + FREQ_BLOCK] = np.einsum("kiw,kw->ki",
+                                        analytic.element_transfer(model, f, TIRES, H=H), u)
+    Y5 *= ((2j * np.pi * fk) ** 2)[:, None]                              # accelerations
+    nperseg = int(round(fs * seg_s))
+    f_b = np.fft.rfftfreq(nperseg, 1.0 / fs)     # as scipy and analytic.WelchStream make it
+    S5 = welch_expectation_cosines(f_b, fk, np.abs(Y5) ** 2 / 2, fs, nperseg)
+    rms = np.array([band_rms(f_b, S5[:, j], band_hz=tuple(band_hz)) for j in range(3)])
+    # implicitfast shifts a mode by ~ -zeta w dt/2, which near a lightly damped
+    # peak changes the response by ~ w dt / 2 relative: power-weighted over the band
+    pw = np.abs(Y5[:, :3]) ** 2
+    inb = (fk >= band_hz[0]) & (fk <= band_hz[1])
+    e_int = np.sqrt(np.sum(pw[inb] * ((np.pi * fk[inb] * dt_s) ** 2)[:, None], axis=0)
+                    / np.sum(pw[inb], axis=0))
+    # sigma_i² = sum_k |F_ik|² / 2 over the heightfield's cosines (the spectrum the engine
+    # is driven with, not a wider band); W_i = analytic.static_tire_loads
+    sigma = np.sqrt(np.sum(np.abs(F) ** 2, axis=0) / 2)
+    tens = stats.norm.cdf(-analytic.static_tire_loads(model) / sigma)
+    return AnalyticReference(model, hf, V, float(dt_s), tuple(band_hz), fk, Y5, f_b, nperseg, S5,
+                             rms, e_int, tens, rows)
+
+
+def compare(result: RolloutResult, reference: AnalyticReference, *,
+            budget: bool = True) -> Comparison:
+    """Levels 3 and 4 for one rollout against its scenario's `AnalyticReference`
+    (docs/twin.md).
 
     Level 4: Welch PSDs of the engine's z, theta, phi over the analysed window
-    against the analytic PSD as Welch estimates it (the heightfield's cosines, the
-    same cross-slope draws, through the linear model; the Hann kernel), the 95 %
-    band from the effective degrees of freedom, band rms of both.
+    against the analytic PSD as Welch estimates it (``reference.psd``), the 95 %
+    band from the effective degrees of freedom, band rms of both by one integrator
+    (`analytic.band_rms`), so that ``ChannelComparison.ratio`` is their quotient.
     Level 4 takes the result's ``ride_welch`` (accumulated over the whole window while
     the run went). Level 3 and the time-domain tensile fraction use the record (the
     analysed part of it: `Comparison.record_s`).
@@ -325,44 +315,34 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
     spheres' own motion (which removes contact compliance and tire-body inertia),
     and the integrator's predicted share.
     """
+    ref = reference
+    model, hf, band_hz = ref.model, ref.hfield, ref.band_hz
     dt = result.dt_s
+    if dt != ref.dt_s or result.speed_mps != ref.speed_mps:
+        raise CompareError(f"engine rollout: dt {dt:g} s at {result.speed_mps:g} m/s; its reference "
+                           f"was made for dt {ref.dt_s:g} s at {ref.speed_mps:g} m/s")
     fs = 1.0 / dt
     w = result.window
-    rows = channel_rows(model)
     y_eng = engine_channels(result, model)
     wp = result.ride_welch      # accumulated over the whole window
-    if wp is None or wp.nperseg != int(round(fs * seg_s)) or wp.noverlap != int(round(WELCH_OVERLAP * wp.nperseg)):
+    if wp is None or wp.nperseg != ref.nperseg or wp.noverlap != int(round(WELCH_OVERLAP * wp.nperseg)):
         if not result.recorded_all:
-            raise CompareError(f"engine rollout: its Welch estimate is not the {seg_s:g} s one asked "
-                               "for, and its record is partial; rerun without record_s")
-        wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / seg_s, overlap=WELCH_OVERLAP,
+            raise CompareError(f"engine rollout: its Welch estimate is not the {ref.nperseg * dt:g} s "
+                               "one asked for, and its record is partial; rerun without record_s")
+        wp = welch_psd(y_eng[w], fs, resolution_hz=1.0 / (ref.nperseg * dt), overlap=WELCH_OVERLAP,
                        where="engine rollout")
-    f_b, P_e, nper, K, nu = wp.freq_hz, wp.psd[:, :3], wp.nperseg, wp.n_segments, wp.dof
+    f_b, P_e, K, nu = wp.freq_hz, wp.psd[:, :3], wp.n_segments, wp.dof
     P_xy = wp.psd[:, 3:5] if wp.psd.shape[1] >= 5 else None      # seat fore-aft, lateral
     lo_f, hi_f = welch_band(nu)
-    V = result.speed_mps
-    comp = track_components(hf)
-    fk = comp.freq_hz(V)
-    if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
-        raise CompareError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
-                          f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
-                          "synthesize it for this speed")
-    _, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
-    rows_xy = np.array([model.output_row(r) for r in ("seat_x", "seat_y")])
-    Y5 = component_response(model, fk, U, np.vstack([rows, rows_xy]))
-    Y = Y5[:, :3]
-    S5 = analytic_welch(f_b, fk, np.abs(Y5) ** 2 / 2, fs, nper)
-    S_a, S_xy = S5[:, :3], S5[:, 3:]
+    S_a, S_xy = ref.psd[:, :3], ref.psd[:, 3:]
     sel = (f_b >= band_hz[0] - 1e-9) & (f_b <= band_hz[1] + 1e-9)
-    df = f_b[1] - f_b[0]
-    rms_e = np.sqrt(np.sum(P_e[sel], axis=0) * df)
-    rms_a = np.sqrt(np.sum(S_a[sel], axis=0) * df)
+    rms_e = [band_rms(f_b, P_e[:, j], band_hz=band_hz) for j in range(3)]
     inside = (P_e >= lo_f * S_a) & (P_e <= hi_f * S_a)
     frac = inside[sel].mean(axis=0)
 
     # level 3: same realisation
     bp_e = bandpass(y_eng, dt, band_hz)[w]
-    lf = _linear_filter(model, result.time_s.size, dt, rows)
+    lf = ref.linear_filter(result.time_s.size)
     y_lin = lf.outputs(result.wheel_path_m)
     err = nrms_error(bp_e, bandpass(y_lin, dt, band_hz)[w])
     budgets = [{} for _ in RIDE_CHANNELS]
@@ -370,28 +350,22 @@ def compare(result: RolloutResult, model: analytic.LinearModel, hf: Heightfield,
         plain = hf.elevation(result.wheel_x_m, result.wheel_y_m)
         e_plain = nrms_error(bp_e, bandpass(lf.outputs(plain), dt, band_hz)[w])
         e_tire = nrms_error(bp_e, bandpass(lf.outputs(result.tire_z_m), dt, band_hz)[w])
-        # implicitfast shifts a mode by ~ -zeta w dt/2, which near a lightly damped
-        # peak changes the response by ~ w dt / 2 relative: power-weighted over the band
-        pw = np.abs(Y) ** 2
-        inb = (fk >= band_hz[0]) & (fk <= band_hz[1])
-        e_int = np.sqrt(np.sum(pw[inb] * ((np.pi * fk[inb] * dt) ** 2)[:, None], axis=0)
-                        / np.sum(pw[inb], axis=0))
         for j in range(len(RIDE_CHANNELS)):
             budgets[j] = {"vs_traversed_path": float(err[j]),
                           "vs_surface_without_enveloping": float(e_plain[j]),
                           "vs_sphere_motion": float(e_tire[j]),
-                          "integrator_predicted": float(e_int[j])}
+                          "integrator_predicted": float(ref.integrator_predicted[j])}
     chans = {}
     for j, name in enumerate(RIDE_CHANNELS):
         chans[name] = ChannelComparison(
             name, f_b, P_e[:, j], S_a[:, j], lo_f * S_a[:, j], hi_f * S_a[:, j],
-            float(rms_e[j]), float(rms_a[j]), float(frac[j]), float(err[j]), budgets[j])
+            float(rms_e[j]), float(ref.rms[j]), float(frac[j]), float(err[j]), budgets[j])
     # linear validity
-    tens = tensile_fraction_components(model, hf, V)
     F_lin = lf.tire_forces(result.wheel_path_m)[w]
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
     return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
-                      tens, tens_ts, result.steps_per_s, result.tires, result.vehicle, V,
+                      ref.tensile_fraction, tens_ts, result.steps_per_s, result.tires,
+                      result.vehicle, result.speed_mps,
                       record_s=float((result.time_s.size - w.start) * dt),
                       analysed_s=float(((result.total_steps or result.time_s.size) - w.start) * dt),
                       seat_xy_psd_engine=P_xy, seat_xy_psd_analytic=S_xy,

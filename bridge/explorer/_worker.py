@@ -82,7 +82,7 @@ def _watch_parent():
 def run(job_dir: Path) -> dict:
     from skidder import analytic
     from skidder.analytic import RIDE_CHANNELS as CHANNELS
-    from skidder.bridge.compare import compare
+    from skidder.bridge.compare import analytic_reference, compare
     from skidder.bridge.display import write_playback
     from skidder.bridge.engine import EngineError, RunSpec, build, simulate
     from skidder.bridge.terrain import synthesize
@@ -119,7 +119,8 @@ def run(job_dir: Path) -> dict:
            "duration_s": dur, "band_hz": list(BAND_HZ), "seed": design.seed,
            "contact_loss_fraction": None, "playback": None}
     ok = {m: r for m, (r, _) in outcomes.items() if r is not None}
-    comps = {m: compare(r, lin, hf, budget=False) for m, r in ok.items()}
+    ref = analytic_reference(lin, hf, V, next(iter(ok.values())).dt_s) if ok else None
+    comps = {m: compare(r, ref, budget=False) for m, r in ok.items()}
     for ch in CHANNELS:
         d = {}
         for m, c in comps.items():

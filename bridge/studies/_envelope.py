@@ -12,7 +12,7 @@ import numpy as np
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
-from skidder.bridge.compare import band_rms_interval, compare
+from skidder.bridge.compare import analytic_reference, band_rms_interval, compare
 from skidder.bridge.engine import RunSpec, build, simulate
 from skidder.bridge.terrain import synthesize
 
@@ -107,7 +107,8 @@ def envelope_sweep(*, terrains=ENVELOPE_TERRAINS, speeds_kmh=ENVELOPE_SPEEDS_KMH
             for i, name in enumerate(terrains):
                 pair = results[2 * i:2 * i + 2]
                 res = dict(zip(("bonded", "contact"), pair))
-                comps = {t: compare(r, lin, hfs[2 * i], budget=False) for t, r in res.items()}
+                ref = analytic_reference(lin, hfs[2 * i], V, pair[0].dt_s)   # both tire modes
+                comps = {t: compare(r, ref, budget=False) for t, r in res.items()}
                 rows.append(envelope_row(name, kmh, vehicle, res, comps))
             del results
     return rows

@@ -431,7 +431,7 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
     """
     from skidder.analytic import RIDE_CHANNELS, band_rms
 
-    from skidder.bridge.compare import compare
+    from skidder.bridge.compare import analytic_reference, compare
     from skidder.bridge.engine import RunSpec, build, simulate
     from skidder.bridge.terrain import synthesize
 
@@ -446,7 +446,7 @@ def confirm_engine(params: Params, result: ParetoResult, psd, speed_mps: float, 
            "tires": "bonded", "band_hz": list(band_hz)}
     rms = {}
     for (k, p), run in zip(variants.items(), runs):
-        comp = compare(run, model13(p), hf, budget=False)
+        comp = compare(run, analytic_reference(model13(p), hf, speed_mps, run.dt_s), budget=False)
         rms[k] = {}
         for kind in RMS_KINDS:
             rms[k][kind] = {}

@@ -29,7 +29,7 @@ import numpy as np
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
-from skidder.bridge.compare import BAND_HZ, LinearFilter, bandpass, channel_rows, engine_channels
+from skidder.bridge.compare import BAND_HZ, bandpass, engine_channels
 
 __all__ = ["Passage", "passage_analysis", "PASSAGE_UNITS", "PRE_S", "TAIL_S",
            "LINEAR_USABLE_REL", "SOURCES"]
@@ -144,12 +144,15 @@ def _extent(ob: dict, origin_m: float, T: float) -> tuple[float, float]:
     return xc - half, xc + half
 
 
-def passage_analysis(results: dict, model: analytic.LinearModel, hf) -> list[Passage]:
-    """The passages of every obstacle in ``hf.meta['obstacles']`` (module docstring).
+def passage_analysis(results: dict, reference) -> list[Passage]:
+    """The passages of every obstacle in the heightfield's ``meta['obstacles']`` (module
+    docstring).
 
     results : {tire mode: RolloutResult} of one scenario (same heightfield, step, length)
-    model : the linear model; hf : the heightfield the runs used
+    reference : the scenario's `compare.AnalyticReference` (its linear model, heightfield
+        and the record's linear filter, shared with the comparison)
     """
+    model, hf = reference.model, reference.hfield
     obstacles = hf.meta.get("obstacles") or []
     if not obstacles:
         return []
@@ -157,8 +160,7 @@ def passage_analysis(results: dict, model: analytic.LinearModel, hf) -> list[Pas
     t, dt = first.time_s, first.dt_s
     fs = 1.0 / dt
     n = t.size
-    rows = channel_rows(model)
-    lf = LinearFilter(model, n, dt, rows)
+    lf = reference.linear_filter(n)
     drive = results["bonded"] if "bonded" in results else first
     raw = {src: engine_channels(results[src], model) for src in ("contact", "bonded") if src in results}
     raw["linear"] = lf.outputs(drive.wheel_path_m)

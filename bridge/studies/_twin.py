@@ -14,7 +14,8 @@ import numpy as np
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
-from skidder.bridge.compare import BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, compare
+from skidder.bridge.compare import (BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, AnalyticReference,
+                                    analytic_reference, compare)
 from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
 from skidder.bridge.scenario import Scenario
 
@@ -39,6 +40,8 @@ class TwinRun:
 
     engines, results, comparisons : {tire mode: EngineModel | RolloutResult | Comparison}
     passages : the obstacle passages (skidder.bridge.studies.Passage), empty without obstacles
+    reference : the analytic side every tire mode and passage was compared with
+        (`compare.AnalyticReference`, built once)
     """
 
     scenario: Scenario
@@ -48,6 +51,7 @@ class TwinRun:
     results: dict
     comparisons: dict
     passages: tuple = ()
+    reference: AnalyticReference | None = None
 
     def summary(self) -> dict:
         """JSON-ready summary: per-channel band rms (analytic, bonded, contact), ratios,
@@ -177,12 +181,13 @@ def run_twin(scenario: Scenario, *, progress: bool | None = None,
                      hf, s.speed_mps, label=t) for t in s.tires]
     results = simulate(specs, duration_s=s.duration_s, progress=progress,
                        record_s=s.record_kept_s, nthread=nthread)
-    comps = {t: compare(r, lin, hf, budget=budget) for t, r in zip(s.tires, results)}
+    ref = analytic_reference(lin, hf, s.speed_mps, results[0].dt_s)    # one for every mode
+    comps = {t: compare(r, ref, budget=budget) for t, r in zip(s.tires, results)}
     res = dict(zip(s.tires, results))
-    passages = tuple(passage_analysis(res, lin, hf)) if s.obstacles else ()
+    passages = tuple(passage_analysis(res, ref)) if s.obstacles else ()
     return TwinRun(scenario=s, model=lin, hfield=hf,
                    engines={sp.label: sp.engine for sp in specs},
-                   results=res, comparisons=comps, passages=passages)
+                   results=res, comparisons=comps, passages=passages, reference=ref)
 
 
 def obstacle_origin_m(params, speed_mps: float, hf_meta: dict) -> float:

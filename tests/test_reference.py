@@ -1,0 +1,86 @@
+"""The analytic reference of a scenario: built once, one Hann kernel, one band-rms integrator.
+
+Every tire mode, the passages, the campaign and the explorer compare against the same
+`AnalyticReference`; its band rms and the engine's are both `analytic.band_rms`, so a
+printed ratio is the quotient of the rms values beside it.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from skidder import analytic
+from skidder.bridge.compare import CompareError, analytic_reference
+from skidder.bridge.scenario import Scenario
+from skidder.bridge.terrain import synthesize
+
+V = 5 / 3.6
+
+
+@pytest.fixture(scope="module")
+def reference():
+    p = analytic.load_params("table3-unsuspended")
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=16.0, seed=2)
+    return analytic_reference(analytic.model3(p), hf, V, 1e-3)
+
+
+def test_band_rms_is_the_trapezoid_over_the_band(reference):
+    """rms² = ∫ S df over 0.5-20 Hz by the trapezoid rule: the band's edges are Welch bins
+    (0.125 Hz), so the integral is the sum of bins with the two edge bins halved; the
+    rectangle sum of before counted both edges whole."""
+    f, S = reference.welch_freq_hz, reference.psd[:, :3]
+    assert f[1] - f[0] == 0.125 and reference.nperseg == 8000
+    i0, i1 = np.searchsorted(f, 0.5), np.searchsorted(f, 20.0)
+    wts = np.full(i1 - i0 + 1, 0.125)
+    wts[[0, -1]] /= 2
+    expected = np.sqrt(wts @ S[i0:i1 + 1])
+    # both sum ~160 positive terms in another order: rounding only
+    np.testing.assert_allclose(reference.rms, expected, rtol=1e-13)
+    assert reference.rms.shape == (3,) and reference.tensile_fraction.shape == (4,)
+
+
+def test_the_reference_refuses_runs_of_another_step(reference):
+    class _R:                       # what compare reads first of a result
+        dt_s, speed_mps = 5e-4, V
+    from skidder.bridge.compare import compare
+    with pytest.raises(CompareError, match=r"dt 0\.0005 s .* made for dt 0\.001 s"):
+        compare(_R(), reference)
+
+
+def test_a_heightfield_for_another_speed_is_refused(reference):
+    with pytest.raises(CompareError, match="does not cover the band"):
+        analytic_reference(reference.model, reference.hfield, V / 4, 1e-3)
+
+
+@pytest.mark.engine
+def test_both_modes_share_one_reference_and_every_ratio_is_its_quotient(capsys, tmp_path):
+    from skidder.bridge.cli._rollout import _print_table
+    from skidder.bridge.studies import run_twin
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, seed=5)
+    run = run_twin(s, progress=False)
+    b, c = run.comparisons["bonded"], run.comparisons["contact"]
+    for ch in ("z", "theta", "phi"):
+        assert b.channels[ch].psd_analytic is not None
+        # the same arrays, not equal copies: one analytic side for both modes
+        assert np.shares_memory(b.channels[ch].psd_analytic, run.reference.psd)
+        assert np.shares_memory(c.channels[ch].psd_analytic, run.reference.psd)
+    assert b.tensile_fraction_linear is c.tensile_fraction_linear is run.reference.tensile_fraction
+    summary = run.summary()
+    for ch, d in summary["channels"].items():
+        # identical arithmetic on both sides: exact
+        assert d["ratio"] == d["rms_engine"] / d["rms_analytic"]
+        assert d["ratio_contact"] == d["rms_engine_contact"] / d["rms_analytic"]
+    _print_table(summary, tmp_path)
+    rows = {ln.split()[0]: ln.split() for ln in capsys.readouterr().out.splitlines()
+            if re.match(r"(z|theta|phi) ", ln)}
+    for ch, d in summary["channels"].items():
+        analytic_, bonded, ratio, _, contact, ratio_c = rows[ch][1:7]
+        assert ratio == f"{d['ratio']:.3f}" and ratio_c == f"{d['ratio_contact']:.3f}"
+        # the printed rms carry 3 decimals: their quotient within that rounding
+        for rms, r in ((bonded, ratio), (contact, ratio_c)):
+            q, a = float(rms), float(analytic_)
+            assert abs(q / a - float(r)) <= 0.0005 * (1 / a + q / a ** 2) + 0.0005
