@@ -543,6 +543,34 @@ def test_psd_comparison_panels_units_band(tmp_path):
     _check_saved(fig, tmp_path, "psd")
 
 
+def test_formats_laid_out_once_render_what_each_alone_renders():
+    chans = ["vertical", "pitch", "roll"]
+    mk = lambda s: {c: PEAK * s / (i + 1) for i, c in enumerate(chans)}
+
+    def fig():
+        return viz.plot_psd_comparison(F, mk(1.0), mk(1.05), mk(0.79), mk(1.24), psd_contact=mk(1.3),
+                                       title="laid out once")
+
+    f = fig()
+    engine = f.get_layout_engine()
+    both = viz.figure_bytes_formats(f, ["png", "svg"])
+    assert f.get_layout_engine() is engine                  # the figure's own engine again
+    assert both["png"] == viz.figure_bytes(fig(), "png")    # the first format: byte for byte
+    # the second reuses the first's layout, placed at 150 dpi instead of 72: the same
+    # elements, every coordinate within a point of where its own layout puts it (0.28 pt
+    # measured: the margins differ by text extents rounded at each dpi; ids of markers
+    # hash their paths, so they differ)
+    alone = viz.figure_bytes(fig(), "svg")
+    a, b = ET.fromstring(both["svg"]), ET.fromstring(alone)
+    assert [e.tag for e in a.iter()] == [e.tag for e in b.iter()]
+    num = re.compile(rb"-?\d+\.\d+")
+    xa = np.array([float(v) for v in num.findall(both["svg"])])
+    xb = np.array([float(v) for v in num.findall(alone)])
+    assert xa.shape == xb.shape and np.max(np.abs(xa - xb)) < 1.0      # pt (1/72 in)
+    with pytest.raises(VizError, match="formats"):
+        viz.figure_bytes_formats(fig(), [])
+
+
 def test_psd_comparison_single_and_2d():
     fig = viz.plot_psd_comparison(F, PEAK, PEAK, PEAK * 0.8, PEAK * 1.2, channel="vertical", unit="m/s²")
     assert len(fig.axes) == 1 and fig.axes[0].get_ylabel() == "PSD vertical ((m/s²)²/Hz)"

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -23,6 +24,7 @@ __all__ = [
     "plot_passage",
     "figure_format",
     "figure_bytes",
+    "figure_bytes_formats",
     "plot_psd_comparison",
     "plot_spectra",
     "plot_terrain_psds",
@@ -53,6 +55,34 @@ def figure_bytes(fig: Figure, fmt: str, *, dpi: float = 150) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
     return buf.getvalue()
+
+
+def figure_bytes_formats(fig: Figure, formats: Sequence[str], *, dpi: float = 150) -> dict:
+    """``fig`` rendered in each of ``formats`` ("png", "svg"), laid out once: {format: bytes}.
+
+    A figure with a layout engine (the constrained layout of every figure here) is laid
+    out anew by each ``savefig``, and each one draws it twice (once to lay it out, once
+    to render). Here the first format is rendered as `figure_bytes` renders it, and the
+    others reuse its layout (no engine meanwhile, then the figure's own again): for PNG
+    and SVG three draws and one layout instead of four and two. The first format's bytes
+    are those of `figure_bytes`; the others differ from theirs only by where the layout
+    put the axes at the first format's dpi (a fraction of a point).
+    """
+    formats = list(formats)
+    if not formats:
+        raise VizError("formats: expected at least one of 'png', 'svg', got none")
+    out = {formats[0]: figure_bytes(fig, formats[0], dpi=dpi)}
+    engine = fig.get_layout_engine()
+    # no engine at all (not "none", whose placeholder savefig still draws twice for)
+    with matplotlib.rc_context({"figure.autolayout": False,
+                                "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+    try:
+        for fmt in formats[1:]:
+            out[fmt] = figure_bytes(fig, fmt, dpi=dpi)
+    finally:
+        fig.set_layout_engine(engine)
+    return out
 
 
 def _psd_unit(unit: str) -> str:

@@ -9,7 +9,7 @@ import numpy as np
 from skidder import analytic, viz
 from skidder.bridge.io import write_atomic
 
-__all__ = ["save_figure", "modes_figure", "response_figures"]
+__all__ = ["save_figure", "save_figures", "modes_figure", "response_figures"]
 
 
 def save_figure(fig, path) -> Path:
@@ -18,6 +18,16 @@ def save_figure(fig, path) -> Path:
     data = viz.figure_bytes(fig, viz.figure_format(path))
     fig.clf()
     return write_atomic(path, data)
+
+
+def save_figures(fig, paths) -> list[Path]:
+    """Write ``fig`` once per path, PNG or SVG by each suffix, laid out once
+    (`viz.figure_bytes_formats`), each file atomically; the figure is cleared afterwards.
+    The first path's file is the one `save_figure` writes."""
+    paths = [Path(p) for p in paths]
+    data = viz.figure_bytes_formats(fig, [viz.figure_format(p) for p in paths])
+    fig.clf()
+    return [write_atomic(p, data[viz.figure_format(p)]) for p in paths]
 
 UNITS = {"z": "m/s²", "theta": "rad/s²", "phi": "rad/s²"}
 

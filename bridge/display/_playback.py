@@ -35,7 +35,7 @@ from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ
 from skidder.bridge.io import save_npz, write_atomic
 
-from ._figures import save_figure
+from ._figures import save_figures
 
 __all__ = ["SceneError", "Part", "RolloutScene", "body_parts", "rollout_scene",
            "write_playback", "save_rollout_scene", "load_rollout_scene", "figures",
@@ -510,7 +510,4 @@ def figures(comparison, out_dir, *, band_hz=None) -> list[Path]:
         by_channel(main, "band_lo"), by_channel(main, "band_hi"), unit=units,
         psd_contact=None if contact is None else by_channel(contact, "psd_engine"),
         title=title, labels=labels)
-    svg_bytes = viz.figure_bytes(fig, "svg")
-    save_figure(fig, png)
-    write_atomic(svg, svg_bytes)
-    return [png, svg]
+    return save_figures(fig, [png, svg])

@@ -7,7 +7,7 @@ from pathlib import Path
 from skidder import viz
 from skidder.bridge.io import staged_folder, to_json, write_atomic
 
-from ._figures import save_figure
+from ._figures import save_figures
 
 from ._playback import figures, rollout_scene, save_rollout_scene, write_playback
 
@@ -43,9 +43,7 @@ def write_rollout_outputs(run, out_dir, *, summary: dict | None = None) -> list[
             fig = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
                                  f"({run.scenario.vehicle}, {run.scenario.speed_kmh:.3g} km/h, "
                                  f"tires {run.scenario.tire_shape})")
-            svg = viz.figure_bytes(fig, "svg")
-            save_figure(fig, stage / f"passage{i}.png")
-            write_atomic(stage / f"passage{i}.svg", svg)
+            save_figures(fig, [stage / f"passage{i}.png", stage / f"passage{i}.svg"])
             write_atomic(stage / f"passage{i}.csv", ps.csv())
             names += [f"passage{i}.png", f"passage{i}.svg", f"passage{i}.csv"]
     return [Path(out_dir) / f for f in names]
