@@ -32,8 +32,9 @@ This script is the small, explicit replacement the trade allows:
 * sampling: ``--sample N`` mutants drawn with ``random.Random(seed)`` from the
   whole pool, stratified by file in proportion to its mutant count.
 
-Results go to ``--out`` (JSON lines, one per mutant) so a run can be resumed and
-its survivors re-run (``--rerun FILE``); docs/testing.md lists the survivors.
+Results go to ``--out`` (JSON lines, one per mutant; default benchmarks/results/, named
+by the run) so its survivors can be re-run (``--rerun FILE``); docs/testing.md lists
+the survivors of the recorded runs (benchmarks/results/mutation-*.jsonl).
 """
 
 from __future__ import annotations
@@ -255,13 +256,29 @@ def run_tests(ctx, files, timeout_s) -> tuple[str, float]:
     return ("survived" if r.returncode == 0 else "killed"), time.monotonic() - t0
 
 
+def default_out(args) -> Path:
+    """benchmarks/results/, named by what the run measures. The recorded results that
+    docs/testing.md cites carry the commit or merge they mutated in their names, so a
+    run with the default does not replace them."""
+    if args.only:
+        what = "only"
+    elif args.rerun:
+        what = f"{Path(args.rerun).stem.removeprefix('mutation-')}-survivors-rerun"
+    else:
+        what = f"seed{args.seed}-sample{args.sample or 'all'}"
+    return ROOT / "benchmarks" / "results" / f"mutation-{what}.jsonl"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--targets", nargs="*", default=list(TEST_FILES))
     ap.add_argument("--sample", type=int, default=120, help="mutants to draw (0: all)")
     ap.add_argument("--seed", type=int, default=13)
     ap.add_argument("--timeout", type=float, default=240.0, help="per mutant, s")
-    ap.add_argument("--out", default="benchmarks/mutation-results.jsonl")
+    ap.add_argument("--out", default=None,
+                    help="results file (default: benchmarks/results/, named by the run: "
+                    "mutation-seed13-sample120.jsonl, mutation-<file>-survivors-rerun.jsonl, "
+                    "mutation-only.jsonl)")
     ap.add_argument("--rerun", help="a results file: re-run only its survivors")
     ap.add_argument("--only", help="comma-separated file:index keys")
     ap.add_argument("--list", action="store_true")
@@ -297,7 +314,8 @@ def main(argv=None) -> int:
     if status != "survived":
         raise SystemExit(f"the unmutated tests do not pass ({status}); fix that first")
     print(f"baseline passes in {dt:.0f} s", flush=True)
-    out = Path(args.out)
+    out = Path(args.out) if args.out else default_out(args)
+    out.parent.mkdir(parents=True, exist_ok=True)
     counts = {"killed": 0, "survived": 0, "timeout": 0}
     t_start = time.monotonic()
     with out.open("w") as fh:
