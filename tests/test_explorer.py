@@ -249,9 +249,24 @@ def test_bad_params_exit_2():
 
 
 # ------------------------------------------------------------------ engine job
-def _spec(duration_s):
-    return {"vehicle": "13dof", "terrain": {"name": "forestry", "alpha": 1e-4, "beta": 1.7528},
-            "speed_mps": 5 * KMH, "track_model": "paper-mean", "seed": 0, "duration_s": duration_s}
+def _scenario(duration_s):
+    p = analytic.load_params("table3")
+    return explorer.engine_scenario(explorer.Design(p, track_model="paper-mean"), duration_s)
+
+
+def test_the_engine_check_is_a_scenario_of_the_design():
+    """What the worker runs: the design's every value, both tire modes, the whole record
+    (the playback), the 3-DOF vehicle as its rigid equivalent, as the analytic side."""
+    p = analytic.load_params("table3").replace(kz=2.0e5)
+    for vehicle in ("13dof", "3dof"):
+        d = explorer.Design(p, vehicle=vehicle, terrain=analytic.terrain("pasture"),
+                            speed_mps=7 * KMH, track_model="isotropic", seed=4)
+        s = explorer.engine_scenario(d, 32.0)
+        assert s.params.as_dict() == explorer.vehicle_model(d).params.as_dict()
+        assert (s.vehicle, s.terrain, s.seed, s.track_model, s.tires) == (
+            vehicle, "pasture", 4, "isotropic", ("bonded", "contact"))
+        assert s.speed_mps == 7 * KMH and s.record_kept_s is None
+        assert type(s).from_json(s.to_json()) == s
 
 
 def _alive(pid: int) -> bool:
@@ -264,10 +279,8 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.engine
 def test_engine_job_cancel(tmp_path):
-    p = analytic.load_params("table3")
     seen = []
-    job = explorer.EngineJob(tmp_path / "job", explorer.export_toml(p, p, base="table3"),
-                             _spec(300.0), seen.append)
+    job = explorer.EngineJob(tmp_path / "job", _scenario(300.0), seen.append)
     deadline = time.monotonic() + 60
     while not any(s.phase == "rollout" for s in seen) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -283,12 +296,14 @@ def test_engine_job_cancel(tmp_path):
 @pytest.mark.engine
 @pytest.mark.slow
 def test_engine_job_runs(tmp_path):
-    p = analytic.load_params("table3")
-    job = explorer.EngineJob(tmp_path / "job", explorer.export_toml(p, p, base="table3"),
-                             _spec(16.0), lambda s: None)
+    seen = []
+    job = explorer.EngineJob(tmp_path / "job", _scenario(16.0), seen.append)
     st = job.wait(240)
     assert st.phase == "done", (st.error, (tmp_path / "job" / "worker.log").read_text()[-2000:])
     assert (tmp_path / "job" / "playback.html").stat().st_size > 100_000
+    # progress from run_twin's callback: rising fractions inside the rollout's share
+    frac = [s.fraction for s in seen if s.phase == "rollout"]
+    assert len(frac) >= 2 and frac == sorted(frac) and 0.1 <= frac[0] and frac[-1] <= 0.85 + 1e-12
     for ch, d in st.result["channels"].items():
         # 16 s: 5 Welch segments (nu ~ 11 per bin), summed over ~160 bins of the band;
         # the check exists to show gross disagreement, so a 25 % window is generous

@@ -360,3 +360,24 @@ def test_a_repeating_terrain_refuses_what_it_cannot_carry(monkeypatch):
     with pytest.raises(EngineError, match=r"outran its terrain's grid near t = \d+\.\d s \(front "
                        rf"wheel at x = [\d.]+ m, the grid placed to {edge:.2f} m\)"):
         simulate(RunSpec(em, hf, V), duration_s=30.0, progress=False, chunk_s=30.0)
+
+
+@pytest.mark.engine
+def test_progress_may_be_a_callback():
+    """simulate(progress=callable) reports (done, total) steps of all runs together as the
+    chunks are processed, rising to the total, and leaves the runs as without it."""
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.terrain import synthesize
+
+    p, V = analytic.load_params("table3-unsuspended"), 5 / 3.6
+    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=4.0, seed=1)
+    specs = [RunSpec(build(p, vehicle="3dof", tires=t, hfield=hf, speed_mps=V), hf, V)
+             for t in ("bonded", "contact")]
+    seen = []
+    got = simulate(specs, duration_s=4.0, chunk_s=2.0, progress=lambda n, tot: seen.append((n, tot)))
+    total = sum(r.total_steps for r in got)
+    assert len(seen) >= 4 and all(t == total for _, t in seen)
+    assert [n for n, _ in seen] == sorted(n for n, _ in seen) and seen[-1][0] == total
+    plain = simulate(specs, duration_s=4.0, chunk_s=2.0, progress=False)
+    for a, b in zip(got, plain):
+        np.testing.assert_array_equal(a.q, b.q)

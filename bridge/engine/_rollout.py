@@ -268,9 +268,23 @@ def _blas() -> ThreadpoolController:
     return ThreadpoolController()
 
 
+class _Callback:
+    """In place of the tqdm bar: calls progress(done_steps, total_steps) as chunks finish."""
+
+    def __init__(self, fn, total: int):
+        self.fn, self.total, self.n = fn, total, 0
+
+    def update(self, steps: int) -> None:
+        self.n += steps
+        self.fn(self.n, self.total)
+
+    def close(self) -> None:
+        pass
+
+
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
-             progress: bool | None = None,
+             progress=None,
              record_s: float | None = None) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
@@ -283,7 +297,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         chunks share them first come, first served, so the runs advance together; 1 runs
         the engine on one core beside the Python work (a campaign worker)
     chunk_s : simulated seconds per native call
-    progress : tqdm bar on stderr; default when the runs total > PROGRESS_MIN_STEPS steps
+    progress : True/False: a tqdm bar on stderr (default: when the runs total >
+        PROGRESS_MIN_STEPS steps); a callable: called as progress(done_steps, total_steps),
+        all runs together, from the calling thread as each chunk is processed
     record_s : analysed seconds whose full-rate series the results keep (after the
         lead-in; default all). The Welch PSDs of the ride channels, the lift-off and
         tensile fractions and the findings cover the whole window regardless; the
@@ -321,7 +337,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
     # scans the loaded libraries left the bar open, and the CLI's "interrupted" line was
     # printed onto it
     try:
-        if show:
+        if callable(progress):
+            bar = _Callback(progress, total)
+        elif show:
             from tqdm import tqdm
             bar = tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr,
                        desc=f"rollout x{len(objs)}", leave=False)

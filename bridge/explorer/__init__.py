@@ -10,6 +10,7 @@ playback; export of the design as a parameter set. ``skidder explore`` serves it
 from ._design import ExplorerError as ExplorerError, Control as Control, CONTROLS as CONTROLS
 from ._design import Design as Design, Evaluation as Evaluation, evaluate as evaluate
 from ._design import vehicle_model as vehicle_model, export_toml as export_toml
+from ._design import engine_scenario as engine_scenario
 from ._design import ParetoFront as ParetoFront, load_pareto as load_pareto
 from ._design import pareto_point as pareto_point, parse_value as parse_value
 from ._design import BAND_HZ as BAND_HZ, TENSILE_WARN as TENSILE_WARN
@@ -19,6 +20,6 @@ from ._server import ExplorerApp as ExplorerApp, serve as serve, HOST as HOST
 from ._server import DEFAULT_PORT as DEFAULT_PORT
 
 __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "evaluate",
-           "vehicle_model", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
+           "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "BAND_HZ", "TENSILE_WARN", "EngineJob", "EngineState",
            "DEFAULT_ENGINE_DURATION_S", "ExplorerApp", "serve", "HOST", "DEFAULT_PORT"]

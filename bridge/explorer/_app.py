@@ -22,8 +22,8 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import SkidderError
 from ._design import (BAND_HZ, KMH, PARAM_CONTROLS, TENSILE_WARN, TERRAIN_CHOICES,
-                      Design, ExplorerError, evaluate, export_toml, pareto_point, parse_value,
-                      response_grid)
+                      Design, ExplorerError, engine_scenario, evaluate, export_toml, pareto_point,
+                      parse_value, response_grid)
 from ._engine import EngineJob
 
 CHANNEL_LABELS = {"z": ("seat vertical z", "m/s²", "(m/s²)²/Hz"),
@@ -560,16 +560,12 @@ class ExplorerPage:
     def _engine_start(self):
         if self.job is not None and not self.job.state.finished:
             return
-        design = self.design()
-        t = design.terrain
-        spec = {"vehicle": design.vehicle, "terrain": {"name": t.name, "alpha": t.alpha, "beta": t.beta},
-                "speed_mps": design.speed_mps, "track_model": design.track_model,
-                "seed": design.seed, "duration_s": self.app.engine_duration_s}
+        scenario = engine_scenario(self.design(), self.app.engine_duration_s)
         self.job_id = uuid.uuid4().hex[:12]
         self.eng.data = self._empty(tuple(self.eng.data))
         self.engine_button.disabled, self.cancel_button.disabled = True, False
         self.engine_div.text = self._progress_html("starting", 0.0)
-        self.job = self.app.start_job(self.job_id, self.export(design), spec,
+        self.job = self.app.start_job(self.job_id, scenario,
                                       lambda st: self.doc.add_next_tick_callback(
                                           partial(self._engine_state, st)))
 

@@ -20,7 +20,7 @@ from skidder import analytic
 from skidder.analytic import SkidderError, cut_message, quoted
 
 __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "evaluate",
-           "vehicle_model", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
+           "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "FREQ_STEP_HZ", "BAND_HZ", "TENSILE_WARN", "KMH"]
 
 KMH = 1 / 3.6
@@ -153,6 +153,17 @@ def vehicle_model(design: Design) -> analytic.LinearModel:
         return analytic.model13(design.params)
     return analytic.model3(design.params.replace(vehicle="3dof",
                                                  **analytic.rigid_equivalent(design.params)))
+
+
+def engine_scenario(design: Design, duration_s: float):
+    """The `Scenario` of a design's engine check: both tire modes over ``duration_s``
+    analysed seconds, the whole run recorded (its playback); the 3-DOF vehicle as its
+    rigid equivalent (`vehicle_model`), the vehicle the analytic side uses."""
+    from skidder.bridge.scenario import Scenario
+    return Scenario.create(vehicle_model(design).params, vehicle=design.vehicle,
+                           terrain=design.terrain, speed_mps=design.speed_mps,
+                           duration_s=duration_s, seed=design.seed,
+                           track_model=design.track_model, tires="both", record_s=duration_s)
 
 
 def response_grid(band_hz=BAND_HZ) -> np.ndarray:

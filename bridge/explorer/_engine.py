@@ -18,8 +18,6 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from skidder.analytic import strict_json
-
 __all__ = ["EngineJob", "EngineState", "DEFAULT_ENGINE_DURATION_S", "CANCEL_GRACE_S"]
 
 #: Analysed seconds of the check: 7 Welch segments of 8 s at 75 % overlap give
@@ -51,27 +49,24 @@ class EngineJob:
 
     Parameters
     ----------
-    job_dir : folder for job.json, design.toml, result.json, playback.html (created)
-    design_toml : the design as a parameter set (export_toml's text)
-    spec : JSON-ready dict: vehicle, terrain {name, alpha, beta}, speed_mps,
-        track_model, seed, duration_s
+    job_dir : folder for scenario.json, result.json, playback.html (created)
+    scenario : the `skidder.bridge.scenario.Scenario` to run (`engine_scenario` of a
+        design): every parameter value, the terrain, speed, duration, seed, record
     on_update : called with an EngineState from the reader thread on every change
     """
 
-    def __init__(self, job_dir: Path, design_toml: str, spec: dict, on_update):
+    def __init__(self, job_dir: Path, scenario, on_update):
         self.dir = Path(job_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        (self.dir / "design.toml").write_text(design_toml, encoding="utf-8")
-        (self.dir / "job.json").write_text(strict_json(spec), encoding="utf-8")
+        (self.dir / "scenario.json").write_text(scenario.to_json(), encoding="utf-8")
         self.state = EngineState()
         self._on_update = on_update
         self._cancelled = False
-        env = dict(os.environ, TQDM_BAR_FORMAT="{n} {total}@", TQDM_MININTERVAL="0.25")
         module = __name__.rsplit(".", 1)[0] + "._worker"   # the same installed package
         self._stderr = open(self.dir / "worker.log", "wb")
         self.proc = subprocess.Popen(
             [sys.executable, "-m", module, str(self.dir)], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, stderr=self._stderr, env=env, cwd=str(self.dir))
+            stdout=subprocess.PIPE, stderr=self._stderr, cwd=str(self.dir))
         self._reader = threading.Thread(target=self._read, daemon=True,
                                         name=f"skidder-engine-{self.proc.pid}")
         self._reader.start()

@@ -80,8 +80,8 @@ class ExplorerApp:
         return f"http://{HOST}:{self.port}/"
 
     # ---- engine jobs (called from session callbacks on the server loop)
-    def start_job(self, job_id: str, design_toml: str, spec: dict, on_update) -> EngineJob:
-        job = EngineJob(self._work / job_id, design_toml, spec, on_update)
+    def start_job(self, job_id: str, scenario, on_update) -> EngineJob:
+        job = EngineJob(self._work / job_id, scenario, on_update)
         with self._jobs_lock:
             self.jobs[job_id] = job
         return job

@@ -1,32 +1,29 @@
 """The engine check's process: one short MuJoCo rollout of a design, bonded and contact.
 
-Run as ``python -m <this module> JOB_DIR`` by `EngineJob`; reads JOB_DIR/job.json
-and the parameter set JOB_DIR/design.toml (the page's export, so the engine sees
-exactly what --params would load), writes JOB_DIR/result.json and
-JOB_DIR/playback.html, and reports progress as one JSON object per line on
-stdout. It is a process of its own so that cancelling is a signal (the native
-rollout cannot be interrupted from Python) and so that the page's server keeps
-its interpreter for the sliders. When its stdin closes (the explorer ended,
-however it ended) it exits at once.
+Run as ``python -m <this module> JOB_DIR`` by `EngineJob`; reads the `Scenario`
+JOB_DIR/scenario.json (every parameter value of the design: the engine sees exactly
+what the page shows), runs it through `studies.run_twin` (one heightfield, one analytic
+reference for both tire modes), writes JOB_DIR/result.json and JOB_DIR/playback.html,
+and reports progress as one JSON object per line on stdout (from run_twin's progress
+callback). It is a process of its own so that cancelling is a signal (the native
+rollout cannot be interrupted from Python) and so that the page's server keeps its
+interpreter for the sliders. When its stdin closes (the explorer ended, however it
+ended) it exits at once.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import re
 import sys
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from skidder.analytic import strict_json
 
-MODES = ("bonded", "contact")
 # the share of the progress bar each phase fills
-PHASES = {"terrain": 0.0, "build": 0.05, "rollout": 0.10, "compare": 0.85, "playback": 0.92}
+PHASES = {"terrain": 0.0, "rollout": 0.10, "compare": 0.85, "playback": 0.92}
 
 # the heightfield's cosines end at 25 Hz (skidder.bridge.terrain.SYNTH_BAND_HZ) and Hann
 # leakage from that edge shows above ~22 Hz: plot the compared band only
@@ -41,33 +38,10 @@ def emit(**msg) -> None:
         sys.__stdout__.flush()
 
 
-class _Progress:
-    """stderr that reads the rollouts' tqdm bars (TQDM_BAR_FORMAT="{n} {total}@",
-    set by EngineJob) per rollout thread and reports the mean fraction."""
-
-    _pat = re.compile(r"([\d.]+) ([\d.]+)@")
-
-    def __init__(self, real):
-        self.real = real
-        self.done = {m: 0.0 for m in MODES}
-
-    def write(self, s):
-        m = None
-        for m in self._pat.finditer(s):
-            pass
-        mode = threading.current_thread().name
-        if m is not None and mode in self.done:
-            n, total = float(m.group(1)), float(m.group(2))
-            self.done[mode] = min(n / total, 1.0) if total > 0 else 0.0
-            frac = sum(self.done.values()) / len(self.done)
-            span = PHASES["compare"] - PHASES["rollout"]
-            emit(phase="rollout", fraction=PHASES["rollout"] + span * frac)
-        elif m is None and s.strip():
-            self.real.write(s)
-        return len(s)
-
-    def flush(self):
-        self.real.flush()
+def _rollout_progress(done: int, total: int) -> None:
+    """run_twin's progress callback: the rollout's share of the bar."""
+    frac = min(done / total, 1.0) if total > 0 else 0.0
+    emit(phase="rollout", fraction=PHASES["rollout"] + (PHASES["compare"] - PHASES["rollout"]) * frac)
 
 
 def _watch_parent():
@@ -79,53 +53,47 @@ def _watch_parent():
         os._exit(3)
 
 
-def run(job_dir: Path) -> dict:
-    from skidder import analytic
-    from skidder.analytic import RIDE_CHANNELS as CHANNELS
-    from skidder.bridge.compare import analytic_reference, compare
-    from skidder.bridge.display import write_playback
-    from skidder.bridge.engine import EngineError, RunSpec, build, simulate
-    from skidder.bridge.terrain import synthesize
-    from ._design import BAND_HZ, Design, vehicle_model
+def _twins(scenario) -> tuple[dict, dict]:
+    """{tire mode: TwinRun} and {tire mode: error}. Both modes run in one run_twin; a
+    numerical failure of one stops both, so then each runs alone: the one that fails is
+    a finding for the page, the other is still shown."""
+    from skidder.bridge.engine import EngineError
+    from skidder.bridge.studies import run_twin
 
-    spec = json.loads((job_dir / "job.json").read_text())
-    params = analytic.load_params(job_dir / "design.toml")
-    t = spec["terrain"]
-    psd = analytic.TerrainPSD(t["alpha"], t["beta"], t["name"])
-    design = Design(params, vehicle=spec["vehicle"], terrain=psd, speed_mps=spec["speed_mps"],
-                    track_model=spec["track_model"], seed=spec["seed"])
-    lin = vehicle_model(design)
-    engine_params = lin.params            # the rigid equivalent for the 3-DOF vehicle
-    V, dur = design.speed_mps, float(spec["duration_s"])
-    emit(phase="terrain", fraction=PHASES["terrain"])
-    hf = synthesize(psd, engine_params, speed_mps=V, duration_s=dur, seed=design.seed,
-                    track_model=design.track_model)
-    emit(phase="build", fraction=PHASES["build"])
-    specs = {m: RunSpec(build(engine_params, vehicle=design.vehicle, tires=m, hfield=hf,
-                              speed_mps=V), hf, V, label=m) for m in MODES}
-    emit(phase="rollout", fraction=PHASES["rollout"])
-
-    def one(mode):
-        threading.current_thread().name = mode      # _Progress attributes the bar by thread
+    try:
+        tw = run_twin(scenario, progress=_rollout_progress, budget=False)
+        return {m: tw for m in scenario.tires}, {}
+    except EngineError:
+        pass
+    twins, errors = {}, {}
+    for m in scenario.tires:
         try:
-            return simulate(specs[mode], duration_s=dur, progress=True), None
-        except EngineError as exc:        # a numerical failure of the engine is a finding
-            return None, f"{type(exc).__name__}: {exc}"
+            twins[m] = run_twin(scenario.replace(tires=(m,)), progress=_rollout_progress,
+                                budget=False)
+        except EngineError as exc:
+            errors[m] = f"{type(exc).__name__}: {exc}"
+    return twins, errors
 
-    with ThreadPoolExecutor(max_workers=len(MODES)) as ex:
-        outcomes = dict(zip(MODES, ex.map(one, MODES)))
+
+def run(job_dir: Path) -> dict:
+    from skidder.analytic import RIDE_CHANNELS as CHANNELS
+    from skidder.bridge.display import write_playback
+    from skidder.bridge.scenario import Scenario
+
+    s = Scenario.from_json((job_dir / "scenario.json").read_text(encoding="utf-8"))
+    emit(phase="terrain", fraction=PHASES["terrain"])
+    twins, errors = _twins(s)
     emit(phase="compare", fraction=PHASES["compare"])
-    out = {"channels": {}, "errors": {m: e for m, (_, e) in outcomes.items() if e},
-           "duration_s": dur, "band_hz": list(BAND_HZ), "seed": design.seed,
+    band = next(iter(twins.values())).band_hz if twins else None
+    out = {"channels": {}, "errors": errors, "duration_s": s.duration_s,
+           "band_hz": list(band) if band else None, "seed": s.seed,
            "contact_loss_fraction": None, "playback": None}
-    ok = {m: r for m, (r, _) in outcomes.items() if r is not None}
-    ref = analytic_reference(lin, hf, V, next(iter(ok.values())).dt_s) if ok else None
-    comps = {m: compare(r, ref, budget=False) for m, r in ok.items()}
+    comps = {m: tw.comparisons[m] for m, tw in twins.items()}
     for ch in CHANNELS:
         d = {}
         for m, c in comps.items():
             cc = c.channels[ch]
-            keep = (cc.freq_hz >= BAND_HZ[0]) & (cc.freq_hz <= PLOT_MAX_HZ)   # rms: over BAND_HZ
+            keep = (cc.freq_hz >= band[0]) & (cc.freq_hz <= PLOT_MAX_HZ)   # rms: over the band
             d.update(freq_hz=cc.freq_hz[keep].tolist(),
                      psd_analytic_welch=cc.psd_analytic[keep].tolist(),
                      rms_analytic_welch=cc.rms_analytic)
@@ -135,11 +103,12 @@ def run(job_dir: Path) -> dict:
         out["channels"][ch] = d
     if "contact" in comps:
         out["contact_loss_fraction"] = np.asarray(comps["contact"].contact_loss_fraction).tolist()
-    if ok:
+    if twins:
         emit(phase="playback", fraction=PHASES["playback"])
-        mode = "contact" if "contact" in ok else "bonded"
-        write_playback(ok[mode], specs[mode].engine, hf, job_dir,
-                       title=f"skidder explore: {mode} tires, {V * 3.6:.3g} km/h")
+        mode = "contact" if "contact" in twins else "bonded"
+        tw = twins[mode]
+        write_playback(tw.results[mode], tw.engines[mode], tw.hfield, job_dir,
+                       title=f"skidder explore: {mode} tires, {s.speed_kmh:.3g} km/h")
         out["playback"] = mode
     (job_dir / "result.json").write_text(strict_json(out))
     return out
@@ -148,7 +117,6 @@ def run(job_dir: Path) -> dict:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     threading.Thread(target=_watch_parent, daemon=True, name="watch-parent").start()
-    sys.stderr = _Progress(sys.stderr)
     try:
         out = run(Path(argv[0]))
     except Exception as exc:  # noqa: BLE001 - reported to the page as one line, then exit 1

@@ -155,11 +155,13 @@ def _findings(r) -> dict:
             "tensile_fraction_engine_per_tire": r.tensile_fraction()}
 
 
-def run_twin(scenario: Scenario, *, progress: bool | None = None,
+def run_twin(scenario: Scenario, *, progress=None,
              nthread: int | None = None, budget: bool = True) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
     The record kept at full rate is the scenario's (`Scenario.record_kept_s`).
+    progress : as `engine.simulate`: True/False/None for its tqdm bar, or a callable
+        progress(done_steps, total_steps) over all tire modes together
     nthread : as `engine.simulate` (1: one core, the tire modes one after the other)
     budget : level 3's error budget (`compare`), two more linear responses per mode; a
         campaign's table does not carry it
