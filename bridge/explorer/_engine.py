@@ -10,7 +10,6 @@ its stdin pipe closes, so even an explorer killed with SIGKILL leaves none.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
