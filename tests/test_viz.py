@@ -150,6 +150,20 @@ def test_resample_steady_rate_and_interpolation():
     np.testing.assert_allclose(np.linalg.norm(out[:, 3:], axis=1), 1.0, rtol=1e-12)
 
 
+@pytest.mark.parametrize("rate_hz", [100.0, 30.0, 7.0])      # finer, as fine, coarser
+def test_resample_slerps_only_the_samples_it_reads(rate_hz):
+    # the attitudes are exactly scipy's Slerp over the whole record: frames on samples
+    # (t = 0, 1, 2 ... s at every rate) and between them
+    from scipy.spatial.transform import Rotation, Slerp
+
+    t = np.arange(0.0, 4.0 + 1e-9, 1 / rate_hz)
+    q = Rotation.random(t.size, random_state=4).as_quat(scalar_first=True)
+    pose = np.column_stack([t, 0 * t, 0 * t, q])
+    tf, out = viz.resample_poses(t, pose, fps=30)
+    full = Slerp(t, Rotation.from_quat(q, scalar_first=True))(tf).as_quat(scalar_first=True)
+    assert np.array_equal(out[:, 3:], full)
+
+
 def test_resample_rejects_bad_fps():
     with pytest.raises(VizError, match="fps"):
         viz.resample_poses([0, 1], np.tile([0, 0, 0, 1, 0, 0, 0], (2, 1)), fps=0)

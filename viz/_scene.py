@@ -221,7 +221,12 @@ def resample_poses(times_s, poses, *, fps: float = 30.0):
     out = np.empty((n_frame, 7))
     for c in range(3):
         out[:, c] = np.interp(tf, t, p[:, c])
-    out[:, 3:] = Slerp(t, _rot(p[:, 3:]))(tf).as_quat(scalar_first=True)
+    # Slerp reads only the two samples around each frame (its own interval rule:
+    # searchsorted left, t[0] in the first): keep just those, the same arithmetic on
+    # fewer rotations when the record is finer than the frames (a rollout's 100 Hz)
+    i = np.clip(np.searchsorted(t, tf) - 1, 0, t.size - 2)
+    keep = np.unique(np.concatenate([i, i + 1]))
+    out[:, 3:] = Slerp(t[keep], _rot(p[keep, 3:]))(tf).as_quat(scalar_first=True)
     return tf, out
 
 
