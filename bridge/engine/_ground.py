@@ -16,12 +16,12 @@ import numpy as np
 
 from skidder.bridge.terrain import WRAP_GUARD_M, Heightfield
 
-from ._model import GROUND_FOLLOW_HZ, EngineError
+from ._model import GROUND_FOLLOW_HZ, EngineError, EngineModel
 
 __all__ = ["ground_schedule"]
 
 
-def ground_schedule(em: "EngineModel", z0_m: np.ndarray, dt_s: float) -> np.ndarray:
+def ground_schedule(em: EngineModel, z0_m: np.ndarray, dt_s: float) -> np.ndarray:
     """Bonded mode: the control that moves each ground point along its path, m/s².
 
     z0_m : (n + 1, 4) ground elevation under wheels 1-4 at t_k = k dt (k = 0..n),
