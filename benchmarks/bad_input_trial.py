@@ -134,7 +134,8 @@ def _cases() -> list[Case]:
         C("response-plot-long", ["response", "--plot", LONG], out_path=True),
         C("response-unknown-option", ["response", "--sped-kmh", "5"]),
         # ---- reproduce
-        C("reproduce-out-dir", ["reproduce", "--out", "adir"], ("adir",), out_path=True),
+        # --out DIR is the one spelling now (README): an existing folder takes the file
+        C("reproduce-out-dir", ["reproduce", "--out", "adir"], ("adir",), valid=True, check="in-adir"),
         C("reproduce-out-readonly", ["reproduce", "--out", "ro/r.md"], ("ro",), nobody=True, out_path=True),
         C("reproduce-out-long", ["reproduce", "--out", LONG + ".md"], out_path=True),
         C("reproduce-params-missing", ["reproduce", "--params", "nope"]),
@@ -187,7 +188,7 @@ def _cases() -> list[Case]:
         C("exposure-map-missing", ["exposure", rec, "--map", "nope.toml"], (rec,)),
         C("exposure-geometry-binary", ["exposure", rec, "--geometry", "bin.toml"], (rec, "bin.toml")),
         C("exposure-params-3dof", ["exposure", rec, "--params", "table3-unsuspended"], (rec,), valid=True),
-        C("exposure-out-dir", ["exposure", rec, "--out", "adir"], (rec, "adir"), out_path=True),
+        C("exposure-out-dir", ["exposure", rec, "--out", "adir"], (rec, "adir"), valid=True, check="in-adir"),
         C("exposure-out-readonly", ["exposure", rec, "--out", "ro/e.json"], (rec, "ro"), nobody=True, out_path=True),
         C("exposure-out-long", ["exposure", rec, "--out", LONG + ".json"], (rec,), out_path=True),
         C("exposure-out-symlink", ["exposure", rec, "--out", "link.json"], (rec, "link.json"), out_path=True),
@@ -208,7 +209,7 @@ def _cases() -> list[Case]:
         C("identify-meta-wrong-type", ["identify", "badmeta.csv"], ("badmeta.csv",)),
         C("identify-plot-dir", ["identify", rec3, "--plot", "adir"], (rec3, "adir"), out_path=True),
         C("identify-plot-readonly", ["identify", rec3, "--plot", "ro/i.png"], (rec3, "ro"), nobody=True, out_path=True),
-        C("identify-out-dir", ["identify", rec3, "--out", "adir"], (rec3, "adir"), out_path=True),
+        C("identify-out-dir", ["identify", rec3, "--out", "adir"], (rec3, "adir"), valid=True, check="in-adir"),
         C("identify-short-record", ["identify", "short.csv"], ("short.csv",)),
         # ---- record
         C("record-seed-negative", ["record", "--csv", "r.csv", "--seed", "-1", "--duration-s", "16"]),
@@ -221,10 +222,14 @@ def _cases() -> list[Case]:
         C("record-csv-long", ["record", "--csv", LONG + ".csv"], out_path=True),
         C("record-speed-1e6", ["record", "--csv", "r.csv", "--speed-kmh", "1e6"]),
         C("record-no-output", ["record", "--duration-s", "16"]),
-        C("record-params-13-for-3", ["record", "--csv", "r.csv", "--params", "table3", "--duration-s", "16"]),
+        # the vehicle is the one --params describes (README): a 13-DOF record
+        C("record-params-13-for-3", ["record", "--csv", "r.csv", "--params", "table3", "--duration-s", "16"],
+          valid=True),
         # ---- mjcf
         C("mjcf-unknown-set", ["mjcf", "nope", "--out", "m"]),
-        C("mjcf-name-says-unsuspended", ["mjcf", "my-unsuspended.toml", "--out", "m"], ("my-unsuspended.toml",)),
+        # a file's name says nothing: its vehicle key decides (the 13-DOF here)
+        C("mjcf-name-says-unsuspended", ["mjcf", "my-unsuspended.toml", "--out", "m"], ("my-unsuspended.toml",),
+          valid=True),
         C("mjcf-out-file", ["mjcf", "--out", "afile"], ("afile",), out_path=True),
         C("mjcf-out-readonly", ["mjcf", "--out", "ro"], ("ro",), nobody=True, out_path=True),
         C("mjcf-out-long", ["mjcf", "--out", LONG], out_path=True),
@@ -242,7 +247,9 @@ def _cases() -> list[Case]:
         C("rollout-out-file", ["rollout", "--out", "afile"], ("afile",), out_path=True),
         C("rollout-out-readonly", ["rollout", "--out", "ro/o"], ("ro",), nobody=True, out_path=True),
         C("rollout-out-long", ["rollout", "--out", LONG], out_path=True),
-        C("rollout-out-symlink", ["rollout", "--out", "linkdir"], ("linkdir",), out_path=True),
+        # a link to a folder is written through (the link stays); a link to a file is refused
+        C("rollout-out-symlink", ["rollout", "--out", "linkdir", "--duration-s", "16"], ("linkdir",),
+          valid=True, check="link-kept"),
         C("rollout-tires-bad", ["rollout", "--tires", "square"]),
         # ---- view
         C("view-missing-dir", ["view", "nope"]),
@@ -531,6 +538,13 @@ def _check(name: str, tmp: Path, stdout: str, t0: float, src: Path) -> str | Non
             return "--dry-run --json did not print JSON"
         late = time.time() - t0 > 1.5     # the process's start-up included
         return ("no n_runs" if "n_runs" not in doc else "took over 1.5 s" if late else None)
+    if name == "in-adir":
+        return None if any((tmp / "adir").iterdir()) else "nothing written into the folder"
+    if name == "link-kept":
+        link = tmp / "linkdir"
+        if not link.is_symlink():
+            return "the link was replaced"
+        return None if (tmp / "realdir" / "summary.json").is_file() else "no summary.json behind the link"
     if name == "mjcf-cwd":
         changed = [p.name for p in (src / "mjcf").glob("*.xml") if p.stat().st_mtime > t0]
         if changed:

@@ -341,8 +341,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
             bar = _Callback(progress, total)
         elif show:
             from tqdm import tqdm
+            # drawn on a terminal only: in a log, each redraw would be a line of its own
             bar = tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr,
-                       desc=f"rollout x{len(objs)}", leave=False)
+                       desc=f"rollout x{len(objs)}", leave=False, disable=None)
         # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
         # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
         blas = _blas().limit(limits=1, user_api="blas")
