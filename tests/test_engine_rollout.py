@@ -197,11 +197,10 @@ def test_a_divergence_over_an_obstacle_with_point_tires_points_to_disc_tires():
     # point tires diverge on a log whatever the step (docs/obstacles.md): the error must say
     # so before it suggests a smaller step; without obstacles the step comes first
     from skidder.bridge.engine._rollout import _Run
-    from skidder.bridge.terrain import Heightfield
+    import dataclasses
     p, _ = _vehicle("3dof")
     plain = synthesize(FORESTRY, p, speed_mps=5 * KMH, duration_s=20.0, seed=0)
-    logged = Heightfield(plain.x0_m, plain.dx_m, plain.y0_m, plain.dy_m, plain.z_m,
-                         {**plain.meta, "obstacles": [{"kind": "log", "x_m": 40.0, "d_m": 0.3}]})
+    logged = dataclasses.replace(plain, obstacles=("log:x=40,d=0.3",))
     for hf, want in ((plain, "Try a smaller time step"), (logged, "try disc tires \\(--tire-shape disc")):
         em = build(p, vehicle="3dof", hfield=hf, speed_mps=5 * KMH)
         run = _Run(RunSpec(em, hf, 5 * KMH), 20.0)

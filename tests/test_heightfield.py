@@ -137,7 +137,7 @@ def test_wheel_path_on_flat_and_on_a_slope():
     r, dx, s = 0.02, 0.01, 0.3
     x = np.arange(400) * dx
     z = np.vstack([s * x] * 2 + [np.zeros_like(x)] * 2)
-    hf = Heightfield(0.0, dx, -1.5, 1.0, z, {"track_rows": [0, 3]})
+    hf = Heightfield(0.0, dx, -1.5, 1.0, z, track_rows=(0, 3))
     xc = np.linspace(1.0, 3.0, 101)
     np.testing.assert_allclose(hf.wheel_path(xc, "left", r), 0.0, atol=1e-12)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r),
@@ -149,7 +149,7 @@ def test_wheel_path_bridges_a_narrow_valley():
     x = np.arange(200) * dx
     z = np.zeros_like(x)
     z[100] = -0.05                                   # a 1 cm wide, 5 cm deep notch
-    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), track_rows=(0, 3))
     path = hf.wheel_path(np.array([100 * dx]), "right", r)[0]
     # the sphere rests on the two vertices beside the notch, dx either side of it:
     # it sinks r - sqrt(r² - dx²) = 0.64 mm, not 50 mm
@@ -211,6 +211,31 @@ def test_save_load_round_trip(tmp_path, params):
     assert back.meta["seed"] == 11
     c1, c2 = track_components(hf), track_components(back)
     np.testing.assert_array_equal(c1.phase_rad, c2.phase_rad)
+
+
+TYPED = ("half_track_m", "track_rows", "wrap", "speed_mps", "duration_s", "flat_end_m",
+         "ramp_end_m", "lead_settle_s", "disc_radius_m", "wheel_radius_m", "obstacles",
+         "obstacle_origin_m")
+
+
+@pytest.mark.parametrize("period_max_s", [None, 10.0], ids=["whole", "wrapped"])
+def test_typed_fields_round_trip_and_come_from_one_synthesis(tmp_path, params, period_max_s):
+    # the rooms read typed fields; a saved terrain.npz holds the grid and the provenance
+    # meta only, from which `load` rebuilds every one of them exactly
+    from skidder.bridge.terrain import disc_profile_heightfield, lay_obstacles
+    hf = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=11, period_max_s=period_max_s)
+    assert hf.half_track_m == params.T and hf.track_rows == (0, 3)
+    assert (hf.wrap is None) == (period_max_s is None)
+    if period_max_s is None:
+        hf = lay_obstacles(hf, ["log:x=1,d=0.2"], x_origin_m=hf.flat_end_m + 20.0)
+        hf = disc_profile_heightfield(hf, 0.5, wheel_radius_m=0.53)
+        assert hf.obstacles[0].spec == "log:x=1.0,d=0.2,angle=0.0"
+        assert (hf.disc_radius_m, hf.wheel_radius_m) == (0.5, 0.53)
+        assert hf.meta["tire_shape"] == "disc"          # recorded, not written into a copy
+    back = Heightfield.load(hf.save(tmp_path / "terrain"))
+    for name in TYPED:
+        assert getattr(back, name) == getattr(hf, name), name
+    np.testing.assert_array_equal(back.components.amp_m, hf.components.amp_m)
 
 
 @pytest.mark.parametrize("kwargs, match", [

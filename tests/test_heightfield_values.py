@@ -158,7 +158,7 @@ def test_wheel_path_on_a_slope_between_grid_points():
     from skidder.bridge.terrain import Heightfield
     r, dx, s = 0.02, 0.01, 0.3
     x = np.arange(400) * dx
-    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([s * x] * 4), {"track_rows": [0, 3]})
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([s * x] * 4), track_rows=(0, 3))
     xc = np.linspace(1.0, 3.0, 101) + 0.0037          # off the grid
     # elevations are stored as MuJoCo's float32-normalised data: the quantised line
     # differs from s x by up to span 2^-24 = 7e-8 m
@@ -175,7 +175,7 @@ def test_wheel_path_on_rough_ground_is_the_highest_touch_of_the_polyline():
     rng = np.random.default_rng(8)
     r, dx = 0.03, 0.01
     z = np.cumsum(rng.normal(0, 0.006, 600))
-    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), track_rows=(0, 3))
     xc = np.sort(rng.uniform(0.5, 5.5, 300))
     want = _densely_sampled_wheel_path(hf.quantised()[0], dx, r, xc)
     np.testing.assert_allclose(hf.wheel_path(xc, "right", r), want, rtol=0, atol=1e-9)
@@ -210,7 +210,7 @@ def test_wheel_path_at_the_ends_of_a_coarse_grid():
     rng = np.random.default_rng(10)
     r, dx, n = 0.03, 0.0625, 120              # dx exact in binary: the ends are exact too
     z = np.cumsum(rng.normal(0, 0.01, n))
-    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), {"track_rows": [0, 3]})
+    hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([z] * 4), track_rows=(0, 3))
     m = int(np.ceil(r / dx)) + 1
     lo, hi = m * dx, (n - 1 - m) * dx
     xc = np.concatenate([np.linspace(lo, lo + 2 * dx, 40), np.linspace(hi - 2 * dx, hi, 40)])
@@ -232,7 +232,7 @@ def test_wheel_path_of_several_wheels_in_one_call_is_each_wheel_alone():
     r, dx = 0.03, 0.0093
     right, left = (np.cumsum(rng.normal(0, 0.006, 900)) for _ in range(2))
     hf = Heightfield(0.0, dx, -1.5, 1.0, np.vstack([right, right, left, left]),
-                     {"track_rows": [0, 3]})
+                     track_rows=(0, 3))
     x = np.sort(rng.uniform(3.0, 4.5, 400))[:, None] + np.array([0.0, 0.0, -2.5, -2.5])
     tracks = ("right", "left", "right", "left")
     want = np.column_stack([hf.wheel_path(x[:, i], t, r) for i, t in enumerate(tracks)])

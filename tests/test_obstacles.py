@@ -120,7 +120,8 @@ def test_obstacles_on_the_tracks():
     i = np.argmin(abs(hf.x_m - (x0 + 5)))
     assert z[0, i] == pytest.approx(-0.1, abs=1e-5) and abs(z[3, i]) < 1e-5    # rut: right only
     assert z[0, i] == z[1, i] and z[2, i] == z[3, i]       # each ribbon flat across y
-    assert out.meta["obstacles"][0]["kind"] == "log"
+    assert out.obstacles[0].kind == "log" and out.obstacle_origin_m == x0
+    assert out.meta["obstacles"][0]["kind"] == "log"       # the provenance record keeps them
 
 
 def test_rolling_disc_over_a_log_is_the_circle_of_radius_R_plus_r():
@@ -238,7 +239,7 @@ def test_engine_wheel_centre_over_a_log_follows_the_circle():
     mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     g = m.geom("tire1_sphere").id
     r = float(m.geom_size[g, 0])
-    xc = hf.meta["obstacle_origin_m"] + 0.5
+    xc = hf.obstacle_origin_m + 0.5
     reach = 2 * np.sqrt(p.R * a)
     # step past the log (the run's lead-in comes first, so not duration_s alone)
     mujoco.mj_forward(m, d)
@@ -450,7 +451,7 @@ def test_geometric_contact_normal_acts_through_the_wheel_centre():
     em = build(p, tires="contact", hfield=hf, elements="geometric", speed_mps=s.speed_mps)
     m, d = em.model, mujoco.MjData(em.model)
     d.qpos[:] = em.qpos_design
-    x_log = hf.meta["obstacle_origin_m"] + 3.0
+    x_log = hf.obstacle_origin_m + 3.0
     u = -0.35                                     # wheel centre 0.35 m before the log axis
     d.qpos[m.joint("carriage_x").qposadr[0]] = x_log + u - p.WB1
     lift = a + np.sqrt((p.R + a) ** 2 - u ** 2) - p.R - 1e-3

@@ -251,7 +251,9 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     (a line read there would miss the tilt by up to 1 mm)."""
     from skidder.bridge.engine import RunSpec, build, simulate
     from skidder.bridge.engine._rollout import _Run
-    from skidder.bridge.terrain import Heightfield, synthesize
+    import dataclasses
+
+    from skidder.bridge.terrain import synthesize
 
     p = analytic.load_params("table3")
     V, dur = 5 / 3.6, 4.0
@@ -259,7 +261,7 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     if not flat:
         z = np.array(hf.z_m, dtype=float)
         z[1] += 1e-3 * np.sin(np.arange(z.shape[1]) * 0.05)     # row 1 bounds the right ribbon
-        hf = Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, hf.meta)
+        hf = dataclasses.replace(hf, z_m=z)
     em = build(p, vehicle="13dof", tires="bonded", hfield=hf, speed_mps=V)
     spec = RunSpec(em, hf, V)
     run = _Run(spec, dur)
@@ -294,7 +296,9 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol, ch
     other steps: rounding again)."""
     from skidder.bridge.engine._rollout import CHUNK_S
     from skidder.bridge.engine import RunSpec, build, simulate
-    from skidder.bridge.terrain import Heightfield, synthesize
+    import dataclasses
+
+    from skidder.bridge.terrain import synthesize
 
     p = analytic.load_params("table3")
     V, dur = 5 / 3.6, 45.0
@@ -304,7 +308,7 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol, ch
     i0 = int(np.ceil((from_m - hf.x0_m) / hf.dx_m))
     j = np.arange(int((V * (dur + 40.0)) / hf.dx_m))
     src = np.where(j < i0, j, i0 + (j - i0) % n_cells)      # the period tiled out
-    tiled = Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, hf.z_m[:, src], dict(hf.meta, wrap=None))
+    tiled = dataclasses.replace(hf, z_m=hf.z_m[:, src], wrap=None)
     runs = []
     for h in (hf, tiled):
         em = build(p, vehicle="13dof", tires=tires, hfield=h, speed_mps=V)

@@ -40,7 +40,7 @@ def write_rollout_outputs(run, out_dir, *, summary: dict | None = None) -> list[
         figures(run.comparisons, stage)
         names = list(ROLLOUT_FILES)
         for i, ps in enumerate(getattr(run, "passages", ()), start=1):
-            fig = passage_figure(ps, title=f"passage {i}: {ps.obstacle['spec']} "
+            fig = passage_figure(ps, title=f"passage {i}: {ps.obstacle.spec} "
                                  f"({run.scenario.vehicle}, {run.scenario.speed_kmh:.3g} km/h, "
                                  f"tires {run.scenario.tire_shape})")
             save_figures(fig, [stage / f"passage{i}.png", stage / f"passage{i}.svg"])

@@ -46,10 +46,10 @@ def ground_schedule(em: EngineModel, z0_m: np.ndarray, dt_s: float) -> np.ndarra
 
 def check_start(hf: Heightfield, wx: np.ndarray, wy: np.ndarray, r: float) -> None:
     """The wheels (sphere centres wx, wy (4,), radius r) start on the flat lead-in, on the tracks."""
-    T = hf.meta.get("half_track_m")
-    flat = hf.meta.get("flat_end_m")
+    T, flat = hf.half_track_m, hf.flat_end_m
     if flat is None or T is None:
-        raise EngineError("terrain: not a synthesised two-track heightfield (no lead-in meta)")
+        raise EngineError("terrain: not a synthesised two-track heightfield (no half_track_m "
+                          "and flat_end_m: no lead-in)")
     if np.any(wx - r < hf.x0_m + hf.dx_m) or np.any(wx + r > flat):
         raise EngineError(f"terrain: the wheels start at x = {np.round(wx, 2).tolist()} m, "
                           f"not on the flat lead-in [{hf.x0_m:.2f}, {flat:.2f}] m "
@@ -90,9 +90,9 @@ class _Ground:
         # disc tires (docs/obstacles.md): the grid carries the rolling-disc profile of
         # radius R - r, so the contact sphere (r) traces the R-disc's; the bonded ground
         # point follows that same traced profile, not the grid itself
-        self.disc = hf.meta.get("disc_radius_m") is not None
+        self.disc = hf.disc_radius_m is not None
         self.ymax = 0.5 * hf.dy_m - self.r      # a wheel's allowed lateral offset
-        T = hf.meta["half_track_m"]
+        T = hf.half_track_m
         self.track_y = np.array([-T, T, -T, T])
         self.flat_ribbons = False
         if self.bonded and not self.disc:
@@ -164,16 +164,16 @@ class _Wrap:
         self.V, self.r, self.dt = V, r, dt
         from_m, n_cells = hf.wrap
         # the terrain serves the distance it was synthesised for, as a whole grid would
-        have_m = float(hf.meta["speed_mps"]) * float(hf.meta["duration_s"])
+        have_m = float(hf.speed_mps) * float(hf.duration_s)
         need_m = self.V * duration_s
         if need_m > have_m * (1 + 1e-9):
             raise EngineError(
                 f"terrain: synthesised for {have_m:.1f} m analysed, {duration_s:g} s at "
                 f"{self.V:g} m/s need {need_m:.1f} m; synthesize it with "
-                f"duration_s >= {need_m / float(hf.meta['speed_mps']):.1f}")
+                f"duration_s >= {need_m / float(hf.speed_mps):.1f}")
         # a wheel that reaches past the guard would read the ramp or the grid's end where
         # the surface is periodic: the disc profile's R - r plus the sphere, or the sphere
-        reach = self.r + float(hf.meta.get("disc_radius_m") or 0.0) + hf.dx_m
+        reach = self.r + float(hf.disc_radius_m or 0.0) + hf.dx_m
         if reach > WRAP_GUARD_M:
             raise EngineError(f"terrain: a wheel reaching {reach:.2f} m does not fit a repeating "
                               f"grid's {WRAP_GUARD_M:g} m guard; synthesize it with period_max_s=None")

@@ -37,7 +37,7 @@ class _Monitor:
                  disc: bool):
         self.dt, self.V, self.ymax, self.track_y = dt, V, ymax, track_y
         # over an obstacle with point tires the remedy names the disc first
-        self.obstacles = bool(hf.meta.get("obstacles")) and not disc
+        self.obstacles = bool(hf.obstacles) and not disc
         # the energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
         lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)

@@ -30,6 +30,8 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ, bandpass, engine_channels
+from skidder.bridge.scenario import Obstacle
+from skidder.bridge.terrain import obstacle_extent
 
 __all__ = ["Passage", "passage_analysis", "PASSAGE_UNITS", "PRE_S", "TAIL_S",
            "LINEAR_USABLE_REL", "SOURCES"]
@@ -51,7 +53,7 @@ PASSAGE_UNITS = {"peak": {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"},
 class Passage:
     """One obstacle passage.
 
-    obstacle : the obstacle's dict (kind, x_m, fields, spec)
+    obstacle : the `Obstacle` (skidder.bridge.scenario); its dict in `summary`
     t_first_s, t_last_s : first wheel may touch, last wheel has left, s
     time_s (n,) : the window's sample times, s
     series : {source: (n, 3)} band-passed z, theta, phi accelerations (m/s², rad/s², rad/s²)
@@ -61,7 +63,7 @@ class Passage:
     tensile_linear : (4,) list of [t0, t1] intervals of tensile linear tire force
     """
 
-    obstacle: dict
+    obstacle: Obstacle
     t_first_s: float
     t_last_s: float
     time_s: np.ndarray
@@ -103,7 +105,7 @@ class Passage:
 
     def summary(self, lever_m: float) -> dict:
         """JSON-ready numbers (units in PASSAGE_UNITS); lever_m as `excited_channels`."""
-        return {"obstacle": self.obstacle, "t_first_s": self.t_first_s, "t_last_s": self.t_last_s,
+        return {"obstacle": self.obstacle.as_dict(), "t_first_s": self.t_first_s, "t_last_s": self.t_last_s,
                 "window_s": [float(self.time_s[0]), float(self.time_s[-1])],
                 "metrics": self.metrics,
                 "airborne_intervals_s_per_wheel": self.airborne,
@@ -120,7 +122,7 @@ class Passage:
         source and channel."""
         cols = ["time_s"] + [f"{ch}_{src}" for src in self.series for ch in RIDE_CHANNELS]
         data = np.column_stack([self.time_s] + [self.series[s] for s in self.series])[::stride]
-        head = (f"# {self.obstacle['spec']}: band-passed {BAND_HZ[0]}-{BAND_HZ[1]} Hz "
+        head = (f"# {self.obstacle.spec}: band-passed {BAND_HZ[0]}-{BAND_HZ[1]} Hz "
                 "accelerations, z m/s^2, theta and phi rad/s^2\n")
         return head + "\n".join([",".join(cols)] + [",".join(f"{v:.6e}" for v in r) for r in data]) + "\n"
 
@@ -131,21 +133,8 @@ def _intervals(mask: np.ndarray, t: np.ndarray, dt: float) -> list:
     return [[float(t[a]), float(t[b - 1] + dt)] for a, b in zip(e[::2], e[1::2])]
 
 
-def _extent(ob: dict, origin_m: float, T: float) -> tuple[float, float]:
-    """World x range the obstacle covers on its tracks, m."""
-    xc = origin_m + ob["x_m"]
-    if ob["kind"] == "log":
-        a = 0.5 * ob["d"]
-        ang = np.radians(ob["angle"])
-        half = a / np.cos(ang)
-        shift = T * abs(np.tan(ang))
-        return xc - shift - half, xc + shift + half
-    half = 0.5 * (ob["w"] if ob["kind"] == "ditch" else ob["l"])
-    return xc - half, xc + half
-
-
 def passage_analysis(results: dict, reference) -> list[Passage]:
-    """The passages of every obstacle in the heightfield's ``meta['obstacles']`` (module
+    """The passages of every obstacle laid on the heightfield (its ``obstacles``; module
     docstring).
 
     results : {tire mode: RolloutResult} of one scenario (same heightfield, step, length)
@@ -153,7 +142,7 @@ def passage_analysis(results: dict, reference) -> list[Passage]:
         and the record's linear filter, shared with the comparison)
     """
     model, hf = reference.model, reference.hfield
-    obstacles = hf.meta.get("obstacles") or []
+    obstacles = hf.obstacles
     if not obstacles:
         return []
     first = next(iter(results.values()))
@@ -170,13 +159,13 @@ def passage_analysis(results: dict, reference) -> list[Passage]:
     wtd = {s: np.column_stack([analytic.weight_signal(y[:, j], fs, WEIGHTING[ch])
                                for j, ch in enumerate(RIDE_CHANNELS)]) for s, y in raw.items()}
     # reach of a wheel ahead of its centre: the disc radius, else the contact sphere's
-    reach = float(hf.meta.get("wheel_radius_m") or first.sphere_radius_m)
-    T = float(hf.meta["half_track_m"])
-    origin = float(hf.meta["obstacle_origin_m"])
+    reach = float(hf.wheel_radius_m or first.sphere_radius_m)
+    T = float(hf.half_track_m)
+    origin = float(hf.obstacle_origin_m)
     wx = drive.wheel_x_m
     out = []
     for ob in obstacles:
-        lo, hi = _extent(ob, origin, T)
+        lo, hi = obstacle_extent(ob, T, origin)
         touch = np.flatnonzero(wx.max(axis=1) >= lo - reach)
         left = np.flatnonzero(wx.min(axis=1) > hi + reach)
         t_first = float(t[touch[0]]) if touch.size else float(t[-1])
@@ -198,6 +187,6 @@ def passage_analysis(results: dict, reference) -> list[Passage]:
         air = ([_intervals(results["contact"].contact_lost[sel, i], tw, dt) for i in range(4)]
                if "contact" in results else [[] for _ in range(4)])
         tens = [_intervals(tensile[sel, i], tw, dt) for i in range(4)]
-        out.append(Passage(dict(ob), t_first, t_last, tw, {s: bp[s][sel] for s in SOURCES if s in bp},
+        out.append(Passage(ob, t_first, t_last, tw, {s: bp[s][sel] for s in SOURCES if s in bp},
                            {s: wtd[s][sel] for s in SOURCES if s in wtd}, metrics, air, tens))
     return out

@@ -192,12 +192,13 @@ def run_twin(scenario: Scenario, *, progress=None,
                    results=res, comparisons=comps, passages=passages, reference=ref)
 
 
-def obstacle_origin_m(params, speed_mps: float, hf_meta: dict) -> float:
-    """World x of obstacle distance 0: the front axle at the analysis start, m.
+def obstacle_origin_m(params, speed_mps: float, hf) -> float:
+    """World x of obstacle distance 0 on the heightfield ``hf``: the front axle at the
+    analysis start, m.
 
     The analysis starts LEAD_SETTLE_S after the rear wheels (x = -WB2 at t = 0) reach
     the end of the lead-in ramp (skidder.bridge.terrain.analysis_start_s)."""
-    t0 = (hf_meta["ramp_end_m"] + params.WB2) / speed_mps + hf_meta["lead_settle_s"]
+    t0 = (hf.ramp_end_m + params.WB2) / speed_mps + hf.lead_settle_s
     return params.WB1 + speed_mps * t0
 
 
@@ -216,10 +217,7 @@ def scenario_heightfield(s: Scenario):
                     seed=s.seed, track_model=s.track_model, dx_m=dx,
                     period_max_s=None if s.obstacles else PERIOD_MAX_S)
     if s.obstacles:
-        hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps,
-                                                                         hf.meta))
+        hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":
-        hf = disc_profile_heightfield(hf, params.R - SPHERE_RADIUS_M)
-        hf.meta["tire_shape"] = "disc"
-        hf.meta["wheel_radius_m"] = params.R
+        hf = disc_profile_heightfield(hf, params.R - SPHERE_RADIUS_M, wheel_radius_m=params.R)
     return hf

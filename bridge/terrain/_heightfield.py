@@ -50,7 +50,7 @@ from skidder import analytic
 from skidder.analytic import SkidderError
 
 from ..io import load_npz, save_npz
-from ..scenario import TERRAIN_PERIOD_MAX_S
+from ..scenario import TERRAIN_PERIOD_MAX_S, Obstacle, parse_obstacle
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
@@ -100,7 +100,29 @@ class HFieldArgs:
 
 @dataclass(frozen=True)
 class Heightfield:
-    """A regular elevation grid, m. ``meta`` records every generation parameter and the seed."""
+    """A regular elevation grid, m, and what the rooms that read it need, typed.
+
+    ``meta`` is the provenance record: every generation parameter and the seed, saved
+    with the grid (`save`) and copied into every summary; no room reads a value it needs
+    from it. What they read are the fields below (keyword-only; None or empty on a bare
+    grid):
+
+    half_track_m : T, the tracks' half spacing (right at y = -T, left at +T), m
+    track_rows : (right, left) grid rows the tracks run on (`wheel_path`)
+    components : the terrain's cosines (`TrackComponents`; `track_components`)
+    wrap : (from_m, period_cells) of a terrain that repeats past its grid, else None:
+        from x = from_m on, the surface is periodic with period_cells grid steps, and the
+        grid holds a little more than one period of it; `elevation` and `wheel_path` read
+        a point x past it at x - k period (`synthesize`'s period_max_s)
+    speed_mps, duration_s : the speed and analysed duration it was synthesised for, m/s, s
+    flat_end_m, ramp_end_m : end of the flat lead-in and of the roughness ramp, world x, m
+    lead_settle_s : time from the ramp's end to the analysis start (LEAD_SETTLE_S), s
+    disc_radius_m : the rolling-disc profile's radius on the track ribbons, m
+        (`disc_profile_heightfield`), else None
+    wheel_radius_m : the wheel radius that profile stands for, m (a disc tire), else None
+    obstacles : the `Obstacle` objects laid on the tracks (`lay_obstacles`)
+    obstacle_origin_m : world x of the obstacles' distance 0, m, else None
+    """
 
     x0_m: float
     dx_m: float
@@ -108,6 +130,19 @@ class Heightfield:
     dy_m: float
     z_m: np.ndarray
     meta: dict = field(default_factory=dict)
+    half_track_m: float | None = field(default=None, kw_only=True)
+    track_rows: tuple[int, int] | None = field(default=None, kw_only=True)
+    components: TrackComponents | None = field(default=None, kw_only=True, repr=False)
+    wrap: tuple[float, int] | None = field(default=None, kw_only=True)
+    speed_mps: float | None = field(default=None, kw_only=True)
+    duration_s: float | None = field(default=None, kw_only=True)
+    flat_end_m: float | None = field(default=None, kw_only=True)
+    ramp_end_m: float | None = field(default=None, kw_only=True)
+    lead_settle_s: float | None = field(default=None, kw_only=True)
+    disc_radius_m: float | None = field(default=None, kw_only=True)
+    wheel_radius_m: float | None = field(default=None, kw_only=True)
+    obstacles: tuple[Obstacle, ...] = field(default=(), kw_only=True)
+    obstacle_origin_m: float | None = field(default=None, kw_only=True)
 
     def __post_init__(self):
         z = np.array(self.z_m, dtype=float)   # our own copy, read-only: the cached views below stay true
@@ -121,6 +156,15 @@ class Heightfield:
                 raise HeightfieldError(f"{k}: {v!r} must be finite and > 0 m")
         z.flags.writeable = False
         object.__setattr__(self, "z_m", z)
+        if self.track_rows is not None:
+            r = tuple(int(v) for v in self.track_rows)
+            if len(r) != 2 or not all(0 <= v < z.shape[0] for v in r):
+                raise HeightfieldError(f"track_rows: {self.track_rows!r}; expected (right, left) "
+                                       f"rows of the {z.shape[0]}-row grid")
+            object.__setattr__(self, "track_rows", r)
+        if self.wrap is not None:
+            object.__setattr__(self, "wrap", (float(self.wrap[0]), int(self.wrap[1])))
+        object.__setattr__(self, "obstacles", tuple(parse_obstacle(o) for o in self.obstacles))
 
     @property
     def x_m(self) -> np.ndarray:
@@ -136,16 +180,6 @@ class Heightfield:
     def x_end_m(self) -> float:
         """Last grid x, m."""
         return self.x0_m + self.dx_m * (self.z_m.shape[1] - 1)
-
-    @property
-    def wrap(self) -> tuple[float, int] | None:
-        """(from_m, period_cells) of a terrain that repeats past its grid, else None.
-
-        From x = from_m on, the surface is periodic with period_cells grid steps, and the
-        grid holds a little more than one period of it: `elevation` and `wheel_path` read
-        a point x past it at x - k period (`synthesize`'s period_max_s)."""
-        w = self.meta.get("wrap")
-        return None if not w else (float(w["from_m"]), int(w["period_cells"]))
 
     def _wrap_u(self, u: np.ndarray) -> np.ndarray:
         """Grid coordinates u = (x - x0) / dx mapped onto the grid: whole periods off,
@@ -332,11 +366,11 @@ class Heightfield:
         return best - r
 
     def _track_row(self, track: str) -> int:
-        rows = self.meta.get("track_rows")
+        rows = self.track_rows
         if rows is None:
             raise HeightfieldError("wheel_path: this heightfield has no two-track layout "
-                                   "(meta['track_rows'] missing)")
-        return int(rows[0] if track == "right" else rows[1])
+                                   "(no track_rows)")
+        return rows[0] if track == "right" else rows[1]
 
     # --------------------------------------------------------------------- I/O
     def save(self, path: str | Path) -> Path:
@@ -361,7 +395,27 @@ class Heightfield:
             raise HeightfieldError(f"heightfield: {str(path)!r} is not a skidder heightfield "
                                    f"(.npz with z_m, grid, meta): {exc}") from None
         x0, dx, y0, dy = (float(v) for v in grid)
-        return cls(x0, dx, y0, dy, z, meta)
+        return cls(x0, dx, y0, dy, z, meta, **_fields_from_meta(meta))
+
+
+def _fields_from_meta(meta: dict) -> dict:
+    """The typed fields of a saved heightfield, rebuilt from its provenance record (a
+    file keeps the grid and the meta only; `synthesize`, `lay_obstacles` and
+    `disc_profile_heightfield` record there every value they set)."""
+    out: dict = {}
+    if meta.get("track_rows") is not None:
+        out["track_rows"] = tuple(meta["track_rows"])
+    for k in ("half_track_m", "speed_mps", "duration_s", "flat_end_m", "ramp_end_m",
+              "lead_settle_s", "disc_radius_m", "wheel_radius_m", "obstacle_origin_m"):
+        if meta.get(k) is not None:
+            out[k] = float(meta[k])
+    if meta.get("wrap"):
+        out["wrap"] = (float(meta["wrap"]["from_m"]), int(meta["wrap"]["period_cells"]))
+    if meta.get("kind") == "two-track":
+        out["components"] = _components(meta)
+    if meta.get("obstacles"):
+        out["obstacles"] = tuple(parse_obstacle(o["spec"]) for o in meta["obstacles"])
+    return out
 
 
 # ------------------------------------------------------------------ synthesis
@@ -419,11 +473,11 @@ def _components(meta: dict) -> TrackComponents:
 
 
 def track_components(hf: Heightfield) -> TrackComponents:
-    """The cosines of a synthesised heightfield (recomputed from its meta and seed)."""
-    if hf.meta.get("kind") != "two-track":
+    """The cosines of a synthesised heightfield (`Heightfield.components`)."""
+    if hf.components is None:
         raise HeightfieldError("heightfield: not a synthesised two-track terrain "
-                               "(meta['kind'] != 'two-track')")
-    return _components(hf.meta)
+                               "(no components)")
+    return hf.components
 
 
 def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
@@ -576,9 +630,15 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     z = np.stack([z_r, z_r, z_l, z_l])
     # rows -1.5T, -0.5T (right, flat across y), 0.5T, 1.5T (left): the middle cell
     # row blends linearly between the tracks
-    return Heightfield(float(x0), dx, -1.5 * T, T, z, meta)
+    return Heightfield(float(x0), dx, -1.5 * T, T, z, meta, half_track_m=T, track_rows=(0, 3),
+                       components=comp, wrap=None if wrap is None else (wrap["from_m"], N),
+                       speed_mps=float(speed_mps), duration_s=float(duration_s),
+                       flat_end_m=flat_end, ramp_end_m=ramp_end, lead_settle_s=LEAD_SETTLE_S)
 
 
 def analysis_start_s(hf: Heightfield, x_rear0_m: float, speed_mps: float) -> float:
     """Time from which the rear wheels are LEAD_SETTLE_S past the ramp, s."""
-    return (hf.meta["ramp_end_m"] - x_rear0_m) / speed_mps + hf.meta["lead_settle_s"]
+    if hf.ramp_end_m is None or hf.lead_settle_s is None:
+        raise HeightfieldError("heightfield: no lead-in (ramp_end_m, lead_settle_s); "
+                               "synthesize it with lead_in=True")
+    return (hf.ramp_end_m - x_rear0_m) / speed_mps + hf.lead_settle_s

@@ -20,13 +20,15 @@ D - rho. A wheel of radius R cannot follow a feature shorter than its footprint.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from skidder.bridge.scenario import Obstacle, ObstacleError, parse_obstacle
 
-__all__ = ["obstacle_heights", "lay_obstacles", "rolling_disc", "disc_profile_heightfield", "min_feature_m"]
+__all__ = ["obstacle_heights", "obstacle_extent", "lay_obstacles", "rolling_disc",
+           "disc_profile_heightfield", "min_feature_m"]
 
 
 def obstacle_heights(ob: Obstacle, x_m, track: str, half_track_m: float,
@@ -66,6 +68,23 @@ def obstacle_heights(ob: Obstacle, x_m, track: str, half_track_m: float,
     return out
 
 
+def obstacle_extent(ob: Obstacle, half_track_m: float, x_origin_m: float) -> tuple[float, float]:
+    """World x range the obstacle covers on its tracks, m: (start, end).
+
+    A log's section along the path is a / cos(angle) either side of its axis, which
+    crosses the tracks (y = -T, +T) at x -+ T tan(angle); the others span their length
+    (a ditch its width) about x. x_origin_m as `obstacle_heights`."""
+    xc = x_origin_m + ob.x
+    if ob.kind == "log":
+        a = 0.5 * ob.get("d")
+        ang = np.radians(ob.get("angle"))
+        half = a / np.cos(ang)
+        shift = half_track_m * abs(np.tan(ang))
+        return xc - shift - half, xc + shift + half
+    half = 0.5 * (ob.get("w") if ob.kind == "ditch" else ob.get("l"))
+    return xc - half, xc + half
+
+
 def min_feature_m(obstacles) -> float:
     """The shortest obstacle extent along the path, m (inf without obstacles)."""
     return min((parse_obstacle(o).length_m() for o in obstacles), default=math.inf)
@@ -77,17 +96,17 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     Logs, stumps and rocks rest on the ground at their centre (their top is the
     ground height there plus the section); ditches cut their depth below the local
     ground. Where obstacles overlap the highest (for ditches, the lowest) wins.
-    meta gains ``obstacles`` (their dicts) and ``obstacle_origin_m``.
+    The copy's ``obstacles`` are the `Obstacle` objects, ``obstacle_origin_m`` the origin;
+    its meta records them (their dicts and the origin).
     """
-    from ._heightfield import Heightfield, HeightfieldError
+    from ._heightfield import HeightfieldError
     obs = [parse_obstacle(o) for o in obstacles]
-    rows = hf.meta.get("track_rows")
-    if rows is None:
+    if hf.track_rows is None:
         raise HeightfieldError("obstacles: this heightfield has no two-track layout")
     if hf.wrap is not None:     # an obstacle on it would come back every period
         raise HeightfieldError("obstacles: this heightfield repeats one period along the "
                                "run; synthesize it with period_max_s=None to lay obstacles on it")
-    T = float(hf.meta["half_track_m"])
+    T = float(hf.half_track_m)
     z = np.array(hf.z_m, float)
     x = hf.x_m
     ribbons = {"right": (0, 1), "left": (2, 3)}
@@ -111,7 +130,8 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     meta = dict(hf.meta)
     meta["obstacles"] = [o.as_dict() for o in obs]
     meta["obstacle_origin_m"] = float(x_origin_m)
-    return Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, meta)
+    return dataclasses.replace(hf, z_m=z, meta=meta, obstacles=tuple(obs),
+                               obstacle_origin_m=float(x_origin_m))
 
 
 def rolling_disc(z_m, dx_m: float, radius_m: float) -> np.ndarray:
@@ -139,11 +159,14 @@ def rolling_disc(z_m, dx_m: float, radius_m: float) -> np.ndarray:
     return best - rho
 
 
-def disc_profile_heightfield(hf, radius_m: float):
+def disc_profile_heightfield(hf, radius_m: float, *, wheel_radius_m: float | None = None):
     """A copy of a two-track heightfield whose track ribbons carry the rolling-disc profile
-    of radius ``radius_m`` (meta gains ``disc_radius_m``); docs/obstacles.md says why the
-    engine lays R - r under its contact sphere of radius r."""
-    from ._heightfield import Heightfield
+    of radius ``radius_m`` (its ``disc_radius_m``); docs/obstacles.md says why the
+    engine lays R - r under its contact sphere of radius r.
+
+    wheel_radius_m : the disc tire's radius R the profile stands for, m (its
+    ``wheel_radius_m``: a wheel's reach ahead of its centre), or None. The meta records
+    both (and ``tire_shape`` "disc" with a wheel radius)."""
     z = np.array(hf.z_m, float)
     for rows in ((0, 1), (2, 3)):
         prof = rolling_disc(z[rows[0]], hf.dx_m, radius_m)
@@ -151,4 +174,8 @@ def disc_profile_heightfield(hf, radius_m: float):
             z[r] = prof
     meta = dict(hf.meta)
     meta["disc_radius_m"] = float(radius_m)
-    return Heightfield(hf.x0_m, hf.dx_m, hf.y0_m, hf.dy_m, z, meta)
+    if wheel_radius_m is not None:
+        meta["tire_shape"] = "disc"
+        meta["wheel_radius_m"] = wheel_radius_m
+    return dataclasses.replace(hf, z_m=z, meta=meta, disc_radius_m=float(radius_m),
+                               wheel_radius_m=None if wheel_radius_m is None else float(wheel_radius_m))
