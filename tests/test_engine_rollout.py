@@ -273,7 +273,7 @@ def test_results_do_not_depend_on_threads_or_chunks():
         np.testing.assert_allclose(x.q, y.q, rtol=0, atol=1e-14 * np.abs(x.q).max())
         # the PSDs of theta'' and phi'' take qacc = diff(qdot) / dt: that rounding (1e-17
         # of qdot) over dt, ~1e-13 relative of each bin; 1e-9 leaves room for the sums
-        np.testing.assert_allclose(x.ride_welch.psd, y.ride_welch.psd, rtol=1e-9)
+        np.testing.assert_allclose(x.window_stats.ride_welch.psd, y.window_stats.ride_welch.psd, rtol=1e-9)
     assert not np.array_equal(a[0].tire_force_n, a[2].tire_force_n)
 
 

@@ -503,6 +503,6 @@ def test_geometric_elements_cross_a_large_log(vehicle):
     s = Scenario.create(vehicle=vehicle, terrain="flat", obstacles=["log:x=3,d=0.4"],
                         duration_s=16, tires=("contact",), tire_shape="disc", elements="geometric")
     run = run_twin(s, progress=False)
-    f = run.results["contact"].findings()
-    assert f["peak_energy_ratio"] < 2.0, f
-    assert min(f["airborne_s"][:2]) > 0.1, f
+    f = run.results["contact"].findings
+    assert f.peak_energy_ratio < 2.0, f
+    assert min(f.airborne_s[:2]) > 0.1, f

@@ -74,7 +74,7 @@ def test_both_modes_share_one_reference_and_every_ratio_is_its_quotient(capsys, 
         # identical arithmetic on both sides: exact
         assert d["ratio"] == d["rms_engine"] / d["rms_analytic"]
         assert d["ratio_contact"] == d["rms_engine_contact"] / d["rms_analytic"]
-    _print_table(summary, tmp_path)
+    _print_table(summary, tmp_path, run)
     rows = {ln.split()[0]: ln.split() for ln in capsys.readouterr().out.splitlines()
             if re.match(r"(z|theta|phi) ", ln)}
     for ch, d in summary["channels"].items():
@@ -84,3 +84,43 @@ def test_both_modes_share_one_reference_and_every_ratio_is_its_quotient(capsys, 
         for rms, r in ((bonded, ratio), (contact, ratio_c)):
             q, a = float(rms), float(analytic_)
             assert abs(q / a - float(r)) <= 0.0005 * (1 / a + q / a ** 2) + 0.0005
+
+
+@pytest.mark.engine
+def test_findings_have_one_set_of_names_in_summary_table_and_campaign_row(capsys, tmp_path):
+    # the engine's findings are one record (engine.Findings): the summary JSON, the
+    # command-line table and the campaign's Parquet columns all name them by its fields
+    # (the campaign adds the tire mode, and the tire for per-tire findings)
+    import dataclasses
+
+    from skidder.bridge.campaign._runner import TABLE_FINDINGS, _outputs, findings_columns
+    from skidder.bridge.cli._rollout import _print_table
+    from skidder.bridge.engine import PER_TIRE_FINDINGS, Findings
+    from skidder.bridge.studies import run_twin
+
+    names = [f.name for f in dataclasses.fields(Findings)]
+    run = run_twin(Scenario.create(vehicle="3dof", duration_s=16.0, seed=5), progress=False,
+                   budget=False)
+    summary = run.summary()
+    for mode, f in run.findings().items():
+        assert isinstance(f, Findings)
+        got = summary["findings"][mode]
+        assert [k for k in got if k in names] == names
+        assert set(got) - set(names) == {"tensile_fraction_engine_per_tire"}     # not a finding
+        np.testing.assert_array_equal(got["airborne_s"], f.airborne_s)
+    _print_table(summary, tmp_path, run)
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if " findings: " in ln]
+    assert [ln.split(" findings: ")[0] for ln in lines] == list(run.findings())
+    for ln in lines:
+        assert [item.split(" ")[0] for item in ln.split(" findings: ")[1].split("; ")] == names
+    row = _outputs(run)
+    assert set(TABLE_FINDINGS) <= set(names)
+    assert {n for n, per_tire in TABLE_FINDINGS.items() if per_tire} <= set(PER_TIRE_FINDINGS)
+    for mode, f in run.findings().items():
+        cols = findings_columns(f, mode)
+        assert all(k in row and row[k] == v for k, v in cols.items())
+        stems = {k.replace(f"_{mode}", "", 1).rsplit("_", 1)[0] if k.count(f"_{mode}_")
+                 else k.replace(f"_{mode}", "", 1) for k in cols}
+        assert stems - set(names) == {"rollover_axis", "rollover_time_s"}   # the rollover, flat
+        assert row[f"peak_pitch_rad_{mode}"] == f.peak_pitch_rad
+        assert row[f"airborne_s_{mode}_tire2"] == f.airborne_s[1]

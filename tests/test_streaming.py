@@ -162,15 +162,15 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
     vdv = [analytic.vdv(analytic.weight_signal(ride[:, j], fs, wname)[w], fs)
            for j, (_, wname) in enumerate(analytic.RIDE_CHANNELS.values())]
     for r in (full, part):
-        assert r.ride_welch.n_segments == ref.n_segments
+        assert r.window_stats.ride_welch.n_segments == ref.n_segments
         scale = ref.psd.max(axis=0)          # each channel in its own units
-        np.testing.assert_allclose(r.ride_welch.psd / scale, ref.psd / scale, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(r.window_stats.ride_welch.psd / scale, ref.psd / scale, rtol=1e-11, atol=1e-12)
         # the same filter sections and sums, in chunks instead of at once: rounding only
-        np.testing.assert_allclose(list(r.ride_vdv.values()), vdv, rtol=1e-12)
+        np.testing.assert_allclose(list(r.window_stats.ride_vdv.values()), vdv, rtol=1e-12)
         # the whole-record mask's mean: what contact_loss_fraction was before streaming
-        np.testing.assert_array_equal(r.contact_loss_fraction(), full.contact_lost[w].mean(axis=0))
-        assert r.findings()["airborne_s"].tolist() == (full.contact_lost.sum(axis=0) * full.dt_s).tolist()
-    assert full.contact_loss_fraction().min() > 0.01        # the case does exercise flights
+        np.testing.assert_array_equal(r.window_stats.contact_loss_fraction, full.contact_lost[w].mean(axis=0))
+        assert r.findings.airborne_s.tolist() == (full.contact_lost.sum(axis=0) * full.dt_s).tolist()
+    assert full.window_stats.contact_loss_fraction.min() > 0.01        # the case does exercise flights
     for name in ("q", "qacc", "tire_force_n", "contact_lost", "wheel_x_m", "tire_z_m"):
         np.testing.assert_array_equal(getattr(part, name), getattr(full, name)[:n])
     np.testing.assert_array_equal(part.sensors["seat_z"], full.sensors["seat_z"][:n])
@@ -276,7 +276,7 @@ def test_bonded_record_path_and_energy_are_their_definitions(flat):
     M, K = np.asarray(lin.M), np.asarray(lin.K)
     E = 0.5 * (np.einsum("ni,ij,nj->n", r.qdot, M, r.qdot) + np.einsum("ni,ij,nj->n", r.q, K, r.q))
     # the rollout's from Cholesky factors: the same sums in another order, rounding only
-    assert r.findings()["peak_energy_ratio"] == pytest.approx(E.max() / run.monitor.E_ref, rel=1e-12)
+    assert r.findings.peak_energy_ratio == pytest.approx(E.max() / run.monitor.E_ref, rel=1e-12)
 
 
 @pytest.mark.engine
@@ -322,14 +322,14 @@ def test_a_repeating_terrain_is_the_same_run_as_its_whole_grid(tires, q_rtol, ch
     scale = np.abs(whole.q).max(axis=0)
     np.testing.assert_allclose(wrapped.q / scale, whole.q / scale, rtol=0, atol=q_rtol)
     np.testing.assert_allclose(wrapped.wheel_path_m, whole.wheel_path_m, rtol=0, atol=1e-12)
-    ps = whole.ride_welch.psd.max(axis=0)
-    np.testing.assert_allclose(wrapped.ride_welch.psd / ps, whole.ride_welch.psd / ps, rtol=0,
+    ps = whole.window_stats.ride_welch.psd.max(axis=0)
+    np.testing.assert_allclose(wrapped.window_stats.ride_welch.psd / ps, whole.window_stats.ride_welch.psd / ps, rtol=0,
                                atol=10 * q_rtol)
     n_win = wrapped.total_steps - wrapped.window.start
-    np.testing.assert_allclose(wrapped.contact_loss_fraction(), whole.contact_loss_fraction(),
+    np.testing.assert_allclose(wrapped.window_stats.contact_loss_fraction, whole.window_stats.contact_loss_fraction,
                                rtol=0, atol=5 / n_win)     # a chatter step or two may flip
     if tires == "contact":
-        assert whole.contact_loss_fraction().max() > 0.01    # lift-off exercised
+        assert whole.window_stats.contact_loss_fraction.max() > 0.01    # lift-off exercised
 
 
 @pytest.mark.engine

@@ -121,21 +121,36 @@ def _outputs(tw) -> dict:
     # the engine's findings: large physical motion, reported, never an error
     findings = tw.findings() if tw is not None else {}
     for mode in ("bonded", "contact"):
-        f = findings.get(mode) or {}
-        roll = f.get("rollover")
-        row[f"peak_pitch_rad_{mode}"] = _num(f.get("peak_pitch_rad"))
-        row[f"peak_roll_rad_{mode}"] = _num(f.get("peak_roll_rad"))
-        row[f"all_airborne_s_{mode}"] = _num(f.get("all_airborne_s"))
-        row[f"peak_energy_ratio_{mode}"] = _num(f.get("peak_energy_ratio"))
-        air = f.get("airborne_s_per_tire")
-        for i, t in enumerate(TIRES):
-            row[f"airborne_s_{mode}_{t}"] = _num(air[i]) if air is not None else None
-        row[f"rollover_{mode}"] = (roll is not None) if f else None
-        row[f"rollover_axis_{mode}"] = roll.get("axis") if roll else None
-        row[f"rollover_time_s_{mode}"] = _num(roll.get("time_s")) if roll else None
+        row.update(findings_columns(findings.get(mode), mode))
     for i, t in enumerate(TIRES):
         row[f"tensile_linear_{t}"] = float(ref.tensile_fraction_linear[i]) if ref else None
     row["tensile_linear_max"] = float(max(ref.tensile_fraction_linear)) if ref else None
+    return row
+
+
+# the engine's findings the table carries (studies.Findings fields; True: one per tire):
+# column f"{name}_{mode}", per tire f"{name}_{mode}_{tire}"; the rollover as three
+# (f"rollover_{mode}" whether it happened, its axis and time)
+TABLE_FINDINGS = {"peak_pitch_rad": False, "peak_roll_rad": False, "all_airborne_s": False,
+                  "peak_energy_ratio": False, "airborne_s": True, "rollover": False}
+
+
+def findings_columns(findings, mode: str) -> dict:
+    """The table's columns of one tire mode's `Findings` (None: the mode did not run or the
+    run failed), named by the field (TABLE_FINDINGS)."""
+    f = findings.as_dict() if findings is not None else None
+    row = {}
+    for name, per_tire in TABLE_FINDINGS.items():
+        v = f[name] if f is not None else None
+        if name == "rollover":
+            row[f"rollover_{mode}"] = (v is not None) if f is not None else None
+            row[f"rollover_axis_{mode}"] = v["axis"] if v else None
+            row[f"rollover_time_s_{mode}"] = _num(v["time_s"]) if v else None
+        elif per_tire:
+            for i, t in enumerate(TIRES):
+                row[f"{name}_{mode}_{t}"] = _num(v[i]) if v is not None else None
+        else:
+            row[f"{name}_{mode}"] = _num(v)
     return row
 
 

@@ -195,11 +195,40 @@ def run_rollout(args) -> int:
     if args.json:
         print(to_json(summary))
     else:
-        _print_table(summary, out)
+        _print_table(summary, out, run)
     return 0
 
 
-def _print_table(s, out) -> None:
+def _finding_text(name: str, value) -> str:
+    if value is None:
+        return "none"
+    if name == "rollover":
+        return (f"{value['axis']} at t = {value['time_s']:.1f} s, {value['angle_rad']:.3g} rad "
+                f"past the static stability angle {value['limit_rad']:.3g} rad")
+    if np.ndim(value):     # per tire 1-4
+        return ", ".join(f"{v:.3g}" for v in value)
+    if name.endswith("_rad"):
+        return f"{value:.3g} ({np.degrees(value):.1f} deg)"
+    return f"{value:.3g}"
+
+
+def findings_lines(mode: str, findings) -> list[str]:
+    """The table's lines of one tire mode's `Findings`: each field by its name (the names
+    of the summary's "findings" and of the campaign's columns), times s, fractions 0-1,
+    per tire 1-4; a tip-over also as a line of its own."""
+    d = findings.as_dict()
+    lines = [f"{mode} findings: " + "; ".join(f"{k} {_finding_text(k, v)}" for k, v in d.items())]
+    tip = findings.rollover
+    if tip is not None:
+        lines.append(f"{mode}: TIP-OVER ({tip.axis}) at t = {tip.time_s:.1f} s: "
+                     f"{np.degrees(tip.angle_rad):.0f} deg past the static stability angle "
+                     f"{np.degrees(tip.limit_rad):.0f} deg")
+    return lines
+
+
+def _print_table(s, out, run) -> None:
+    """The summary ``s`` of the TwinRun ``run`` as text (the findings and the engine's
+    tensile fractions from its results' records)."""
     print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
           f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
           f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, terrain seed "
@@ -233,19 +262,12 @@ def _print_table(s, out) -> None:
     if s["contact_loss_fraction_per_tire"] is not None:
         print("engine contact mode, tire off the ground (per tire 1-4): "
               + ", ".join(f"{v:.1%}" for v in s["contact_loss_fraction_per_tire"]))
-    for mode, f in s.get("findings", {}).items():
-        tip = f["rollover"]
-        print(f"{mode}: peak pitch {np.degrees(f['peak_pitch_rad']):.1f} deg, roll "
-              f"{np.degrees(f['peak_roll_rad']):.1f} deg; airborne per tire 1-4 "
-              + ", ".join(f"{v:.2f}" for v in f["airborne_s_per_tire"])
-              + f" s (all four at once {f['all_airborne_s']:.2f} s); "
-              + ("no tip-over" if tip is None else
-                 f"TIP-OVER ({tip['axis']}) at t = {tip['time_s']:.1f} s: "
-                 f"{np.degrees(tip['angle_rad']):.0f} deg past the static stability angle "
-                 f"{np.degrees(tip['limit_rad']):.0f} deg"))
+    for mode, f in run.findings().items():
+        for line in findings_lines(mode, f):
+            print(line)
         if mode == "bonded":
             print("bonded: engine tire springs pulling (per tire 1-4): "
-                  + ", ".join(f"{v:.1%}" for v in f["tensile_fraction_engine_per_tire"]))
+                  + ", ".join(f"{v:.1%}" for v in run.results[mode].window_stats.tensile_fraction))
     for i, ps in enumerate(s.get("passages", []), start=1):
         m, e = ps["metrics"], ps["linear_error_vs_contact"]
         print(f"passage {i}: {ps['obstacle']['spec']}, wheels on it {ps['t_first_s']:.2f}-"

@@ -306,7 +306,7 @@ def compare(result: RolloutResult, reference: AnalyticReference, *,
     against the analytic PSD as Welch estimates it (``reference.psd``), the 95 %
     band from the effective degrees of freedom, band rms of both by one integrator
     (`analytic.band_rms`), so that ``ChannelComparison.ratio`` is their quotient.
-    Level 4 takes the result's ``ride_welch`` (accumulated over the whole window while
+    Level 4 takes the result's ``window_stats.ride_welch`` (accumulated over the whole window while
     the run went). Level 3 and the time-domain tensile fraction use the record (the
     analysed part of it: `Comparison.record_s`).
     Level 3: the normalised rms error of the band-passed engine signals against the
@@ -324,7 +324,8 @@ def compare(result: RolloutResult, reference: AnalyticReference, *,
     fs = 1.0 / dt
     w = result.window
     y_eng = engine_channels(result, model)
-    wp = result.ride_welch      # accumulated over the whole window
+    stats = result.window_stats
+    wp = stats.ride_welch      # accumulated over the whole window
     if wp is None or wp.nperseg != ref.nperseg or wp.noverlap != int(round(WELCH_OVERLAP * wp.nperseg)):
         if not result.recorded_all:
             raise CompareError(f"engine rollout: its Welch estimate is not the {ref.nperseg * dt:g} s "
@@ -363,13 +364,13 @@ def compare(result: RolloutResult, reference: AnalyticReference, *,
     # linear validity
     F_lin = lf.tire_forces(result.wheel_path_m)[w]
     tens_ts = (F_lin > analytic.static_tire_loads(model)[None]).mean(axis=0)
-    return Comparison(chans, float(nu), int(K), (lo_f, hi_f), result.contact_loss_fraction(),
+    return Comparison(chans, float(nu), int(K), (lo_f, hi_f), stats.contact_loss_fraction,
                       ref.tensile_fraction, tens_ts, result.steps_per_s, result.tires,
                       result.vehicle, result.speed_mps,
                       record_s=float((result.time_s.size - w.start) * dt),
                       analysed_s=float(((result.total_steps or result.time_s.size) - w.start) * dt),
                       seat_xy_psd_engine=P_xy, seat_xy_psd_analytic=S_xy,
-                      vdv_engine=result.ride_vdv)
+                      vdv_engine=stats.ride_vdv)
 
 
 # ----------------------------------------------------------------- envelope

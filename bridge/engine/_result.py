@@ -2,13 +2,93 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from skidder.bridge.terrain import Heightfield
 
-__all__ = ["RolloutResult", "RunSpec"]
+__all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS"]
+
+# the findings with one value per tire 1-4 (front right, front left, rear right, rear left)
+PER_TIRE_FINDINGS = ("airborne_s", "longest_flight_s", "contact_chatter_fraction")
+
+
+@dataclass(frozen=True)
+class Rollover:
+    """The first time the sprung mass tipped past a static stability angle.
+
+    axis : "roll", "pitch_down" or "pitch_up"; time_s : when, s (from t = 0);
+    angle_rad : the angle then; limit_rad : the stability angle it passed (roll
+    atan(T/H), pitch atan(WB1/H) nose down, atan(WB2/H) nose up, H the cg height).
+    """
+
+    axis: str
+    time_s: float
+    angle_rad: float
+    limit_rad: float
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Findings:
+    """Large physical motion over a whole run: reported, never an error
+    (docs/engine.md, 'Envelope'). The field names are the names everywhere: the
+    summary JSON, the command-line table and the campaign's columns (stem + tire mode).
+
+    peak_pitch_rad, peak_roll_rad : max |theta_s|, |phi_s| over the run, rad
+    airborne_s (4,) : time each tire is off the ground (flights: >= FLIGHT_MIN_STEPS), s
+    all_airborne_s : time all four are at once, s
+    longest_flight_s (4,) : each tire's longest flight, s
+    rollover : the first tip-over (`Rollover`), or None
+    contact_chatter_fraction (4,) : analysed time in contact losses too short to be
+        flights (numerical, reported apart), 0-1
+    peak_energy_ratio : max E / E_ref of the run (ENERGY_LIMIT stops it), 1
+    """
+
+    peak_pitch_rad: float
+    peak_roll_rad: float
+    airborne_s: np.ndarray
+    all_airborne_s: float
+    longest_flight_s: np.ndarray
+    rollover: Rollover | None
+    contact_chatter_fraction: np.ndarray
+    peak_energy_ratio: float
+
+    def as_dict(self) -> dict:
+        """{field name: value}, the rollover as its dict (or None); arrays stay arrays."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["rollover"] = None if self.rollover is None else self.rollover.as_dict()
+        return out
+
+
+@dataclass(frozen=True)
+class WindowStats:
+    """What a run measures over its whole analysed window, accumulated while it went.
+
+    contact_loss_fraction (4,) : fraction of the analysed time each tire is in a flight
+        (0 bonded), 0-1
+    tensile_fraction (4,) : fraction the engine's tire force pulls (bonded only; 0 in
+        contact mode, whose contact cannot pull), 0-1
+    ride_welch : analytic.WelchPSD of the STREAM_CHANNELS (the seat accelerometer's z, the
+        step accelerations of theta_s and phi_s, the seat accelerometer's x and y,
+        gravity removed), None under one Welch segment
+    ride_vdv : {z, theta, phi}: VDV of the ISO-weighted signals (Wk, We, We, weighted
+        from rest at t = 0, summed over the window), m/s^1.75 and rad/s^1.75, or None
+        without the seat's channels
+    """
+
+    contact_loss_fraction: np.ndarray
+    tensile_fraction: np.ndarray
+    ride_welch: object = None
+    ride_vdv: dict | None = None
+
+    def as_dict(self) -> dict:
+        """The fractions and the VDV by field name (the Welch estimate is arrays: apart)."""
+        return {"contact_loss_fraction": self.contact_loss_fraction,
+                "tensile_fraction": self.tensile_fraction, "ride_vdv": self.ride_vdv}
 
 
 @dataclass(frozen=True)
@@ -33,12 +113,9 @@ class RolloutResult:
 
     The series are the run's record: its first n_t of ``total_steps`` samples (all of
     them unless `simulate` was given ``record_s``). What covers the whole analysed
-    window, accumulated while the run went: ``ride_welch`` (analytic.WelchPSD of the
-    STREAM_CHANNELS: the seat accelerometer's z, the step accelerations of theta_s and
-    phi_s, the seat accelerometer's x and y, gravity removed; None under one Welch
-    segment), ``ride_vdv`` ({z, theta, phi}: VDV of the ISO-weighted signals, Wk, We,
-    We, weighted from rest at t = 0 and summed over the window, m/s^1.75 and
-    rad/s^1.75), `contact_loss_fraction`, `tensile_fraction`, `findings`.
+    window, accumulated while the run went: ``window_stats`` (`WindowStats`: lift-off
+    and tensile fractions, the ride channels' Welch estimate and VDV); over the whole
+    run: ``findings`` (`Findings`).
 
     time_s (n_t,); dt_s; analysis_start_s: first time of the analysed window, s.
     q (n_t, n_q): analytic coordinates, qmap @ (qpos - qpos_design), m / rad;
@@ -51,7 +128,7 @@ class RolloutResult:
     on its prescribed ground point (negative where the linear tire would pull).
     contact_lost (n_t, 4) bool: contact mode, tire force <= 0 for at least
     FLIGHT_MIN_STEPS steps (the tire left the ground; shorter losses are the contact
-    passing a prism edge, counted as ``findings()["contact_chatter_fraction"]``);
+    passing a prism edge, counted as ``findings.contact_chatter_fraction``);
     bonded, never (the ground point cannot be left).
     wheel_x_m, wheel_y_m (n_t, 4): sphere centres, m (the engine's own, every step).
     wheel_path_m (n_t, 4): elevation traversed, m: contact mode under each sphere
@@ -91,10 +168,8 @@ class RolloutResult:
     label: str = ""
     meta: dict = field(default_factory=dict)
     total_steps: int = 0
-    ride_welch: object = None
-    ride_vdv: dict | None = None
-    loss_fraction: np.ndarray | None = None
-    tensile_fraction_window: np.ndarray | None = None
+    window_stats: WindowStats | None = None
+    findings: Findings | None = None
 
     @property
     def window(self) -> slice:
@@ -105,25 +180,3 @@ class RolloutResult:
     def recorded_all(self) -> bool:
         """Whether the record holds the whole run (else its first part only)."""
         return self.time_s.size >= self.total_steps
-
-    def contact_loss_fraction(self) -> np.ndarray:
-        """(4,) fraction of the analysed time each tire is off the ground (whole window)."""
-        return np.asarray(self.loss_fraction, float)
-
-    def tensile_fraction(self) -> np.ndarray:
-        """(4,) fraction of the analysed time the engine's tire force pulls (bonded only;
-        0 in contact mode, whose contact cannot pull; whole window)."""
-        return np.asarray(self.tensile_fraction_window, float)
-
-    def findings(self) -> dict:
-        """Large physical motion over the whole run: reported, never an error.
-
-        peak_pitch_rad, peak_roll_rad: max |theta_s|, |phi_s|; airborne_s (4,): time
-        each wheel is off the ground; all_airborne_s: time all four are;
-        longest_flight_s (4,); contact_chatter_fraction (4,): analysed time in contact
-        losses too short to be flights (numerical, reported apart); rollover: None or {"axis", "time_s", "angle_rad",
-        "limit_rad"} the first time the sprung mass tips past its static stability
-        angle (roll atan(T/H), pitch atan(WB1/H) nose down, atan(WB2/H) nose up, H
-        the cg height, T the wheel arm); peak_energy_ratio: max E / E_ref (ENERGY_LIMIT).
-        """
-        return dict(self.meta.get("findings", {}))

@@ -33,7 +33,7 @@ from ._ground import _Ground, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import RolloutResult, RunSpec
+from ._result import Findings, RolloutResult, Rollover, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._window import _Window
 
@@ -239,13 +239,14 @@ class _Run:
                    for name, (adr, dim) in em.sensors.items()}
         n_win = self.nstep - self.n0
         fl, mon = self.fl, self.monitor
-        roll = None if mon.rollover is None else {k: v for k, v in mon.rollover.items()
-                                                  if k != "step"}
-        findings = {"peak_pitch_rad": float(mon.peak[0]), "peak_roll_rad": float(mon.peak[1]),
-                    "airborne_s": fl.airborne * self.dt, "all_airborne_s": float(fl.all_airborne * self.dt),
-                    "longest_flight_s": fl.longest * self.dt, "rollover": roll,
-                    "contact_chatter_fraction": fl.chatter / n_win,
-                    "peak_energy_ratio": mon.E_peak}
+        roll = None if mon.rollover is None else Rollover(
+            **{k: v for k, v in mon.rollover.items() if k != "step"})
+        findings = Findings(peak_pitch_rad=float(mon.peak[0]), peak_roll_rad=float(mon.peak[1]),
+                            airborne_s=fl.airborne * self.dt,
+                            all_airborne_s=float(fl.all_airborne * self.dt),
+                            longest_flight_s=fl.longest * self.dt, rollover=roll,
+                            contact_chatter_fraction=fl.chatter / n_win,
+                            peak_energy_ratio=mon.E_peak)
         welch, vdv = self.window.result()
         return RolloutResult(
             time_s=t, dt_s=self.dt, analysis_start_s=self.t_start, q=self.q, qdot=self.qdot,
@@ -255,11 +256,13 @@ class _Run:
             body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
             sphere_radius_m=self.r,
             steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
-            label=self.spec.label, total_steps=self.nstep, ride_welch=welch, ride_vdv=vdv,
-            loss_fraction=fl.lost_window / n_win, tensile_fraction_window=self.window.tensile / n_win,
+            label=self.spec.label, total_steps=self.nstep,
+            window_stats=WindowStats(contact_loss_fraction=fl.lost_window / n_win,
+                                     tensile_fraction=self.window.tensile / n_win,
+                                     ride_welch=welch, ride_vdv=vdv),
+            findings=findings,
             meta={"nstep": self.nstep, "record_steps": n, "wall_s": self.wall,
-                  "tire_force_sensors": self.force_names,
-                  "hfield": dict(hf.meta), "findings": findings})
+                  "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
 
 @functools.cache

@@ -103,6 +103,8 @@ def run(job_dir: Path) -> dict:
         out["channels"][ch] = d
     if "contact" in comps:
         out["contact_loss_fraction"] = np.asarray(comps["contact"].contact_loss_fraction).tolist()
+    # the engine's findings by their field names (studies.Findings), as the summary's
+    out["findings"] = {m: tw.results[m].findings.as_dict() for m, tw in twins.items()}
     if twins:
         emit(phase="playback", fraction=PHASES["playback"])
         mode = "contact" if "contact" in twins else "bonded"

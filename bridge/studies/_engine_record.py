@@ -27,7 +27,7 @@ def engine_record(params, *, vehicle: str, tires: str, psd, speed_mps: float, se
     w = res.window
     acc = np.column_stack([np.asarray(res.sensors[c]).reshape(res.time_s.size, -1)[w, 0]
                            for c in analytic.ACC_CHANNELS])
-    lost = res.contact_loss_fraction()
+    lost = res.window_stats.contact_loss_fraction
     meta = {"kind": "engine rollout", "vehicle": vehicle, "tires": tires,
             "params": params.name, "alpha": psd.alpha, "beta": psd.beta,
             "terrain": psd.name, "speed_mps": speed_mps, "seed": seed,

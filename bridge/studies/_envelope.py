@@ -32,19 +32,19 @@ def envelope_row(terrain: str, speed_kmh: float, vehicle: str, results: dict,
     row["tensile_linear"] = float(np.max(any_c.tensile_fraction_linear))
     for mode, c in comparisons.items():
         r = results[mode]
-        f = r.findings()
+        f = r.findings
         row[mode] = {
             "ratio": {k: ch.ratio for k, ch in c.channels.items()},
             "in_band": {k: ch.in_band_fraction for k, ch in c.channels.items()},
             "interval": {k: band_rms_interval(c, k) for k in c.channels},
             "lift_off": float(np.max(c.contact_loss_fraction)),
-            "tensile_engine": float(np.max(r.tensile_fraction())),
-            "peak_pitch_deg": float(np.degrees(f["peak_pitch_rad"])),
-            "peak_roll_deg": float(np.degrees(f["peak_roll_rad"])),
-            "airborne_s": float(np.max(f["airborne_s"])),
-            "all_airborne_s": f["all_airborne_s"],
-            "rollover": f["rollover"],
-            "peak_energy_ratio": f["peak_energy_ratio"],
+            "tensile_engine": float(np.max(r.window_stats.tensile_fraction)),
+            "peak_pitch_deg": float(np.degrees(f.peak_pitch_rad)),
+            "peak_roll_deg": float(np.degrees(f.peak_roll_rad)),
+            "airborne_s": float(np.max(f.airborne_s)),
+            "all_airborne_s": f.all_airborne_s,
+            "rollover": f.as_dict()["rollover"],
+            "peak_energy_ratio": f.peak_energy_ratio,
             "finite": bool(np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.tire_force_n))
                            and all(np.isfinite(ch.rms_engine) for ch in c.channels.values())),
         }

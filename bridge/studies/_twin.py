@@ -103,7 +103,7 @@ class TwinRun:
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
-            "findings": self.findings(),
+            "findings": {t: _findings(r) for t, r in self.results.items()},
             "obstacles": list(s.obstacles), "tire_shape": s.tire_shape, "elements": s.elements,
             "passages": [ps.summary(s.params.T) for ps in self.passages],
             "scenario": s.to_dict(),
@@ -122,8 +122,8 @@ class TwinRun:
         return BAND_HZ
 
     def findings(self) -> dict:
-        """{tire mode: large physical motion of its run (peaks, airborne time, tip-over)}."""
-        return {t: _findings(r) for t, r in self.results.items()}
+        """{tire mode: `Findings` of its run (peaks, airborne time, tip-over)}."""
+        return {t: r.findings for t, r in self.results.items()}
 
     def spectra_csv(self) -> str:
         """The Welch PSDs, analytic (as Welch sees it), its 95 % band and each engine run."""
@@ -145,14 +145,10 @@ class TwinRun:
 
 
 def _findings(r) -> dict:
-    """Large physical motion of one run (RolloutResult.findings), JSON-ready."""
-    f = r.findings()
-    return {"peak_pitch_rad": f["peak_pitch_rad"], "peak_roll_rad": f["peak_roll_rad"],
-            "airborne_s_per_tire": f["airborne_s"], "all_airborne_s": f["all_airborne_s"],
-            "longest_flight_s_per_tire": f["longest_flight_s"], "rollover": f["rollover"],
-            "peak_energy_ratio": f["peak_energy_ratio"],
-            "contact_chatter_fraction_per_tire": f.get("contact_chatter_fraction"),
-            "tensile_fraction_engine_per_tire": r.tensile_fraction()}
+    """One run's findings for the summary: `Findings.as_dict` (its field names), and the
+    engine's tensile fraction per tire."""
+    return {**r.findings.as_dict(),
+            "tensile_fraction_engine_per_tire": r.window_stats.tensile_fraction}
 
 
 def run_twin(scenario: Scenario, *, progress=None,
