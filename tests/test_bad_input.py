@@ -322,6 +322,8 @@ def test_interrupt_line_stands_alone_after_the_bar(tmp_path, monkeypatch, capsys
         raise KeyboardInterrupt
     monkeypatch.setattr(_rollout, "_blas", interrupt)
     monkeypatch.chdir(tmp_path)
+    import sys
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)   # the bar is drawn on a terminal only
     assert main(["rollout", "--duration-s", "60", "--out", "o"]) == 130
     err = capsys.readouterr().err
     assert "rollout x" in err, "no bar was drawn: the test does not test the case"
@@ -329,6 +331,20 @@ def test_interrupt_line_stands_alone_after_the_bar(tmp_path, monkeypatch, capsys
     # it and nothing follows the message
     assert err.endswith("\rskidder rollout: interrupted\n"), repr(err[-200:])
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.engine
+def test_no_bar_into_a_pipe(tmp_path, monkeypatch, capsys):
+    """Not on a terminal (a log, a pipe, the trial) the bar is not drawn: every redraw
+    would be a line of its own above the one 'interrupted' line."""
+    from skidder.bridge.engine import _rollout
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(_rollout, "_blas", interrupt)
+    monkeypatch.chdir(tmp_path)
+    assert main(["rollout", "--duration-s", "60", "--out", "o"]) == 130
+    assert capsys.readouterr().err == "skidder rollout: interrupted\n"
 
 
 def test_an_8_hour_shift_is_not_refused_for_a_grid_it_does_not_hold():
