@@ -190,7 +190,7 @@ def run_one(scenario, labels: dict | None = None) -> dict:
     except SkidderError as exc:     # EngineError and its kin: a finding about this run
         tw = None
         row.update(_outputs(None), error=f"{type(exc).__name__}: {exc}")
-    engine_s = sum(r.meta["wall_s"] for r in tw.results.values()) if tw else None
+    engine_s = sum(r.wall_s for r in tw.results.values()) if tw else None
     steps_per_s = [c.steps_per_s for c in tw.comparisons.values()] if tw else []
     row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s,
                steps_per_s=(sum(steps_per_s) / len(steps_per_s)) if steps_per_s else None,

@@ -137,6 +137,8 @@ class RolloutResult:
     tire_z_m (n_t, 4): elevation of the ground point the sphere traces (sphere centre z
     - ``contact_centre_m``: r, the sphere bottom; R with geometric elements), m (includes
     the contact penetration).
+    steps_per_s, wall_s: engine steps per wall second, and the wall seconds of the native
+    calls and their chunk processing (timings: they differ between two runs).
     pose_time_s (n_f,), body_names (nb,), body_pos (n_f, nb, 3) m, body_quat
     (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S of the record.
     Every kinematic quantity comes out of the native rollout itself, as sensors
@@ -166,6 +168,7 @@ class RolloutResult:
     sphere_radius_m: float
     steps_per_s: float
     label: str = ""
+    wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
     total_steps: int = 0
     window_stats: WindowStats | None = None

@@ -256,12 +256,12 @@ class _Run:
             body_quat=self.bquat, vehicle=em.vehicle, tires=em.tires, speed_mps=self.V,
             sphere_radius_m=self.r,
             steps_per_s=self.nstep / self.wall if self.wall > 0 else float("nan"),
-            label=self.spec.label, total_steps=self.nstep,
+            label=self.spec.label, total_steps=self.nstep, wall_s=self.wall,
             window_stats=WindowStats(contact_loss_fraction=fl.lost_window / n_win,
                                      tensile_fraction=self.window.tensile / n_win,
                                      ride_welch=welch, ride_vdv=vdv),
             findings=findings,
-            meta={"nstep": self.nstep, "record_steps": n, "wall_s": self.wall,
+            meta={"nstep": self.nstep, "record_steps": n,
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
 
