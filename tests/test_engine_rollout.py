@@ -133,8 +133,9 @@ def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
     # the paper's terrain at 5 km/h: the unsuspended vehicle's linear tire forces go
     # tensile a few per cent of the time, and the one-sided engine loses contact
     rc = cli.main(["rollout", "--model", "3dof", "--tires", "contact", "--duration-s", "24",
-                   "--out", str(tmp_path), "--json"])
+                   "--out", str(tmp_path)])
     assert rc == 0
+    table = capsys.readouterr().out      # without --json: the table (summary.json is written)
     import json
     s = json.loads((tmp_path / "summary.json").read_text())
     # real lift-off (the contact no longer chatters, test above): measured over 300 s
@@ -148,10 +149,7 @@ def test_lift_off_is_reported_on_the_forestry_terrain(tmp_path, capsys):
     assert {"steps_per_s", "terrain_seed", "parameters", "scenario", "units"} <= set(s)
     assert (tmp_path / "spectra.csv").is_file() and (tmp_path / "terrain.npz").is_file()
     # the table's NOTE says the assumption fails and how far the rms went with it
-    from skidder.bridge.cli._rollout import _print_table
-    capsys.readouterr()
-    _print_table(s, tmp_path)
-    note = [line for line in capsys.readouterr().out.splitlines() if line.startswith("NOTE:")]
+    note = [line for line in table.splitlines() if line.startswith("NOTE:")]
     worst = max(abs(s["channels"][ch]["ratio_contact"] - 1) for ch in ("z", "theta", "phi"))
     assert len(note) == 1 and "the engine's tires lift off" in note[0]
     assert f"differs from the linear model's by up to {worst:.1%} here" in note[0]
