@@ -439,3 +439,15 @@ def test_json_writers_turn_missing_values_into_null(tmp_path):
     (tmp_path / "r.npz").write_bytes(record_to_npz(rec))
     with np.load(tmp_path / "r.npz") as f:
         assert _strict(str(f["meta_json"])) == {"seed": 1, "speed_kmh": None}
+
+
+def test_a_failed_command_claims_nothing(tmp_path, capsys, monkeypatch):
+    """A refused --resume of a user's fresh file: no manifest is written, so the file does
+    not become skidder's (it was written within the manifest's clock slack, and a later run
+    could then replace it without --force)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("not a checkpoint\n")
+    _one_line(capsys, ["optimize", "--checkpoint", "afile", "--resume", "--pop", "8", "--gen", "1"],
+              "is not a readable checkpoint")
+    assert not (tmp_path / ".skidder-manifest.json").exists()
+    assert (tmp_path / "afile").read_text() == "not a checkpoint\n"

@@ -111,6 +111,7 @@ def _main(argv, ctrl_c) -> int:
         sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     from skidder.bridge.io import record_outputs
+    rc = None
     try:
         rc = int(args.func(args) or 0)
         for line in getattr(args, "deprecations", ()):
@@ -132,7 +133,7 @@ def _main(argv, ctrl_c) -> int:
         return 2
     finally:
         # what this command wrote counts as skidder's (it may replace it next time)
-        record_outputs()
+        record_outputs(succeeded=rc == 0)
 
 
 def _interrupted(exc: BaseException) -> bool:

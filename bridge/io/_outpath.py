@@ -154,12 +154,18 @@ def _claim(folder: Path, names: tuple[str, ...]) -> None:
         _claims.append((folder, names, time.time_ns()))
 
 
-def record_outputs() -> list[Path]:
+def record_outputs(*, succeeded: bool = True) -> list[Path]:
     """List in each claimed folder's manifest the claimed files written since their claim
-    (sha256, size); forget the claims. Returns the manifests written."""
+    (sha256, size); forget the claims. Returns the manifests written.
+
+    ``succeeded`` False (the command failed or was interrupted): forget the claims and
+    write nothing. A failed command wrote no output (they are written whole at the end),
+    and a user's file it refused may be younger than the clock slack below."""
     with _claims_lock:
         claims = list(_claims)
         _claims.clear()
+    if not succeeded:
+        return []
     by_folder: dict[Path, dict] = {}
     for folder, names, t0 in claims:
         for name in names:
