@@ -712,6 +712,10 @@ def test_a_killed_campaign_keeps_its_finished_runs_whatever_the_batch(tmp_path):
         while not _parts(tmp_path / "o") and p.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
         assert p.poll() is None, "the campaign ended before any part was written"
+        hosts = children(p.pid)       # the embedded cluster's host, in a session of its own
+        assert hosts, "no cluster host under the campaign"
+        for h in list(hosts):         # and its scheduler's nannies and workers
+            hosts += [c for c in children(h)] + [g for c in children(h) for g in children(c)]
         os.killpg(p.pid, signal.SIGKILL)
         p.wait(timeout=10)
     finally:
@@ -719,6 +723,17 @@ def test_a_killed_campaign_keeps_its_finished_runs_whatever_the_batch(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
     kept = read_results(tmp_path / "o")
     assert 1 <= len(kept) < 16
+    # the host sees its stdin close and takes the cluster down: no process outlives the
+    # campaign (the host's cluster.close is bounded at 5 s, then its session is ended)
+    def alive(pid):                   # a zombie waiting for its reaper has ended
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+    deadline = time.monotonic() + 20
+    while any(alive(h) for h in hosts) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [h for h in hosts if alive(h)], "the cluster outlived the campaign"
 
 
 @pytest.mark.slow
