@@ -257,3 +257,24 @@ def test_load_rejects_other_files(tmp_path):
     np.savez(p, a=np.zeros(3))
     with pytest.raises(HeightfieldError, match="not a skidder heightfield"):
         Heightfield.load(p)
+
+
+def test_a_replaced_copy_saves_as_it_is(tmp_path):
+    """The file keeps the typed fields, not the provenance record alone: a copy whose wrap
+    or obstacles were replaced loads back with its own (with the record only, the wrap came
+    back and the obstacles were the record's)."""
+    import dataclasses
+
+    from skidder.bridge.scenario import Scenario, parse_obstacle
+    from skidder.bridge.studies._twin import scenario_heightfield
+    from skidder.bridge.terrain import Heightfield
+
+    hf = scenario_heightfield(Scenario.create(duration_s=700.0))     # a repeating terrain
+    assert hf.wrap is not None
+    dataclasses.replace(hf, wrap=None).save(tmp_path / "a.npz")
+    assert Heightfield.load(tmp_path / "a.npz").wrap is None
+    logged = scenario_heightfield(Scenario.create(terrain="flat", obstacles=["log:x=3,d=0.2"],
+                                                  duration_s=16))
+    other = (parse_obstacle("log:x=40,d=0.3"),)
+    dataclasses.replace(logged, obstacles=other).save(tmp_path / "b.npz")
+    assert Heightfield.load(tmp_path / "b.npz").obstacles == other

@@ -380,7 +380,7 @@ class Heightfield:
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
         return save_npz(path, {"z_m": self.z_m,
                                "grid": np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])},
-                        self.meta)
+                        _meta_with_fields(self))
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightfield":
@@ -398,6 +398,32 @@ class Heightfield:
         return cls(x0, dx, y0, dy, z, meta, **_fields_from_meta(meta))
 
 
+_SCALAR_FIELDS = ("half_track_m", "speed_mps", "duration_s", "flat_end_m", "ramp_end_m",
+                  "lead_settle_s", "disc_radius_m", "wheel_radius_m", "obstacle_origin_m")
+
+
+def _meta_with_fields(hf: "Heightfield") -> dict:
+    """The meta a file keeps: the provenance record with the typed fields written over it,
+    so that `load` gives back the fields as they are (a `dataclasses.replace` copy too),
+    not as the record first said. A field that is unset and unrecorded stays out."""
+    meta = dict(hf.meta)
+
+    def put(key, value):
+        if value is not None or key in meta:
+            meta[key] = value
+    put("track_rows", None if hf.track_rows is None else [int(r) for r in hf.track_rows])
+    for k in _SCALAR_FIELDS:
+        put(k, getattr(hf, k))
+    old = meta.get("wrap")
+    same = (hf.wrap is not None and bool(old)
+            and (float(old["from_m"]), int(old["period_cells"])) == (float(hf.wrap[0]), int(hf.wrap[1])))
+    if not same:       # keep the record's own wrap entry where it says the same
+        put("wrap", None if hf.wrap is None else {"from_m": float(hf.wrap[0]),
+                                                  "period_cells": int(hf.wrap[1])})
+    put("obstacles", [o.as_dict() for o in hf.obstacles] or None)
+    return meta
+
+
 def _fields_from_meta(meta: dict) -> dict:
     """The typed fields of a saved heightfield, rebuilt from its provenance record (a
     file keeps the grid and the meta only; `synthesize`, `lay_obstacles` and
@@ -405,8 +431,7 @@ def _fields_from_meta(meta: dict) -> dict:
     out: dict = {}
     if meta.get("track_rows") is not None:
         out["track_rows"] = tuple(meta["track_rows"])
-    for k in ("half_track_m", "speed_mps", "duration_s", "flat_end_m", "ramp_end_m",
-              "lead_settle_s", "disc_radius_m", "wheel_radius_m", "obstacle_origin_m"):
+    for k in _SCALAR_FIELDS:
         if meta.get(k) is not None:
             out[k] = float(meta[k])
     if meta.get("wrap"):
