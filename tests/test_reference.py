@@ -69,6 +69,14 @@ def test_both_modes_share_one_reference_and_every_ratio_is_its_quotient(capsys, 
         assert np.shares_memory(b.channels[ch].psd_analytic, run.reference.psd)
         assert np.shares_memory(c.channels[ch].psd_analytic, run.reference.psd)
     assert b.tensile_fraction_linear is c.tensile_fraction_linear is run.reference.tensile_fraction
+    # both rms are analytic.band_rms of the PSDs the comparison keeps (one integrator;
+    # the former rectangle sum over the Welch bins differed by up to 1.7e-4): exact
+    from skidder.analytic import band_rms
+    from skidder.bridge.compare import BAND_HZ
+    for comp in (b, c):
+        for ch, cc in comp.channels.items():
+            assert cc.rms_engine == band_rms(cc.freq_hz, cc.psd_engine, band_hz=BAND_HZ)
+            assert cc.rms_analytic == band_rms(cc.freq_hz, cc.psd_analytic, band_hz=BAND_HZ)
     summary = run.summary()
     for ch, d in summary["channels"].items():
         # identical arithmetic on both sides: exact
