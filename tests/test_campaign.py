@@ -288,7 +288,8 @@ def test_interrupted_then_resumed_gives_the_same_table(reference, tmp_path):
 
 def _dask(*args):
     exe = Path(sys.executable).with_name("dask")
-    return subprocess.Popen([str(exe), *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    # stderr unread: a pipe that fills would block the scheduler
+    return subprocess.Popen([str(exe), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
 
 
@@ -305,7 +306,7 @@ def test_external_cluster_survives_a_killed_worker(reference, tmp_path):
         deadline = time.monotonic() + 30
         while not sched_file.exists() and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert sched_file.exists(), procs[0].stderr.read1().decode()[-2000:]
+        assert sched_file.exists(), "the dask scheduler wrote no scheduler file in 30 s"
         address = json.loads(sched_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         for _ in range(2):
@@ -773,9 +774,12 @@ def test_a_scheduler_without_workers_is_reported_while_waiting(tmp_path):
         address = json.loads(sched_file.read_text())["address"]
         _write(tmp_path, SPEC)
         p = _cli(tmp_path, "spec.toml", "--out", "o", "--scheduler", address)
+        import select
         line, deadline = "", time.monotonic() + 40
         while "waiting for workers" not in line and time.monotonic() < deadline:
-            line = p.stderr.readline()
+            # bounded: a campaign that prints nothing must not hang the test
+            if select.select([p.stderr], [], [], 0.5)[0]:
+                line = p.stderr.readline()
         assert f"waiting for workers: the scheduler at {address} has none" in line
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=30)

@@ -121,6 +121,9 @@ def main(argv=None) -> int:
             cluster.close(timeout=_CLOSE_S)
         except Exception:
             pass
+        # whatever the close left (a worker inside a rollout cannot stop at once) ends
+        # with the session this host leads, the host last
+        os.killpg(os.getpgid(0), signal.SIGKILL)
     return 0
 
 
