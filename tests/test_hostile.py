@@ -210,6 +210,7 @@ SCENE_BAD = ["truncated", "not-a-zip", "empty", "bad-crc", "missing-array", "wro
              "zero-quaternion", "text-times", "bad-meta", "unknown-part"]
 
 
+@pytest.mark.engine
 @pytest.mark.parametrize("kind", SCENE_BAD)
 def test_view_refuses_a_corrupt_scene_in_one_line(kind, rollout_dir, tmp_path, capsys):
     d = _scene_variant(rollout_dir, tmp_path / kind, kind)
@@ -336,6 +337,7 @@ def _check_hosts_and_flood(proc, port, err, paths, ws_protocol):
     assert _get(port, own[0], "/")[0] == 200
 
 
+@pytest.mark.engine
 def test_explorer_answers_only_its_own_host_and_survives_a_flood(tmp_path):
     proc, port, err = _serve(["explore"], tmp_path / "explore.log")
     try:
@@ -352,6 +354,7 @@ def test_explorer_answers_only_its_own_host_and_survives_a_flood(tmp_path):
     assert "Traceback" not in log and "websocket session closed" in log, log[-2000:]
 
 
+@pytest.mark.engine
 def test_viewer_answers_only_its_own_host_and_survives_a_flood(rollout_dir, tmp_path):
     proc, port, err = _serve(["view", str(rollout_dir)], tmp_path / "view.log")
     try:
@@ -399,6 +402,7 @@ def _strict(text):
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.engine
 def test_every_json_file_a_rollout_writes_is_strict(rollout_dir):
     files = [p for p in rollout_dir.iterdir() if p.suffix == ".json"]
     assert {"summary.json", ".skidder-manifest.json"} <= {p.name for p in files}

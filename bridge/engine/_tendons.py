@@ -88,8 +88,10 @@ def _add_site_spring(spec, name, site, refsite, axis, k, c):
     the reference site's frame along ``axis`` (0 x, 1 y, 2 z), exactly at any pose, and
     the force acts along that axis between the two sites. An actuator with no gain and
     an affine bias b0 + b1 L + b2 dL/dt, b1 = -k, b2 = -c: the force is
-    -k (L - L_rest) - c dL/dt with b0 = k L_rest (set by the preload). Its damping is
-    integrated implicitly by implicitfast, as joint and tendon damping are."""
+    -k (L - L_rest) - c dL/dt with b0 = k L_rest (set by the preload). implicitfast
+    integrates its damping implicitly where its sites lie on one kinematic branch; from
+    MuJoCo 4.2 a cross-branch one is explicit (docs/engine.md, 'MuJoCo releases';
+    `implicit_damping` covers the linear elements only)."""
     a = spec.add_actuator(name=name, target=site, trntype=mujoco.mjtTrn.mjTRN_SITE)
     a.refsite = refsite
     gear = [0.0] * 6
