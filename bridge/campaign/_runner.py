@@ -489,9 +489,8 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
     if scheduler is not None:
         scheduler = scheduler_address(scheduler)
         _probe(scheduler, timeout_s=timeout_s)       # before anything is written
-    elif n_workers is not None and not (isinstance(n_workers, int) and 1 <= n_workers <= max_workers()):
-        raise CampaignError(f"workers: {quoted(n_workers)}; expected 1 .. {max_workers()} "
-                            f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores)")
+    elif n_workers is not None:
+        _worker_count(n_workers)                     # checked before anything is written
     if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int)
                                    or not 1 <= batch_size <= MAX_BATCH_SIZE):
         raise CampaignError(f"batch_size: {quoted(batch_size)}; expected 1 .. {MAX_BATCH_SIZE}")

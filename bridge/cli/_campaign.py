@@ -103,8 +103,8 @@ def _print_summary(s, out, paths) -> None:
 
 
 def run_campaign_cmd(args) -> int:
-    from skidder.bridge.campaign import (MAX_BATCH_SIZE, load_spec, max_workers, run_campaign,
-                                         scheduler_address)
+    from skidder.bridge.campaign import (MAX_BATCH_SIZE, WORKERS_PER_CORE, load_spec, max_workers,
+                                         run_campaign, scheduler_address)
 
     if args.spec == "report" and not Path("report").is_file():
         if not args.target:
@@ -113,8 +113,9 @@ def run_campaign_cmd(args) -> int:
     if args.target:
         raise CLIError(f"OUT: unexpected {args.target!r} (use --out DIR)")
     if args.workers is not None and not 1 <= args.workers <= max_workers():
-        raise CLIError(f"--workers: {args.workers}; expected 1 .. {max_workers()} (4 x this "
-                       f"machine's {os.cpu_count() or 1} cores: more processes only contend)")
+        raise CLIError(f"--workers: {args.workers}; expected 1 .. {max_workers()} "
+                       f"({WORKERS_PER_CORE} x this machine's {os.cpu_count() or 1} cores: "
+                       "more processes only contend)")
     if args.batch_size is not None and not 1 <= args.batch_size <= MAX_BATCH_SIZE:
         raise CLIError(f"--batch-size: {args.batch_size}; expected 1 .. {MAX_BATCH_SIZE}")
     scheduler = (scheduler_address(args.scheduler, name="--scheduler")
