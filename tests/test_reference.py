@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from skidder import analytic
-from skidder.bridge.compare import CompareError, analytic_reference
+from skidder.bridge.compare import CompareError, analytic_reference, compare
 from skidder.bridge.scenario import Scenario
 from skidder.bridge.terrain import synthesize
 
@@ -132,3 +132,44 @@ def test_findings_have_one_set_of_names_in_summary_table_and_campaign_row(capsys
         assert stems - set(names) == {"rollover_axis", "rollover_time_s"}   # the rollover, flat
         assert row[f"peak_pitch_rad_{mode}"] == f.peak_pitch_rad
         assert row[f"airborne_s_{mode}_tire2"] == f.airborne_s[1]
+
+
+@pytest.mark.engine
+def test_comparisons_made_beside_the_stepping_equal_those_made_after_it():
+    # run_twin compares each tire mode on a side thread as soon as it finishes (while the
+    # other still steps): the same arithmetic on the same arrays as comparing after
+    # simulate returns, so equal to the bit; a callback handed a run's result before its
+    # last chunk was processed would give a shorter Welch sum and differ
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.studies import run_twin, scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, seed=5)
+    loaded = []
+    run = run_twin(s, progress=False, meanwhile=lambda: loaded.append(True))
+    assert loaded == [True]                     # the caller's work ran, once
+    hf = scenario_heightfield(s)
+    specs = [RunSpec(build(s.params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    seen = {}
+    results = simulate(specs, duration_s=s.duration_s, progress=False, record_s=s.record_kept_s,
+                       on_result=lambda i, r: seen.setdefault(i, r))
+    assert [seen[i] for i in range(len(specs))] == results        # the very objects returned
+    ref = analytic_reference(s.linear_model(), hf, s.speed_mps, results[0].dt_s)
+    for t, r in zip(s.tires, results):
+        assert r.total_steps == run.results[t].total_steps
+        after, beside = compare(r, ref), run.comparisons[t]
+        for ch in ("z", "theta", "phi"):
+            np.testing.assert_array_equal(after.channels[ch].psd_engine, beside.channels[ch].psd_engine)
+            assert after.channels[ch].rms_engine == beside.channels[ch].rms_engine
+
+
+@pytest.mark.engine
+def test_the_callers_work_beside_the_stepping_raises_through_run_twin():
+    from skidder.bridge.studies import run_twin
+
+    def fails():
+        raise RuntimeError("display failed to load")
+
+    with pytest.raises(RuntimeError, match="display failed to load"):
+        run_twin(Scenario.create(vehicle="3dof", duration_s=16.0, seed=5), progress=False,
+                 budget=False, meanwhile=fails)

@@ -287,8 +287,8 @@ class _Callback:
 
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
-             progress=None,
-             record_s: float | None = None) -> RolloutResult | list[RolloutResult]:
+             progress=None, record_s: float | None = None,
+             on_result=None) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
     Parameters
@@ -307,6 +307,11 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         lead-in; default all). The Welch PSDs of the ride channels, the lift-off and
         tensile fractions and the findings cover the whole window regardless; the
         memory past the record does not grow with duration_s.
+    on_result : callable, optional
+        on_result(i, result): called from the calling thread as soon as run i (its index
+        in ``runs``) has finished, while the others may still be stepping, so that its
+        analysis can overlap theirs (`studies.run_twin` compares a finished tire mode on a
+        core the engine no longer needs); the same RolloutResult is returned at the end.
 
     Returns
     -------
@@ -350,11 +355,19 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         # numpy's BLAS on one thread: a chunk's small products gain nothing from a second,
         # whose spinning worker took a core from MuJoCo (4 runs on 2 threads: 1.3x -> 1.6x)
         blas = _blas().limit(limits=1, user_api="blas")
-        _advance([_Stream(r, chunk_s) for r in objs], nthr, bar)
+        streams = [_Stream(r, chunk_s) for r in objs]
+        finished: dict[int, RolloutResult] = {}
+
+        def done(stream) -> None:
+            i = streams.index(stream)
+            finished[i] = objs[i].result()
+            if on_result is not None:
+                on_result(i, finished[i])
+        _advance(streams, nthr, bar, on_done=done)
     finally:
         if blas is not None:
             blas.restore_original_limits()
         if bar is not None:
             bar.close()
-    out = [r.result() for r in objs]
+    out = [finished[i] for i in range(len(objs))]
     return out[0] if single else out

@@ -82,7 +82,8 @@ class _Stream:
         return out
 
 
-def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> None:
+def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1,
+             on_done=None) -> None:
     """Run every stream's chunks, in order within each run, on nthread native threads.
 
     A run's next chunk is queued as soon as the engine has finished its previous one, the
@@ -92,7 +93,8 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> 
     lanes of runs left a core idle). The main thread maps and checks the chunks as they
     come while the engine runs the next ones (the native call releases the GIL; the GIL
     serialises the Python work of all runs anyway). It waits in poll_s steps, so a
-    Ctrl-C is acted on at once.
+    Ctrl-C is acted on at once. on_done(stream), if given, is called in the main thread as
+    soon as a stream's last chunk is processed (the others may still be running).
     """
     done: queue.SimpleQueue = queue.SimpleQueue()
     stop = threading.Event()
@@ -167,6 +169,8 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1) -> 
             launch(s)
             if bar is not None:
                 bar.update(st.shape[0])
+            if on_done is not None and s.processed == s.n:
+                on_done(s)
     finally:
         stop.set()
         # queued chunks are dropped; the running ones (one a thread) end first

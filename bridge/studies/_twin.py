@@ -152,21 +152,31 @@ def _findings(r) -> dict:
 
 
 def run_twin(scenario: Scenario, *, progress=None,
-             nthread: int | None = None, budget: bool = True) -> TwinRun:
+             nthread: int | None = None, budget: bool = True, meanwhile=None) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
-    The record kept at full rate is the scenario's (`Scenario.record_kept_s`).
+    The record kept at full rate is the scenario's (`Scenario.record_kept_s`). The
+    analytic reference and each tire mode's comparison are made on a side thread as soon
+    as that mode has finished: the bonded run ends well before the contact run (about
+    half its native time), and its core would idle meanwhile (docs/engine.md, 'Where a
+    rollout's time goes').
     progress : as `engine.simulate`: True/False/None for its tqdm bar, or a callable
         progress(done_steps, total_steps) over all tire modes together
     nthread : as `engine.simulate` (1: one core, the tire modes one after the other)
     budget : level 3's error budget (`compare`), two more linear responses per mode; a
         campaign's table does not carry it
+    meanwhile : callable, optional
+        The caller's own work to overlap with the last mode's stepping (e.g. loading the
+        display's libraries), run on the side thread after the first mode's comparison;
+        its exception is raised here
 
     Raises
     ------
     EngineError
         A numerical failure of the engine (NaN, divergence), a wheel off its track.
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     s = scenario
     params = s.params
     lin = s.linear_model()
@@ -177,10 +187,26 @@ def run_twin(scenario: Scenario, *, progress=None,
                            timestep_s=s.dt_s,
                            elements=s.elements if t == "contact" else "linear"),
                      hf, s.speed_mps, label=t) for t in s.tires]
-    results = simulate(specs, duration_s=s.duration_s, progress=progress,
-                       record_s=s.record_kept_s, nthread=nthread)
-    ref = analytic_reference(lin, hf, s.speed_mps, results[0].dt_s)    # one for every mode
-    comps = {t: compare(r, ref, budget=budget) for t, r in zip(s.tires, results)}
+    side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="twin-side")
+    jobs: dict = {}
+
+    def finished(i: int, result) -> None:
+        if "ref" not in jobs:     # one reference for every mode
+            jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s)
+        ref = jobs["ref"]
+        jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
+        if meanwhile is not None and "meanwhile" not in jobs:
+            jobs["meanwhile"] = side.submit(meanwhile)
+
+    try:
+        results = simulate(specs, duration_s=s.duration_s, progress=progress,
+                           record_s=s.record_kept_s, nthread=nthread, on_result=finished)
+        ref = jobs["ref"].result()
+        comps = {t: jobs[i].result() for i, t in enumerate(s.tires)}
+        if "meanwhile" in jobs:
+            jobs["meanwhile"].result()
+    finally:
+        side.shutdown(wait=True, cancel_futures=True)
     res = dict(zip(s.tires, results))
     passages = tuple(passage_analysis(res, ref)) if s.obstacles else ()
     return TwinRun(scenario=s, model=lin, hfield=hf,
