@@ -554,6 +554,18 @@ def test_psd_comparison_panels_units_band(tmp_path):
     assert all(len(ax.collections) == 1 for ax in axes)          # the shaded band
     assert all(len(ax.lines) == 3 for ax in axes)
     assert "95 % confidence band" in [t.get_text() for t in axes[0].get_legend().get_texts()]
+    # the frequency axis reads in plain numbers on 1-2-5 within the data's range, its
+    # minor ticks unlabelled; the PSD axis ticks its decades only (F spans > 3 of them)
+    fig.canvas.draw()
+    lo, hi = F[F > 0].min(), F[F > 0].max()
+    want = [m * 10.0 ** d for d in range(-3, 4) for m in (1, 2, 5) if lo <= m * 10.0 ** d <= hi]
+    np.testing.assert_allclose(axes[-1].get_xticks(), want)
+    assert [t.get_text() for t in axes[-1].get_xticklabels()] == [f"{x:g}" for x in want]
+    assert all(t.get_text() == "" for t in axes[-1].get_xticklabels(minor=True))
+    for ax in axes:
+        assert len(ax.get_yticks(minor=True)) == 0
+        logs = np.log10(ax.get_yticks())
+        np.testing.assert_allclose(logs, np.round(logs), atol=1e-9)
     _check_saved(fig, tmp_path, "psd")
 
 

@@ -14,11 +14,14 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
 
 from ._util import VizError, as_array
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "plot_passage",
@@ -35,6 +38,15 @@ __all__ = [
 ]
 
 _FORMATS = {".png": "png", ".svg": "svg"}
+
+
+def _figure(**kwargs) -> Figure:
+    """A new matplotlib Figure. matplotlib loads here, at the first figure, not with viz
+    (~0.4 s of CPU): a rollout imports viz before its engine starts and draws after it
+    (`load_libraries` loads it ahead on a spare core)."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
 _BAND_LABEL = "95 % confidence band"
 
 
@@ -74,6 +86,8 @@ def figure_bytes_formats(fig: Figure, formats: Sequence[str], *, dpi: float = 15
     out = {formats[0]: figure_bytes(fig, formats[0], dpi=dpi)}
     engine = fig.get_layout_engine()
     # no engine at all (not "none", whose placeholder savefig still draws twice for)
+    import matplotlib
+
     with matplotlib.rc_context({"figure.autolayout": False,
                                 "figure.constrained_layout.use": False}):
         fig.set_layout_engine(None)
@@ -138,6 +152,34 @@ def _log_limits(ax, f):
         ax.set_xlim(pos.min(), pos.max())
 
 
+def _hz_ticks(ax, f):
+    """A log frequency axis over ``f``'s positive range, labelled in plain numbers on a
+    1-2-5 sequence (0.5, 1, 2, 5, 10, 20 Hz), minor ticks unlabelled. Over the two decades
+    of a ride band the log formatter labels its minor ticks too, each a mathtext
+    "2×10⁰": harder to read, and most of a figure's layout time (docs/viewer.md)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    _log_limits(ax, f)
+    lo, hi = ax.get_xlim()
+    decades = range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
+    ticks = [m * 10.0 ** d for d in decades for m in (1, 2, 5) if lo <= m * 10.0 ** d <= hi]
+    ax.xaxis.set_major_locator(FixedLocator(ticks))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _pos: f"{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def _psd_ticks(ax):
+    """A PSD axis spanning several decades: ticks and grid at the decades only (the log
+    locator's eight minor ticks a decade are clutter there, and each tick is three
+    artists to lay out and draw)."""
+    from matplotlib.ticker import LogLocator, NullLocator
+
+    lo, hi = ax.get_ylim()
+    if lo > 0 and math.log10(hi / lo) > 3:
+        ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=12))
+        ax.yaxis.set_minor_locator(NullLocator())
+
+
 def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, channel=None,
                         unit="m/s²", psd_contact=None, title: str | None = None,
                         labels: Mapping | None = None) -> Figure:
@@ -188,7 +230,7 @@ def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, 
             raise VizError(f"labels: unknown keys {sorted(unknown)}; expected some of {sorted(lab)}")
         lab.update(labels)
 
-    fig = Figure(figsize=(7.0, 0.6 + 2.6 * len(names)), layout="constrained")
+    fig = _figure(figsize=(7.0, 0.6 + 2.6 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names):
         ax.fill_between(f, lo[name], hi[name], color="tab:blue", alpha=0.2, linewidth=0, label=lab["band"])
@@ -201,7 +243,8 @@ def plot_psd_comparison(freq_hz, psd_analytic, psd_engine, band_lo, band_hi, *, 
         ax.set_ylabel(f"PSD {name} ({_psd_unit(_unit_for(unit, name))})" if name
                       else f"PSD ({_psd_unit(_unit_for(unit, name))})")
         ax.grid(True, which="both", alpha=0.3)
-        _log_limits(ax, f)
+        _hz_ticks(ax, f)
+        _psd_ticks(ax)
     axes[0].legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("frequency (Hz)")
     if title:
@@ -243,7 +286,7 @@ def plot_spectra(freq_hz, spectra: Mapping, *, channels=None, unit="m/s²", titl
             raise VizError(f"spectra[{k!r}]: expected channels {names}, got {list(d)}")
     ncol = 1 if len(names) < 4 else 2
     nrow = math.ceil(len(names) / ncol)
-    fig = Figure(figsize=(6.5 * ncol, 0.6 + 2.5 * nrow), layout="constrained")
+    fig = _figure(figsize=(6.5 * ncol, 0.6 + 2.5 * nrow), layout="constrained")
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     for ax, name in zip(axes, names):
         for label, d in data.items():
@@ -295,7 +338,7 @@ def plot_terrain_psds(n_cpm, curves: Mapping, *, title: str | None = None) -> Fi
     n = as_array("n_cpm", n_cpm, ndim=1)
     if not isinstance(curves, Mapping) or not curves:
         raise VizError(f"curves: expected a non-empty mapping label -> G (m³), got {type(curves).__name__}")
-    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    fig = _figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for label, g in curves.items():
         if isinstance(g, tuple) and len(g) == 2:
@@ -343,7 +386,7 @@ def plot_modes(freq_hz, damping_ratio, shapes, coord_names: Sequence[str], *, nc
     n_modes = s.shape[0]
     ncol = min(ncols, n_modes)
     nrow = math.ceil(n_modes / ncol)
-    fig = Figure(figsize=(0.45 * len(names) * ncol + 1.0, 2.6 * nrow + 0.4), layout="constrained")
+    fig = _figure(figsize=(0.45 * len(names) * ncol + 1.0, 2.6 * nrow + 0.4), layout="constrained")
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     xs = np.arange(len(names))
     for i in range(n_modes):
@@ -404,7 +447,7 @@ def plot_pareto(objectives, names: Sequence[str], *, highlight=None, pairs=None,
         if not isinstance(h, int) or not -obj.shape[0] <= h < obj.shape[0]:
             raise VizError(f"highlight: expected row indices within 0..{obj.shape[0] - 1}, got {highlight!r}")
     ref = None if reference is None else as_array("reference", reference, shape=(obj.shape[1],))
-    fig = Figure(figsize=(4.0 * len(pairs), 3.8), layout="constrained")
+    fig = _figure(figsize=(4.0 * len(pairs), 3.8), layout="constrained")
     axes = fig.subplots(1, len(pairs), squeeze=False)[0]
     for k, (ax, (i, j)) in enumerate(zip(axes, pairs)):
         ax.scatter(obj[:, i], obj[:, j], s=14, color="tab:blue", alpha=0.7, label="Pareto solutions")
@@ -451,7 +494,7 @@ def plot_identification(n_cpm, G_points, alpha: float, beta: float, r2: float, *
     for nm, v in (("alpha", alpha), ("beta", beta), ("r2", r2)):
         if not math.isfinite(float(v)):
             raise VizError(f"{nm}: expected a finite number, got {v!r}")
-    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    fig = _figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     ax.scatter(n, g, s=14, color="tab:blue", alpha=0.7, label="identified points")
     nn = np.geomspace(n.min(), n.max(), 200)
@@ -484,7 +527,7 @@ def plot_validity_map(x, x_label: str, y_labels: Sequence[str], panels: Mapping,
     ny = len(y_labels)
     if not panels:
         raise VizError("panels: expected at least one panel")
-    fig = Figure(figsize=(1.2 + 3.2 * len(panels) + 0.35 * xs.size, 1.6 + 0.45 * ny + 1.2),
+    fig = _figure(figsize=(1.2 + 3.2 * len(panels) + 0.35 * xs.size, 1.6 + 0.45 * ny + 1.2),
                  layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (name, p) in zip(axes, panels.items()):
@@ -550,7 +593,7 @@ def plot_passage(time_s, series: Mapping, *, channels: Sequence[str] = ("z", "th
         data[k] = a
     units = dict(units or {})
     n_pan = len(channels) + (1 if airborne is not None else 0)
-    fig = Figure(figsize=(9.0, 2.2 * n_pan + 0.6))
+    fig = _figure(figsize=(9.0, 2.2 * n_pan + 0.6))
     axes = fig.subplots(n_pan, 1, sharex=True, squeeze=False)[:, 0]
     styles = itertools.cycle([("C3", "-", 1.3), ("C0", "--", 1.1), ("k", ":", 1.3), ("C2", "-.", 1.0)])
     for (src, a), (color, ls, lw) in zip(data.items(), styles):

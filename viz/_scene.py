@@ -32,6 +32,7 @@ __all__ = [
     "resample_poses",
     "exaggerate_poses",
     "playback_html",
+    "load_libraries",
 ]
 
 _KINDS = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -399,6 +400,20 @@ def _import_meshcat():
         warnings.simplefilter("ignore", DeprecationWarning)
         import meshcat
     return meshcat
+
+
+def load_libraries() -> None:
+    """Import what viz loads on first use: matplotlib with its Agg and SVG backends and
+    the PNG writer, meshcat, trimesh, u-msgpack (~0.6 s of CPU together). Call it ahead where a
+    core is spare, e.g. on a side thread while an engine steps, so that the first scene or
+    figure does not wait for them; nothing else changes."""
+    import importlib
+
+    _import_meshcat()
+    for name in ("matplotlib.figure", "meshcat.geometry", "meshcat.animation",
+                 "meshcat.commands", "trimesh", "umsgpack", "matplotlib.backends.backend_agg",
+                 "matplotlib.backends.backend_svg", "PIL.PngImagePlugin"):
+        importlib.import_module(name)
 
 
 def _ext(obj):

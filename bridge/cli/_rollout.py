@@ -182,6 +182,7 @@ def scenario_from_args(args) -> Scenario:
 
 
 def run_rollout(args) -> int:
+    from skidder import viz
     from skidder.bridge.display import ROLLOUT_FILES, write_rollout_outputs
     from skidder.bridge.studies import run_twin
 
@@ -189,7 +190,8 @@ def run_rollout(args) -> int:
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files, force=args.force)     # before any work
     scenario = scenario_from_args(args)
-    run = run_twin(scenario)
+    # the display's libraries load on the core the bonded run frees
+    run = run_twin(scenario, meanwhile=viz.load_libraries)
     summary = run.summary()
     write_rollout_outputs(run, out, summary=summary)
     if args.json:

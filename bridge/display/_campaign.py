@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from skidder import viz
 from skidder.bridge.io import to_json, write_atomic
@@ -43,6 +42,8 @@ def _validity_figures(m: dict, out: Path, stem: str) -> list[Path]:
 
 def _design_figure(entries: list[dict], out: Path) -> list[Path]:
     kinds = ("weighted", "unweighted")
+    from matplotlib.figure import Figure   # loaded at the first figure, as in viz
+
     fig = Figure(figsize=(4.0 * len(kinds), 1.2 + 1.1 * len(entries) * 3), layout="constrained")
     axes = fig.subplots(1, len(kinds), squeeze=False)[0]
     for ax, kind in zip(axes, kinds):
@@ -75,6 +76,8 @@ def _design_figure(entries: list[dict], out: Path) -> list[Path]:
 
 def _table4_figure(entries: list[dict], out: Path) -> list[Path]:
     chans = list(entries[0]["rms"]["weighted"])
+    from matplotlib.figure import Figure   # loaded at the first figure, as in viz
+
     fig = Figure(figsize=(3.6 * len(chans), 3.4), layout="constrained")
     axes = fig.subplots(1, len(chans), squeeze=False)[0]
     for ax, ch in zip(axes, chans):
