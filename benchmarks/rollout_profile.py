@@ -7,22 +7,27 @@ engine    the engine's native stepping: wall time during which a native rollout
           (mujoco's ``Rollout.rollout``) runs on at least one of the engine's threads
           (the union of the calls' intervals, recorded by a profile hook on each
           thread the run starts; cProfile itself sees only the main thread)
+before    from the command's start to the first native call: imports, synthesis, model
+          building (the wall time nothing overlaps)
+after     from the end of the last native call to the command's end: the last tire
+          mode's comparison, the figures, the playback, the summary, the table
+gaps      inside the stepping, wall time with no native call running (the main thread
+          late with a chunk's controls)
+
+engine + before + after + gaps = the total. Beside them, what the main thread's profile
+says of three kinds of work, wherever it ran (before, after or beside the stepping, on
+the side thread's core: those are cumulative times of the main thread and of the side
+thread's calls that cProfile sees, so they do not add up to the total):
 playback  playback.html and scene.npz: the scene, its meshcat commands, packing, writing
 figures   psd_comparison.png/svg (and the passage figures with --obstacle)
-imports   the modules the command loads, skidder's and the libraries' it loads lazily
-          (meshcat, msgpack, trimesh, matplotlib's backends), loaded first
-other     the rest: synthesis, model building, the main thread's chunk mapping while
-          no native call runs, the comparison, the summary, the other files, the table
+imports   the modules loaded during the command (cProfile's ``_find_and_load``)
 
-playback and figures are the cProfile cumulative times of ``write_rollout_outputs``'
-calls into them (so the same functions count before and after a change of their
-insides); imports is the wall time of the import phase; "imports during the run"
-(cProfile's ``_find_and_load``, counted in its category already) checks that
-the phase left nothing out. The total runs from the first import to the end of the
-command (the interpreter's own start, ~20 ms, is not in it). cProfile's per-call
-cost inflates pure-Python work (a pure-Python packer most), not the native stepping:
-each repeat also runs the command once without cProfile (the engine's intervals and
-the import phase still timed) and prints that engine share beside the profiled one.
+The child imports only what the installed ``skidder`` script imports before it parses
+the command line (``skidder.bridge.cli``); everything else loads where the command
+loads it. The total runs from that import to the end of the command (the interpreter's
+own start, ~20 ms, is not in it). cProfile's per-call cost inflates pure-Python work,
+not the native stepping: each repeat also runs the command once without cProfile (the
+engine's intervals still timed) and prints that engine share beside the profiled one.
 Repeats alternate the two kinds of child; medians at the end (the machine's cores are
 shared: single runs scatter). To compare two trees, run this script under each in
 turn (e.g. PYTHONPATH pointing at a copy's namespace, as benchmarks/mutation.py does).
@@ -41,14 +46,8 @@ import tempfile
 import time
 from pathlib import Path
 
-SHARES = ("engine", "playback", "figures", "imports", "other")
-PLAYBACK = ("write_playback", "save_rollout_scene", "rollout_scene")
-FIGURES = ("figures", "passage_figure", "save_figure", "save_figures", "figure_bytes")
-# what the command loads when it gets there (in the command's functions, not at start-up)
-LAZY_IMPORTS = ("skidder.bridge.cli", "skidder.bridge.cli._rollout", "skidder.bridge.studies",
-                "skidder.bridge.display", "skidder.bridge.engine", "mujoco.rollout", "tqdm",
-                "trimesh", "meshcat", "umsgpack", "msgpack", "matplotlib.backends.backend_agg",
-                "matplotlib.backends.backend_svg", "PIL.PngImagePlugin", "skidder.viz._scene")
+SHARES = ("engine", "before", "after", "gaps")
+KINDS = ("playback", "figures", "imports")
 
 
 def _native_hook(intervals: list):
@@ -78,24 +77,21 @@ def _union_s(intervals) -> float:
     return total
 
 
+def _span(intervals) -> tuple[float, float]:
+    return min(a for a, _ in intervals), max(b for _, b in intervals)
+
+
 def child(rollout_args: list[str], top: int, profile: bool = True) -> dict:
     """One `skidder rollout` in this process, under cProfile unless ``profile`` is false
-    (then only the total, the imports and the engine's intervals); its shares (seconds)."""
+    (then only the total and the engine's intervals); its shares (seconds)."""
     import cProfile
-    import importlib
     import pstats
     import threading
-    import warnings
 
     intervals: list = []
     running = cProfile.Profile()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        with warnings.catch_warnings():       # meshcat's pyzmq deprecation, as viz mutes it
-            warnings.simplefilter("ignore", DeprecationWarning)
-            for name in LAZY_IMPORTS:
-                importlib.import_module(name)
-        t_imports = time.perf_counter() - t0
         from skidder.bridge.cli import main
         threading.setprofile(_native_hook(intervals))
         if profile:
@@ -103,35 +99,27 @@ def child(rollout_args: list[str], top: int, profile: bool = True) -> dict:
         rc = main(["rollout", "--out", str(Path(tmp) / "out"), *rollout_args])
         if profile:
             running.disable()
-        total = time.perf_counter() - t0
+        t1 = time.perf_counter()
         threading.setprofile(None)
-    out = {"rc": rc, "total_s": total, "engine_s": _union_s(intervals),
-           "native_calls": len(intervals), "imports_s": t_imports}
+    first, last = _span(intervals)
+    engine = _union_s(intervals)
+    out = {"rc": rc, "total_s": t1 - t0, "engine_s": engine, "native_calls": len(intervals),
+           "before_s": first - t0, "after_s": t1 - last, "gaps_s": (last - first) - engine}
     if not profile:
         return out
     st = pstats.Stats(running)
     by_name: dict = {}
-    writer = None
-    run_loads = 0.0
+    loads = 0.0
     for func, (_cc, _nc, _tt, ct, _callers) in st.stats.items():
         by_name.setdefault(func[2], []).append(func)
-        if func[2] == "write_rollout_outputs":
-            writer = func
         if func[2] == "_find_and_load":     # cProfile counts a recursive call's outermost
-            run_loads += ct
+            loads += ct
 
-    def from_writer(names) -> float:
-        s = 0.0
-        for name in names:
-            for func in by_name.get(name, ()):
-                edge = st.stats[func][4].get(writer)
-                if edge is not None:
-                    s += edge[3]
-        return s
+    def cumulative(names) -> float:
+        return sum(st.stats[func][3] for name in names for func in by_name.get(name, ()))
 
-    out.update(playback_s=from_writer(PLAYBACK), figures_s=from_writer(FIGURES),
-               imports_during_run_s=run_loads)
-    out["other_s"] = total - sum(out[f"{k}_s"] for k in SHARES if k != "other")
+    out.update(playback_s=cumulative(("write_playback", "save_rollout_scene")),
+               figures_s=cumulative(("figures", "passage_figure")), imports_s=loads)
     if top:
         st.sort_stats("cumulative").print_stats(top)
     return out
@@ -139,9 +127,11 @@ def child(rollout_args: list[str], top: int, profile: bool = True) -> dict:
 
 def _line(r: dict) -> str:
     t = r["total_s"]
-    return (f"total {t:6.2f} s | " + " | ".join(f"{k} {r[f'{k}_s']:5.2f} s {r[f'{k}_s'] / t:5.1%}"
-                                                for k in SHARES)
-            + f" | imports during the run {r['imports_during_run_s']:.2f} s")
+    line = (f"total {t:6.2f} s | " + " | ".join(f"{k} {r[f'{k}_s']:5.2f} s {r[f'{k}_s'] / t:5.1%}"
+                                                for k in SHARES))
+    if "imports_s" in r:
+        line += " || main thread: " + ", ".join(f"{k} {r[f'{k}_s']:.2f} s" for k in KINDS)
+    return line
 
 
 def _run_child(args: list[str], top: int, profile: bool) -> tuple[dict, list[str]]:
@@ -175,14 +165,12 @@ def main(argv=None) -> int:
         print(f"run {i + 1}, profiled: {_line(r)}", flush=True)
         b, _ = _run_child(a.rollout_args, 0, False)
         bare.append(b)
-        print(f"run {i + 1}, without cProfile: total {b['total_s']:6.2f} s | engine "
-              f"{b['engine_s']:5.2f} s {b['engine_s'] / b['total_s']:5.1%} | imports "
-              f"{b['imports_s']:5.2f} s {b['imports_s'] / b['total_s']:5.1%}", flush=True)
-    med = {k: statistics.median(r[k] for r in runs) for k in runs[0] if k.endswith("_s")}
+        print(f"run {i + 1}, without cProfile: {_line(b)}", flush=True)
     cmd = " ".join(["skidder rollout", *a.rollout_args])
-    print(f"`{cmd}`, medians of {len(runs)} profiled runs (each share: its median over the "
-          f"median total):")
-    print(f"  {_line(med)}")
+    for name, rs in (("profiled", runs), ("without cProfile", bare)):
+        med = {k: statistics.median(r[k] for r in rs) for k in rs[0] if k.endswith("_s")}
+        print(f"`{cmd}`, medians of {len(rs)} runs {name} (each share: its median over the "
+              f"median total):\n  {_line(med)}")
     shares = ", ".join(f"{r['engine_s'] / r['total_s']:.1%}" for r in runs)
     bare_shares = ", ".join(f"{r['engine_s'] / r['total_s']:.1%}" for r in bare)
     print(f"  engine share per run, profiled: {shares}; without cProfile: {bare_shares} "
