@@ -31,3 +31,7 @@ __all__ = [name for mod in (_errors, _json, _params, _models, _response, _terrai
                             _welch, _recfile, _exposure, _recsynth, _identify, _batch,
                             _sensitivity)
            for name in mod.__all__]
+
+from . import _seatclass      # noqa: E402  the standards' seat tests (classes, SEAT, damping)
+from ._seatclass import *     # noqa: F401,F403,E402
+__all__ += _seatclass.__all__
