@@ -410,20 +410,35 @@ def travel_use(seat, cls) -> TravelUse:
 def seat_lti(seat):
     """The seat's linear transfer functions as ``scipy.signal.ZerosPolesGain`` (analogue).
 
-    Returns ``(accel, travel)``: interface/platform acceleration (dimensionless) and
-    relative displacement per platform acceleration (m/(m/s^2)). For a rigid occupant the
-    seat is one degree of freedom: the suspended mass M = seat + occupant (supported) on
-    k and c, ``T(s) = (c s + k) / (M s^2 + c s + k)``, ``R(s) = -M / (M s^2 + c s + k)``
-    (relative displacement x_seat - x_platform; + toward the upper stop).
+    Returns ``(accel, travel)``: interface/platform acceleration (dimensionless) and travel
+    (seat top minus platform, m, + up) per platform acceleration (m/(m/s^2)), the same
+    model as ``seat_transmissibility`` and ``seat_travel_response``, in the time domain.
+    Coordinates relative to the platform: y1 the seat top (mass_kg + the occupant's rigid
+    share, on k_N_m and c_Ns_m), y2 the occupant's moving mass (``occupant_elements``; absent
+    for a rigid occupant) on its own spring and damper; input the platform acceleration a:
+    ``M (y'' + a 1) = -C y' - K y``, so ``Y = -Z(s)^-1 M 1 A`` with ``Z = M s^2 + C s + K``
+    (polynomials in s, no state-space round trip); interface acceleration ``s^2 Y1 + A``.
     """
-    if getattr(seat, "occupant", "rigid") != "rigid":
-        raise SeatClassError(f"seat {seat.name!r}: occupant={seat.occupant!r}; the time-domain "
-                             "run takes a rigid occupant (the frequency-domain tests take any)")
-    m = float(seat.mass_kg) + float(seat.occupant_mass_kg)
+    from ._seat import occupant_elements
+    m1, m2, k2, c2 = occupant_elements(seat)
     k, c = float(seat.k_N_m), float(seat.c_Ns_m)
-    den = [m, c, k]
-    return (signal.TransferFunction([c, k], den).to_zpk(),
-            signal.TransferFunction([-m], den).to_zpk())
+    ms = float(seat.mass_kg) + m1
+    P = np.polynomial.polynomial                      # coefficients, lowest power first
+    if m2 == 0.0:
+        den = np.array([k, c, ms])                    # Z(s) = M s^2 + C s + K, one DOF
+        y1 = -np.array([ms])                          # Y1 / A = -M / Z
+    else:
+        z11, z22, z12 = np.array([k + k2, c + c2, ms]), np.array([k2, c2, m2]), \
+            np.array([-k2, -c2])
+        den = P.polysub(P.polymul(z11, z22), P.polymul(z12, z12))       # det Z
+        y1 = -P.polysub(z22 * ms, z12 * m2)           # first row of adj(Z) M 1, negated
+    acc = P.polyadd(P.polymul([0.0, 0.0, 1.0], y1), den)   # s^2 Y1 + A over A
+    # the interface acceleration falls off at high frequency: its top coefficient cancels
+    # exactly in the algebra, leaving round-off that would read as a zero near infinity
+    acc[np.abs(acc) <= 1e-12 * np.abs(acc).max()] = 0.0
+    acc = np.trim_zeros(acc, "b")
+    to_zpk = lambda num: signal.TransferFunction(num[::-1], den[::-1]).to_zpk()   # noqa: E731
+    return to_zpk(acc), to_zpk(y1)
 
 
 @dataclass(frozen=True)
@@ -455,11 +470,15 @@ def _digital(zpk, fs_hz, prewarp_hz):
 
 def seat_time_run(seat, history: ShakerHistory) -> SeatTimeRun:
     """Run the seat linearly on a history: its transfer functions (:func:`seat_lti`)
-    discretised by the bilinear transform pre-warped at the seat's natural frequency and
+    discretised by the bilinear transform pre-warped at the seat's natural frequency
+    (``seat_natural_frequency``) and
     applied with ``scipy.signal.sosfilt``; Wk by ``weight_signal``; the first period
     (settling from rest) discarded."""
+    from ._seat import seat_natural_frequency
     acc, trav = seat_lti(seat)
-    fn = float(np.abs(acc.poles).max() / (2 * math.pi))
+    # pre-warped where the response peaks; elsewhere in the band the bilinear map's
+    # frequency error is at most (pi f / fs)^2 / 3 = 1.6e-3 at 11.22 Hz and 500 Hz
+    fn = seat_natural_frequency(seat)
     fs = history.fs_hz
     x = history.accel_m_s2
     a_seat = signal.sosfilt(_digital(acc, fs, fn), x)
