@@ -379,6 +379,7 @@ ERRORS = [
     (["seat", "--fs-hz", "100"], "--fs-hz: 100 Hz is too low"),
     (["seat", "--period-s", "20.001", "--class", "EM1"], "not a whole number of samples"),
     (["seat", "--seat", "no-such-seat"], "no-such-seat"),
+    (["seat", "--seat", "none"], "--seat: 'none' is no seat to test"),
 ]
 
 

@@ -40,10 +40,11 @@ def register(sub) -> None:
         "its 2000 edition) and ISO 5007 (AG1..AG3, wheeled tractors): the SEAT factor "
         "(Wk-weighted rms on the seat / on the platform) linear in the frequency domain and "
         "on a generated shaker history (a seeded periodic random-phase multisine meeting the "
-        "class PSD within +/-10 %% of its peak), the VDV ratio, the damping test "
+        "class PSD within +/-10 % of its peak), the VDV ratio, the damping test "
         "(transmissibility at resonance with a 75 kg inert mass), and travel use (rms, peaks, "
         "the Gaussian probability and rate of reaching a stop). Linear: stops and friction "
-        "off. --floor adds which class the skidder's cab floor resembles. "
+        "off. --floor adds which class the skidder's cab floor resembles (the vehicle of "
+        "--params). "
         "docs/seat-tests.md")
     p.add_argument("--seat", default="suspension", metavar="NAME|PATH",
                    help="a shipped seat (" + ", ".join(analytic.SEATS) + ") or a TOML file "
@@ -52,14 +53,14 @@ def register(sub) -> None:
                    help="an input spectral class (" + ", ".join(analytic.INPUT_CLASSES)
                    + ") or all (default all)")
     p.add_argument("--duration-s", type=bounded("duration", 0, MAX_DURATION_S, unit="s"),
-                   default=120.0, help="length of each shaker history, s: a whole number (>= 2) "
+                   default=120.0, metavar="S", help="length of each shaker history, s: a whole number (>= 2) "
                    f"of --period-s periods, at most {MAX_DURATION_S:g} (default 120; the first "
                    "period lets the seat settle and is not measured)")
     p.add_argument("--period-s", type=bounded("period", 0, MAX_DURATION_S / 2, unit="s"),
-                   default=20.0, help="period of the multisine, s: its lines are 1/period Hz "
+                   default=20.0, metavar="S", help="period of the multisine, s: its lines are 1/period Hz "
                    "apart (default 20; too short a period cannot follow the sharp classes)")
     p.add_argument("--fs-hz", type=bounded("fs", 0, MAX_FS_HZ, unit="Hz"), default=500.0,
-                   help=f"sampling rate of the histories, Hz, 500 .. {MAX_FS_HZ:g} (default "
+                   metavar="HZ", help=f"sampling rate of the histories, Hz, 500 .. {MAX_FS_HZ:g} (default "
                    "500; the Wk digital weighting needs >= 500)")
     p.add_argument("--seed", type=seed_type, default=0, metavar="N",
                    help="seed of the histories' phases, an integer in 0 .. 2^63-1 (default 0; "
@@ -133,6 +134,9 @@ def _floor(args, classes) -> list[dict]:
 
 
 def run_seat(args) -> int:
+    if args.seat.strip().lower() == "none":
+        raise CLIError(f"--seat: 'none' is no seat to test; expected a shipped seat "
+                       f"({', '.join(analytic.SEATS)}) or a TOML file")
     classes = _classes(args.classes)
     _check_histories(args, classes)
     folder = (out_dir("--out", args.out, force=args.force,
