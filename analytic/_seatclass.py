@@ -270,7 +270,8 @@ def shaker_history(cls, *, duration_s, fs_hz=500.0, period_s=20.0, seed=0) -> Sh
 
     One period: ``x(t) = sum_k sqrt(2 G(f_k) df) cos(2 pi f_k t + phi_k)``, f_k = k df in
     the band, df = 1/period_s, phi_k uniform on [0, 2 pi) from
-    ``numpy.random.default_rng(seed)``; built with an inverse real FFT, then repeated.
+    ``numpy.random.default_rng([seed, i])``, i the class's place in :data:`INPUT_CLASSES`;
+    built with an inverse real FFT, then repeated.
     It is checked after synthesis: Welch (``scipy.signal.welch``, boxcar window, one period
     per segment, no overlap, so leakage-free) against the target at the lines, within
     :data:`PSD_TOLERANCE` of the peak.
@@ -285,7 +286,7 @@ def shaker_history(cls, *, duration_s, fs_hz=500.0, period_s=20.0, seed=0) -> Sh
     period_s : float
         Period of the multisine, s (its line spacing is 1/period_s Hz).
     seed : int
-        Seed of the phases (>= 0).
+        Seed of the phases (>= 0; each class draws its own stream from it).
 
     Returns
     -------
@@ -298,7 +299,10 @@ def shaker_history(cls, *, duration_s, fs_hz=500.0, period_s=20.0, seed=0) -> Sh
     k, fk = _lines(c, period_s)
     df = 1.0 / period_s
     amp = np.sqrt(2.0 * class_psd(c, fk) * df)                       # m/s^2 per line
-    phase = np.random.default_rng(seed).uniform(0.0, 2 * math.pi, k.size)
+    # the class's place in INPUT_CLASSES joins the seed: one seed gives every class its
+    # own phases, and a class the same history whether it is run alone or with the rest
+    stream = [int(seed), list(INPUT_CLASSES).index(c.name)]
+    phase = np.random.default_rng(stream).uniform(0.0, 2 * math.pi, k.size)
     spec = np.zeros(n // 2 + 1, complex)
     spec[k] = 0.5 * n * amp * np.exp(1j * phase)                      # irfft's scaling
     one = np.fft.irfft(spec, n)

@@ -148,6 +148,18 @@ def test_shaker_history_is_seeded():
     b = analytic.shaker_history("EM2", duration_s=40, seed=7).accel_m_s2
     c = analytic.shaker_history("EM2", duration_s=40, seed=8).accel_m_s2
     assert np.array_equal(a, b) and not np.allclose(a, c)
+    # EM3 is EM2's shape at another level: one seed still draws it other phases
+    d = analytic.shaker_history("EM3", duration_s=40, seed=7).accel_m_s2
+    assert not np.allclose(a / np.std(a), d / np.std(d))
+
+
+def test_a_class_gets_the_same_history_alone_or_with_the_rest(capsys, tmp_path):
+    run_cli(capsys, "seat", "--class", "EM4", "--duration-s", "40", "--seed", "9",
+            "--out", str(tmp_path / "one"))
+    run_cli(capsys, "seat", "--duration-s", "40", "--seed", "9", "--out", str(tmp_path / "all"))
+    one, _ = load_npz(tmp_path / "one" / "shaker_EM4.npz")
+    every, _ = load_npz(tmp_path / "all" / "shaker_EM4.npz")
+    assert np.array_equal(one["accel_m_s2"], every["accel_m_s2"])
 
 
 @pytest.mark.parametrize("kw, match", [

@@ -64,7 +64,7 @@ def register(sub) -> None:
                    "500; the Wk digital weighting needs >= 500)")
     p.add_argument("--seed", type=seed_type, default=0, metavar="N",
                    help="seed of the histories' phases, an integer in 0 .. 2^63-1 (default 0; "
-                   "class i uses seed N + i)")
+                   "each class draws its own stream from it, the same alone or with the rest)")
     p.add_argument("--floor", action="store_true",
                    help="also: the 13-DOF cab floor's vertical acceleration PSD on every shipped "
                    "terrain at 5 and 10 km/h against every class")
@@ -145,10 +145,10 @@ def run_seat(args) -> int:
     seat = analytic.load_seat(args.seat)
     damp = analytic.damping_test(seat)
     results, histories = [], {}
-    for i, name in enumerate(classes):
+    for name in classes:
         c = analytic.INPUT_CLASSES[name]
         h = analytic.shaker_history(name, duration_s=args.duration_s, fs_hz=args.fs_hz,
-                                    period_s=args.period_s, seed=args.seed + i)
+                                    period_s=args.period_s, seed=args.seed)
         run = analytic.seat_time_run(seat, h)
         tu = analytic.travel_use(seat, name)
         histories[name] = h
