@@ -20,14 +20,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._params import Params
+from ._seat import occupant_elements
 
 __all__ = ["LinearModel", "model13", "model3", "COORDS13", "COORDS3", "rigid_equivalent",
-           "output_points", "WHEELS"]
+           "output_points", "WHEELS", "SEAT_COORDS", "SEAT_OUTPUTS"]
 
 COORDS13 = ("z_s", "phi_s", "y_s", "theta_s", "z_ur", "phi_ur", "y_ur",
             "z3", "phi3", "y3", "z4", "phi4", "y4")
 COORDS3 = ("z_s", "theta_s", "phi_s")
 WHEELS = ("front_right", "front_left", "rear_right", "rear_left")
+#: Coordinates a seat appends after the vehicle's: the seat top (the seat–occupant
+#: interface), m up; the occupant's moving mass (fairley-griffin only), m up.
+SEAT_COORDS = ("z_seat", "z_occupant")
+#: Outputs a seat appends: the interface's vertical displacement (seat top), the seat's
+#: travel (seat top minus seat base, m, positive up) and the occupant's moving mass.
+SEAT_OUTPUTS = ("seat_top_z", "seat_travel", "occupant_z")
 
 
 @dataclass(frozen=True)
@@ -75,7 +82,39 @@ class LinearModel:
         return self.R[self.outputs.index(name)]
 
 
+def _with_seat(rows, masses, coords, p: Params, out_rows):
+    """Append the seat's coordinates, elements, masses and outputs (docs/seat.md).
+
+    The seat base is the point of the sprung body under the seat (the floor point of
+    accelerometer 4, at lx ahead, ly right: z_s - lx theta_s + ly phi_s, whatever its
+    height); the seat's spring and damper act between it and the seat top z_seat,
+    and the occupant's (fairley-griffin) between z_seat and z_occupant. No seat:
+    everything returned unchanged, the same objects.
+    """
+    seat = p.seat
+    if seat is None:
+        return rows, masses, coords, out_rows
+    m_rigid, m_moving, k_o, c_o = occupant_elements(seat)
+    fg = m_moving > 0
+    q = coords + (SEAT_COORDS if fg else SEAT_COORDS[:1])
+    widen = lambda r: list(r) + [0.0] * (len(q) - len(coords))  # noqa: E731
+    rows = [(n, widen(a), b, k, c) for n, a, b, k, c in rows]
+    base = dict(z_s=-1.0, theta_s=p.lx, phi_s=-p.ly)          # minus the base point's z
+    rows.append(("seat", _row(q, z_seat=1.0, **base), [0.0] * 4, seat.k_N_m, seat.c_Ns_m))
+    masses = list(masses) + [seat.mass_kg + m_rigid]
+    if fg:
+        rows.append(("occupant", _row(q, z_occupant=1.0, z_seat=-1.0), [0.0] * 4, k_o, c_o))
+        masses.append(m_moving)
+    out_rows = {name: widen(r) for name, r in out_rows.items()}
+    out_rows["seat_top_z"] = _row(q, z_seat=1.0)
+    out_rows["seat_travel"] = _row(q, z_seat=1.0, **base)
+    if fg:
+        out_rows["occupant_z"] = _row(q, z_occupant=1.0)
+    return rows, masses, q, out_rows
+
+
 def _assemble(rows, masses, coords, params, out_rows) -> LinearModel:
+    rows, masses, coords, out_rows = _with_seat(rows, masses, coords, params, out_rows)
     names = tuple(r[0] for r in rows)
     a = np.array([r[1] for r in rows], dtype=float)
     b = np.array([r[2] for r in rows], dtype=float)
@@ -149,7 +188,9 @@ def model13(p: Params) -> LinearModel:
     -------
     LinearModel
         M, C, K (13, 13); CF, KF (13, 4); outputs seat_x/y/z, acc1_x ... acc6_z,
-        theta, phi (displacements in m or rad per unit q).
+        theta, phi (displacements in m or rad per unit q). With ``p.seat``, the
+        coordinates z_seat (and z_occupant) follow the 13 and the outputs seat_top_z,
+        seat_travel (and occupant_z) follow theta, phi (`SEAT_COORDS`, `SEAT_OUTPUTS`).
     """
     p.require("13dof", "model13 (the suspended 13-DOF model)")
     q = COORDS13
@@ -189,7 +230,8 @@ def model3(p: Params) -> LinearModel:
 
     Eq. (2) prints (-1)^i for the roll arm, which with Eq. (1) gives a negative
     roll stiffness; the Appendix's (-1)^(i+1) is used (docs/model.md).
-    Uses ms, Ixx, Iyy as the whole vehicle's (see `rigid_equivalent`).
+    Uses ms, Ixx, Iyy as the whole vehicle's (see `rigid_equivalent`). A seat
+    (``p.seat``) appends its coordinates and outputs as in `model13`.
     """
     p.require("3dof", "model3 (the unsuspended 3-DOF model)")
     q = COORDS3

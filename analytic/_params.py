@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ._errors import SkidderError, quoted
+from ._seat import Seat, seat_from_table
 
 __all__ = ["Params", "ParameterError", "load_params", "shipped_sets", "PARAMS_DIR", "FIELDS",
            "VEHICLES"]
@@ -97,6 +98,8 @@ class Params:
     acc_front_x: float = _f("m", "any", "accelerometers 5, 6 ahead of the sprung-mass cg")
 
     vehicle: str = "13dof"   # which model the set describes: "13dof" or "3dof"
+    # the operator's seat on the cab floor at (lx, ly); None: no seat (the floor model)
+    seat: Seat | None = None
     name: str = field(default="", compare=False)
     source: str = field(default="", compare=False)
     notes: dict = field(default_factory=dict, compare=False, repr=False)
@@ -109,9 +112,13 @@ class Params:
     def replace(self, **changes) -> "Params":
         """A copy with some values changed, validated like a loaded file.
 
-        ``vehicle=`` re-labels the set (e.g. composite values for the 3-DOF model)."""
+        ``vehicle=`` re-labels the set (e.g. composite values for the 3-DOF model);
+        ``seat=`` takes a `Seat`, a shipped seat's name or path, or None / "none"."""
         vehicle = changes.pop("vehicle", self.vehicle)
         _check_vehicle(vehicle, "replace()")
+        seat = changes.pop("seat", self.seat)
+        if seat is not None and not isinstance(seat, Seat):
+            seat = seat_from_table(seat, where="replace(): seat")
         bad = set(changes) - set(FIELDS)
         if bad:
             name = sorted(bad)[0]
@@ -120,7 +127,7 @@ class Params:
             _check_value(k, v, "replace()")
         notes = dict(self.notes)
         notes.update({k: "set in code" for k in changes})
-        return dataclasses.replace(self, notes=notes, vehicle=vehicle,
+        return dataclasses.replace(self, notes=notes, vehicle=vehicle, seat=seat,
                                    **{k: float(v) for k, v in changes.items()})
 
     def require(self, vehicle: str, what: str) -> None:
@@ -208,11 +215,11 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
                              f"{exc.object[exc.start:exc.start + 1]!r}); expected TOML") from None
     except OSError as exc:
         raise ParameterError(f"{where}: cannot read: {exc.strerror}") from None
-    extra = set(doc) - {"base", "name", "description", "vehicle", "values"}
+    extra = set(doc) - {"base", "name", "description", "vehicle", "values", "seat"}
     if extra:
         raise ParameterError(
             f"{where}: unknown top-level key {sorted(extra)[0]!r}; expected base, name, "
-            "description, vehicle, [values]")
+            "description, vehicle, [values], seat")
     values: dict = {}
     notes: dict = {}
     sources: list[str] = []
@@ -230,6 +237,10 @@ def _read(path: Path, chain: tuple[Path, ...]) -> tuple[dict, dict, list[str]]:
     if "vehicle" in doc:
         _check_vehicle(doc["vehicle"], where)
         values["vehicle"] = doc["vehicle"]
+    if "seat" in doc:
+        # "none", a seat's name or path (relative to this file), or a [seat] table
+        values["seat"] = seat_from_table(doc["seat"], where=f"{where}: seat",
+                                         relative_to=path.parent)
     table = doc.get("values", {})
     if not isinstance(table, dict):
         raise ParameterError(f"{where}: [values] must be a table")
@@ -283,9 +294,10 @@ def load_params(name_or_path: str | Path = "table3") -> Params:
         raise ParameterError(f"{path.name}: vehicle: missing; a set without a base states the "
                              "model it describes: vehicle = \"13dof\" or \"3dof\"")
     vehicle = values.pop("vehicle")
+    seat = values.pop("seat", None)
     missing = [k for k in FIELDS if k not in values]
     if missing:
         raise ParameterError(
             f"{path.name}: missing parameter {missing[0]!r} ({FIELDS[missing[0]]['doc']}, "
             f"{FIELDS[missing[0]]['unit']})" + (f" and {len(missing) - 1} more" if len(missing) > 1 else ""))
-    return Params(**values, vehicle=vehicle, name=path.stem, source=" <- ".join(reversed(sources)), notes=notes)
+    return Params(**values, vehicle=vehicle, seat=seat, name=path.stem, source=" <- ".join(reversed(sources)), notes=notes)

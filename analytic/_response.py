@@ -236,13 +236,22 @@ def element_force_psd(model: LinearModel, inputs, elements) -> np.ndarray:
 
 
 def static_tire_loads(model: LinearModel) -> np.ndarray:
-    """Static vertical load on each tire (wheels 1-4), N, from the weights and WB1, WB2."""
+    """Static vertical load on each tire (wheels 1-4), N, from the weights and WB1, WB2
+    (and the seat with its occupant at lx, ly when the set has one)."""
     p = model.params
     front = p.ms * GRAVITY * p.WB2 / (p.WB1 + p.WB2) / 2
     rear = p.ms * GRAVITY * p.WB1 / (p.WB1 + p.WB2) / 2
-    if model.n == 13:
+    if p.vehicle == "13dof":
         rear += (p.mur + p.m3 + p.m4) * GRAVITY / 2
-    return np.array([front, front, rear, rear])
+    loads = np.array([front, front, rear, rear])
+    if p.seat is not None:
+        # the seat and its occupant stand on the sprung body at (lx ahead, ly right):
+        # levers WB2 + lx (front axle) and WB1 - lx (rear), T either side (the tire rows' arm)
+        W = p.seat.supported_mass_kg * GRAVITY
+        axle = np.array([p.WB2 + p.lx, p.WB1 - p.lx]) / (p.WB1 + p.WB2) * W
+        side = np.array([0.5 + p.ly / (2 * p.T), 0.5 - p.ly / (2 * p.T)])   # right, left
+        loads = loads + np.outer(axle, side).ravel()
+    return loads
 
 
 def tensile_fraction(model: LinearModel, inputs, *, band_hz=None) -> np.ndarray:
