@@ -193,20 +193,20 @@ def shipped_seats() -> tuple[str, ...]:
 SEATS = shipped_seats()
 
 
-def _resolve(name_or_path, relative_to: Path | None = None) -> Path:
+def _resolve(name_or_path, relative_to: Path | None = None, where: str = "seat") -> Path:
     text = str(name_or_path)
     if text.endswith(".toml") or "/" in text or Path(text).is_file():
         p = Path(text)
         if relative_to is not None and not p.is_absolute():
             p = relative_to / p
         if not p.is_file():
-            raise SeatError(f"seat: file {str(p)!r} does not exist")
+            raise SeatError(f"{where}: file {str(p)!r} does not exist")
         return p
     shipped = SEATS_DIR / f"{text}.toml"
     if not shipped.is_file():
         close = difflib.get_close_matches(text, SEATS, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise SeatError(f"seat: {quoted(text)} is neither a file nor a shipped seat "
+        raise SeatError(f"{where}: {quoted(text)} is neither a file nor a shipped seat "
                         f"({', '.join(SEATS)}, or 'none'){hint}")
     return shipped
 
@@ -224,7 +224,7 @@ def _table(doc: dict, where: str, relative_to: Path | None, chain: tuple) -> tup
         base = doc["base"]
         if not isinstance(base, str):
             raise SeatError(f"{where}: base = {quoted(base)} must be a seat name or a path")
-        path = _resolve(base, relative_to)
+        path = _resolve(base, relative_to, f"{where}: base")
         if path.resolve() in chain:
             raise SeatError(f"{where}: base chain loops back to {path.name!r}")
         values, notes, sources = _read(path, chain)
@@ -312,7 +312,7 @@ def seat_from_table(spec, *, where: str = "seat", relative_to: Path | None = Non
     if isinstance(spec, str):
         if spec == "none":
             return None
-        path = _resolve(spec, relative_to)
+        path = _resolve(spec, relative_to, where)
         values, notes, sources = _read(path)
         return _build(values, notes, sources, path.stem, where)
     if isinstance(spec, dict):

@@ -8,7 +8,7 @@ import numpy as np
 
 from skidder import analytic
 from ._common import (UNITS_RIDE, CLIError, add_band_arg, add_out_args, add_params_args,
-                      add_terrain_args, band_from_args, load_vehicle, speed_from_args,
+                      add_terrain_args, band_from_args, bounded, load_vehicle, speed_from_args,
                       terrain_from_args, to_json, warn_deprecated, write_atomic)
 from skidder.bridge.io import out_dir, out_file
 
@@ -41,6 +41,14 @@ def register(sub) -> None:
     add_params_args(p)
     add_terrain_args(p)
     add_band_arg(p)
+    p.add_argument("--seat", metavar="NAME|none", default=None,
+                   help="put the operator's seat on the cab floor: a shipped seat ("
+                   + ", ".join(analytic.SEATS) + "), a seat TOML file, or none (default: "
+                   "the parameter set's own seat, none in the shipped sets); prints the "
+                   "seat-occupant interface's weighted rms and A(8) beside the floor's, the "
+                   "seat's travel rms and the linear chance of reaching an end-stop")
+    p.add_argument("--exposure-h", type=bounded("exposure", 0, 24, unit="h"), default=8.0,
+                   help="daily exposure for the seat's A(8), hours (default 8)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_out_args(p, writes="response.json", plot="the figures spectra.png and terrain_psd.png",
                  old_plot="dir")
@@ -105,8 +113,12 @@ def run_modes(args) -> int:
     return 0
 
 
-def response_summary(params, model, psd, speed, band, seed, track_model) -> dict:
-    """The analytic response: spectra, rms and validity figures, as a JSON-ready dict."""
+def response_summary(params, model, psd, speed, band, seed, track_model, *,
+                     exposure_h: float = 8.0) -> dict:
+    """The analytic response: spectra, rms and validity figures, as a JSON-ready dict.
+
+    With a seat (``params.seat``) also "seat": `analytic.seat_exposure` and the seat's
+    name and occupant model."""
     lo, hi = band
     f0, f1 = min(lo, 0.1), max(hi, 30.0)
     # integer steps, ending at or past HI: arange's float end can stop one step short
@@ -115,9 +127,9 @@ def response_summary(params, model, psd, speed, band, seed, track_model) -> dict
                                   half_track_m=params.T, track_model=track_model, seed=seed)
     rms = analytic.ride_rms(model, inputs, band_hz=band)
     tensile = analytic.tensile_fraction(model, inputs)
-    return {
+    out = {
         "params": params.name, "params_source": params.source,
-        "model": "13dof" if model.n == 13 else "3dof",
+        "model": params.vehicle,
         "terrain": {"name": psd.name, "alpha": psd.alpha, "beta": psd.beta},
         "speed_kmh": speed * 3.6, "terrain_seed": seed, "track_model": track_model,
         "band_hz": list(band), "freq_step_hz": FREQ_STEP_HZ,
@@ -125,15 +137,23 @@ def response_summary(params, model, psd, speed, band, seed, track_model) -> dict
         "tensile_fraction_linear": {w: float(x) for w, x in zip(analytic.WHEELS, tensile)},
         "_inputs": inputs,
     }
+    if params.seat is not None:
+        out["seat"] = {"name": params.seat.name, "occupant": params.seat.occupant,
+                       **analytic.seat_exposure(model, inputs, band_hz=band, exposure_h=exposure_h)}
+    return out
 
 
 def run_response(args) -> int:
     folder, _ = _plot_out(args, RESPONSE_FILES)
     params, model = load_vehicle(args)
+    if args.seat is not None:
+        params = params.replace(seat=analytic.seat_from_table(args.seat, where="--seat"))
+        model = analytic.model13(params) if args.model == "13dof" else analytic.model3(params)
     psd = terrain_from_args(args)
     speed = speed_from_args(args)
     band = band_from_args(args)
-    out = response_summary(params, model, psd, speed, band, args.terrain_seed, args.track_model)
+    out = response_summary(params, model, psd, speed, band, args.terrain_seed, args.track_model,
+                           exposure_h=args.exposure_h)
     inputs = out.pop("_inputs")
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -162,4 +182,25 @@ def run_response(args) -> int:
               f"{worst:.1%} of the time here, so it is outside its validity. That is a lower "
               "bound on lift-off: a tire that leaves the ground hops. `skidder rollout --tires "
               "contact` measures the real fraction.", file=sys.stderr)
+    if "seat" in out:
+        _print_seat(out["seat"])
     return 0
+
+
+def _print_seat(s: dict) -> None:
+    """The seat block of `skidder response`: interface beside floor, travel, stops."""
+    fl, it = s["floor"], s["interface"]
+    print(f"seat {s['name']!r} (occupant {s['occupant']}), T_e {s['exposure_h']:g} h:"
+          f"{'floor':>10}{'interface':>11}")
+    print(f"  z weighted rms (Wk, m/s2)          {fl['z_weighted']:10.3f}{it['z_weighted']:11.3f}")
+    print(f"  A(8) EU, max(1.4 awx, 1.4 awy, awz){fl['a8_eu']:10.3f}{it['a8_eu']:11.3f}")
+    print(f"  A(8) Eq. 19 (health a_v)           {fl['a8_eq19']:10.3f}{it['a8_eq19']:11.3f}")
+    print(f"  (awx {s['x_weighted']:.3f}, awy {s['y_weighted']:.3f} m/s2 at the seat surface, Wd; "
+          f"interface / floor z {s['seat_transmission']:.3f})")
+    print(f"  travel rms {s['travel_rms_m'] * 1e3:.1f} mm; linear (Gaussian) time beyond a stop "
+          f"P = Phi(-up/sigma) + Phi(-down/sigma) = {s['stop_fraction']:.2%}; stop crossings "
+          f"(Rice) {s['stop_crossings_per_h']:.0f} per hour")
+    if s["stop_fraction"] > 0.01:
+        print(f"note: the linear seat would pass its end-stops {s['stop_fraction']:.1%} of the "
+              "time: its interface figures stop holding there (the stops and friction are "
+              "not in the linear model).", file=sys.stderr)
