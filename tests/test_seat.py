@@ -77,7 +77,7 @@ def test_fairley_griffin_apparent_mass_and_its_resonance():
     assert c / (2 * math.sqrt(k * m2)) == pytest.approx(0.475, rel=1e-12)
     # |M| peaks below f0 for zeta = 0.475: the moving part's base-excitation peak is at
     # r = sqrt(sqrt(1 + 8 zeta^2) - 1) / (2 zeta) = 0.865 (4.32 Hz); the rigid 6/51.6
-    # adds in phase and moves it up a little. Found on a 0.001 Hz grid: inside 4.2-5.0 Hz.
+    # added moves it by under 0.2 Hz. Found on a 0.001 Hz grid: inside 4.2-5.0 Hz.
     f = np.arange(0.5, 10.0, 0.001)
     fpk = f[np.argmax(np.abs(analytic.occupant_apparent_mass(s, f)))]
     r = math.sqrt(math.sqrt(1 + 8 * 0.475**2) - 1) / (2 * 0.475)
