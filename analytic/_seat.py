@@ -200,7 +200,8 @@ def _resolve(name_or_path, relative_to: Path | None = None, where: str = "seat")
         if relative_to is not None and not p.is_absolute():
             p = relative_to / p
         if not p.is_file():
-            raise SeatError(f"{where}: file {str(p)!r} does not exist")
+            what = "is not a file" if p.exists() else "does not exist"
+            raise SeatError(f"{where}: {quoted(str(p), tail=True)} {what}; expected a seat TOML file")
         return p
     shipped = SEATS_DIR / f"{text}.toml"
     if not shipped.is_file():

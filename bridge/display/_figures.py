@@ -37,7 +37,7 @@ def modes_figure(model: analytic.LinearModel, modes, path) -> str:
     fig = viz.plot_modes(np.array([m.freq_hz for m in modes]),
                          np.array([m.damping_ratio for m in modes]),
                          np.array([m.shape for m in modes]), list(model.coords),
-                         title=f"{'13' if model.n == 13 else '3'}-DOF modes, "
+                         title=f"{'13' if model.params.vehicle == '13dof' else '3'}-DOF modes, "
                          f"parameters {model.params.name}")
     return str(save_figure(fig, path))
 
@@ -47,9 +47,9 @@ def response_figures(params, model, inputs: analytic.WheelInput, out_dir) -> lis
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     f = inputs.freq_hz
-    other_name = "table3-unsuspended" if model.n == 13 else "table3"
+    other_name = "table3-unsuspended" if model.params.vehicle == "13dof" else "table3"
     other_p = analytic.load_params(other_name)
-    other = analytic.model3(other_p) if model.n == 13 else analytic.model13(other_p)
+    other = analytic.model3(other_p) if model.params.vehicle == "13dof" else analytic.model13(other_p)
     # the per-frequency cross-slope draws make a jagged spectrum; show their expectation too
     mean = inputs
     if inputs.track_model == "paper":
