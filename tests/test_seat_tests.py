@@ -249,6 +249,12 @@ def test_travel_use_is_the_gaussian_of_the_closed_form():
     assert tu.stop_probability == pytest.approx(2 * norm.sf(a / sz), rel=1e-3)
     rice = 2 * math.sqrt(sv2 / sz2) / (2 * math.pi) * math.exp(-a * a / (2 * sz2)) * 3600
     assert tu.stop_rate_per_h == pytest.approx(rice, rel=1e-3)
+    # asymmetric stops: each tail on its own (scipy.stats.norm, not the module's ndtr)
+    p, per_h = analytic.gaussian_stop_risk(0.02, 0.2, 0.05, 0.03)
+    assert p == pytest.approx(norm.sf(2.5) + norm.sf(1.5), rel=1e-12)
+    assert per_h == pytest.approx(3600 * 10 / (2 * math.pi) * (math.exp(-3.125) + math.exp(-1.125)),
+                                  rel=1e-12)
+    assert analytic.gaussian_stop_risk(0.0, 0.0, 0.05, 0.05) == (0.0, 0.0)
 
 
 # --------------------------------------------------------------------- the time run
