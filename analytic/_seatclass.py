@@ -34,7 +34,8 @@ from ._iso2631 import MIN_FS_HZ, rms, vdv, weight_signal, weighting
 __all__ = ["SeatClassError", "InputClass", "INPUT_CLASSES", "PSD_TOLERANCE", "input_class",
            "class_psd", "class_rms", "ShakerHistory", "shaker_check", "shaker_history",
            "SEAT_N_FREQ", "seat_factor", "DampingTest", "damping_test", "TravelUse",
-           "travel_use", "gaussian_stop_risk", "seat_lti", "SeatTimeRun", "seat_time_run", "class_distance"]
+           "travel_use", "gaussian_stop_risk", "seat_lti", "SeatTimeRun", "seat_time_run",
+           "class_distance"]
 
 
 class SeatClassError(SkidderError):
