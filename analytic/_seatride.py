@@ -17,7 +17,7 @@ from scipy.stats import norm
 
 from ._iso2631 import a8_eq19, a8_eu, a_v, band_rms
 from ._models import LinearModel
-from ._response import ModalForm, output_psd
+from ._response import ModalForm, modal_form, output_psd
 from ._seat import SeatError
 from ._terrain import WheelInput
 
@@ -50,7 +50,7 @@ def seat_psd(model: LinearModel, inputs: WheelInput, *, modal: ModalForm | None 
     ((m/s²)²/Hz), travel (m²/Hz), travel rate ((m/s)²/Hz); rms² = ∫ PSD df.
     """
     _require_seat(model)
-    src = modal if modal is not None else model
+    src = modal if modal is not None else modal_form(model.M, model.C, model.K, model.CF, model.KF)
     out = []
     for deriv in (2, 0, 1):
         names = [r for r, d in SEAT_CHANNELS.values() if d == deriv]
@@ -89,9 +89,9 @@ def seat_exposure(model: LinearModel, inputs: WheelInput, *, band_hz=(0.5, 20.0)
     _require_seat(model)
     seat = model.params.seat
     f = inputs.freq_hz
-    psd = seat_psd(model, inputs)
-    hor = output_psd(model, inputs, np.array([model.output_row("seat_x"),
-                                              model.output_row("seat_y")]))
+    mf = modal_form(model.M, model.C, model.K, model.CF, model.KF)     # one decomposition
+    psd = seat_psd(model, inputs, modal=mf)
+    hor = output_psd(mf, inputs, np.array([model.output_row("seat_x"), model.output_row("seat_y")]))
     awx, awy = (float(band_rms(f, hor[:, j], band_hz=band_hz, weighting="Wd")) for j in range(2))
     out: dict = {"band_hz": [float(band_hz[0]), float(band_hz[1])], "exposure_h": float(exposure_h),
                  "x_weighted": awx, "y_weighted": awy}

@@ -229,7 +229,9 @@ def test_seat_mode_on_a_stiff_vehicle_is_the_seat_alone():
     bound = seat.k_N_m / K_pt / (1 - (fs / fv) ** 2)
     assert fv > 10 * fs                                         # the premise
     assert abs(f[j] / fs - 1) <= bound and f[j] < fs            # softened, never stiffened
-    assert bound < 1e-3                                         # and the check is tight
+    # and by the first-order amount: the neglected terms are O(k/K_pt) = 1e-5 and
+    # O((f_s/f_v)^2) = 2e-3 of it, so 5 % is generous and still fails a wrong K_pt
+    assert f[j] / fs - 1 == pytest.approx(-seat.k_N_m / (2 * K_pt), rel=0.05)
 
 
 def test_seat_exposure_is_the_transmissibility_of_the_floor_spectrum():
