@@ -74,6 +74,13 @@ def _params_tuple(p: analytic.Params) -> tuple[tuple[str, float], ...]:
     return tuple((k, float(v)) for k, v in p.as_dict().items())
 
 
+def _seat_tuple(seat) -> tuple:
+    """A seat's values as ((field, value), ...) in `analytic.SEAT_FIELDS` order; () for none."""
+    if seat is None:
+        return ()
+    return tuple((k, getattr(seat, k)) for k in analytic.SEAT_FIELDS)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A rollout of the engine twin against the linear model, fully specified.
@@ -103,6 +110,10 @@ class Scenario:
     record_s : analysed seconds kept at full rate, s (level 3, the time-domain tensile
         fraction, the playback); a record as long as the run, or any run with obstacles,
         keeps the whole run (`record_kept_s`)
+    seat : the operator's seat, ((field, value), ...) over every field of
+        `analytic.SEAT_FIELDS` (numbers SI, ``kind`` and ``occupant`` strings), or ()
+        for none (the floor model); `params` carries it as ``Params.seat``
+    seat_name : the seat's name (provenance: not in the key)
     """
 
     params_name: str
@@ -122,6 +133,8 @@ class Scenario:
     elements: str = "linear"
     record_s: float = RECORD_S
     params_source: str = field(default="", compare=False)
+    seat: tuple = ()
+    seat_name: str = field(default="", compare=False)
 
     def __post_init__(self):
         # canonical order (analytic.FIELDS): equal values make equal scenarios
@@ -132,6 +145,9 @@ class Scenario:
         if isinstance(self.obstacles, str):
             object.__setattr__(self, "obstacles", (self.obstacles,))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if isinstance(self.seat, dict):
+            object.__setattr__(self, "seat", tuple(self.seat.items()))
+        object.__setattr__(self, "seat", tuple((str(k), v) for k, v in self.seat))
         self._check()
 
     # ----------------------------------------------------------- construction
@@ -165,7 +181,8 @@ class Scenario:
                    speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
                    seed=seed, track_model=track_model, tires=tuple(tires),
                    obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements,
-                   record_s=float(record_s))
+                   record_s=float(record_s), seat=_seat_tuple(params.seat),
+                   seat_name=params.seat.name if params.seat is not None else "")
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed, checked like a new one."""
@@ -176,7 +193,16 @@ class Scenario:
     def params(self) -> analytic.Params:
         """The vehicle as an `analytic.Params` (the same values, whatever machine builds it)."""
         return analytic.Params(**dict(self.param_values), vehicle=self.vehicle,
-                               name=self.params_name, source=self.params_source or "scenario")
+                               name=self.params_name, source=self.params_source or "scenario",
+                               seat=self.seat_object)
+
+    @property
+    def seat_object(self) -> analytic.Seat | None:
+        """The seat as an `analytic.Seat` (None: no seat)."""
+        if not self.seat:
+            return None
+        return analytic.Seat(name=self.seat_name or "scenario", source="scenario",
+                             **dict(self.seat))
 
     @property
     def terrain_psd(self) -> analytic.TerrainPSD:
@@ -212,6 +238,22 @@ class Scenario:
             extra = sorted(set(names) - set(analytic.FIELDS))
             fail("param_values", (missing or extra)[0],
                  "every field of analytic.Params once (" + ("missing" if missing else "unknown") + ")")
+        if self.seat:
+            names = [k for k, _ in self.seat]
+            if sorted(names) != sorted(analytic.SEAT_FIELDS):
+                missing = sorted(set(analytic.SEAT_FIELDS) - set(names))
+                extra = sorted(set(names) - set(analytic.SEAT_FIELDS))
+                fail("seat", (missing or extra)[0], "every field of analytic.SEAT_FIELDS once ("
+                     + ("missing" if missing else "unknown") + "), or no seat at all")
+            order = {k: i for i, k in enumerate(analytic.SEAT_FIELDS)}
+            object.__setattr__(self, "seat", tuple(sorted(self.seat, key=lambda kv: order[kv[0]])))
+            try:
+                seat = self.seat_object       # Seat validates each value (one line, SeatError)
+            except analytic.SeatError as exc:
+                raise ScenarioError(f"seat: {exc}") from None
+            object.__setattr__(self, "seat", _seat_tuple(seat))   # numbers as floats
+        if not isinstance(self.seat_name, str):
+            fail("seat_name", self.seat_name, "a string")
         try:
             self.params       # Params validates each value against its physical kind
         except analytic.ParameterError as exc:
@@ -283,7 +325,8 @@ class Scenario:
                 "seed": self.seed, "track_model": self.track_model, "tires": list(self.tires),
                 "obstacles": list(self.obstacles), "tire_shape": self.tire_shape,
                 "elements": self.elements, "record_s": self.record_s,
-                "params": dict(self.param_values)}
+                "params": dict(self.param_values),
+                **({"seat": dict(self.seat, name=self.seat_name)} if self.seat else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenario":
@@ -300,6 +343,14 @@ class Scenario:
         if not isinstance(params, dict):
             raise ScenarioError("params: missing table of parameter values")
         kw = {k: v for k, v in d.items() if k in fields}
+        if "seat" in kw:
+            seat = kw.pop("seat")
+            if not isinstance(seat, dict):
+                raise ScenarioError(f"seat: {seat!r}; expected a table of seat values")
+            seat = dict(seat)
+            kw["seat_name"] = str(seat.pop("name", ""))
+            kw["seat"] = tuple((k, float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
+                               for k, v in seat.items())
         for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s", "record_s"):
             if k in kw and isinstance(kw[k], int) and not isinstance(kw[k], bool):
                 kw[k] = float(kw[k])      # TOML and JSON may write 5.0 as 5
@@ -319,8 +370,11 @@ class Scenario:
         """TOML text (scalars, one array, one [params] table); `from_toml` reads it back."""
         d = self.to_dict()
         params = d.pop("params")
+        seat = d.pop("seat", None)
         lines = [f"{k} = {_toml_value(v)}" for k, v in d.items()]
         lines += ["", "[params]"] + [f"{k} = {_toml_value(v)}" for k, v in params.items()]
+        if seat is not None:
+            lines += ["", "[seat]"] + [f"{k} = {_toml_value(v)}" for k, v in seat.items()]
         return "\n".join(lines) + "\n"
 
     @classmethod
@@ -339,9 +393,12 @@ class Scenario:
         that its rows from before terrains repeated are not taken for its own. The record
         enters as what it keeps (`record_kept_s`), and only where that differs from what
         the default RECORD_S keeps: every scenario from before record_s was a field ran
-        with the default and keeps its key."""
+        with the default and keeps its key. A seat enters only when there is one (its
+        values, not its name): a scenario without a seat hashes as before seats existed."""
         d = self.to_dict()
         d.pop("params_source")
+        if "seat" in d:
+            d["seat"] = dict(self.seat)
         d.pop("record_s")
         if self.record_kept_s != self._kept(RECORD_S):
             d["record_s"] = self.record_kept_s          # None (JSON null): the whole run
