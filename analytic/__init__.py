@@ -39,3 +39,7 @@ __all__ += _seat.__all__ + _seatride.__all__
 from . import _seatclass      # noqa: E402  the standards' seat tests (classes, SEAT, damping)
 from ._seatclass import *     # noqa: F401,F403,E402
 __all__ += _seatclass.__all__
+
+from . import _seatrun        # noqa: E402  a seat's time run with stops and friction: SeatStats
+from ._seatrun import *       # noqa: F401,F403,E402
+__all__ += _seatrun.__all__

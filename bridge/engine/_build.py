@@ -24,6 +24,7 @@ from ._coords import _kinematic_table, _qmap, _sensor_table
 from ._equilibrium import _preload, _preload_from_flat, _preload_geometric, ground_support
 from ._model import (ELEMENTS, GROUND_ARMATURE, TIRE_BODIES, TIRE_MASS_KG, TIRE_MODES, VEHICLES,
                      EngineError, EngineModel, _centre_height, _r6)
+from ._seat import add_seat, seat_coords, seat_limits
 from ._spec import _add_sensors, _skeleton, add_ground_actuators
 from ._tendons import _add_tendons
 
@@ -81,6 +82,7 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
     shapes: dict = {}
     spec = _skeleton(p, vehicle, tires, hfield, timestep_s, shapes, elements)
     _add_tendons(spec, p, vehicle, elements)
+    add_seat(spec, p, timestep_s, shapes)          # params.seat None: nothing added
     acts = add_ground_actuators(spec) if tires == "bonded" else []
     _add_sensors(spec)
     m = spec.compile()
@@ -94,15 +96,17 @@ def build(params: analytic.Params, *, vehicle: str | None = None, tires: str = "
         flat = build(p, hfield=None, vehicle=vehicle, tires=tires, speed_mps=speed_mps,
                      timestep_s=timestep_s, elements=elements)
         qpos_design, tire_static, defl = _preload_from_flat(spec, m, flat, hfield)
+    seat_limits(spec, m, p.seat)
     support = ground_support(spec, acts, qpos_design) if acts else np.zeros(4)
     qvel_design = np.zeros(m.nv)
     qvel_design[m.joint("carriage_x").dofadr[0]] = _r6(speed_mps)
     spec.add_key(name="design", qpos=qpos_design.tolist(), qvel=qvel_design.tolist())
     m = spec.compile()
-    qmap = _qmap(m, vehicle, qpos_design)
+    coords = (analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3) + seat_coords(p)
+    qmap = _qmap(m, vehicle, qpos_design, coords)
     return EngineModel(
         spec=spec, model=m, vehicle=vehicle, tires=tires,
-        coords=analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3,
+        coords=coords,
         qmap=qmap, vmap=qmap.copy(), qpos_design=qpos_design, qvel_design=qvel_design,
         sensors=_sensor_table(m), kinematic_sensors=_kinematic_table(m),
         tire_bodies=TIRE_BODIES, body_shapes=shapes,

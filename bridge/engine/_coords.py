@@ -48,11 +48,13 @@ def elastic_matrices(m) -> tuple[np.ndarray, np.ndarray]:
     return K + Jt.T @ (ks[:, None] * Jt), C + Jt.T @ (cs[:, None] * Jt)
 
 
-def _qmap(m, vehicle, qpos_design) -> np.ndarray:
+def _qmap(m, vehicle, qpos_design, coords=None) -> np.ndarray:
     """analytic q from engine joint displacements: the body-cg Jacobians at the design pose.
 
     z, y: world z, y of the body's cg; theta: rotation about +y (nose down, as the
-    Appendix); phi: rotation about -x (the Appendix's phi lifts the right side).
+    Appendix); phi: rotation about -x (the Appendix's phi lifts the right side). The
+    seat's z_seat and z_occupant (``coords`` holding them) are the world z of the
+    ``seat_top`` and ``occupant`` bodies.
     """
     d = mujoco.MjData(m)
     d.qpos[:] = qpos_design
@@ -74,7 +76,11 @@ def _qmap(m, vehicle, qpos_design) -> np.ndarray:
         rows[f"phi{'_' if suf in ('s', 'ur') else ''}{suf}"] = -jr[0]
         if suf == "s":
             rows["theta_s"] = jr[1]
-    coords = analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3
+    if coords is None:
+        coords = analytic.COORDS13 if vehicle == "13dof" else analytic.COORDS3
+    for c, body in (("z_seat", "seat_top"), ("z_occupant", "occupant")):
+        if c in coords:
+            rows[c] = jac(body)[0][2]
     Q = np.array([rows[c] for c in coords])
     keep = np.zeros(m.nv, dtype=bool)
     keep[_vehicle_dofs(m)] = True
