@@ -143,6 +143,9 @@ class RolloutResult:
     (n_f, nb, 4) (w, x, y, z): poses for playback, every POSE_STRIDE_S of the record.
     Every kinematic quantity comes out of the native rollout itself, as sensors
     (EngineModel.kinematic_sensors): no pose is recomputed in Python.
+    seat_stats: analytic.SeatStats of the operator's seat over the whole analysed window
+    (travel, end-stop impacts, friction stick, exposure at the interface beside the
+    floor's; docs/seat.md 'In the engine'), None without a seat.
     """
 
     time_s: np.ndarray
@@ -173,6 +176,7 @@ class RolloutResult:
     total_steps: int = 0
     window_stats: WindowStats | None = None
     findings: Findings | None = None
+    seat_stats: object = None
 
     @property
     def window(self) -> slice:

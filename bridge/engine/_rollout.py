@@ -35,6 +35,7 @@ from ._model import EngineError
 from ._monitor import _Monitor
 from ._result import Findings, RolloutResult, Rollover, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
+from ._seatseries import _SeatSeries
 from ._window import _Window
 
 __all__ = ["simulate", "initial_state", "POSE_STRIDE_S"]
@@ -145,6 +146,7 @@ class _Run:
         self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         self.window = _Window(self.dt, cols.stream, cols.g_up, self.monitor.i_angle)
         self.fl = _FlightCounter(self.n0, self.n_rec)
+        self.seat = _SeatSeries(em, kin, cols.g_up, self.nstep)     # inactive without a seat
         self.done = 0
         self.iq, self.iv = cols.iq, cols.iv
         self.q_prev = (self.state0[1:self.iq] - self.qpos_design) @ self.qmap.T
@@ -210,6 +212,7 @@ class _Run:
         self.window.push(a, qacc, phys if r == nstep else None, sens, F)
         if not self.bonded:            # a bonded ground point cannot be left: no flights
             self.fl.push(i0, F <= 0.0, self.lost)
+        self.seat.push(i0, sens)
         # the record
         if r > 0:
             if not inside:
@@ -260,7 +263,7 @@ class _Run:
             window_stats=WindowStats(contact_loss_fraction=fl.lost_window / n_win,
                                      tensile_fraction=self.window.tensile / n_win,
                                      ride_welch=welch, ride_vdv=vdv),
-            findings=findings,
+            findings=findings, seat_stats=self.seat.stats(self.n0, 1.0 / self.dt),
             meta={"nstep": self.nstep, "record_steps": n,
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 

@@ -302,7 +302,9 @@ def _add_sensors(spec):
     # the world's z axis in each accelerometer site's frame, R^T e_z: at rest the
     # accelerometer reads G R^T e_z (gravity along -z), so removing gravity is one
     # product per step, not a rotation; adjacent, they are one block of columns
-    for s in ACCELEROMETER_SITES:
+    # (the seat's own accelerometer, when the model has a seat: docs/seat.md 'In the engine')
+    seat_top = ("seat_top",) if spec.site("seat_top") is not None else ()
+    for s in ACCELEROMETER_SITES + seat_top:
         add(f"{KIN_PREFIX}worldz_site_{s}", S.mjSENS_FRAMEZAXIS, "world", objtype=O.mjOBJ_BODY,
             reftype=site, refname=s)
 
