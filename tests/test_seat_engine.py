@@ -199,3 +199,57 @@ def test_seat_interface_spectrum_inside_the_linear_band_on_smooth_ground():
     assert abs(ratio - 1) < 0.05
     st = r.seat_stats
     assert st.impacts == 0 and st.linear_holds
+
+
+# ------------------------------------------------------------------ the command line
+
+def test_rollout_with_a_seat_reports_it_and_without_one_does_not(tmp_path, capsys):
+    import json
+
+    from skidder.bridge.cli import main
+    code = main(["rollout", "--seat", "suspension", "--duration-s", "16", "--tires", "bonded",
+                 "--out", str(tmp_path / "a"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    seat = out["seat"]
+    assert seat["name"] == "suspension" and set(seat["runs"]) == {"bonded"}
+    st = seat["runs"]["bonded"]
+    assert st["duration_s"] == pytest.approx(16.0)
+    assert st["verdict"].startswith("linear seat")
+    assert out["scenario"]["seat"]["k_N_m"] == SUSPENSION.k_N_m
+    # the shipped sets have no seat: the summary has no seat section at all
+    code = main(["rollout", "--duration-s", "16", "--tires", "bonded", "--out",
+                 str(tmp_path / "b"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and "seat" not in out and "seat" not in out["scenario"]
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--seat", "no-such-seat"], "--seat: 'no-such-seat'"),
+    (["--seat", "suspension", "--duration-s", "5"], "--duration-s"),
+], ids=["unknown-seat", "short"])
+def test_rollout_seat_errors_are_one_line_exit_2_nothing_written(tmp_path, capsys, argv, match):
+    from skidder.bridge.cli import main
+    out = tmp_path / "o"
+    try:
+        code = main(["rollout", *argv, "--out", str(out)])
+    except SystemExit as exc:
+        code = exc.code
+    o, err = capsys.readouterr()
+    assert code == 2 and match in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+
+
+def test_seat_command_runs_the_engine_beside_the_linear_seat(capsys):
+    import json
+
+    from skidder.bridge.cli import main
+    code = main(["seat", "--class", "EM1", "--duration-s", "40", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    (r,) = d["classes"]
+    e = r["engine"]
+    assert code == 0 and e is not None
+    # the same history in the engine (stops, friction) as seat_shaker_run gives
+    h = analytic.shaker_history("EM1", duration_s=40.0, seed=0)
+    assert e["seat_factor"] == pytest.approx(seat_shaker_run(SUSPENSION, h).seat_factor, rel=1e-12)
+    assert e["impacts"] >= 1 and "verdict" in e

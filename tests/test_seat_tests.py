@@ -346,7 +346,8 @@ def run_cli(capsys, *argv):
 
 
 def test_seat_command_json(capsys):
-    code, out, _ = run_cli(capsys, "seat", "--class", "EM1", "--duration-s", "60", "--json")
+    code, out, _ = run_cli(capsys, "seat", "--class", "EM1", "--duration-s", "60", "--json",
+                           "--no-engine")
     assert code == 0
     d = json.loads(out)
     (r,) = d["classes"]
@@ -416,7 +417,7 @@ def test_seat_errors_are_one_line_exit_2_nothing_written(capsys, tmp_path, argv,
 
 def test_seat_command_does_not_load_the_engine():
     code = ("import sys\nfrom skidder.bridge.cli import main\n"
-            "main(['seat', '--class', 'EM4', '--duration-s', '40'])\n"
+            "main(['seat', '--class', 'EM4', '--duration-s', '40', '--no-engine'])\n"
             "print('MUJOCO', 'mujoco' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.stdout.strip().splitlines()[-1] == "MUJOCO False", r.stderr[-2000:]

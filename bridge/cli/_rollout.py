@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from skidder import analytic
 from skidder.analytic import SkidderError
 
 from skidder.bridge.compare import BAND_HZ, WELCH_SEG_S
@@ -131,6 +132,13 @@ def register(sub) -> None:
                    "its frame or axle, the tire spring in a slide along that body, the ground "
                    "normal through the wheel centre, the closing bushing and the lateral tire "
                    "springs on the true geometry (default linear)")
+    p.add_argument("--seat", metavar="NAME|PATH|none", default=None,
+                   help="the operator's seat on the cab floor, in both models: a shipped seat ("
+                   + ", ".join(analytic.SEATS) + "), a seat TOML file, or none (default: the "
+                   "parameter set's own seat, none in the shipped sets). The engine's seat has "
+                   "its end-stops and friction; the run reports travel used, end-stop impacts, "
+                   "friction stick and the interface's exposure beside the floor's "
+                   "(docs/seat.md, 'In the engine')")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
     p.set_defaults(func=run_rollout)
 
@@ -151,6 +159,8 @@ def scenario_from_args(args) -> Scenario:
     parsing; the machine's limits, with the record the scenario keeps, are checked here,
     before any work)."""
     params, _ = load_vehicle(args)
+    if getattr(args, "seat", None) is not None:
+        params = params.replace(seat=analytic.seat_from_table(args.seat, where="--seat"))
     speed = speed_from_args(args)
     record_s = record_s_from_args(args)
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
@@ -301,7 +311,31 @@ def _print_table(s, out, run) -> None:
         print("NOTE: the linear model's assumption fails here: " + " and ".join(why)
               + "; the contact-mode engine run is the truth, the bonded run and the analytic "
               "spectra assume the tires never leave the ground" + rms + ".")
+    for line in seat_lines(s.get("seat")):
+        print(line)
     passages = "".join(f", passage{i}.png/svg/csv" for i in range(1, len(s.get("passages", [])) + 1))
     print(f"engine: {s['steps_per_s']:.0f} steps/s; wrote {out}/: spectra.csv, summary.json, "
           f"terrain.npz, psd_comparison.png/svg, playback.html, scene.npz{passages}, "
           f"{MANIFEST_NAME}")
+
+
+def seat_lines(seat: dict | None) -> list[str]:
+    """The rollout table's seat lines (summary "seat"; none without a seat)."""
+    if not seat:
+        return []
+    out = [f"seat {seat['name']!r} (occupant {seat['occupant']}; free travel +{1e3 * seat['travel_up_m']:g}"
+           f"/-{1e3 * seat['travel_down_m']:g} mm; T_e {seat['exposure_h']:g} h):"]
+    for mode, st in seat["runs"].items():
+        up, dn = st["travel_up_pct_m"], st["travel_down_pct_m"]
+        i, f = st["interface"], st["floor"]
+        out.append(f"  {mode:8} travel peak +{1e3 * st['travel_peak_up_m']:.1f}/-"
+                   f"{1e3 * st['travel_peak_down_m']:.1f} mm, p50/95/99 up "
+                   + "/".join(f"{1e3 * x:.1f}" for x in up) + " down "
+                   + "/".join(f"{1e3 * x:.1f}" for x in dn) + " mm; end-stop impacts "
+                   f"{st['impacts']} ({st['impacts_per_h']:.3g}/h, largest {st['impact_peak_acc_m_s2']:.3g} m/s2); "
+                   f"stick {st['stick_fraction']:.1%} (|v| < {1e3 * st['stick_threshold_m_s']:.2g} mm/s)")
+        out.append(f"  {'':8} interface / floor: Wk rms {i['rms']:.3f} / {f['rms']:.3f} m/s2, VDV "
+                   f"{i['vdv']:.3g} / {f['vdv']:.3g}, MTVV {i['mtvv']:.3g} / {f['mtvv']:.3g}, crest "
+                   f"{i['crest']:.3g} / {f['crest']:.3g}, A(8) {i['a8']:.3f} / {f['a8']:.3f} m/s2")
+        out.append(f"  {'':8} {st['verdict']}")
+    return out

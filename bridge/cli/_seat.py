@@ -65,6 +65,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed_type, default=0, metavar="N",
                    help="seed of the histories' phases, an integer in 0 .. 2^63-1 (default 0; "
                    "each class draws its own stream from it, the same alone or with the rest)")
+    p.add_argument("--no-engine", action="store_true",
+                   help="linear only: skip the engine run of the seat on each history (MuJoCo, "
+                   "end-stops and friction; the summary's engine is then null)")
     p.add_argument("--floor", action="store_true",
                    help="also: the 13-DOF cab floor's vertical acceleration PSD on every shipped "
                    "terrain at 5 and 10 km/h against every class")
@@ -104,12 +107,15 @@ def _check_histories(args, classes) -> None:
 
 
 def engine_seat_run(seat, history):
-    """The engine run of the seat on a shaker history: end-stops and friction, with the
-    seat on a moving platform. Not built yet: returns None (the summary's ``engine`` is
-    null). When it is, it returns the same figures as `analytic.seat_time_run` plus the
-    end-stop impacts and the friction-stick fraction, and `run_seat` prints them beside
-    the linear ones."""
-    return None
+    """The engine run of the seat on a shaker history: end-stops and friction, the seat on
+    a platform that follows the history (skidder.bridge.engine.seat_shaker_run, 1 ms
+    steps; docs/seat.md, 'In the engine'). Returns its summary dict: SEAT and VDV ratio
+    from the engine, travel use, end-stop impacts, friction stick, the interface's exposure
+    beside the platform's (``floor``) and the linear seat's verdict. MuJoCo loads here, not
+    with the command."""
+    from skidder.bridge.engine import seat_shaker_run
+    run = seat_shaker_run(seat, history)
+    return dict(run.as_dict(), verdict=run.stats.verdict)
 
 
 def _floor(args, classes) -> list[dict]:
@@ -168,7 +174,7 @@ def run_seat(args) -> int:
             "shaker": {"seed": h.seed, "fs_hz": h.fs_hz, "period_s": h.period_s,
                        "duration_s": h.duration_s, "measured_s": run.measured_s,
                        "rms_m_s2": h.rms_m_s2, "psd_max_deviation": h.psd_max_deviation},
-            "engine": engine_seat_run(seat, h),
+            "engine": None if args.no_engine else engine_seat_run(seat, h),
         })
     doc = {"seat": {"name": seat.name, "source": seat.source,
                     **{k: getattr(seat, k) for k in analytic.SEAT_FIELDS}},
@@ -212,8 +218,24 @@ def _print(doc, args) -> None:
               f"{t['stop_rate_per_h']:9.3g}")
     print("rms: the class PSD's over its band (m/s2), the table's beside; SEAT f: frequency "
           "domain, t: on the history; peaks: the history's largest travel up/down; "
-          f"free travel +{1e3 * s['travel_up_m']:g}/-{1e3 * s['travel_down_m']:g} mm; "
-          "engine run (stops, friction): not built yet")
+          f"free travel +{1e3 * s['travel_up_m']:g}/-{1e3 * s['travel_down_m']:g} mm")
+    if any(r["engine"] for r in doc["classes"]):
+        print(f"\nengine (MuJoCo: end-stops stop_k {s['stop_k_N_m']:g} N/m, stop_c "
+              f"{s['stop_c_Ns_m']:g} N s/m; friction {s['friction_N']:g} N), the same histories:")
+        print(f"{'class':6}{'SEAT lin':>9}{'SEAT eng':>9}{'VDV lin':>8}{'VDV eng':>8}{'peak +':>8}"
+              f"{'peak -':>8}{'impacts/h':>10}{'peak acc':>9}{'stick':>7}  verdict")
+        for r in doc["classes"]:
+            e = r["engine"]
+            print(f"{r['class']:6}{r['seat_factor']['linear_time']:9.3f}{e['seat_factor']:9.3f}"
+                  f"{r['vdv_ratio']:8.3f}{e['vdv_ratio']:8.3f}{1e3 * e['travel_peak_up_m']:6.1f}mm"
+                  f"{1e3 * e['travel_peak_down_m']:6.1f}mm{e['impacts_per_h']:10.3g}"
+                  f"{e['impact_peak_acc_m_s2']:9.3g}{e['stick_fraction']:7.1%}  "
+                  + ("holds" if e["linear_holds"] else "does not hold"))
+        print("impacts: entries into an end-stop; peak acc: the largest seat-top acceleration "
+              "on a stop, m/s2 (unweighted); stick: time with |travel rate| below "
+              f"{1e3 * doc['classes'][0]['engine']['stick_threshold_m_s']:.2g} mm/s; verdict: "
+              "the linear seat holds while on a stop < 1 % of the time and friction < 0.1 of "
+              "the spring's rms force")
     if "floor" in doc:
         print("\ncab floor (seat base, 13-DOF, paper-mean tracks) against the classes: "
               "shape = total-variation distance of the normalised PSDs (0 same, 1 disjoint)")

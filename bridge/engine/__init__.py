@@ -14,6 +14,10 @@ from ._monitor import *     # noqa: F401,F403  numerical failure told from hones
 from ._result import *      # noqa: F401,F403  RunSpec, RolloutResult
 from ._rollout import *     # noqa: F401,F403  native, chunked rollouts
 from ._window import *      # noqa: F401,F403  the analysed window's statistics
+from . import _seat, _shaker
+from ._seat import *        # noqa: F401,F403  the operator's seat: stops and friction mapping
+from ._shaker import *      # noqa: F401,F403  the seat alone on a shaker platform
 
 __all__ = [name for mod in (_model, _build, _ground, _result, _rollout, _monitor, _window, _linearise)
            for name in mod.__all__]
+__all__ += _seat.__all__ + _shaker.__all__

@@ -78,7 +78,7 @@ class TwinRun:
         loss = contact.contact_loss_fraction if contact else None
         valid = bool(np.all(tens < 1e-3)) and (loss is None or bool(np.all(loss < 1e-3)))
         p = s.params
-        return {
+        out = {
             "channels": chans,
             # worst tire, like tensile_fraction_linear; per tire below
             "contact_loss_fraction": float(np.max(loss)) if loss is not None else None,
@@ -115,6 +115,9 @@ class TwinRun:
                       "findings": "angles rad, times s, energy ratio to the reference energy",
                       "passages": PASSAGE_UNITS},
         }
+        if p.seat is not None:           # no seat: the summary of before, key for key
+            out["seat"] = _seat_summary(p.seat, self.results)
+        return out
 
     @property
     def band_hz(self) -> tuple[float, float]:
@@ -142,6 +145,24 @@ class TwinRun:
                 "= as Welch estimates it; band = 95 % confidence band\n")
         lines = [",".join(cols)] + [",".join(f"{v:.6e}" for v in row) for row in np.column_stack(data)]
         return head + "\n".join(lines) + "\n"
+
+
+def _seat_summary(seat, results) -> dict | None:
+    """The seat section of the summary: the seat and each run's `analytic.SeatStats`
+    (docs/seat.md, 'In the engine'); None without a seat."""
+    if seat is None:
+        return None
+    runs = {}
+    for mode, r in results.items():
+        st = getattr(r, "seat_stats", None)
+        if st is not None:
+            runs[mode] = dict(st.as_dict(), verdict=st.verdict)
+    return {"name": seat.name, "occupant": seat.occupant, "travel_up_m": seat.travel_up_m,
+            "travel_down_m": seat.travel_down_m, "exposure_h": 8.0, "runs": runs,
+            "units": {"travel": "m", "impact_peak_acc_m_s2": "m/s^2 (unweighted, gravity removed)",
+                      "rms, mtvv, a8": "m/s^2 (Wk vertical; A(8) EU form with the seat surface's "
+                      "Wd x, y)", "vdv": "m/s^1.75", "fractions": "of the analysed time, 0-1",
+                      "impacts_per_h": "entries into an end-stop per analysed hour"}}
 
 
 def _findings(r) -> dict:
