@@ -133,9 +133,9 @@ def test_end_stop_mapping_static_and_dynamic():
 
 def test_shaker_without_stops_and_friction_is_the_linear_seat():
     """The engine's SEAT on a class, stops and friction off, against the linear time run on
-    the same history: implicitfast's error is first order in the step (measured -0.33 % at
-    1 ms, -0.17 % at 0.5 ms on EM1), so the Richardson extrapolation 2 S(h/2) - S(h) must
-    meet the linear value to second order: measured 2e-5, bound 5e-4."""
+    the same history: implicitfast's error is first order in the step (measured +0.42 % at
+    1 ms, +0.21 % at 0.5 ms on EM1), so the Richardson extrapolation 2 S(h/2) - S(h) must
+    meet the linear value to second order: measured 1.5e-5, bound 5e-4."""
     h = analytic.shaker_history("EM1", duration_s=40.0, period_s=20.0, seed=0, fs_hz=1000.0)
     lin = analytic.seat_time_run(LINEAR_SEAT, h)
     s1 = seat_shaker_run(LINEAR_SEAT, h, timestep_s=1e-3)

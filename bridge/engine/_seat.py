@@ -99,7 +99,10 @@ def add_seat_elements(spec, seat: analytic.Seat, *, ground_body, base_body, base
                       timestep_s: float, shapes: dict) -> None:
     """The seat between a body that does not rotate (``ground_body``: the seat top's slide
     lives there, world-vertical) and the body it stands on (``base_body``, the site
-    ``seat_base`` at ``base_pos`` in its frame); positions in the MuJoCo frame, m."""
+    ``seat_base`` at ``base_pos`` in its frame); positions in the MuJoCo frame, m. The
+    tendon is the top's z minus the base's (both site Jacobians at the design pose): on a
+    ground body that is the base (the shaker) it is the slide itself, one branch, whose
+    damping implicitfast integrates implicitly."""
     m_rigid, m_moving, k_o, c_o = analytic.occupant_elements(seat)
     base_body.add_site(name="seat_base", pos=_v6(base_pos))
     body = ground_body.add_body(name="seat_top", pos=_v6(top_pos))
@@ -132,15 +135,16 @@ def add_seat_elements(spec, seat: analytic.Seat, *, ground_body, base_body, base
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
-    jp = np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, d, jp, None, m.site("seat_base").id)
+    jb, jt = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jb, None, m.site("seat_base").id)
+    mujoco.mj_jacSite(m, d, jt, None, m.site("seat_top").id)
+    coef = jt[2] - jb[2]          # z of the top minus z of the base, per dof
     t = spec.add_tendon(name="seat")
     t.stiffness = [_r6(seat.k_N_m), 0.0, 0.0]
     t.damping = [_r6(seat.c_Ns_m), 0.0, 0.0]
     t.springlength = [0.0, 0.0]                  # the preload: set by the equilibrium
-    t.wrap_joint("seat_top_z", 1.0)
-    for dof in np.flatnonzero(np.abs(jp[2]) > 1e-14):
-        t.wrap_joint(m.joint(m.dof_jntid[dof]).name, _r6(-jp[2, dof]))
+    for dof in np.flatnonzero(np.abs(coef) > 1e-14):
+        t.wrap_joint(m.joint(m.dof_jntid[dof]).name, _r6(coef[dof]))
     if seat.friction_N > 0:
         t.frictionloss = _r6(seat.friction_N)
         t.solref_friction = [_r6(SEAT_FRICTION_TIMECONST_STEPS * timestep_s), 1.0]

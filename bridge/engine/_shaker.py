@@ -74,7 +74,11 @@ def shaker_model(seat: analytic.Seat, *, timestep_s: float = 1e-3) -> mujoco.MjM
     jp = plat.add_joint(name="platform_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, 1.0])
     jp.armature = PLATFORM_ARMATURE
     plat.add_site(name="platform", pos=[0.0, 0.0, 0.0])
-    add_seat_elements(spec, seat, ground_body=spec.worldbody, base_body=plat,
+    # the seat top rides the platform: its slide is the travel itself (one kinematic branch,
+    # so implicitfast integrates the damper implicitly: a world-mounted top made the
+    # suspension tendon cross-branch, explicit since MuJoCo 4.2, -3.9 % SEAT on the cushion
+    # at 1 ms against -0.25 % now)
+    add_seat_elements(spec, seat, ground_body=plat, base_body=plat,
                       base_pos=(0.0, 0.0, 0.0), top_pos=(0.0, 0.0, 0.5),
                       timestep_s=timestep_s, shapes={})
     spec.add_sensor(name="platform_acc", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
@@ -143,9 +147,8 @@ def seat_shaker_run(seat: analytic.Seat, history: analytic.ShakerHistory, *,
                                      history.n_periods, history.fs_hz, fs_new)
     m = shaker_model(seat, timestep_s=timestep_s)
     d = mujoco.MjData(m)
-    for j in ("platform_z", "seat_top_z"):
-        d.qpos[m.joint(j).qposadr[0]] = z_p[0]
-        d.qvel[m.joint(j).dofadr[0]] = v_p[0]
+    d.qpos[m.joint("platform_z").qposadr[0]] = z_p[0]
+    d.qvel[m.joint("platform_z").dofadr[0]] = v_p[0]
     state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
     mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     w2 = (2 * np.pi * PLATFORM_FOLLOW_HZ) ** 2
