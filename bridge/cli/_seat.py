@@ -231,9 +231,11 @@ def _print(doc, args) -> None:
                   f"{1e3 * e['travel_peak_down_m']:6.1f}mm{e['impacts_per_h']:10.3g}"
                   f"{e['impact_peak_acc_m_s2']:9.3g}{e['stick_fraction']:7.1%}  "
                   + ("holds" if e["linear_holds"] else "does not hold"))
+        v = doc["classes"][0]["engine"]["stick_threshold_m_s"]
         print("impacts: entries into an end-stop; peak acc: the largest seat-top acceleration "
-              "on a stop, m/s2 (unweighted); stick: time with |travel rate| below "
-              f"{1e3 * doc['classes'][0]['engine']['stick_threshold_m_s']:.2g} mm/s; verdict: "
+              "on a stop, m/s2 (unweighted); stick: "
+              + (f"time with |travel rate| below {1e3 * v:.2g} mm/s" if v > 0 else "none (no friction)")
+              + "; verdict: "
               "the linear seat holds while on a stop < 1 % of the time and friction < 0.1 of "
               "the spring's rms force")
     if "floor" in doc:
