@@ -227,7 +227,10 @@ def test_rollout_with_a_seat_reports_it_and_without_one_does_not(tmp_path, capsy
 @pytest.mark.parametrize("argv, match", [
     (["--seat", "no-such-seat"], "--seat: 'no-such-seat'"),
     (["--seat", "suspension", "--duration-s", "5"], "--duration-s"),
-], ids=["unknown-seat", "short"])
+    # an 8 h shift, both tire modes: the seat's run-long series (12 values a step, 2 runs,
+    # 2.9e7 steps: 6.9e8) alone pass the 5e8 the machine allows
+    (["--seat", "suspension", "--duration-s", "28800"], "the seat's series over the whole run"),
+], ids=["unknown-seat", "short", "shift-memory"])
 def test_rollout_seat_errors_are_one_line_exit_2_nothing_written(tmp_path, capsys, argv, match):
     from skidder.bridge.cli import main
     out = tmp_path / "o"

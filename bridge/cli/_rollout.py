@@ -30,6 +30,8 @@ MAX_RECORDED_VALUES = 500_000_000  # steps x channels per step x tire modes, flo
 # per step the rollout keeps q, qdot, qacc (nq each), the sensors and 4 tire heights;
 # nq <= 20 and about 40 sensor values for the 13-DOF twin: 110 bounds it
 CHANNELS_PER_STEP = 110
+# a seated run's run-long seat series (6 a step) and the weighted copies its SeatStats makes
+SEAT_VALUES_PER_STEP = 12
 
 
 def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, dt_s: float,
@@ -49,11 +51,19 @@ def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, 
                        f"{MAX_HFIELD_CELLS:.3g}: drive slower or shorter")
     kept_s = duration_s if record_s is None else min(record_s, duration_s)
     values = n_runs * (kept_s + lead_s) / dt_s * CHANNELS_PER_STEP
-    if not values <= MAX_RECORDED_VALUES:
+    seat_values = 0.0
+    if getattr(params, "seat", None) is not None:
+        # a seat keeps its 6 series over the whole run, and its statistics weight them
+        # (docs/seat.md, 'In the engine'): SEAT_VALUES_PER_STEP a step, every step
+        seat_values = n_runs * (duration_s + lead_s) / dt_s * SEAT_VALUES_PER_STEP
+        values += seat_values
         raise CLIError(f"--record-s / --dt-s: {n_runs} run(s) x {(kept_s + lead_s) / dt_s:.3g} "
                        f"steps x {CHANNELS_PER_STEP} channels = {values:.3g} recorded values "
                        f"({values * 8 / 2**30:.3g} GiB); at most {MAX_RECORDED_VALUES:.3g}: a "
-                       "shorter record, a larger --dt-s or one --tires mode")
+                       "shorter record, a larger --dt-s or one --tires mode"
+                       + (f" (of them {seat_values:.3g} the seat's series over the whole run, "
+                          f"{SEAT_VALUES_PER_STEP} a step: a shorter --duration-s)"
+                          if seat_values else ""))
 
 
 def _obstacle_spec(text: str) -> str:
