@@ -39,3 +39,7 @@ __all__ += _seat.__all__ + _seatride.__all__
 from . import _seatclass      # noqa: E402  the standards' seat tests (classes, SEAT, damping)
 from ._seatclass import *     # noqa: F401,F403,E402
 __all__ += _seatclass.__all__
+
+from . import _seatbatch      # noqa: E402  exposure at the seat interface, many designs at once
+from ._seatbatch import *     # noqa: F401,F403,E402
+__all__ += _seatbatch.__all__
