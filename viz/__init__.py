@@ -16,3 +16,7 @@ from ._util import *      # noqa: F401,F403  errors
 from ._viewer import *    # noqa: F401,F403  the live viewer on 127.0.0.1
 
 __all__ = [name for mod in (_demo, _figures, _scene, _served, _util, _viewer) for name in mod.__all__]
+
+from . import _seatfig        # noqa: E402  the seat's figures (four-way comparison)
+from ._seatfig import *       # noqa: F401,F403,E402
+__all__ += _seatfig.__all__

@@ -100,6 +100,16 @@ def register(sub) -> None:
     p.add_argument("--engine-duration-s", type=bounded("duration", 16, 3600, unit="s",
                                                        lo_open=False), default=300.0,
                    help="analysed seconds of each engine run, 16 .. 3600 (default 300)")
+    p.add_argument("--seat", metavar="NAME", default=None,
+                   help="the design question (issue 28): optimise the seat together with the "
+                   "axle: NSGA-II over k_y, k_z, k_t, c_z and the seat's seat_k, seat_c on the "
+                   "seat NAME (a shipped seat: " + ", ".join(analytic.SEATS) + ", or a seat "
+                   "TOML file), objectives the seat-occupant interface's Wk-weighted rms and the "
+                   "linear probability of being beyond an end-stop; the chosen design is the "
+                   "front's lowest rms with that probability <= --stop-cap")
+    p.add_argument("--stop-cap", type=bounded("stop-cap", 0, 1), default=None,
+                   help="with --seat: the chosen design's largest fraction of time beyond a stop "
+                   "(linear, Gaussian), in (0, 1) (default 0.05)")
     p.set_defaults(func=run_optimize)
 
 
@@ -226,6 +236,11 @@ def _print_sobol(glob) -> None:
 def run_optimize(args) -> int:
     from skidder.bridge.studies import OptimizeError, check_weights, optimize
 
+    if getattr(args, "seat", None) is not None:
+        return run_seat_optimize(args)
+    if getattr(args, "stop_cap", None) is not None:
+        raise CLIError("--stop-cap: needs --seat NAME (it caps the seat's end-stop probability)")
+
     pop, gen, seed = args.pop, args.gen, args.sampler_seed
     if pop * gen > MAX_EVALUATIONS:
         raise CLIError(f"--pop {pop} x --gen {gen} = {pop * gen:,} evaluations; at most "
@@ -339,3 +354,75 @@ def pareto_figure(res, path) -> None:
 def _pct(v) -> str:
     """A signed percentage, or '—' where there is none (an interval from one seed)."""
     return "—" if v is None or v != v else f"{v:+.1%}"
+
+
+# ----------------------------------------------------------------------------- optimize --seat
+def run_seat_optimize(args) -> int:
+    """``skidder optimize --seat NAME``: the seat with the axle (bridge.studies.optimize_seat)."""
+    from skidder.bridge.studies import DEFAULT_STOP_CAP, optimize_seat
+
+    pop, gen, seed = args.pop, args.gen, args.sampler_seed
+    for flag, on in (("--checkpoint", args.checkpoint is not None), ("--resume", args.resume),
+                     ("--confirm-engine", args.confirm_engine)):
+        if on:
+            raise CLIError(f"{flag}: not available with --seat (the seat study has no checkpoint, "
+                           "and the engine has no seat yet)")
+    if args.objective != "weighted":
+        raise CLIError(f"--objective: {args.objective!r} with --seat; the seat study's objective "
+                       "is the interface's weighted rms (weighted)")
+    if pop * gen > MAX_EVALUATIONS:
+        raise CLIError(f"--pop {pop} x --gen {gen} = {pop * gen:,} evaluations; at most "
+                       f"{MAX_EVALUATIONS:,}")
+    if args.plot and args.out is None:
+        raise CLIError("--plot: needs --out DIR for the figure")
+    seat = analytic.seat_from_table(args.seat, where="--seat")
+    if seat is None:
+        raise CLIError("--seat: 'none' has nothing to optimise; expected a seat (e.g. suspension)")
+    folder = (out_dir("--out", args.out, files=("optimize.json", "pareto_front.png"), force=args.force)
+              if args.out is not None else None)
+    params, inputs, band, settings = _inputs(args)
+    params = params.replace(seat=seat)
+    cap = DEFAULT_STOP_CAP if args.stop_cap is None else float(args.stop_cap)
+    res = optimize_seat(params, inputs, pop=pop, gen=gen, seed=seed, stop_cap=cap, band_hz=band)
+    settings["units"]["design"] = "ky, kz N/m; kt N*m/rad; cz N*s/m; seat_k N/m; seat_c N*s/m"
+    settings["units"]["objectives"] = "interface_z_weighted m/s^2 (Wk); stop_fraction 1"
+    out = {**res.as_dict(), "seat": {"name": seat.name, "occupant": seat.occupant,
+                                      "travel_up_m": seat.travel_up_m,
+                                      "travel_down_m": seat.travel_down_m}, **settings}
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        if args.plot:
+            from skidder import viz
+            from skidder.bridge.display import save_figure
+            path = folder / "pareto_front.png"
+            F = np.vstack([res.front_F, [res.chosen["interface_z_weighted"],
+                                         res.chosen["stop_fraction"]]])
+            ref = np.array([res.nominal["interface_z_weighted"], res.nominal["stop_fraction"]])
+            save_figure(viz.plot_pareto(F, ["interface weighted rms z (m/s²)",
+                                            "P(beyond an end-stop)"], highlight=len(F) - 1,
+                                        reference=ref, highlight_label="chosen",
+                                        title=f"seat {seat.name!r} with the axle"), path)
+            out["figure"] = str(path)
+        write_atomic(folder / "optimize.json", to_json(out) + "\n")
+    if args.json:
+        print(to_json(out))
+        return 0
+    scale = {"ky": 1e3, "kz": 1e3, "kt": 1e3, "cz": 1e3, "seat_k": 1e3, "seat_c": 1e3}
+    print(f"NSGA-II {pop} x {gen} (seed {seed}), {res.archive_n} designs; seat {seat.name!r} on "
+          f"{settings['params']}, {settings['terrain']['name']} {settings['speed_kmh']:g} km/h, "
+          f"track model {settings['track_model']}; front of {len(res.front_X)}")
+    print(f"rule: {res.rule}")
+    print("design (kN/m, kN.m/rad, kN.s/m): " + ", ".join(
+        f"{n} {x / scale.get(n, 1):.2f}" for n, x in zip(res.names, res.chosen_X))
+          + "   [nominal " + ", ".join(f"{x / scale.get(n, 1):.2f}"
+                                         for n, x in zip(res.names, res.nominal_X)) + "]")
+    print(f"{'':34}{'nominal':>10}{'chosen':>10}")
+    for key, label, fmt in (("interface_z_weighted", "interface weighted z (m/s2)", "{:10.3f}"),
+                            ("floor_z_weighted", "floor weighted z (m/s2)", "{:10.3f}"),
+                            ("a8_eu_interface", "A(8) EU at the operator (m/s2)", "{:10.3f}"),
+                            ("travel_rms_m", "travel rms (mm)", "{:10.1f}"),
+                            ("stop_fraction", "P(beyond a stop)", "{:10.3f}"),
+                            ("stop_crossings_per_h", "stop crossings per hour", "{:10.0f}")):
+        k = 1e3 if key == "travel_rms_m" else 1.0
+        print(f"{label:34}" + fmt.format(res.nominal[key] * k) + fmt.format(res.chosen[key] * k))
+    return 0

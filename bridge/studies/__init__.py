@@ -14,3 +14,7 @@ from ._reproduce import *      # noqa: F401,F403
 from ._twin import *           # noqa: F401,F403
 
 __all__ = [name for mod in (_twin, _passage, _envelope, _optimize, _reproduce, _engine_record) for name in mod.__all__]
+
+from . import _seatdesign      # noqa: E402  the design question: seat with axle (issue 28)
+from ._seatdesign import *     # noqa: F401,F403,E402
+__all__ += _seatdesign.__all__
