@@ -170,7 +170,8 @@ def run_response(args) -> int:
     print(f"{out['model']} response, parameters {params.name}; terrain {psd.name} "
           f"(alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at {speed * 3.6:g} km/h; "
           f"track model {args.track_model}, terrain seed {args.terrain_seed}; band {band[0]:g}-{band[1]:g} Hz")
-    print(f"{'':10}{'z (m/s2)':>10}{'theta':>10}{'phi':>10}   (theta, phi in rad/s2)")
+    print(f"{'':10}{'z (m/s2)':>10}{'theta':>10}{'phi':>10}   (theta, phi in rad/s2; Table 4's "
+          "channels: z on the cab floor under the seat, the paper's accelerometer 4)")
     for kind in ("unweighted", "weighted"):
         r = rms[kind]
         print(f"{kind:10}{r['z']:10.3f}{r['theta']:10.3f}{r['phi']:10.3f}")

@@ -506,7 +506,7 @@ class ExplorerPage:
                         f"{_pct(v, r)}</td><td>m/s²</td></tr>")
         cls_change = "" if ev.eu_class == ref.eu_class else f" (loaded: {ref.eu_class})"
         return (f"<table style='font-size:10pt;border-collapse:collapse' cellpadding=3>"
-                f"<tr><th>Table 4 rms, {BAND_HZ[0]:g}–{BAND_HZ[1]:g} Hz</th>{head}</tr>"
+                f"<tr><th>Table 4 rms (z: cab floor under the seat), {BAND_HZ[0]:g}–{BAND_HZ[1]:g} Hz</th>{head}</tr>"
                 f"{''.join(rows)}</table>"
                 f"<div style='font-size:9pt;color:#666'>weighted: ISO 2631-1 Wk (z), We (θ, φ); "
                 f"change against the loaded design under the same conditions</div>"

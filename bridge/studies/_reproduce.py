@@ -183,6 +183,8 @@ def build_report(base_name="table3") -> tuple[str, dict]:
            "paper's 0.9 Hz roll is nearest to the coupled sway mode (lateral y_s with some roll),",
            "not to the sprung roll mode proper.", "",
            "## Table 4: rms accelerations (m/s², rad/s²)", "",
+           "z is the cab floor under the seat (the paper's Eq. 6, accelerometer 4), not the",
+           "seat-occupant interface: the paper has no seat (docs/seat.md gives the interface).", "",
            "| variant | z | theta | phi | z_w | theta_w | phi_w | within 10 % |",
            "|---|---|---|---|---|---|---|---|"]
     paper = _flat(PAPER_T4)
