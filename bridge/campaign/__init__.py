@@ -16,3 +16,7 @@ from ._spec import *     # noqa: F401,F403
 from ._table import *    # noqa: F401,F403
 
 __all__ = [name for mod in (_spec, _runner, _table, _report) for name in mod.__all__]
+
+from . import _seatcols       # noqa: E402  linear columns at the seat interface (issue 28)
+from ._seatcols import *      # noqa: F401,F403,E402
+__all__ += _seatcols.__all__

@@ -123,9 +123,35 @@ def _validity(rows) -> list[dict]:
             lift["mean"][ti, vi], lift["lo"][ti, vi], lift["hi"][ti, vi] = _bounded(mean_ci(
                 [c["liftoff_contact_max"] for c in cs]), 0.0, 1.0)
         out["liftoff"] = {k: v.tolist() for k, v in lift.items()}
+        out["end_stops"] = _end_stops(cell, nt, nv)
         out["n_seeds"] = n.tolist()
         maps.append(out)
     return maps
+
+
+#: End-stop incidence in the validity map: key -> the row's column. Linear (the seat's
+#: Gaussian travel, `_seatcols`) now; the engine's measured impacts per hour where a row
+#: has them (the column the engine seat will write; absent or None until then).
+END_STOP_COLUMNS = {"linear_fraction": "seat_stop_fraction_analytic",
+                    "linear_per_h": "seat_stop_crossings_per_h_analytic",
+                    "engine_per_h": "seat_impacts_per_h_contact"}
+
+
+def _end_stops(cell, nt, nv) -> dict | None:
+    """Per cell: the mean over seeds (and 95 % interval) of each `END_STOP_COLUMNS` value;
+    None when no run of the map has a seat (rows without the columns: None)."""
+    if not any(c.get(END_STOP_COLUMNS["linear_fraction"]) is not None
+               for cs in cell.values() for c in cs):
+        return None
+    out = {}
+    for key, col in END_STOP_COLUMNS.items():
+        arr = {k: np.full((nt, nv), np.nan) for k in ("mean", "lo", "hi")}
+        for (ti, vi), cs in cell.items():
+            ci = mean_ci([c.get(col) for c in cs])
+            arr["mean"][ti, vi], arr["lo"][ti, vi], arr["hi"][ti, vi] = (
+                _bounded(ci, 0.0, 1.0) if key.endswith("fraction") else _bounded(ci, 0.0))
+        out[key] = {k: v.tolist() for k, v in arr.items()}
+    return out
 
 
 OBJECTIVES = tuple((kind, ch) for kind in ("weighted", "unweighted") for ch in CHANNELS)
@@ -225,7 +251,9 @@ def campaign_report(rows: list[dict], *, campaign_seed: int = 0,
     validity_map : per (vehicle, parameter set, tire modes), on the terrain x speed grid of
         the nominal design: the contact run's band-rms error |rms_contact/rms_analytic - 1|
         per channel (mean over seeds and its 95 % interval), the bonded run's, the
-        worst tire's lift-off fraction, whether the mean error stays below 10 % (``holds``)
+        worst tire's lift-off fraction, the end-stop incidence (``end_stops``: the linear
+        seat's fraction of time beyond a stop and crossings per hour, the engine's impacts
+        per hour where measured; None without a seat), whether the mean error stays below 10 % (``holds``)
         and what the interval says (``verdict``: "holds" wholly below, "fails" wholly at or
         above, "undecided" across it). Intervals of an |error| or a fraction are cut to the
         range the quantity can take ([0, inf), [0, 1])

@@ -82,12 +82,13 @@ def _check_columns(table, path: Path, columns, what: str, *, exact: bool) -> Non
                           "out of the folder")
 
 
-def read_results(out: Path, columns=None) -> dict[str, dict]:
+def read_results(out: Path, columns=None, *, optional=()) -> dict[str, dict]:
     """Every finished result under ``out``, by scenario key (the first part in name order wins
     where a key was written twice, e.g. by a campaign killed after writing).
 
     ``columns``: the columns a part must have, exactly (`_runner.result_columns`); a part of
-    another schema is refused with its name, not read."""
+    another schema is refused with its name, not read. ``optional``: columns of ``columns``
+    that a part written before them may lack (the seat's); its rows get None there."""
     found: dict[str, dict] = {}
     folder = Path(out) / RESULTS_DIR
     if not folder.is_dir():
@@ -95,8 +96,12 @@ def read_results(out: Path, columns=None) -> dict[str, dict]:
     for part in sorted(folder.glob("part-*.parquet")):
         table = _parquet(part, "campaign result part")
         if columns is not None:
-            _check_columns(table, part, columns, "campaign result part", exact=True)
+            names = set(table.schema.names)
+            need = [c for c in columns if c not in optional or c in names]
+            _check_columns(table, part, need, "campaign result part", exact=True)
         for r in table.to_pylist():
+            for c in optional:
+                r.setdefault(c, None)
             found.setdefault(r["key"], r)
     return found
 

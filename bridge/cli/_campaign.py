@@ -72,6 +72,11 @@ def _pct(v, fmt: str) -> str:
     return "—" if v is None or not math.isfinite(v) else format(v, fmt)
 
 
+def _num(v) -> str:
+    """A count per hour, or '—' where there is none."""
+    return "—" if v is None or not math.isfinite(v) else f"{v:,.0f}/h"
+
+
 def _print_summary(s, out, paths) -> None:
     print(f"{s['n_runs']} run{'' if s['n_runs'] == 1 else 's'}, {s['n_errors']} with an engine error")
     if s.get("duplicates_dropped"):
@@ -90,6 +95,13 @@ def _print_summary(s, out, paths) -> None:
                 worst = max(m["channels"][ch]["mean"][i][j] for ch in m["channels"])
                 cells.append(f"{worst:6.1%} lift {m['liftoff']['mean'][i][j]:4.0%}")
             print(f"  {t:>16} " + " ".join(f"{c:>14}" for c in cells))
+        if m.get("end_stops"):
+            es = m["end_stops"]
+            print("  seat end-stops (linear): time beyond a stop, crossings per hour")
+            for i, t in enumerate(m["terrains"]):
+                print(f"  {t:>16} " + " ".join(
+                    f"{_pct(es['linear_fraction']['mean'][i][j], '5.1%') + ' ' + _num(es['linear_per_h']['mean'][i][j]):>14}"
+                    for j in range(len(m["speeds_kmh"]))))
     for e in s["designs"]:
         c = e["change"]["weighted"]
         print(f"{e['design']} vs nominal ({e['terrain']}, {e['speed_kmh']:g} km/h, "

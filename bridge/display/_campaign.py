@@ -31,6 +31,8 @@ def _both(fig, out: Path, stem: str) -> list[Path]:
 def _validity_figures(m: dict, out: Path, stem: str) -> list[Path]:
     panels = {f"{LABELS[ch]}: |contact/linear − 1|": v for ch, v in m["channels"].items()}
     panels["lift-off (worst tire)"] = m["liftoff"]
+    if m.get("end_stops"):
+        panels["seat beyond a stop (linear)"] = m["end_stops"]["linear_fraction"]
     labels = [f"{t}\nα={a:.2g}" for t, a in zip(m["terrains"], m["alpha"])]
     fig = viz.plot_validity_map(np.asarray(m["speeds_kmh"]), "speed (km/h)", labels, panels,
                                 level=m["threshold"],
