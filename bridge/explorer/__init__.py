@@ -23,3 +23,8 @@ __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "eval
            "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "BAND_HZ", "TENSILE_WARN", "EngineJob", "EngineState",
            "DEFAULT_ENGINE_DURATION_S", "ExplorerApp", "serve", "HOST", "DEFAULT_PORT"]
+
+from ._seat import SEAT_CONTROLS as SEAT_CONTROLS, SEAT_CHOICES as SEAT_CHOICES  # noqa: E402
+from ._seat import seated_params as seated_params, seat_html as seat_html  # noqa: E402
+from ._seat import engine_end_stops_html as engine_end_stops_html  # noqa: E402
+__all__ += ["SEAT_CONTROLS", "SEAT_CHOICES", "seated_params", "seat_html", "engine_end_stops_html"]

@@ -25,6 +25,8 @@ from ._design import (BAND_HZ, KMH, PARAM_CONTROLS, TENSILE_WARN, TERRAIN_CHOICE
                       Design, ExplorerError, engine_scenario, evaluate, export_toml, pareto_point,
                       parse_value, response_grid)
 from ._engine import EngineJob
+from ._seat import (SEAT_CHOICES, SEAT_CONTROLS, engine_end_stops_html, seat_html, seat_values,
+                    seated_params)
 
 CHANNEL_LABELS = {"z": ("seat vertical z", "m/s²", "(m/s²)²/Hz"),
                   "theta": ("pitch θ", "rad/s²", "(rad/s²)²/Hz"),
@@ -118,11 +120,12 @@ class ExplorerPage:
         self._y_set = {c: (None, None) for c in CH}     # the y range the server set last
         self.job: EngineJob | None = None
         self.job_id: str | None = None
+        self.seat_choice = self._loaded_seat()
 
         # ---- controls
         self.sliders, self.texts = {}, {}
-        rows = {"suspension": [], "tires": [], "conditions": []}
-        for name, ctl in app.controls.items():
+        rows = {"suspension": [], "tires": [], "conditions": [], "seat": []}
+        for name, ctl in {**app.controls, **SEAT_CONTROLS}.items():
             v = self.values[name]
             s = Slider(start=ctl.lo, end=ctl.hi, value=v, step=ctl.step, name=name,
                        title=f"{ctl.label} ({ctl.unit})", width=250, show_value=False,
@@ -133,6 +136,9 @@ class ExplorerPage:
             t.on_change("value", partial(self._on_text, name))
             self.sliders[name], self.texts[name] = s, t
             rows[ctl.group].append(row(s, t))
+        self.seat_select = Select(title="operator's seat", options=list(SEAT_CHOICES),
+                                  value=self.seat_choice, name="seat", width=160)
+        self.seat_select.on_change("value", self._on_seat)
         self.terrain_select = Select(title="terrain", options=list(TERRAIN_CHOICES),
                                      value=self.terrain.name if self.terrain.name in TERRAIN_CHOICES
                                      else "custom", name="terrain", width=160)
@@ -213,6 +219,20 @@ class ExplorerPage:
             f.on_event(Reset, partial(self._on_reset_view, c))
             self.figs.append(f)
 
+        # ---- the seat: the interface's PSD beside the floor's under it
+        self.seat_src = ColumnDataSource(self._empty(("f", "floor", "interface")), name="seat_psd")
+        self.seat_fig = figure(height=230, width=600, x_axis_type="log", y_axis_type="log",
+                               x_range=x_range, y_range=Range1d(1e-4, 1e1), name="fig_seat",
+                               title="seat: floor under it and seat-occupant interface, vertical "
+                               "acceleration PSD, (m/s²)²/Hz", x_axis_label="frequency (Hz)",
+                               tools="pan,wheel_zoom,box_zoom,reset,save")
+        self.seat_fig.line(x="f", y="floor", source=self.seat_src, color=COLOURS["ref"],
+                           line_width=2, legend_label="floor (acc. 4)", name="seat_floor")
+        self.seat_fig.line(x="f", y="interface", source=self.seat_src, color=COLOURS["cur"],
+                           line_width=2, legend_label="interface", name="seat_interface")
+        self.seat_fig.legend.label_text_font_size = "8pt"
+        self._seat_visible()
+
         # ---- numbers
         # one Div for every number, of fixed size, in a Pane (see _alone)
         self.numbers = Div(text="", name="numbers", width=560, height=700,
@@ -256,10 +276,12 @@ class ExplorerPage:
         left = column(
             Div(text="<b>Suspension</b> (per link)"), *rows["suspension"],
             Div(text="<b>Tires</b> (each)"), *rows["tires"],
+            Div(text="<b>Seat</b> (on the cab floor at the seat point)"), self.seat_select,
+            *rows["seat"],
             Div(text="<b>Conditions</b>"), row(self.terrain_select, self.track_select, self.seed_input),
             *rows["conditions"], self.vehicle_group, row(self.reset_button, self.export_button),
             _alone(self.status), self.export_text)
-        right = column(row(column(*self.figs), column(
+        right = column(row(column(*self.figs, self.seat_fig), column(
             _alone(self.numbers), row(self.engine_button, self.cancel_button), self.engine_div,
             *([row(*self.pareto_figs)] if self.pareto_figs else []))))
         doc.add_root(column(head, row(left, right)))
@@ -275,7 +297,15 @@ class ExplorerPage:
         t = self.app.initial_terrain
         v.update(speed_kmh=self.app.initial_speed_mps / KMH, log10_alpha=math.log10(t.alpha),
                  beta=t.beta, exposure_h=self.app.exposure_h)
+        v.update(seat_values(p.seat))
         return v
+
+    def _loaded_seat(self) -> str:
+        s = self.loaded.seat
+        return s.name if s is not None and s.name in SEAT_CHOICES else "none"
+
+    def _ctl(self, name):
+        return self.app.controls[name] if name in self.app.controls else SEAT_CONTROLS[name]
 
     @staticmethod
     def _empty(cols):
@@ -285,6 +315,9 @@ class ExplorerPage:
         v = self.values
         p = params if params is not None else self.loaded.replace(
             **{n: v[n] for n in PARAM_CONTROLS if v[n] != getattr(self.loaded, n)})
+        base = self.loaded.seat if (self.loaded.seat is not None
+                                    and self.loaded.seat.name == self.seat_choice) else None
+        p = seated_params(p, self.seat_choice, {n: v[n] for n in SEAT_CONTROLS}, base=base)
         return Design(p, vehicle=self.vehicle, terrain=self.terrain,
                       speed_mps=v["speed_kmh"] * KMH, track_model=self.track_model,
                       seed=self.seed, exposure_h=v["exposure_h"])
@@ -304,13 +337,13 @@ class ExplorerPage:
         if self._syncing:
             return
         try:
-            value = parse_value(self.app.controls[name], new)
+            value = parse_value(self._ctl(name), new)
         except ExplorerError as exc:
             self._message(f"refused: {exc}", error=True)
             self._sync(lambda: setattr(self.texts[name], "value", _fmt(self.values[name])))
             return
         self._set_value(name, value, from_slider=False)
-        self._message(f"{self.app.controls[name].label} = {value:g} {self.app.controls[name].unit}")
+        self._message(f"{self._ctl(name).label} = {value:g} {self._ctl(name).unit}")
 
     def _sync(self, fn):
         self._syncing = True
@@ -352,6 +385,27 @@ class ExplorerPage:
         self._sync(show)
         self.request_update()
 
+    def _on_seat(self, attr, old, new):
+        if self._syncing:
+            return
+        self.seat_choice = new
+        if new != "none":
+            self.values.update(seat_values(analytic.load_seat(new)))
+
+        def show():
+            for n in SEAT_CONTROLS:
+                self.sliders[n].value = self.values[n]
+                self.texts[n].value = _fmt(self.values[n])
+        self._sync(show)
+        self._seat_visible()
+        self.request_update()
+
+    def _seat_visible(self):
+        on = self.seat_choice != "none"
+        self.seat_fig.visible = on
+        for n in SEAT_CONTROLS:
+            self.sliders[n].visible = self.texts[n].visible = on
+
     def _on_vehicle(self, attr, old, new):
         self.vehicle = "13dof" if new == 0 else "3dof"
         for n in PARAM_CONTROLS:
@@ -378,8 +432,10 @@ class ExplorerPage:
         self.values = self._loaded_values()
         self.terrain = self.app.initial_terrain
         self.track_model, self.seed = "paper-mean", 0
+        self.seat_choice = self._loaded_seat()
 
         def show():
+            self.seat_select.value = self.seat_choice
             for n, s in self.sliders.items():
                 s.value = self.values[n]
                 self.texts[n].value = _fmt(self.values[n])
@@ -392,6 +448,7 @@ class ExplorerPage:
         self.vehicle = "13dof"
         for n in PARAM_CONTROLS:
             self.sliders[n].disabled = self.texts[n].disabled = False
+        self._seat_visible()
         self._message(f"reset to {self.loaded.name}")
         self.request_update()
 
@@ -456,13 +513,23 @@ class ExplorerPage:
         for c in CH:
             self._fit_y(c, force=self._seq == 0)     # the first fit replaces the placeholder
         pareto = self._pareto(design) if self.app.pareto is not None else ""
-        self.numbers.text = (self._rms_html(ev, ref) + self._validity_html(ev) + pareto
-                             + self._modes_html(ev))
+        if ev.seat is not None:
+            idx = _plot_index(ev.freq_hz)
+            self.seat_src.data = {"f": ev.freq_hz[idx].astype(np.float32),
+                                  "floor": ev.seat["psd"][idx, 0].astype(np.float32),
+                                  "interface": ev.seat["psd"][idx, 1].astype(np.float32)}
+            r = log_range([self.seat_src.data["floor"], self.seat_src.data["interface"]],
+                          (self.seat_fig.y_range.start, self.seat_fig.y_range.end))
+            if r is not None:
+                self.seat_fig.y_range.update(start=r[0], end=r[1])
+        self.numbers.text = (self._rms_html(ev, ref) + seat_html(ev.seat) + self._validity_html(ev)
+                             + pareto + self._modes_html(ev))
         self._seq += 1
         shown = {n: self.values[n] for n in self.values}
         self.stamp.data = dict(json=[json.dumps({
             "seq": self._seq, "values": shown, "vehicle": self.vehicle,
-            "terrain": self.terrain.name, "track_model": self.track_model})])
+            "terrain": self.terrain.name, "track_model": self.track_model,
+            "seat": self.seat_choice})])
 
     def _export(self):
         text = self.export(self.design())
@@ -627,7 +694,8 @@ class ExplorerPage:
             f"<div data-engine='done' style='font-size:10pt'><b>engine check</b>, {res['duration_s']:g} s "
             f"analysed, seed {res['seed']} (band rms, unweighted; analytic as Welch estimates it)"
             f"<table cellpadding=2><tr><th></th><th>analytic</th><th>bonded</th><th>contact</th></tr>"
-            f"{''.join(rows)}</table>{loss_txt}{errs}{link}</div>")
+            f"{''.join(rows)}</table>{loss_txt}{errs}{link}"
+            f"{engine_end_stops_html(res, self.seat_choice != 'none')}</div>")
 
     def _destroyed(self, session_context):
         if self.job is not None:

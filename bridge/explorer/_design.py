@@ -206,6 +206,7 @@ class Evaluation:
     modes: list
     coords: tuple
     tensile: np.ndarray
+    seat: dict | None = None      # with a seat: `_seat.seat_block` (interface and floor)
 
     def table(self) -> dict[str, float]:
         """Flat view for display and comparison: '<kind>.<channel>', 'a_v', 'a8_eq19', 'a8_eu'."""
@@ -265,7 +266,9 @@ def evaluate(design: Design) -> Evaluation:
     a8eu = float(analytic.a8_eu(awx, awy, awz, exposure_h=design.exposure_h))
     tinputs = inputs if design.track_model == "paper" else design_inputs(design, coarse=True)
     tensile = np.asarray(analytic.tensile_fraction(model, tinputs), dtype=float)
-    return Evaluation(freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
+    from ._seat import seat_block      # here: _seat imports this module
+    return Evaluation(seat=seat_block(model, inputs, modal=mf, exposure_h=design.exposure_h),
+                      freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
                       a_v=av, a8_eq19=a8, a8_eu=a8eu, eu_class=analytic.eu_class(a8=a8eu),
                       exposure_h=design.exposure_h, modes=analytic.modes(model),
                       coords=tuple(model.coords), tensile=tensile)
