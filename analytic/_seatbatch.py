@@ -37,9 +37,9 @@ __all__ = ["SeatBatch", "SEAT_DESIGN_FIELDS", "SEAT_BOUNDS", "SEAT_BATCH_OUTPUTS
 #: Design variables of the seat: name in a design vector -> field of `Seat`.
 SEAT_DESIGN_FIELDS = {"seat_k": "k_N_m", "seat_c": "c_Ns_m"}
 
-#: Default box for the seat's design variables, SI: stiffness 2-20 kN/m (0.8-2.6 Hz on
+#: Default box for the seat's design variables, SI: stiffness 3-20 kN/m (1.0-2.6 Hz on
 #: the shipped 75 kg), damping 0.1-2 kN s/m (damping ratio 0.07-1.4 at 6.7 kN/m, 75 kg).
-SEAT_BOUNDS = {"seat_k": (2e3, 2e4), "seat_c": (1e2, 2e3)}
+SEAT_BOUNDS = {"seat_k": (3e3, 2e4), "seat_c": (1e2, 2e3)}
 
 #: Keys of `SeatBatch.evaluate`, each an (n_design,) array.
 SEAT_BATCH_OUTPUTS = ("floor_z_weighted", "interface_z_weighted", "x_weighted", "y_weighted",
