@@ -36,10 +36,13 @@ def test_seated_design_shows_the_interface_beside_the_floor():
     ev = explorer.evaluate(Design(p))
     ref, ride = _reference(p)
     e = ev.seat["exposure"]
-    for key in ("z_weighted", "a8_eu"):
+    # one sweep over three rows here against seat_exposure's own: round-off only
+    for key in ("z_rms", "z_weighted", "a8_eu", "a8_eq19"):
         for side in ("floor", "interface"):
-            assert e[side][key] == pytest.approx(ref[side][key], rel=1e-12)
-    assert e["stop_fraction"] == pytest.approx(ref["stop_fraction"], rel=1e-12)
+            assert e[side][key] == pytest.approx(ref[side][key], rel=1e-12), (side, key)
+    for key in ("x_weighted", "y_weighted", "seat_transmission", "travel_rms_m",
+                "travel_rate_rms_m_s", "stop_fraction", "stop_crossings_per_h"):
+        assert e[key] == pytest.approx(ref[key], rel=1e-12), key
     # Table 4's seat z is the floor: the same number the seat block calls the floor's
     assert ev.rms["weighted"]["z"] == pytest.approx(ride["weighted"]["z"], rel=1e-12)
     assert ev.seat["psd"].shape == (ev.freq_hz.size, 2)

@@ -136,6 +136,7 @@ def test_cli_optimize_seat_writes_and_refuses(tmp_path, capsys):
     for argv, word in ((["--seat", "nosuch"], "--seat"), (["--stop-cap", "0.1"], "--stop-cap"),
                        (["--seat", "suspension", "--confirm-engine"], "--confirm-engine"),
                        (["--seat", "none"], "--seat"),
+                       (["--seat", "suspension", "--stop-cap", "1"], "--stop-cap"),
                        (["--seat", "suspension", "--objective", "unweighted"], "--objective")):
         bad = tmp_path / "bad"
         assert main(["optimize", "--pop", "8", "--gen", "2", "--out", str(bad), *argv]) == 2

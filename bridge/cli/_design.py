@@ -383,6 +383,8 @@ def run_seat_optimize(args) -> int:
     params, inputs, band, settings = _inputs(args)
     params = params.replace(seat=seat)
     cap = DEFAULT_STOP_CAP if args.stop_cap is None else float(args.stop_cap)
+    if cap >= 1:
+        raise CLIError(f"--stop-cap: {cap:g} must be below 1 (a fraction of time; 1 caps nothing)")
     res = optimize_seat(params, inputs, pop=pop, gen=gen, seed=seed, stop_cap=cap, band_hz=band)
     settings["units"]["design"] = "ky, kz N/m; kt N*m/rad; cz N*s/m; seat_k N/m; seat_c N*s/m"
     settings["units"]["objectives"] = "interface_z_weighted m/s^2 (Wk); stop_fraction 1"

@@ -267,7 +267,8 @@ def evaluate(design: Design) -> Evaluation:
     tinputs = inputs if design.track_model == "paper" else design_inputs(design, coarse=True)
     tensile = np.asarray(analytic.tensile_fraction(model, tinputs), dtype=float)
     from ._seat import seat_block      # here: _seat imports this module
-    return Evaluation(seat=seat_block(model, inputs, modal=mf, exposure_h=design.exposure_h),
+    return Evaluation(seat=seat_block(model, inputs, modal=mf, exposure_h=design.exposure_h,
+                                      seat_xy_weighted=(awx, awy)),
                       freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
                       a_v=av, a8_eq19=a8, a8_eu=a8eu, eu_class=analytic.eu_class(a8=a8eu),
                       exposure_h=design.exposure_h, modes=analytic.modes(model),

@@ -78,18 +78,52 @@ def seated_params(params: analytic.Params, choice: str, values: dict, *,
 
 
 def seat_block(model: analytic.LinearModel, inputs: analytic.WheelInput, *, modal=None,
-               exposure_h: float = 8.0) -> dict | None:
+               exposure_h: float = 8.0, seat_xy_weighted=None) -> dict | None:
     """The page's seat numbers and spectra, or None without a seat.
 
+    One displacement sweep over the floor under the seat, the seat top and the travel
+    (accelerations (2 pi f)^4 times it, the travel rate (2 pi f)^2), then the arithmetic
+    of `analytic.seat_exposure` (its values to round-off; tested). ``seat_xy_weighted``:
+    the seat surface's Wd-weighted (x, y) rms when the caller has them (m/s²).
+
     Returns {"name", "kind", "psd": (n_f, 2) floor and interface vertical acceleration
-    PSDs ((m/s²)²/Hz, one-sided), "exposure": `analytic.seat_exposure`}.
+    PSDs ((m/s²)²/Hz, one-sided), "exposure": a dict shaped as `analytic.seat_exposure`'s}.
     """
     seat = model.params.seat
     if seat is None:
         return None
-    psd = analytic.seat_psd(model, inputs, modal=modal)
-    return {"name": seat.name, "kind": seat.kind, "psd": psd[:, :2],
-            "exposure": analytic.seat_exposure(model, inputs, band_hz=BAND_HZ, exposure_h=exposure_h)}
+    mf = modal if modal is not None else analytic.modal_form(model.M, model.C, model.K,
+                                                            model.CF, model.KF)
+    f = inputs.freq_hz
+    names = ["acc4_z", "seat_top_z", "seat_travel"]
+    if seat_xy_weighted is None:
+        names += ["seat_x", "seat_y"]
+    disp = analytic.output_psd(mf, inputs, np.array([model.output_row(r) for r in names]),
+                               derivative=0)
+    w2 = (2 * np.pi * f) ** 2
+    acc = disp[:, [0, 1]] * (w2 * w2)[:, None]
+    if seat_xy_weighted is None:
+        hor = disp[:, 3:5] * (w2 * w2)[:, None]
+        awx, awy = (float(analytic.band_rms(f, hor[:, j], band_hz=BAND_HZ, weighting="Wd"))
+                    for j in range(2))
+    else:
+        awx, awy = (float(v) for v in seat_xy_weighted)
+    e: dict = {"band_hz": list(BAND_HZ), "exposure_h": float(exposure_h),
+               "x_weighted": awx, "y_weighted": awy}
+    for key, j in (("floor", 0), ("interface", 1)):
+        awz = float(analytic.band_rms(f, acc[:, j], band_hz=BAND_HZ, weighting="Wk"))
+        e[key] = {"z_rms": float(analytic.band_rms(f, acc[:, j], band_hz=BAND_HZ)),
+                  "z_weighted": awz,
+                  "a8_eu": float(analytic.a8_eu(awx, awy, awz, exposure_h=exposure_h)),
+                  "a8_eq19": float(analytic.a8_eq19(analytic.a_v(awx, awy, awz),
+                                                    exposure_h=exposure_h))}
+    e["seat_transmission"] = e["interface"]["z_weighted"] / e["floor"]["z_weighted"]
+    sigma = float(np.sqrt(np.trapezoid(disp[:, 2], f)))
+    sigma_v = float(np.sqrt(np.trapezoid(disp[:, 2] * w2, f)))
+    p, per_h = analytic.gaussian_stop_risk(sigma, sigma_v, seat.travel_up_m, seat.travel_down_m)
+    e.update(travel_rms_m=sigma, travel_rate_rms_m_s=sigma_v, stop_fraction=p,
+             stop_crossings_per_h=per_h)
+    return {"name": seat.name, "kind": seat.kind, "psd": acc, "exposure": e}
 
 
 def seat_html(block: dict | None) -> str:
