@@ -8,8 +8,6 @@ frequency for what the stiffness slider does.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
@@ -119,4 +117,3 @@ def test_page_seat_selector_and_slider(page):
     page.evaluate("Bokeh.documents[0].get_model_by_name('seat').value = 'none'")
     page.wait_for_function(f"() => {STAMP}.seat === 'none'", timeout=20_000)
     assert page.locator("[data-seat='name']").count() == 0
-    json.dumps(page.evaluate(STAMP))
