@@ -68,6 +68,14 @@ def test_seat_sliders_set_the_seat_and_refuse_bad_values():
     assert seated_params(base, "none", {"seat_k": 5000.0}).seat is None
 
 
+def test_a_seat_study_is_not_a_ride_front(tmp_path):
+    from skidder.bridge.cli import main
+    assert main(["optimize", "--seat", "suspension", "--pop", "8", "--gen", "1", "--out",
+                 str(tmp_path), "--json"]) == 0
+    with pytest.raises(ExplorerError, match="seat study's optimize.json"):
+        explorer.load_pareto(tmp_path / "optimize.json")
+
+
 def test_engine_end_stops_hook():
     assert "no seat yet" in explorer.engine_end_stops_html({"channels": {}}, True)
     assert explorer.engine_end_stops_html({"channels": {}}, False) == ""

@@ -347,6 +347,10 @@ def load_pareto(path: str | Path) -> ParetoFront:
     try:
         # strict JSON, as skidder writes it: NaN and Infinity are not numbers of a front
         doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
+        if isinstance(doc, dict) and "stop_cap" in doc and "chosen" in doc:
+            raise ExplorerError(f"--pareto: {str(path)!r} is the seat study's optimize.json "
+                                "(skidder optimize --seat); expected the ride front of "
+                                "`skidder optimize --out DIR` without --seat")
         obj = lambda d: np.array([float(d["objectives"][c]) for c in _CH])  # noqa: E731
         front = np.array([obj(d) for d in doc["front"]])
         t = doc["terrain"]
