@@ -11,6 +11,7 @@ re-exports exactly those (docs/architecture.md).
 
 from . import (_batch, _errors, _exposure, _identify, _iso2631, _json, _models, _params,
                _recfile, _recsynth, _response, _ride, _sensitivity, _terrain, _welch)
+from . import _profile
 from ._errors import *        # noqa: F401,F403  SkidderError, RecordError
 from ._json import *          # noqa: F401,F403  strict JSON (no NaN)
 from ._params import *        # noqa: F401,F403  parameter sets (TOML with provenance)
@@ -26,8 +27,9 @@ from ._recsynth import *      # noqa: F401,F403  records made by the linear mode
 from ._identify import *      # noqa: F401,F403  terrain identification (Eqs. 14-17)
 from ._batch import *         # noqa: F401,F403  many designs at once
 from ._sensitivity import *   # noqa: F401,F403  Table 5, Sobol indices
+from ._profile import *       # noqa: F401,F403  measured profiles: PSD, fit, ISO 8608, coherence
 
 __all__ = [name for mod in (_errors, _json, _params, _models, _response, _terrain, _ride, _iso2631,
                             _welch, _recfile, _exposure, _recsynth, _identify, _batch,
                             _sensitivity)
-           for name in mod.__all__]
+           for name in mod.__all__] + list(_profile.__all__)
