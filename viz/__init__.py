@@ -8,11 +8,13 @@ Figure; `figure_bytes` renders it as PNG or SVG. See ``docs/viewer.md``.
 """
 
 from . import _demo, _figures, _scene, _served, _util, _viewer
+from . import _profile
 from ._demo import *      # noqa: F401,F403  a synthetic playback for examples
 from ._figures import *   # noqa: F401,F403  figures of the paper's kind
 from ._scene import *     # noqa: F401,F403  meshcat scenes, offline playback pages
 from ._served import *    # noqa: F401,F403  what a served page refuses, a bounded log
 from ._util import *      # noqa: F401,F403  errors
 from ._viewer import *    # noqa: F401,F403  the live viewer on 127.0.0.1
+from ._profile import *   # noqa: F401,F403  measured terrain profiles: PSDs, coherence
 
-__all__ = [name for mod in (_demo, _figures, _scene, _served, _util, _viewer) for name in mod.__all__]
+__all__ = [name for mod in (_demo, _figures, _scene, _served, _util, _viewer) for name in mod.__all__] + list(_profile.__all__)

@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "skidder.bridge.cli._view",
     "skidder.bridge.cli._explore",
     "skidder.bridge.cli._campaign",
+    "skidder.bridge.cli._terrain",
 )
 
 DESCRIPTION = """\

@@ -6,7 +6,9 @@ heightfield grid, with the traversed wheel path. docs/twin.md, 'Terrain'.
 """
 
 from . import _heightfield, _obstacles
+from . import _files
 from ._heightfield import *  # noqa: F401,F403
 from ._obstacles import *  # noqa: F401,F403
+from ._files import *  # noqa: F401,F403  OpenCRG and CSV profiles in and out
 
-__all__ = list(_heightfield.__all__) + list(_obstacles.__all__)
+__all__ = list(_heightfield.__all__) + list(_obstacles.__all__) + list(_files.__all__)
