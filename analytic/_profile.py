@@ -66,11 +66,12 @@ class ProfilePlan:
 def profile_plan(length_m: float, dx_m: float, *, band_cpm=None, where: str = "profile") -> ProfilePlan:
     """The Welch segment and fit band for a profile, or the reason it cannot be analysed.
 
-    Without ``band_cpm`` the band is ISO 8608's 0.011-2.83 cycles/m cut to what the
-    profile carries: its low end FIT_FIRST_BIN bins of the longest segment that the
-    profile holds MIN_SEGMENTS times, its top at 1/(SAMPLES_PER_WAVELENGTH dx). A profile
-    whose band cannot reach down to OFFROAD_LO_CPM is too short; one whose top falls
-    below the band's low end (or below a given band's top) is too coarse.
+    Without ``band_cpm`` the band is ISO 8608's 0.011-2.83 cycles/m, its low end cut to
+    what the profile carries: FIT_FIRST_BIN bins of the longest segment that the profile
+    holds MIN_SEGMENTS times. A profile whose band cannot reach down to OFFROAD_LO_CPM
+    (or to a given band's low end) is too short; one with fewer than
+    SAMPLES_PER_WAVELENGTH samples per wavelength at the band's top (2.83 cycles/m, or a
+    given band's) is too coarse.
 
     Raises
     ------
@@ -80,16 +81,19 @@ def profile_plan(length_m: float, dx_m: float, *, band_cpm=None, where: str = "p
     span = 1 + (MIN_SEGMENTS - 1) * (1 - PROFILE_OVERLAP)       # segment lengths needed
     top = 1.0 / (SAMPLES_PER_WAVELENGTH * dx)
     if band_cpm is None:
-        lo_need = OFFROAD_LO_CPM
-        hi = min(ISO8608_BAND_CPM[1], top)
+        lo_need, hi = OFFROAD_LO_CPM, ISO8608_BAND_CPM[1]
+        why = (f"the ISO 8608 band's top {hi:g} cycles/m (a {1 / hi:.2g} m wavelength, about a "
+               "tire's contact length)")
     else:
         lo_need, hi = (float(b) for b in band_cpm)
         if not (0 < lo_need < hi):
             raise ProfileError(f"{where}: band {lo_need:g} {hi:g} cycles/m; expected 0 < LO < HI")
-        if hi > top:
-            raise ProfileError(f"{where}: spacing {dx * 1e3:.4g} mm is too coarse for the band's "
-                               f"top {hi:g} cycles/m: it needs {SAMPLES_PER_WAVELENGTH} samples "
-                               f"per wavelength, a spacing <= {1e3 / (SAMPLES_PER_WAVELENGTH * hi):.4g} mm")
+        why = f"the band's top {hi:g} cycles/m"
+    if hi > top:
+        raise ProfileError(f"{where}: spacing {dx * 1e3:.4g} mm is too coarse: {why} needs "
+                           f"{SAMPLES_PER_WAVELENGTH} samples per wavelength, a spacing <= "
+                           f"{1e3 / (SAMPLES_PER_WAVELENGTH * hi):.4g} mm"
+                           + (" (or a --band with a lower top)" if band_cpm is None else ""))
     need_m = span * FIT_FIRST_BIN / lo_need
     if L < need_m:
         raise ProfileError(
@@ -101,12 +105,6 @@ def profile_plan(length_m: float, dx_m: float, *, band_cpm=None, where: str = "p
     if band_cpm is None:
         seg = min(L / span, FIT_FIRST_BIN / ISO8608_BAND_CPM[0])
         lo = FIT_FIRST_BIN / seg
-        if hi <= 2 * lo:
-            raise ProfileError(f"{where}: spacing {dx * 1e3:.4g} mm is too coarse: the band would "
-                               f"end at {hi:.3g} cycles/m ({SAMPLES_PER_WAVELENGTH} samples per "
-                               f"wavelength), expected a spacing <= "
-                               f"{1e3 / (SAMPLES_PER_WAVELENGTH * 4 * lo):.4g} mm for a band "
-                               f"from {lo:.3g} cycles/m")
     else:
         seg = FIT_FIRST_BIN / lo_need
         lo = lo_need

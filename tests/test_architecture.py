@@ -149,7 +149,8 @@ def test_every_source_file_belongs_to_a_room():
                                         "studies", "campaign", "display", "explorer", "cli")}
 
 
-@pytest.mark.parametrize("command", [["modes"], ["response"], ["--help"], ["campaign", "--help"]],
+@pytest.mark.parametrize("command", [["modes"], ["response"], ["--help"], ["campaign", "--help"],
+                                     ["terrain", "--help"]],
                          ids=" ".join)
 def test_analysis_commands_do_not_load_the_engine(command):
     code = ("import sys\nfrom skidder.bridge.cli import main\n"
