@@ -219,7 +219,9 @@ class PowerLawFit:
 
 def _in_band(n, band_cpm, resolution, where):
     lo, hi = band_cpm
-    sel = (n >= lo * (1 - 1e-9)) & (n <= hi * (1 + 1e-9)) & (n > 0)
+    # a hundredth of a bin of slack: the segment is a whole number of samples, so the
+    # band's edges (FIT_FIRST_BIN / segment_m) fall a hair off the bins they name
+    sel = (n >= lo - 0.01 * resolution) & (n <= hi + 0.01 * resolution) & (n > 0)
     if sel.sum() < 3:
         raise ProfileError(f"{where}: band {lo:g}-{hi:g} cycles/m holds {int(sel.sum())} Welch "
                            f"bins of {resolution:g} cycles/m; expected at least 3")

@@ -199,13 +199,14 @@ def _read_crg(p: Path, T: float) -> TerrainProfile:
     with _Messages() as msgs:
         ds = _crg_dataset(p, T)
         try:
-            g = ds.grid()
+            u0, _ = ds.u_range()
+            du = float(ds.increments()[0])
+            nu = int(round((ds.u_range()[1] - u0) / du)) + 1
+            u = u0 + du * np.arange(nu)          # the cross sections, as CrgGrid.u
             cp = ds.create_contact_point()
-            u = g.u
             zr = cp.uv_to_z_many(u, np.full(u.shape, -T))
             zl = cp.uv_to_z_many(u, np.full(u.shape, T))
             prov = _provenance(ds, msgs.lines)
-            du = float(ds.increments()[0])
         finally:
             ds.close()
     z = np.column_stack([zr, zl])
