@@ -185,6 +185,19 @@ def test_c_api_and_pyopencrg_agree_with_the_surface(tmp_path, fmt):
     other = np.column_stack([road.uv_to_z(prof.distance_m, np.full(u.shape, v)) for v in (-T, T)])
     np.testing.assert_allclose(prof.z_m, other, atol=tol, rtol=0)
     assert np.isfinite(prof.z_m).all()
+    # (3) the file's own modifiers: the grid scaled by 2 and the reference line raised by
+    # 0.5 m, applied by the C API as the format defines them; pyopencrg applies them too
+    h = tmp_path / f"mods.{fmt}.crg"
+    pycrg.write(str(h), grid, dx, V_COLS, slope=slope, banking=bank, fmt=fmt,
+                mods={"scale_z_grid": 2.0, "refline_offset_z": 0.5})
+    prof = read_profile(h, half_track_m=T)
+    want2 = (np.column_stack([2 * grid[:, 1] - bank * T, 2 * grid[:, 3] + bank * T])
+             + slope * u[:, None] + 0.5)
+    np.testing.assert_allclose(prof.z_m, want2, atol=2 * tol, rtol=0)
+    road = pyopencrg.read(str(h), apply_mods=True)
+    other = np.column_stack([road.uv_to_z(prof.distance_m, np.full(u.shape, v)) for v in (-T, T)])
+    np.testing.assert_allclose(prof.z_m, other, atol=2 * tol, rtol=0)
+    assert prof.provenance["modifiers"] == {"scale_z_grid": 2.0, "refline_offset_z": 0.5}
 
 
 def test_reference_line_heading_does_not_change_the_tracks(tmp_path):
