@@ -20,7 +20,7 @@ from ._welch import welch_band, welch_expectation, welch_psd
 
 __all__ = ["ProfileError", "ProfileSpectrum", "PowerLawFit", "ClassFit", "CoherenceCheck",
            "ProfileAnalysis", "profile_psd", "fit_power_law", "fit_iso8608", "iso8608_class",
-           "track_coherence", "analyse_profile", "profile_plan", "ProfilePlan",
+           "track_coherence", "analyse_profile", "welch_bin_correlation", "profile_plan", "ProfilePlan",
            "ISO8608_N0_CPM", "ISO8608_BAND_CPM", "ISO8608_LIMITS", "OFFROAD_LO_CPM",
            "FIT_FIRST_BIN", "MIN_SEGMENTS", "SAMPLES_PER_WAVELENGTH", "PROFILE_OVERLAP"]
 
@@ -47,9 +47,33 @@ MIN_SEGMENTS = 4
 SAMPLES_PER_WAVELENGTH = 4
 PROFILE_OVERLAP = 0.75
 
-# Correlation of Hann-window periodogram values one and two bins apart on a locally
-# flat spectrum: |sum w² e^(-j 2 pi k n / N)|² / (sum w²)² = (1/4 / 3/8)², (1/16 / 3/8)²
-_RHO_BINS = (4.0 / 9.0, 1.0 / 36.0)
+
+def welch_bin_correlation(nperseg: int, noverlap: int, n_segments: int, *, lags: int = 3) -> np.ndarray:
+    """Correlation of a Hann-window Welch estimate one, two, ... ``lags`` bins apart, on a
+    locally flat spectrum of a Gaussian signal.
+
+    Segment periodograms P_s(k) = |X_s(k)|² have Cov(P_s(k), P_t(k+m)) = |E X_s(k)
+    X_t(k+m)*|² = |sum_n w_n w_{n+jD} e^(j 2 pi m n / N)|² sigma⁴, j = |s - t|, D the
+    step; the average over K segments sums K - j pairs per shift. One segment alone gives
+    (1/4 / 3/8)² = 4/9 one bin apart; 75 % overlap raises it to about 0.49 (0.048 two
+    bins apart). Returns (lags,) correlations.
+    """
+    N, D, K = int(nperseg), int(nperseg - noverlap), int(n_segments)
+    w = signal.get_window("hann", N)
+    n = np.arange(N)
+
+    def cov(m):
+        tot = 0.0
+        j = 0
+        while j < K and j * D < N:
+            a = w[j * D:] * w[:N - j * D]
+            c2 = abs(np.sum(a * np.exp(2j * np.pi * m * n[j * D:] / N))) ** 2
+            tot += (K if j == 0 else 2 * (K - j)) * c2
+            j += 1
+        return tot
+
+    c0 = cov(0)
+    return np.array([cov(m) / c0 for m in range(1, lags + 1)])
 
 
 @dataclass(frozen=True)
@@ -118,7 +142,8 @@ class ProfileSpectrum:
     n_cpm (n_freq,), cycles/m; psd_m3 (n_freq, n_track), one-sided, m³ (per cycles/m;
     variance = ∫ psd dn); dof the chi-square degrees of freedom per bin; band (lo, hi)
     factors of the 95 % confidence band of psd/true; segment_m, overlap, n_segments;
-    detrend: what was removed before the estimate.
+    detrend: what was removed before the estimate; bin_rho: the estimate's correlation
+    1, 2, 3 bins apart (`welch_bin_correlation`).
     """
 
     n_cpm: np.ndarray
@@ -129,6 +154,7 @@ class ProfileSpectrum:
     overlap: float
     n_segments: int
     detrend: str
+    bin_rho: tuple[float, ...] = ()
 
 
 def _detrend(z: np.ndarray) -> np.ndarray:
@@ -155,14 +181,16 @@ def profile_psd(z_m, dx_m: float, *, segment_m: float, overlap: float = PROFILE_
     z = z[:, None] if z.ndim == 1 else z
     w = welch_psd(_detrend(z), 1.0 / dx_m, resolution_hz=1.0 / segment_m, overlap=overlap,
                   where=where)
+    rho = welch_bin_correlation(w.nperseg, w.noverlap, w.n_segments)
     return ProfileSpectrum(w.freq_hz, w.psd, w.dof, welch_band(w.dof, confidence=confidence),
                            w.nperseg * dx_m, overlap, w.n_segments,
-                           "linear trend over the whole profile, then each segment's mean")
+                           "linear trend over the whole profile, then each segment's mean",
+                           tuple(float(r) for r in rho))
 
 
-def _bin_correlation(m: int) -> np.ndarray:
+def _bin_correlation(m: int, rho_lags) -> np.ndarray:
     R = np.eye(m)
-    for lag, rho in enumerate(_RHO_BINS, start=1):
+    for lag, rho in enumerate(rho_lags, start=1):
         idx = np.arange(m - lag)
         R[idx, idx + lag] = R[idx + lag, idx] = rho
     return R
@@ -234,7 +262,7 @@ def fit_power_law(spec: ProfileSpectrum, track: int = 0, *, band_cpm, confidence
 
     Each Welch bin is G(n) X / nu with X ~ chi²_nu, so ln of the estimate is
     ln G + ln(X/nu): mean psi(nu/2) - ln(nu/2) (removed), variance psi'(nu/2), adjacent
-    bins correlated (Hann: 4/9 one bin apart, 1/36 two). The Hann window's smearing of
+    bins correlated (`welch_bin_correlation`: about 0.49 one bin apart at 75 % overlap). The Hann window's smearing of
     the power law at the lowest bins is divided out for the fitted beta (two passes).
     The covariance is the least-squares sandwich (X'X)^-1 X' V X (X'X)^-1 with that V;
     intervals are normal at ``confidence`` (ln alpha, beta). docs/terrain-files.md.
@@ -254,7 +282,7 @@ def fit_power_law(spec: ProfileSpectrum, track: int = 0, *, band_cpm, confidence
         coef, *_ = np.linalg.lstsq(X, y, rcond=None)
         beta = float(coef[1])
     XtX_inv = np.linalg.inv(X.T @ X)
-    V = var * _bin_correlation(x.size)
+    V = var * _bin_correlation(x.size, spec.bin_rho)
     cov = XtX_inv @ X.T @ V @ X @ XtX_inv
     zq = float(stats.norm.ppf(0.5 + confidence / 2))
     la, sa = float(coef[0]), math.sqrt(cov[0, 0])
@@ -300,7 +328,7 @@ def fit_iso8608(spec: ProfileSpectrum, track: int = 0, *, band_cpm, fit: PowerLa
                 confidence: float = 0.95, where: str = "profile") -> ClassFit:
     """G_d(n0) of G_d(n) = G_d(n0) (n/n0)^-2 fitted over the band (the mean of
     ln G + 2 ln(n/n0), chi-square bias and Hann smearing removed; variance
-    psi'(nu/2) 1'R1/m² with R the adjacent-bin correlation), and the class."""
+    psi'(nu/2) 1'R1/m² with R the bins' correlation), and the class."""
     n = spec.n_cpm
     sel = _in_band(n, band_cpm, n[1] - n[0], where)
     g = spec.psd_m3[sel, track]
@@ -309,7 +337,7 @@ def fit_iso8608(spec: ProfileSpectrum, track: int = 0, *, band_cpm, fit: PowerLa
     y = np.log(g) - bias - np.log(_smear(k, 2.0)) + 2.0 * np.log(n[sel] / ISO8608_N0_CPM)
     m = y.size
     mu = float(y.mean())
-    s = math.sqrt(var * _bin_correlation(m).sum()) / m
+    s = math.sqrt(var * _bin_correlation(m, spec.bin_rho).sum()) / m
     zq = float(stats.norm.ppf(0.5 + confidence / 2))
     ci = (math.exp(mu - zq * s), math.exp(mu + zq * s))
     free = fit.alpha * ISO8608_N0_CPM ** -fit.beta if fit is not None else float("nan")

@@ -396,3 +396,21 @@ def test_a_foreign_file_is_not_replaced_without_force(tmp_path, capsys):
     assert (out / "terrain.json").read_text() == "mine"
     assert main(["terrain", str(f), "--out", str(out), "--force"]) == 0
     assert json.loads((out / "terrain.json").read_text())["file"]["kind"] == "csv"
+
+
+def test_welch_bin_correlation_closed_form_and_simulation():
+    # one segment: (1/4 / 3/8)² = 4/9 and (1/16 / 3/8)² = 1/36 (Hann's squared window
+    # has Fourier coefficients 3/8, -1/4, 1/16), nothing beyond
+    np.testing.assert_allclose(analytic.welch_bin_correlation(256, 0, 1), [4 / 9, 1 / 36, 0],
+                               atol=1e-12)
+    # 75 % overlap, 20 segments, against seeded white noise: 400 records x ~120 bin pairs
+    # estimate the lag-1 correlation of the averaged estimate with sd ~ 0.01: 4 sd
+    from scipy import signal
+    rho = analytic.welch_bin_correlation(256, 192, 20)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 256 + 19 * 64))
+    _, p = signal.welch(x, nperseg=256, noverlap=192, window="hann", axis=-1)
+    p = p[:, 4:-4] / p[:, 4:-4].mean()
+    a, b = p[:, :-1].ravel(), p[:, 1:].ravel()
+    assert np.corrcoef(a, b)[0, 1] == pytest.approx(rho[0], abs=0.04)
+    assert rho[0] > 4 / 9 + 0.03            # overlap does raise it
