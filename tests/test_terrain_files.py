@@ -95,7 +95,8 @@ def test_known_alpha_beta_class_and_coherence(tmp_path, kind, model):
     f = (write_crg(tmp_path / "s.crg", z2, 0.05, mods={}) if kind == "crg"
          else write_csv(tmp_path / "s.csv", z2, 0.05, unit="mm"))
     prof = read_profile(f, half_track_m=T)
-    assert prof.tracks in (("right", "left"), ("left", "right"))
+    assert prof.tracks == ("right", "left")          # whatever the CSV's column order
+    np.testing.assert_allclose(prof.z_m, z2, atol=4 * EPS32 * np.abs(z2).max() + 1e-9)
     res = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks, half_track_m=T,
                                    where=str(f))
     for fit, cls in zip(res.fits, res.classes):
@@ -353,6 +354,7 @@ BAD = [
     (["{narrow}", "--half-track-m", "0"], r"--half-track-m: 0 must be in \[0\.1, 5\] m"),
     (["{narrow}", "--obstacle", "log:x=10,d=0.3"], r"--obstacle: an export option"),
     (["{narrow}", "--plot"], r"--plot: needs --out DIR"),
+    (["{narrow}", "--speed-kmh", "9"], r"--speed-kmh: an export option"),
     (["export", "--band", "0.1", "1"], r"export: --band is an analysis option"),
     (["export", "--out", "{tmp}/x.txt"], r"--out: .*x\.txt' has suffix '\.txt'; expected \.crg"),
 ]
@@ -414,3 +416,31 @@ def test_welch_bin_correlation_closed_form_and_simulation():
     a, b = p[:, :-1].ravel(), p[:, 1:].ravel()
     assert np.corrcoef(a, b)[0, 1] == pytest.approx(rho[0], abs=0.04)
     assert rho[0] > 4 / 9 + 0.03            # overlap does raise it
+
+
+def test_one_track_csv_and_comment_lines(tmp_path, capsys):
+    z = gaussian_tracks(CLASS_B_ALPHA, 2.0, 300.0, 0.05, 9)[:, 0]
+    d = np.arange(z.size) * 0.05
+    f = tmp_path / "one.csv"
+    f.write_text("# one track\n# second comment\ndistance_m,right_m\n"
+                 + "\n".join(f"{a:.3f},{b:.9g}" for a, b in zip(d, z)) + "\n")
+    assert main(["terrain", str(f), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["analysis"]["tracks"]) == ["right"]
+    assert out["analysis"]["coherence"] is None
+    assert out["file"]["provenance"]["comment"] == ["one track", "second comment"]
+
+
+def test_profile_figure_panels():
+    from skidder import viz
+    n = np.linspace(0, 3, 301)
+    g = np.column_stack([1e-6 * np.maximum(n, 0.01) ** -2] * 2)
+    coh = (n, np.full(n.shape, 0.5), np.full(n.shape, 0.3), np.full(n.shape, 0.7),
+           {"paper-mean": np.sinc(2 * n * T) ** 2})
+    fig = viz.plot_profile_spectra(n, g, 0.8, 1.25, tracks=("right", "left"),
+                                   fits=[(1e-6, 2.0, 0.05, 2.8)] * 2, coherence=coh)
+    assert len(fig.axes) == 2
+    assert len(viz.plot_profile_spectra(n, g[:, :1], 0.8, 1.25, tracks=("right",),
+                                        fits=[(1e-6, 2.0, 0.05, 2.8)]).axes) == 1
+    with pytest.raises(viz.VizError, match="one per PSD column"):
+        viz.plot_profile_spectra(n, g, 0.8, 1.25, tracks=("right",), fits=[(1e-6, 2, 0.1, 1)])

@@ -23,7 +23,8 @@ ANALYSIS_FILES = ("terrain.json", "terrain_psd.csv")
 FIGURES = ("terrain_psd.png", "terrain_psd.svg")
 # a half-track the vehicle could have: a lawn tractor's 0.3 m to a mining truck's 4 m
 HALF_TRACK_M = (0.1, 5.0)
-EXPORT_ONLY = ("terrain", "alpha", "beta", "obstacle", "format", "duration_s")
+EXPORT_ONLY = ("terrain", "alpha", "beta", "obstacle", "format", "duration_s", "speed_kmh",
+               "terrain_seed", "track_model")
 ANALYSIS_ONLY = ("half_track_m", "band", "plot")
 
 
@@ -78,7 +79,8 @@ def _given(args, names, defaults) -> list[str]:
 
 def run_terrain(args) -> int:
     defaults = {"duration_s": None, "format": None, "terrain": None, "alpha": None, "beta": None,
-                "half_track_m": None, "band": None, "plot": False}
+                "half_track_m": None, "band": None, "plot": False, "speed_kmh": 5.0,
+                "terrain_seed": 0, "track_model": "paper"}
     if args.file == "export":
         wrong = _given(args, ANALYSIS_ONLY, defaults)
         if wrong:

@@ -44,8 +44,8 @@ class TerrainProfile:
     """The two wheel tracks of a measured surface, evenly spaced along it.
 
     distance_m (n,) along the reference line (u), m; dx_m its step, m; z_m (n, n_track)
-    track elevations, m, columns named by ``tracks`` ("right", "left": wheels at v = -T,
-    +T); half_track_m T, m (None for a CSV read without one); path, kind ("crg" or
+    track elevations, m, columns named by ``tracks``: ("right", "left") (wheels at v = -T,
+    +T), or one of them for a one-track CSV; half_track_m T, m (None for a CSV read without one); path, kind ("crg" or
     "csv"); provenance: the file's header, modifiers, options and the reader, for JSON.
     """
 
@@ -107,7 +107,9 @@ def _sniff(p: Path, kind: str) -> None:
         raise TerrainFileError(f"{p}: is a folder; expected a .{kind} file") from None
     except FileNotFoundError:
         raise TerrainFileError(f"{p}: no such file") from None
-    first = head.lstrip().split(b"\n", 1)[0].strip()
+    # OpenCRG allows '*' comment lines before the first section
+    lines = [ln.strip() for ln in head.split(b"\n") if ln.strip()]
+    first = next((ln for ln in lines if not ln.startswith(b"*")), lines[0] if lines else b"")
     is_crg = first.startswith(b"$")
     if kind == "crg" and not is_crg:
         raise TerrainFileError(f"{p}: is not an OpenCRG file: it begins {quoted(first[:40].decode('latin-1'))}; "
@@ -159,8 +161,10 @@ def _gap_check(p: Path, raw, T: float) -> None:
     v = raw.v
     for side, vt in (("right", -T), ("left", T)):
         j = int(np.searchsorted(v, vt))
-        cols = sorted({min(max(j - 1, 0), v.size - 1), min(j, v.size - 1)})
-        cols = [c for c in cols if abs(v[c] - vt) < (v[-1] - v[0])] if v.size > 1 else cols
+        if j < v.size and abs(v[j] - vt) <= 1e-9 * max(1.0, abs(vt)):
+            cols = [j]                  # on a long section: the track is that section
+        else:
+            cols = [max(j - 1, 0), min(j, v.size - 1)]
         bad = np.isnan(raw.z[:, cols]).any(axis=1)
         if bad.any():
             u = raw.u[bad]
@@ -302,7 +306,9 @@ def _read_csv(p: Path) -> TerrainProfile:
                                    f"{rows[int(np.argmax(bad))][0]}); expected none")
     prov = {"reader": "skidder CSV profile (docs/terrain-files.md)", "columns": names,
             "comment": comments}
-    return TerrainProfile(d, dx, z, tracks, None, str(p), "csv", prov)
+    order = [tracks.index(t) for t in ("right", "left") if t in tracks]   # right first, always
+    return TerrainProfile(d, dx, z[:, order], tuple(tracks[i] for i in order), None, str(p),
+                          "csv", prov)
 
 
 def read_profile(path, *, half_track_m: float | None = None) -> TerrainProfile:
