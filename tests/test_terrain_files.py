@@ -214,6 +214,18 @@ def test_reference_line_heading_does_not_change_the_tracks(tmp_path):
     np.testing.assert_allclose(prof.z_m, z2, atol=4 * EPS32 * np.abs(z2).max(), rtol=0)
     surf = read_surface(f)
     assert np.ptp(surf.y_m) > 1.0       # it did curve
+    # the reference line as both readers lay it out, with OpenCRG's default modifiers (the
+    # start moved to the origin): the same (x, y) at the same (u, v). Both integrate the
+    # same float32-stored headings in double precision (measured 2e-13 m apart over 150 m)
+    pyopencrg = pytest.importorskip("pyopencrg")
+    g = tmp_path / "curved-default.crg"
+    pycrg.write(str(g), crg_grid(z2), dx, V_COLS, phi=phi, x0=3.0, y0=-2.0)
+    u = np.arange(nu) * dx
+    with pycrg.DataSet.open(g) as ds:
+        x_c, y_c = ds.create_contact_point().uv_to_xy_many(u, np.full(u.shape, T))
+    x_p, y_p = pyopencrg.read(str(g), apply_mods=True).uv_to_xy(u, np.full(u.shape, T))
+    np.testing.assert_allclose(np.hypot(x_c - x_p, y_c - y_p), 0, atol=1e-9)
+    assert abs(x_c[0]) < 1e-9 and abs(y_c[0] - T) < 1e-6    # moved to the origin, heading 0
 
 
 # ------------------------------------------------------------------ export round trip
