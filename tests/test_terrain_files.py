@@ -121,14 +121,12 @@ def test_the_fit_interval_covers_the_truth():
     # whose 95 % interval holds the true value is binomial(200, 0.95): sd 1.5 %, so
     # [0.91, 0.99] is +-2.6 sd
     M = 200
-    hits = np.zeros(3)
+    hits = np.zeros(2)
     for seed in range(M):
         z = gaussian_tracks(1e-4, 2.5, 300.0, 0.05, seed)[:, :1]
-        res = analytic.analyse_profile(z, 0.05, tracks=("t",), half_track_m=None)
-        f, c = res.fits[0], res.classes[0]
-        hits += [f.alpha_ci[0] <= 1e-4 <= f.alpha_ci[1], f.beta_ci[0] <= 2.5 <= f.beta_ci[1],
-                 True]
-    cover = hits[:2] / M
+        f = analytic.analyse_profile(z, 0.05, tracks=("t",), half_track_m=None).fits[0]
+        hits += [f.alpha_ci[0] <= 1e-4 <= f.alpha_ci[1], f.beta_ci[0] <= 2.5 <= f.beta_ci[1]]
+    cover = hits / M
     assert np.all((cover >= 0.91) & (cover <= 0.99)), cover
 
 
@@ -173,9 +171,11 @@ def test_c_api_and_pyopencrg_agree_with_the_surface(tmp_path, fmt):
     pycrg.write(str(f), grid, dx, V_COLS, slope=slope, banking=bank, fmt=fmt, mods={})
     prof = read_profile(f, half_track_m=T)
     want = np.column_stack([grid[:, 1] - bank * T, grid[:, 3] + bank * T]) + slope * u[:, None]
-    # text formats store 10 (LRFI) or 20 (LDFI) characters: 7 and 16 digits; the C API
-    # keeps the grid in float32: one float32 rounding of |z| <= 2 m plus the stored digits
-    tol = {"KRBI": 4 * EPS32, "KDBI": 4 * EPS32, "LRFI": 1e-6, "LDFI": 4 * EPS32}[fmt] * 4.0
+    # the C API keeps the grid in float32 (the reference line's elevation in double):
+    # within a few float32 roundings of the grid's own size (measured: one rounding,
+    # 4e-9 m); LRFI's 10 characters keep ~6 digits (measured 6e-8 m)
+    zmax = np.abs(grid).max()
+    tol = (2e-6 if fmt == "LRFI" else 4 * EPS32) * zmax
     np.testing.assert_allclose(prof.z_m, want, atol=tol, rtol=0)
     # (2) no modifiers in the file: OpenCRG's defaults (start moved to the origin) apply in
     # both readers, and the two give the same heights at the same (u, v)
