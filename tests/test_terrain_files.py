@@ -456,3 +456,17 @@ def test_profile_figure_panels():
                                         fits=[(1e-6, 2.0, 0.05, 2.8)]).axes) == 1
     with pytest.raises(viz.VizError, match="one per PSD column"):
         viz.plot_profile_spectra(n, g, 0.8, 1.25, tracks=("right",), fits=[(1e-6, 2, 0.1, 1)])
+
+
+def test_a_file_that_scales_its_width_is_checked_as_modified(tmp_path):
+    # long sections at v = -1, 0, 1 m carrying 0, 0.1, 0.2 m; scale_width = 2 puts them at
+    # -2, 0, 2: the tracks at -+1.81 m then read 0.1 (1 - 1.81/2) and 0.1 (1 + 1.81/2)
+    z = np.column_stack([np.zeros(3000), np.full(3000, 0.1), np.full(3000, 0.2)])
+    f = tmp_path / "wide.crg"
+    pycrg.write(str(f), z, 0.05, [-1.0, 0.0, 1.0], mods={"scale_width": 2.0})
+    prof = read_profile(f, half_track_m=T)
+    np.testing.assert_allclose(prof.z_m[0], [0.1 * (1 - T / 2), 0.1 * (1 + T / 2)], atol=1e-7)
+    g = tmp_path / "narrow.crg"
+    pycrg.write(str(g), z, 0.05, [-1.0, 0.0, 1.0], mods={})
+    with pytest.raises(TerrainFileError, match="too narrow for the vehicle"):
+        read_profile(g, half_track_m=T)

@@ -156,9 +156,9 @@ def _provenance(ds, messages) -> dict:
             "road": {k: v for k, v in h.road.items()}, "messages": messages[-20:]}
 
 
-def _gap_check(p: Path, raw, T: float) -> None:
-    """Missing values in the stored long sections a wheel track is interpolated from."""
-    v = raw.v
+def _gap_check(p: Path, raw, T: float, v) -> None:
+    """Missing values in the stored long sections a wheel track is interpolated from
+    (v (nv,): where the modifiers put them, m)."""
     for side, vt in (("right", -T), ("left", T)):
         j = int(np.searchsorted(v, vt))
         if j < v.size and abs(v[j] - vt) <= 1e-9 * max(1.0, abs(vt)):
@@ -175,27 +175,30 @@ def _gap_check(p: Path, raw, T: float) -> None:
 
 
 def _crg_dataset(p: Path, T: float | None):
-    ds = _open_crg(p)
-    raw = ds.grid()
-    if T is not None:
-        vlo, vhi = float(raw.v[0]), float(raw.v[-1])
-        if not (vlo <= -T and vhi >= T):
-            ds.close()
-            raise TerrainFileError(
-                f"{p}: too narrow for the vehicle: its long sections span v = {vlo:.4g} .. "
-                f"{vhi:.4g} m; the wheel tracks at +-{T:.4g} m (the half-track) need "
-                f"v <= {-T:.4g} and v >= {T:.4g}")
-        try:
-            _gap_check(p, raw, T)
-        except TerrainFileError:
-            ds.close()
-            raise
+    """The data set with its modifiers applied, after the vehicle's checks: the width
+    against the modified v range (a file may scale its width), the gaps in the stored
+    grid (before the modifiers fill border NaN), at the stored v the tracks map to."""
     import pycrg
+    ds = _open_crg(p)
     try:
-        ds.modifiers_apply()
-    except pycrg.OpenCRGError as exc:
+        raw = ds.grid() if T is not None else None
+        try:
+            ds.modifiers_apply()
+        except pycrg.OpenCRGError as exc:
+            raise TerrainFileError(f"{p}: its modifiers are invalid: {quoted(str(exc), 160)}") from None
+        if T is not None:
+            vlo, vhi = (float(v) for v in ds.v_range())
+            if not (vlo <= -T and vhi >= T):
+                raise TerrainFileError(
+                    f"{p}: too narrow for the vehicle: its long sections span v = {vlo:.4g} .. "
+                    f"{vhi:.4g} m; the wheel tracks at +-{T:.4g} m (the half-track) need "
+                    f"v <= {-T:.4g} and v >= {T:.4g}")
+            span = float(raw.v[-1] - raw.v[0])
+            scale = (vhi - vlo) / span if span > 0 else 1.0      # scale_width, if any
+            _gap_check(p, raw, T, vlo + (raw.v - raw.v[0]) * scale)
+    except BaseException:
         ds.close()
-        raise TerrainFileError(f"{p}: its modifiers are invalid: {quoted(str(exc), 160)}") from None
+        raise
     return ds
 
 
