@@ -367,6 +367,7 @@ BAD = [
     (["{narrow}", "--obstacle", "log:x=10,d=0.3"], r"--obstacle: an export option"),
     (["{narrow}", "--plot"], r"--plot: needs --out DIR"),
     (["{narrow}", "--speed-kmh", "9"], r"--speed-kmh: an export option"),
+    (["{narrow}", "--band", "2", "0.1"], r"--band: 2 0\.1 cycles/m; expected LO < HI"),
     (["export", "--band", "0.1", "1"], r"export: --band is an analysis option"),
     (["export", "--out", "{tmp}/x.txt"], r"--out: .*x\.txt' has suffix '\.txt'; expected \.crg"),
 ]
@@ -470,3 +471,11 @@ def test_a_file_that_scales_its_width_is_checked_as_modified(tmp_path):
     pycrg.write(str(g), z, 0.05, [-1.0, 0.0, 1.0], mods={})
     with pytest.raises(TerrainFileError, match="too narrow for the vehicle"):
         read_profile(g, half_track_m=T)
+
+
+@pytest.mark.parametrize("gd, cls", [(31.9e-6, "A"), (32e-6, "B"), (64e-6, "B"), (127.9e-6, "B"),
+                                     (256e-6, "C"), (1024e-6, "D"), (4096e-6, "E"),
+                                     (16384e-6, "F"), (131071e-6, "G"), (131072e-6, "H")])
+def test_iso8608_class_limits(gd, cls):
+    # ISO 8608's limits of G_d(n0) in 1e-6 m³: A < 32, B < 128, ... G < 131 072, H above
+    assert analytic.iso8608_class(gd) == cls

@@ -108,6 +108,8 @@ def _half_track(args) -> tuple[float, str]:
 def run_analysis(args) -> int:
     if args.plot and args.out is None:
         raise CLIError("--plot: needs --out DIR (the folder the figures go into)")
+    if args.band is not None and not args.band[0] < args.band[1]:
+        raise CLIError(f"--band: {args.band[0]:g} {args.band[1]:g} cycles/m; expected LO < HI")
     files = ANALYSIS_FILES + (FIGURES if args.plot else ())
     out = out_dir("--out", args.out, files=files, force=args.force) if args.out else None
     T, t_from = _half_track(args)
