@@ -47,6 +47,15 @@ def plot_profile_spectra(n_cpm, psd_m3, band_lo: float, band_hi: float, *, track
         nn = np.geomspace(lo, hi, 100)
         ax.loglog(nn, a * nn ** -b, color=line.get_color(), lw=2, ls="--",
                   label=f"{name}: G = {a:.3g} n$^{{-{b:.3g}}}$ m³")
+    # the fitted band with an octave each side: beyond it a file's spectrum is its
+    # instrument's (anti-alias roll-off, synthesis band edges), not the ground's
+    x_lo = max(min(f[2] for f in fits) / 2, n[pos].min())
+    x_hi = min(max(f[3] for f in fits) * 2, n.max())
+    ax.set_xlim(x_lo, x_hi)
+    seen = g[pos][(n[pos] >= x_lo) & (n[pos] <= x_hi)]
+    seen = seen[seen > 0]
+    if seen.size:
+        ax.set_ylim(seen.min() / band_hi / 2, seen.max() / band_lo * 2)
     ax.set_xlabel("spatial frequency n, cycles/m")
     ax.set_ylabel("displacement PSD G(n), m³")
     ax.grid(True, which="both", alpha=0.3)
@@ -66,6 +75,7 @@ def plot_profile_spectra(n_cpm, psd_m3, band_lo: float, band_hi: float, *, track
         for name, m in models.items():
             ax2.semilogx(nc[p2], np.asarray(m)[p2], lw=1.6, label=f"model: {name}")
         ax2.set_ylim(0, 1.02)
+        ax2.set_xlim(x_lo, x_hi)
         ax2.set_xlabel("spatial frequency n, cycles/m")
         ax2.set_ylabel("coherence γ² between the tracks")
         ax2.grid(True, which="both", alpha=0.3)
