@@ -479,3 +479,17 @@ def test_a_file_that_scales_its_width_is_checked_as_modified(tmp_path):
 def test_iso8608_class_limits(gd, cls):
     # ISO 8608's limits of G_d(n0) in 1e-6 m³: A < 32, B < 128, ... G < 131 072, H above
     assert analytic.iso8608_class(gd) == cls
+
+
+@pytest.mark.engine
+def test_export_replaces_only_its_own_file_without_force(tmp_path, capsys):
+    out = tmp_path / "t.crg"
+    out.write_text("someone else's")
+    argv = ["terrain", "export", "--out", str(out), "--duration-s", "16"]
+    assert main(argv) == 2
+    assert "t.crg" in capsys.readouterr().err
+    assert out.read_text() == "someone else's"
+    assert main(argv + ["--force"]) == 0
+    assert main(argv) == 0                  # now skidder's own (the manifest lists it)
+    with pycrg.DataSet.open(out) as ds:
+        assert ds.grid().z.shape[1] == 4
