@@ -344,6 +344,15 @@ def _files(tmp: Path) -> dict:
     nan_word[20] = nan_word[20].split(",")[0] + ",abc,0"
     (tmp / "word.csv").write_text("\n".join(nan_word) + "\n")
     f["word"] = tmp / "word.csv"
+    (tmp / "inf.csv").write_text("distance_m,right_m\n0,0\n0.05,inf\n0.1,0\n")
+    f["inf"] = tmp / "inf.csv"
+    (tmp / "hdr.csv").write_text("distance_m,right_m\n")
+    f["hdr"] = tmp / "hdr.csv"
+    (tmp / "dir.crg").mkdir()
+    f["dir"] = tmp / "dir.crg"
+    import os
+    os.mkfifo(tmp / "fifo.csv")
+    f["fifo"] = tmp / "fifo.csv"
     return f
 
 
@@ -363,6 +372,10 @@ BAD = [
     (["{uneven}"], r"uneven\.csv: line \d+: distance step .* differs from the spacing 0\.05 m"),
     (["{word}"], r"word\.csv: line \d+: left_m = 'abc' is not a number"),
     (["{tmp}/missing.crg"], r"missing\.crg: no such file"),
+    (["{inf}"], r"inf\.csv: line 3: right_m = inf; expected a finite height"),
+    (["{hdr}"], r"hdr\.csv: 0 data rows; expected evenly spaced distances"),
+    (["{dir}"], r"dir\.crg: is a folder; expected a \.crg or \.csv file"),
+    (["{fifo}"], r"fifo\.csv: is not a regular file"),
     (["{narrow}", "--half-track-m", "0"], r"--half-track-m: 0 must be in \[0\.1, 5\] m"),
     (["{narrow}", "--obstacle", "log:x=10,d=0.3"], r"--obstacle: an export option"),
     (["{narrow}", "--plot"], r"--plot: needs --out DIR"),

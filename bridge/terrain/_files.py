@@ -269,6 +269,9 @@ def _read_csv(p: Path) -> TerrainProfile:
         raise TerrainFileError(f"{p}: line {hline}: header {quoted(header, 60)} repeats a column; {expect}")
     scale = np.array([CSV_UNITS[m.group(2)] for m in parsed])
     rows = body[1:]
+    if len(rows) < 3:
+        raise TerrainFileError(f"{p}: {len(rows)} data rows; expected evenly spaced distances, "
+                               "at least 3 rows")
     data = np.full((len(rows), len(names)), np.nan)
     try:
         data[:] = np.loadtxt([ln for _, ln in rows], delimiter=",", ndmin=2)
@@ -300,6 +303,10 @@ def _read_csv(p: Path) -> TerrainProfile:
         raise TerrainFileError(f"{p}: line {rows[i + 1][0]}: distance step {step[i]:.6g} m differs "
                                f"from the spacing {dx:.6g} m; expected evenly increasing distances")
     z = data[:, 1:]
+    if np.isinf(z).any():
+        r, c = (int(i) for i in np.argwhere(np.isinf(z))[0])
+        raise TerrainFileError(f"{p}: line {rows[r][0]}: {names[c + 1]} = {z[r, c]:g}; expected a "
+                               "finite height")
     for c, t in enumerate(tracks):
         bad = ~np.isfinite(z[:, c])
         if bad.any():
@@ -336,6 +343,9 @@ def read_profile(path, *, half_track_m: float | None = None) -> TerrainProfile:
     """
     p = Path(path)
     suffix = p.suffix.lower()
+    if p.exists() and not p.is_file():
+        what = "a folder" if p.is_dir() else "not a regular file"
+        raise TerrainFileError(f"{p}: is {what}; expected a .crg or .csv file")
     if half_track_m is not None and not (math.isfinite(half_track_m) and half_track_m > 0):
         raise TerrainFileError(f"half_track_m: {half_track_m!r}; expected a length > 0 m")
     if suffix == ".crg":
