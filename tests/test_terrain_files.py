@@ -346,6 +346,8 @@ def _files(tmp: Path) -> dict:
     f["word"] = tmp / "word.csv"
     (tmp / "inf.csv").write_text("distance_m,right_m\n0,0\n0.05,inf\n0.1,0\n")
     f["inf"] = tmp / "inf.csv"
+    (tmp / "huge.csv").write_text("distance_m,right_m\n0,0\n0.05,1e200\n0.1,0\n")
+    f["huge"] = tmp / "huge.csv"
     (tmp / "hdr.csv").write_text("distance_m,right_m\n")
     f["hdr"] = tmp / "hdr.csv"
     (tmp / "dir.crg").mkdir()
@@ -373,6 +375,7 @@ BAD = [
     (["{word}"], r"word\.csv: line \d+: left_m = 'abc' is not a number"),
     (["{tmp}/missing.crg"], r"missing\.crg: no such file"),
     (["{inf}"], r"inf\.csv: line 3: right_m = inf; expected a finite height"),
+    (["{huge}"], r"huge\.csv: the right track's height 1e\+200 m at distance 0\.05 m; expected \|z\| <= 10000 m"),
     (["{hdr}"], r"hdr\.csv: 0 data rows; expected evenly spaced distances"),
     (["{dir}"], r"dir\.crg: is a folder; expected a \.crg or \.csv file"),
     (["{fifo}"], r"fifo\.csv: is not a regular file"),

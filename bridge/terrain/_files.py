@@ -30,6 +30,9 @@ __all__ = ["TerrainFileError", "TerrainProfile", "MeasuredSurface", "read_profil
            "read_surface", "write_crg", "CRG_FORMATS", "CSV_UNITS", "READER"]
 
 CRG_FORMATS = ("KRBI", "KDBI", "LRFI", "LDFI")
+#: the largest elevation a track may have, m: beyond any terrain (Everest's summit is
+#: 8.8 km above sea level), and far inside float64's range for squares and spectra
+HEIGHT_MAX_M = 1e4
 CSV_UNITS = {"m": 1.0, "mm": 1e-3}
 READER = "pycrg (bindings to ASAM's OpenCRG C API)"
 
@@ -321,6 +324,16 @@ def _read_csv(p: Path) -> TerrainProfile:
                           "csv", prov)
 
 
+def _check_heights(prof: TerrainProfile) -> TerrainProfile:
+    big = np.abs(prof.z_m) > HEIGHT_MAX_M
+    if big.any():
+        r, c = (int(i) for i in np.argwhere(big)[0])
+        raise TerrainFileError(f"{prof.path}: the {prof.tracks[c]} track's height "
+                               f"{prof.z_m[r, c]:.4g} m at distance {prof.distance_m[r]:.6g} m; "
+                               f"expected |z| <= {HEIGHT_MAX_M:g} m")
+    return prof
+
+
 def read_profile(path, *, half_track_m: float | None = None) -> TerrainProfile:
     """The wheel-track profiles of a terrain file, by its extension.
 
@@ -353,14 +366,14 @@ def read_profile(path, *, half_track_m: float | None = None) -> TerrainProfile:
             raise TerrainFileError(f"{p}: an OpenCRG file needs the half-track to place the "
                                    "wheel tracks; give half_track_m")
         _sniff(p, "crg")
-        return _read_crg(p, float(half_track_m))
+        return _check_heights(_read_crg(p, float(half_track_m)))
     if suffix == ".csv":
         _sniff(p, "csv")
         prof = _read_csv(p)
         if half_track_m is not None:
             prof = TerrainProfile(prof.distance_m, prof.dx_m, prof.z_m, prof.tracks,
                                   float(half_track_m), prof.path, prof.kind, prof.provenance)
-        return prof
+        return _check_heights(prof)
     raise TerrainFileError(f"{p}: extension {suffix or '(none)'!r}; expected .crg (OpenCRG) or "
                            ".csv (two-track profile)")
 
