@@ -26,15 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
-from scipy.special import ndtr
 
 from ._errors import SkidderError
 from ._iso2631 import MIN_FS_HZ, rms, vdv, weight_signal, weighting
+from ._seatride import gaussian_stop_risk
 
 __all__ = ["SeatClassError", "InputClass", "INPUT_CLASSES", "PSD_TOLERANCE", "input_class",
            "class_psd", "class_rms", "ShakerHistory", "shaker_check", "shaker_history",
            "SEAT_N_FREQ", "seat_factor", "DampingTest", "damping_test", "TravelUse",
-           "travel_use", "gaussian_stop_risk", "seat_lti", "SeatTimeRun", "seat_time_run",
+           "travel_use", "seat_lti", "SeatTimeRun", "seat_time_run",
            "class_distance"]
 
 
@@ -401,28 +401,6 @@ def travel_use(seat, cls) -> TravelUse:
     sv = math.sqrt(wt @ (r2 * (2 * math.pi * f) ** 2))
     p, rate = gaussian_stop_risk(sz, sv, seat.travel_up_m, seat.travel_down_m)
     return TravelUse(sz, sv, p, rate)
-
-
-def gaussian_stop_risk(sigma_m, sigma_v_m_s, travel_up_m, travel_down_m):
-    """End-stop risk of a zero-mean Gaussian travel z with rms ``sigma_m`` (m) and travel
-    rate rms ``sigma_v_m_s`` (m/s), free travel ``travel_up_m`` / ``travel_down_m`` (m).
-
-    Returns
-    -------
-    (fraction, per_hour) : (float, float)
-        Fraction of time beyond a stop, Phi(-up/sigma) + Phi(-down/sigma) (1), and the
-        expected arrivals at either stop per hour, 3600 sigma_v / (2 pi sigma)
-        (exp(-up^2 / 2 sigma^2) + exp(-down^2 / 2 sigma^2)) (Rice; 1/h). Both 0 for
-        sigma = 0.
-    """
-    sz, sv = float(sigma_m), float(sigma_v_m_s)
-    up, down = float(travel_up_m), float(travel_down_m)
-    if sz == 0.0:
-        return 0.0, 0.0
-    p = float(ndtr(-up / sz) + ndtr(-down / sz))
-    rate = sv / (2 * math.pi * sz) * (math.exp(-0.5 * (up / sz) ** 2)
-                                      + math.exp(-0.5 * (down / sz) ** 2))
-    return p, 3600.0 * rate
 
 
 # --------------------------------------------------------------------------

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 from scipy.integrate import trapezoid
-from scipy.stats import norm
+from scipy.special import ndtr
 
 from ._iso2631 import a8_eq19, a8_eu, a_v, band_rms
 from ._models import LinearModel
@@ -21,7 +21,7 @@ from ._response import ModalForm, modal_form, output_psd
 from ._seat import SeatError
 from ._terrain import WheelInput
 
-__all__ = ["seat_psd", "seat_exposure", "SEAT_CHANNELS"]
+__all__ = ["seat_psd", "seat_exposure", "gaussian_stop_risk", "SEAT_CHANNELS"]
 
 #: Channels of `seat_psd`: output row, derivative (2 acceleration, 0 displacement).
 SEAT_CHANNELS = {"floor_z": ("acc4_z", 2), "interface_z": ("seat_top_z", 2),
@@ -103,12 +103,31 @@ def seat_exposure(model: LinearModel, inputs: WheelInput, *, band_hz=(0.5, 20.0)
     out["seat_transmission"] = out["interface"]["z_weighted"] / out["floor"]["z_weighted"]
     sigma = math.sqrt(trapezoid(psd[:, 2], f))
     sigma_v = math.sqrt(trapezoid(psd[:, 3], f))
-    up = float(norm.cdf(-seat.travel_up_m / sigma))
-    down = float(norm.cdf(-seat.travel_down_m / sigma))
-    nu0 = sigma_v / (2 * math.pi * sigma)
-    rate = sum(nu0 * math.exp(-t * t / (2 * sigma * sigma))
-               for t in (seat.travel_up_m, seat.travel_down_m))
+    up, down = float(ndtr(-seat.travel_up_m / sigma)), float(ndtr(-seat.travel_down_m / sigma))
+    _, per_h = gaussian_stop_risk(sigma, sigma_v, seat.travel_up_m, seat.travel_down_m)
     out.update({"travel_rms_m": sigma, "travel_rate_rms_m_s": sigma_v,
                 "stop_fraction": up + down, "stop_fraction_up": up, "stop_fraction_down": down,
-                "stop_crossings_per_h": 3600.0 * rate})
+                "stop_crossings_per_h": per_h})
     return out
+
+
+def gaussian_stop_risk(sigma_m, sigma_v_m_s, travel_up_m, travel_down_m):
+    """End-stop risk of a zero-mean Gaussian travel z with rms ``sigma_m`` (m) and travel
+    rate rms ``sigma_v_m_s`` (m/s), free travel ``travel_up_m`` / ``travel_down_m`` (m).
+
+    Returns
+    -------
+    (fraction, per_hour) : (float, float)
+        Fraction of time beyond a stop, Phi(-up/sigma) + Phi(-down/sigma) (1), and the
+        expected arrivals at either stop per hour, 3600 sigma_v / (2 pi sigma)
+        (exp(-up^2 / 2 sigma^2) + exp(-down^2 / 2 sigma^2)) (Rice; 1/h). Both 0 for
+        sigma = 0.
+    """
+    sz, sv = float(sigma_m), float(sigma_v_m_s)
+    up, down = float(travel_up_m), float(travel_down_m)
+    if sz == 0.0:
+        return 0.0, 0.0
+    p = float(ndtr(-up / sz) + ndtr(-down / sz))
+    rate = sv / (2 * math.pi * sz) * (math.exp(-0.5 * (up / sz) ** 2)
+                                      + math.exp(-0.5 * (down / sz) ** 2))
+    return p, 3600.0 * rate
