@@ -193,7 +193,10 @@ def shipped_seats() -> tuple[str, ...]:
 SEATS = shipped_seats()
 
 
-def _resolve(name_or_path, relative_to: Path | None = None, where: str = "seat") -> Path:
+def _resolve(name_or_path, relative_to: Path | None = None, where: str = "seat", *,
+             none_allowed: bool = False) -> Path:
+    """A seat's file: a path, or a shipped seat's; ``none_allowed``: the message lists
+    'none' among the choices (where the caller takes it: a vehicle file's ``seat``)."""
     text = str(name_or_path)
     if text.endswith(".toml") or "/" in text or Path(text).is_file():
         p = Path(text)
@@ -207,8 +210,9 @@ def _resolve(name_or_path, relative_to: Path | None = None, where: str = "seat")
     if not shipped.is_file():
         close = difflib.get_close_matches(text, SEATS, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
+        choices = ", ".join(SEATS) + (", or 'none'" if none_allowed else "")
         raise SeatError(f"{where}: {quoted(text)} is neither a file nor a shipped seat "
-                        f"({', '.join(SEATS)}, or 'none'){hint}")
+                        f"({choices}){hint}")
     return shipped
 
 
@@ -313,7 +317,7 @@ def seat_from_table(spec, *, where: str = "seat", relative_to: Path | None = Non
     if isinstance(spec, str):
         if spec == "none":
             return None
-        path = _resolve(spec, relative_to, where)
+        path = _resolve(spec, relative_to, where, none_allowed=True)
         values, notes, sources = _read(path)
         return _build(values, notes, sources, path.stem, where)
     if isinstance(spec, dict):

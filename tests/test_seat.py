@@ -322,3 +322,14 @@ def test_cli_response_seat(capsys, tmp_path):
     assert main(["response", "--seat", "suspension", "--exposure-h", "4"]) == 0
     text = capsys.readouterr()[0]
     assert "interface" in text and "A(8) EU" in text and "travel rms" in text
+
+
+def test_a_refusal_offers_only_what_its_caller_takes():
+    # load_seat takes no 'none' (there is no seat to load), a vehicle file's seat does:
+    # each message lists the choices of its own caller
+    with pytest.raises(analytic.SeatError) as e:
+        analytic.load_seat("none")
+    assert "'none'" not in str(e.value).split("shipped seat", 1)[1]
+    with pytest.raises(analytic.SeatError, match=r"\(cushion, suspension, or 'none'\)"):
+        analytic.seat_from_table("nne")
+    assert analytic.seat_from_table("none") is None
