@@ -154,9 +154,9 @@ def test_shaker_history_is_seeded():
 
 
 def test_a_class_gets_the_same_history_alone_or_with_the_rest(capsys, tmp_path):
-    run_cli(capsys, "seat", "--class", "EM4", "--duration-s", "40", "--seed", "9",
+    run_cli(capsys, "seat", "--class", "EM4", "--duration-s", "40", "--shaker-seed", "9",
             "--out", str(tmp_path / "one"))
-    run_cli(capsys, "seat", "--duration-s", "40", "--seed", "9", "--out", str(tmp_path / "all"))
+    run_cli(capsys, "seat", "--duration-s", "40", "--shaker-seed", "9", "--out", str(tmp_path / "all"))
     one, _ = load_npz(tmp_path / "one" / "shaker_EM4.npz")
     every, _ = load_npz(tmp_path / "all" / "shaker_EM4.npz")
     assert np.array_equal(one["accel_m_s2"], every["accel_m_s2"])
@@ -362,7 +362,7 @@ def test_seat_command_json(capsys):
 def test_seat_command_writes_histories_and_summary(capsys, tmp_path):
     out = tmp_path / "o"
     code, _, err = run_cli(capsys, "seat", "--class", "AG2", "--duration-s", "40",
-                           "--seed", "4", "--out", str(out))
+                           "--shaker-seed", "4", "--out", str(out))
     assert code == 0 and "wrote" in err
     arrays, meta = load_npz(out / "shaker_AG2.npz")
     x = arrays["accel_m_s2"]
@@ -393,7 +393,7 @@ ERRORS = [
     (["seat", "--duration-s", "30"], "--duration-s: 30 s is not a whole number"),
     (["seat", "--duration-s", "0"], "must be in (0, 3600]"),
     (["seat", "--duration-s", "nan"], "must be in (0, 3600]"),
-    (["seat", "--seed", "-1"], "must be an integer in 0"),
+    (["seat", "--shaker-seed", "-1"], "must be an integer in 0"),
     (["seat", "--fs-hz", "100"], "--fs-hz: 100 Hz is too low"),
     (["seat", "--period-s", "20.001", "--class", "EM1"], "not a whole number of samples"),
     (["seat", "--seat", "no-such-seat"], "no-such-seat"),

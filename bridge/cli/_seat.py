@@ -62,7 +62,7 @@ def register(sub) -> None:
     p.add_argument("--fs-hz", type=bounded("fs", 0, MAX_FS_HZ, unit="Hz"), default=500.0,
                    metavar="HZ", help=f"sampling rate of the histories, Hz, 500 .. {MAX_FS_HZ:g} (default "
                    "500; the Wk digital weighting needs >= 500)")
-    p.add_argument("--seed", type=seed_type, default=0, metavar="N",
+    p.add_argument("--shaker-seed", type=seed_type, default=0, metavar="N",
                    help="seed of the histories' phases, an integer in 0 .. 2^63-1 (default 0; "
                    "each class draws its own stream from it, the same alone or with the rest)")
     p.add_argument("--floor", action="store_true",
@@ -148,7 +148,7 @@ def run_seat(args) -> int:
     for name in classes:
         c = analytic.INPUT_CLASSES[name]
         h = analytic.shaker_history(name, duration_s=args.duration_s, fs_hz=args.fs_hz,
-                                    period_s=args.period_s, seed=args.seed)
+                                    period_s=args.period_s, seed=args.shaker_seed)
         run = analytic.seat_time_run(seat, h)
         tu = analytic.travel_use(seat, name)
         histories[name] = h
@@ -198,7 +198,7 @@ def _print(doc, args) -> None:
     s, d = doc["seat"], doc["damping_test"]
     print(f"seat {s['name']} ({s['kind']}, occupant {s['occupant']} {s['occupant_mass_kg']:g} kg); "
           f"linear (stops and friction off); histories {args.duration_s:g} s at "
-          f"{args.fs_hz:g} Hz, period {args.period_s:g} s, seed {args.seed}")
+          f"{args.fs_hz:g} Hz, period {args.period_s:g} s, seed {args.shaker_seed}")
     print(f"damping test (75 kg inert mass): T = {d['transmissibility']:.3f} at "
           f"{d['freq_hz']:.3f} Hz")
     print(f"{'class':6}{'rms':>7}{'(stated)':>9}{'SEAT f':>8}{'SEAT t':>8}{'VDV':>7}"
