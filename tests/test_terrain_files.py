@@ -509,3 +509,9 @@ def test_export_replaces_only_its_own_file_without_force(tmp_path, capsys):
     assert main(argv) == 0                  # now skidder's own (the manifest lists it)
     with pycrg.DataSet.open(out) as ds:
         assert ds.grid().z.shape[1] == 4
+
+
+def test_viz_loads_matplotlib_only_at_the_first_figure():
+    code = ("import sys\nfrom skidder import viz\nprint('matplotlib' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "False", r.stderr[-2000:]

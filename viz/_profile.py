@@ -6,10 +6,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-import numpy as np
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING
 
+import numpy as np
+
+from ._figures import _figure
 from ._util import VizError, as_array
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_profile_spectra"]
 
@@ -37,7 +42,7 @@ def plot_profile_spectra(n_cpm, psd_m3, band_lo: float, band_hi: float, *, track
     if len(tracks) != g.shape[1] or len(fits) != g.shape[1]:
         raise VizError(f"tracks, fits: expected {g.shape[1]} of each (one per PSD column)")
     pos = n > 0
-    fig = Figure(figsize=(7.0, 8.0 if coherence is not None else 4.8), layout="constrained")
+    fig = _figure(figsize=(7.0, 8.0 if coherence is not None else 4.8), layout="constrained")
     axes = fig.subplots(2 if coherence is not None else 1, 1, squeeze=False)[:, 0]
     ax = axes[0]
     for i, (name, (a, b, lo, hi)) in enumerate(zip(tracks, fits)):
