@@ -240,7 +240,7 @@ def _scenario_hf(**kw):
 @pytest.mark.parametrize("fmt", ["KRBI", "LDFI"])
 def test_export_reads_back_through_the_c_api(tmp_path, fmt, capsys):
     out = tmp_path / "t.crg"
-    rc = main(["terrain", "export", "--out", str(out), "--duration-s", "16", "--terrain", "pasture",
+    rc = main(["terrain", "export", "--crg", str(out), "--duration-s", "16", "--terrain", "pasture",
                "--terrain-seed", "3", "--format", fmt])
     assert rc == 0
     hf = _scenario_hf(terrain="pasture", duration_s=16.0, seed=3)
@@ -261,7 +261,7 @@ def test_export_reads_back_through_the_c_api(tmp_path, fmt, capsys):
 @pytest.mark.engine
 def test_export_with_an_obstacle_carries_it(tmp_path):
     out = tmp_path / "log.crg"
-    assert main(["terrain", "export", "--out", str(out), "--duration-s", "16", "--terrain", "flat",
+    assert main(["terrain", "export", "--crg", str(out), "--duration-s", "16", "--terrain", "flat",
                  "--obstacle", "log:x=10,d=0.3"]) == 0
     prof = read_profile(out, half_track_m=T)
     # a 0.3 m log across both tracks on flat ground: both tracks rise to its top
@@ -275,7 +275,7 @@ def test_export_with_an_obstacle_carries_it(tmp_path):
 def test_export_of_a_repeating_terrain_covers_the_whole_run(tmp_path):
     # beyond 600 s the engine repeats one period of the profile; the file lays it out
     out = tmp_path / "long.crg"
-    assert main(["terrain", "export", "--out", str(out), "--duration-s", "700",
+    assert main(["terrain", "export", "--crg", str(out), "--duration-s", "700",
                  "--speed-kmh", "3"]) == 0
     hf = _scenario_hf(duration_s=700.0, speed_mps=3 / 3.6)
     prof = read_profile(out, half_track_m=T)
@@ -385,7 +385,8 @@ BAD = [
     (["{narrow}", "--speed-kmh", "9"], r"--speed-kmh: an export option"),
     (["{narrow}", "--band", "2", "0.1"], r"--band: 2 0\.1 cycles/m; expected LO < HI"),
     (["export", "--band", "0.1", "1"], r"export: --band is an analysis option"),
-    (["export", "--out", "{tmp}/x.txt"], r"--out: .*x\.txt' has suffix '\.txt'; expected \.crg"),
+    (["export", "--crg", "{tmp}/x.txt"], r"--crg: .*x\.txt' has suffix '\.txt'; expected \.crg"),
+    (["export", "--out", "{tmp}/d"], r"export: --out is an analysis option"),
 ]
 
 
@@ -401,7 +402,10 @@ def test_bad_input_is_one_line_and_exit_2(bad_files, argv, match, capsys, tmp_pa
     out = tmp_path / "out"
     fill = {k: str(v) for k, v in files.items()} | {"tmp": str(tmp)}
     args = ["terrain"] + [a.format(**fill) for a in argv]
-    if "--out" not in args and "--plot" not in args:
+    if args[1] == "export":
+        if "--crg" not in args and "--out" not in args:
+            args += ["--crg", str(tmp_path / "x.crg")]
+    elif "--out" not in args and "--plot" not in args:
         args += ["--out", str(out)]
     try:
         rc = main(args)
@@ -501,7 +505,7 @@ def test_iso8608_class_limits(gd, cls):
 def test_export_replaces_only_its_own_file_without_force(tmp_path, capsys):
     out = tmp_path / "t.crg"
     out.write_text("someone else's")
-    argv = ["terrain", "export", "--out", str(out), "--duration-s", "16"]
+    argv = ["terrain", "export", "--crg", str(out), "--duration-s", "16"]
     assert main(argv) == 2
     assert "t.crg" in capsys.readouterr().err
     assert out.read_text() == "someone else's"

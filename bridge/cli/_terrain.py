@@ -24,8 +24,8 @@ FIGURES = ("terrain_psd.png", "terrain_psd.svg")
 # a half-track the vehicle could have: a lawn tractor's 0.3 m to a mining truck's 4 m
 HALF_TRACK_M = (0.1, 5.0)
 EXPORT_ONLY = ("terrain", "alpha", "beta", "obstacle", "format", "duration_s", "speed_kmh",
-               "terrain_seed", "track_model")
-ANALYSIS_ONLY = ("half_track_m", "band", "plot")
+               "terrain_seed", "track_model", "crg")
+ANALYSIS_ONLY = ("half_track_m", "band", "plot", "out")
 
 
 def register(sub) -> None:
@@ -39,7 +39,7 @@ def register(sub) -> None:
         "95 % chi-square band), the fitted G(n) = alpha n^-beta with its 95 % interval, the "
         "ISO 8608 class (G_d(n0) at n0 = 0.1 cycles/m, w = 2), the coherence between the tracks "
         "against the paper's Eq. 10 (paper-mean) and the isotropic model, and the rms. "
-        "skidder terrain export [--terrain ... --obstacle ...] --out FILE.crg: the heightfield "
+        "skidder terrain export [--terrain ... --obstacle ...] --crg FILE.crg: the heightfield "
         "`skidder rollout` with the same options drives over, as an OpenCRG file (world x = u, "
         "y = v). docs/terrain-files.md")
     p.add_argument("file", metavar="FILE|export", help="a .crg or .csv terrain file, or `export`")
@@ -54,9 +54,9 @@ def register(sub) -> None:
                    "carries: 4 Welch segments, 4 samples per wavelength at the top)")
     p.add_argument("--plot", action="store_true", help="also write terrain_psd.png/svg into --out DIR")
     p.add_argument("--json", action="store_true", help="print the summary JSON instead of a table")
-    p.add_argument("--out", metavar="DIR|FILE.crg", default=None,
-                   help="analysis: write terrain.json and terrain_psd.csv into DIR; export: the "
-                   ".crg file to write (default skidder-terrain.crg)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write terrain.json and terrain_psd.csv (and with --plot the figures) "
+                   "into DIR")
     add_force_arg(p)
     g = p.add_argument_group("export (skidder terrain export), as skidder rollout")
     add_terrain_args(g)
@@ -66,6 +66,8 @@ def register(sub) -> None:
                    f"{MAX_DURATION_S:g} (default {DEFAULT_DURATION_S:g})")
     g.add_argument("--obstacle", action=_ObstacleAction, type=_obstacle_spec, default=[],
                    metavar="SPEC", help="a discrete obstacle, as skidder rollout's (repeatable)")
+    g.add_argument("--crg", metavar="FILE.crg", default=None,
+                   help="the OpenCRG file to write (default skidder-terrain.crg)")
     g.add_argument("--format", choices=CRG_FORMATS, default=None,
                    help="OpenCRG data format: KRBI (binary float32, default), KDBI (float64), "
                    "LRFI, LDFI (text)")
@@ -78,7 +80,7 @@ def _given(args, names, defaults) -> list[str]:
 
 
 def run_terrain(args) -> int:
-    defaults = {"duration_s": None, "format": None, "terrain": None, "alpha": None, "beta": None,
+    defaults = {"duration_s": None, "format": None, "crg": None, "out": None, "terrain": None, "alpha": None, "beta": None,
                 "half_track_m": None, "band": None, "plot": False, "speed_kmh": 5.0,
                 "terrain_seed": 0, "track_model": "paper"}
     if args.file == "export":
@@ -231,7 +233,7 @@ MAX_EXPORT_CELLS = 40_000_000     # float32 KRBI: 160 MB on disk, ~1 GB of tempo
 def run_export(args) -> int:
     from skidder.bridge.terrain import write_crg
 
-    path = out_file("--out", args.out or "skidder-terrain.crg", suffixes=(".crg",), force=args.force)
+    path = out_file("--crg", args.crg or "skidder-terrain.crg", suffixes=(".crg",), force=args.force)
     scenario, hf = export_heightfield(args)
     ny = hf.z_m.shape[0]
     if hf.wrap is not None:
