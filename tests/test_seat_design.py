@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -86,14 +87,15 @@ def test_four_way_physics():
             assert susp["travel_rms_m"] > 3 * cush["travel_rms_m"]
             # A(8) EU is the largest axis: never below the floor's horizontal axes
             assert susp["a8_operator"] >= 1.4 * max(susp["x_weighted"], susp["y_weighted"]) - 1e-12
-        # rougher and faster means more stop crossings in every case
+    # rougher and faster means more stop crossings
     for lab in ("neither", "both"):
         assert by[(lab, "pasture", 10.0)]["impacts_per_h"] > by[(lab, "forestry", 5.0)]["impacts_per_h"]
 
 
 def _fake_run(sigma, truth):
     def run(case, seed):
-        rng = np.random.default_rng([seed, hash(case.label) % 2**32])
+        # seeded by the seed and the label's CRC (str hash() is salted per process)
+        rng = np.random.default_rng([seed, zlib.crc32(case.label.encode())])
         return {"a8": truth + sigma * rng.standard_normal(),
                 "impacts_per_h": 100.0 + 10 * rng.standard_normal()}
     return run
