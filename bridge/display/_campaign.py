@@ -17,7 +17,7 @@ from ._figures import save_figure
 
 __all__ = ["write_campaign_report"]
 
-LABELS = {"z": "seat vertical z", "theta": "pitch θ", "phi": "roll φ"}
+LABELS = {"z": "floor z under the seat", "theta": "pitch θ", "phi": "roll φ"}
 SOURCES = {"analytic": ("tab:gray", "analytic (same heightfields)"),
            "bonded": ("tab:blue", "engine, bonded tires"),
            "contact": ("tab:orange", "engine, one-sided contact")}

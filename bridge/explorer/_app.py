@@ -28,7 +28,7 @@ from ._engine import EngineJob
 from ._seat import (SEAT_CHOICES, SEAT_CONTROLS, engine_end_stops_html, seat_html, seat_values,
                     seated_params)
 
-CHANNEL_LABELS = {"z": ("seat vertical z", "m/s²", "(m/s²)²/Hz"),
+CHANNEL_LABELS = {"z": ("floor under the seat, vertical z", "m/s²", "(m/s²)²/Hz"),
                   "theta": ("pitch θ", "rad/s²", "(rad/s²)²/Hz"),
                   "phi": ("roll φ", "rad/s²", "(rad/s²)²/Hz")}
 CH = ("z", "theta", "phi")
@@ -231,6 +231,7 @@ class ExplorerPage:
         self.seat_fig.line(x="f", y="interface", source=self.seat_src, color=COLOURS["cur"],
                            line_width=2, legend_label="interface", name="seat_interface")
         self.seat_fig.legend.label_text_font_size = "8pt"
+        self.seat_fig.legend.location = "bottom_left"
         self._seat_visible()
 
         # ---- numbers
