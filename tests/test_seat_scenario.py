@@ -34,7 +34,7 @@ def _key_before_seats(s):
 
 def test_params_carry_the_seat_it_was_made_from(seated):
     seat = analytic.load_seat("suspension")
-    assert seated.params.seat == seat            # equality: every value, not the name
+    assert seated.params.seat == seat == seated.seat   # equality: every value, not the name
     assert seated.seat_name == "suspension"
     assert seated.linear_model().coords[-2:] == ("z_seat", "z_occupant")
     assert Scenario.create("table3").params.seat is None
@@ -50,13 +50,13 @@ def test_round_trips_with_the_seat(seated):
 
 def test_keys_without_a_seat_are_those_of_before(seated):
     for s in (Scenario.create("table3"), Scenario.create("table3-unsuspended", vehicle="3dof"),
-              seated.replace(seat=(), seat_name="")):
+              seated.replace(seat_values=(), seat_name="")):
         assert s.key == _key_before_seats(s)
     assert Scenario.create().key == "de83ba322691ea2e"   # the value tests/test_scenario.py pins
     # with a seat: a new key, seen by each value, blind to the name
     assert seated.key != _key_before_seats(seated)
-    softer = dict(seated.seat, k_N_m=5000.0)
-    assert seated.replace(seat=tuple(softer.items())).key != seated.key
+    softer = dict(seated.seat_values, k_N_m=5000.0)
+    assert seated.replace(seat_values=tuple(softer.items())).key != seated.key
     assert seated.replace(seat_name="renamed").key == seated.key
 
 

@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "skidder.bridge.cli._explore",
     "skidder.bridge.cli._campaign",
     "skidder.bridge.cli._seat",
+    "skidder.bridge.cli._terrain",
 )
 
 DESCRIPTION = """\

@@ -57,6 +57,7 @@ def check_engine_run(params, vehicle: str, speed_mps: float, duration_s: float, 
         # (docs/seat.md, 'In the engine'): SEAT_VALUES_PER_STEP a step, every step
         seat_values = n_runs * (duration_s + lead_s) / dt_s * SEAT_VALUES_PER_STEP
         values += seat_values
+    if not values <= MAX_RECORDED_VALUES:
         raise CLIError(f"--record-s / --dt-s: {n_runs} run(s) x {(kept_s + lead_s) / dt_s:.3g} "
                        f"steps x {CHANNELS_PER_STEP} channels = {values:.3g} recorded values "
                        f"({values * 8 / 2**30:.3g} GiB); at most {MAX_RECORDED_VALUES:.3g}: a "

@@ -206,6 +206,7 @@ class Evaluation:
     modes: list
     coords: tuple
     tensile: np.ndarray
+    seat: dict | None = None      # with a seat: `_seat.seat_block` (interface and floor)
 
     def table(self) -> dict[str, float]:
         """Flat view for display and comparison: '<kind>.<channel>', 'a_v', 'a8_eq19', 'a8_eu'."""
@@ -265,7 +266,10 @@ def evaluate(design: Design) -> Evaluation:
     a8eu = float(analytic.a8_eu(awx, awy, awz, exposure_h=design.exposure_h))
     tinputs = inputs if design.track_model == "paper" else design_inputs(design, coarse=True)
     tensile = np.asarray(analytic.tensile_fraction(model, tinputs), dtype=float)
-    return Evaluation(freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
+    from ._seat import seat_block      # here: _seat imports this module
+    return Evaluation(seat=seat_block(model, inputs, modal=mf, exposure_h=design.exposure_h,
+                                      seat_xy_weighted=(awx, awy)),
+                      freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
                       a_v=av, a8_eq19=a8, a8_eu=a8eu, eu_class=analytic.eu_class(a8=a8eu),
                       exposure_h=design.exposure_h, modes=analytic.modes(model),
                       coords=tuple(model.coords), tensile=tensile)
@@ -343,6 +347,10 @@ def load_pareto(path: str | Path) -> ParetoFront:
     try:
         # strict JSON, as skidder writes it: NaN and Infinity are not numbers of a front
         doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
+        if isinstance(doc, dict) and "stop_cap" in doc and "chosen" in doc:
+            raise ExplorerError(f"--pareto: {str(path)!r} is the seat study's optimize.json "
+                                "(skidder optimize --seat); expected the ride front of "
+                                "`skidder optimize --out DIR` without --seat")
         obj = lambda d: np.array([float(d["objectives"][c]) for c in _CH])  # noqa: E731
         front = np.array([obj(d) for d in doc["front"]])
         t = doc["terrain"]

@@ -110,9 +110,10 @@ class Scenario:
     record_s : analysed seconds kept at full rate, s (level 3, the time-domain tensile
         fraction, the playback); a record as long as the run, or any run with obstacles,
         keeps the whole run (`record_kept_s`)
-    seat : the operator's seat, ((field, value), ...) over every field of
+    seat_values : the operator's seat, ((field, value), ...) over every field of
         `analytic.SEAT_FIELDS` (numbers SI, ``kind`` and ``occupant`` strings), or ()
-        for none (the floor model); `params` carries it as ``Params.seat``
+        for none (the floor model); `params` carries it as ``Params.seat``, `seat` is it
+        as an `analytic.Seat`; JSON and TOML write it as a "seat" table
     seat_name : the seat's name (provenance: not in the key)
     """
 
@@ -133,7 +134,7 @@ class Scenario:
     elements: str = "linear"
     record_s: float = RECORD_S
     params_source: str = field(default="", compare=False)
-    seat: tuple = ()
+    seat_values: tuple = ()
     seat_name: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -145,9 +146,9 @@ class Scenario:
         if isinstance(self.obstacles, str):
             object.__setattr__(self, "obstacles", (self.obstacles,))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        if isinstance(self.seat, dict):
-            object.__setattr__(self, "seat", tuple(self.seat.items()))
-        object.__setattr__(self, "seat", tuple((str(k), v) for k, v in self.seat))
+        if isinstance(self.seat_values, dict):
+            object.__setattr__(self, "seat_values", tuple(self.seat_values.items()))
+        object.__setattr__(self, "seat_values", tuple((str(k), v) for k, v in self.seat_values))
         self._check()
 
     # ----------------------------------------------------------- construction
@@ -181,7 +182,7 @@ class Scenario:
                    speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
                    seed=seed, track_model=track_model, tires=tuple(tires),
                    obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements,
-                   record_s=float(record_s), seat=_seat_tuple(params.seat),
+                   record_s=float(record_s), seat_values=_seat_tuple(params.seat),
                    seat_name=params.seat.name if params.seat is not None else "")
 
     def replace(self, **changes) -> "Scenario":
@@ -194,15 +195,15 @@ class Scenario:
         """The vehicle as an `analytic.Params` (the same values, whatever machine builds it)."""
         return analytic.Params(**dict(self.param_values), vehicle=self.vehicle,
                                name=self.params_name, source=self.params_source or "scenario",
-                               seat=self.seat_object)
+                               seat=self.seat)
 
     @property
-    def seat_object(self) -> analytic.Seat | None:
+    def seat(self) -> analytic.Seat | None:
         """The seat as an `analytic.Seat` (None: no seat)."""
-        if not self.seat:
+        if not self.seat_values:
             return None
         return analytic.Seat(name=self.seat_name or "scenario", source="scenario",
-                             **dict(self.seat))
+                             **dict(self.seat_values))
 
     @property
     def terrain_psd(self) -> analytic.TerrainPSD:
@@ -238,20 +239,21 @@ class Scenario:
             extra = sorted(set(names) - set(analytic.FIELDS))
             fail("param_values", (missing or extra)[0],
                  "every field of analytic.Params once (" + ("missing" if missing else "unknown") + ")")
-        if self.seat:
-            names = [k for k, _ in self.seat]
+        if self.seat_values:
+            names = [k for k, _ in self.seat_values]
             if sorted(names) != sorted(analytic.SEAT_FIELDS):
                 missing = sorted(set(analytic.SEAT_FIELDS) - set(names))
                 extra = sorted(set(names) - set(analytic.SEAT_FIELDS))
                 fail("seat", (missing or extra)[0], "every field of analytic.SEAT_FIELDS once ("
                      + ("missing" if missing else "unknown") + "), or no seat at all")
             order = {k: i for i, k in enumerate(analytic.SEAT_FIELDS)}
-            object.__setattr__(self, "seat", tuple(sorted(self.seat, key=lambda kv: order[kv[0]])))
+            object.__setattr__(self, "seat_values",
+                               tuple(sorted(self.seat_values, key=lambda kv: order[kv[0]])))
             try:
-                seat = self.seat_object       # Seat validates each value (one line, SeatError)
+                seat = self.seat              # Seat validates each value (one line, SeatError)
             except analytic.SeatError as exc:
                 raise ScenarioError(f"seat: {exc}") from None
-            object.__setattr__(self, "seat", _seat_tuple(seat))   # numbers as floats
+            object.__setattr__(self, "seat_values", _seat_tuple(seat))   # numbers as floats
         if not isinstance(self.seat_name, str):
             fail("seat_name", self.seat_name, "a string")
         try:
@@ -326,7 +328,7 @@ class Scenario:
                 "obstacles": list(self.obstacles), "tire_shape": self.tire_shape,
                 "elements": self.elements, "record_s": self.record_s,
                 "params": dict(self.param_values),
-                **({"seat": dict(self.seat, name=self.seat_name)} if self.seat else {})}
+                **({"seat": dict(self.seat_values, name=self.seat_name)} if self.seat_values else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenario":
@@ -335,7 +337,7 @@ class Scenario:
         if d.get("format") != SCENARIO_FORMAT:
             raise ScenarioError(f"format: {d.get('format')!r}; expected {SCENARIO_FORMAT!r}")
         fields = {f.name for f in dataclasses.fields(cls)} - {"param_values"}
-        unknown = sorted(set(d) - fields - {"format", "params"})
+        unknown = sorted(set(d) - fields - {"format", "params", "seat"})
         if unknown:
             raise ScenarioError(f"{unknown[0]}: unknown scenario field; expected one of "
                                 + ", ".join(sorted(fields | {"params"})))
@@ -343,14 +345,14 @@ class Scenario:
         if not isinstance(params, dict):
             raise ScenarioError("params: missing table of parameter values")
         kw = {k: v for k, v in d.items() if k in fields}
-        if "seat" in kw:
-            seat = kw.pop("seat")
+        if "seat" in d:
+            seat = d["seat"]
             if not isinstance(seat, dict):
                 raise ScenarioError(f"seat: {seat!r}; expected a table of seat values")
             seat = dict(seat)
             kw["seat_name"] = str(seat.pop("name", ""))
-            kw["seat"] = tuple((k, float(v) if isinstance(v, int) and not isinstance(v, bool) else v)
-                               for k, v in seat.items())
+            kw["seat_values"] = tuple((k, float(v) if isinstance(v, int) and not isinstance(v, bool)
+                                       else v) for k, v in seat.items())
         for k in ("alpha", "beta", "speed_mps", "duration_s", "dt_s", "record_s"):
             if k in kw and isinstance(kw[k], int) and not isinstance(kw[k], bool):
                 kw[k] = float(kw[k])      # TOML and JSON may write 5.0 as 5
@@ -398,7 +400,7 @@ class Scenario:
         d = self.to_dict()
         d.pop("params_source")
         if "seat" in d:
-            d["seat"] = dict(self.seat)
+            d["seat"] = dict(self.seat_values)
         d.pop("record_s")
         if self.record_kept_s != self._kept(RECORD_S):
             d["record_s"] = self.record_kept_s          # None (JSON null): the whole run
