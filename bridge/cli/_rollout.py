@@ -344,7 +344,8 @@ def seat_lines(seat: dict | None) -> list[str]:
                    + "/".join(f"{1e3 * x:.1f}" for x in up) + " down "
                    + "/".join(f"{1e3 * x:.1f}" for x in dn) + " mm; end-stop impacts "
                    f"{st['impacts']} ({st['impacts_per_h']:.3g}/h, largest {st['impact_peak_acc_m_s2']:.3g} m/s2); "
-                   f"stick {st['stick_fraction']:.1%} (|v| < {1e3 * st['stick_threshold_m_s']:.2g} mm/s)")
+                   + (f"stick {st['stick_fraction']:.1%} (|v| < {1e3 * st['stick_threshold_m_s']:.2g} mm/s)"
+                      if st["stick_threshold_m_s"] > 0 else "no friction"))
         out.append(f"  {'':8} interface / floor: Wk rms {i['rms']:.3f} / {f['rms']:.3f} m/s2, VDV "
                    f"{i['vdv']:.3g} / {f['vdv']:.3g}, MTVV {i['mtvv']:.3g} / {f['mtvv']:.3g}, crest "
                    f"{i['crest']:.3g} / {f['crest']:.3g}, A(8) {i['a8']:.3f} / {f['a8']:.3f} m/s2")
