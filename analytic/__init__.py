@@ -42,3 +42,7 @@ from . import _seatclass      # noqa: E402  the standards' seat tests (classes, 
 from ._seatclass import *     # noqa: F401,F403,E402
 __all__ += _seatclass.__all__
 __all__ += _profile.__all__
+
+from . import _measured       # noqa: E402  a measured surface's four-wheel input
+from ._measured import *      # noqa: F401,F403,E402
+__all__ += _measured.__all__

@@ -247,14 +247,19 @@ class AnalyticReference:
 
 
 def analytic_reference(model: analytic.LinearModel, hf: Heightfield, speed_mps: float,
-                       dt_s: float, *, band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S
-                       ) -> AnalyticReference:
+                       dt_s: float, *, band_hz=BAND_HZ, seg_s: float = WELCH_SEG_S,
+                       inputs: analytic.WheelInput | None = None) -> AnalyticReference:
     """The `AnalyticReference` of a heightfield driven at speed_mps, for runs stepped at dt_s.
 
     Level 4's analytic PSD as Welch estimates it: the heightfield's cosines (the same
     cross-slope draws, regenerated once from its seed), through the linear model (one
     frequency response per cosine, shared by the outputs and the tire forces), smeared by
     the Hann kernel (`analytic.welch_expectation_cosines`); docs/twin.md.
+
+    inputs : a measured surface's four-wheel input on an even frequency grid (a terrain
+        file, `analytic.measured_wheel_input`) instead of the heightfield's cosines: each
+        bin becomes cosines of its power (`analytic.measured_phasors`), so that the same
+        sum gives the Welch expectation of the continuous spectrum
 
     Raises
     ------
@@ -263,7 +268,10 @@ def analytic_reference(model: analytic.LinearModel, hf: Heightfield, speed_mps: 
     """
     V = float(speed_mps)
     fs = 1.0 / dt_s
-    fk, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
+    if inputs is not None:
+        fk, U = analytic.measured_phasors(inputs)
+    else:
+        fk, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
     if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
         raise CompareError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
                            f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "

@@ -27,6 +27,7 @@ from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obs
 __all__ = ["Scenario", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
            "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
            "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S", "kept_record_s"]
+__all__ += ["file_sha256"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
 VEHICLES = analytic.VEHICLES
@@ -103,6 +104,12 @@ class Scenario:
     record_s : analysed seconds kept at full rate, s (level 3, the time-domain tensile
         fraction, the playback); a record as long as the run, or any run with obstacles,
         keeps the whole run (`record_kept_s`)
+    terrain_file : a measured terrain file (.crg or two-track .csv) the engine drives and
+        whose measured spectra the linear model takes, as an absolute path, or "" (the
+        synthesised terrain of alpha, beta); alpha and beta are then the file's own fit,
+        for the record (docs/terrain-files.md, 'Both models over the file')
+    terrain_sha256 : the file's content hash (hex), or "": part of the key, and checked
+        against the file when a run reads it
     """
 
     params_name: str
@@ -122,6 +129,8 @@ class Scenario:
     elements: str = "linear"
     record_s: float = RECORD_S
     params_source: str = field(default="", compare=False)
+    terrain_file: str = ""
+    terrain_sha256: str = ""
 
     def __post_init__(self):
         # canonical order (analytic.FIELDS): equal values make equal scenarios
@@ -141,7 +150,8 @@ class Scenario:
                duration_s: float = DEFAULT_DURATION_S, dt_s: float = DEFAULT_DT_S,
                seed: int = 0, track_model: str = "paper",
                tires: tuple | list | str = TIRE_MODES, obstacles=(), tire_shape: str = "point",
-               elements: str = "linear", record_s: float = RECORD_S) -> "Scenario":
+               elements: str = "linear", record_s: float = RECORD_S,
+               terrain_file: str | Path | None = None) -> "Scenario":
         """A Scenario from a parameter set (object, shipped name or TOML path; default the
         vehicle's shipped set) and a terrain (a `TerrainPSD` or a preset name; default
         forestry)."""
@@ -159,13 +169,16 @@ class Scenario:
             psd = FLAT_TERRAIN if terrain == "flat" else analytic.terrain(terrain or "forestry")
         if isinstance(tires, str):
             tires = TIRE_MODES if tires == "both" else (tires,)
+        file_kw = {}
+        if terrain_file is not None:
+            file_kw = _terrain_file_fields(terrain_file)
         return cls(params_name=params.name, params_source=params.source,
                    param_values=_params_tuple(params), vehicle=vehicle,
                    terrain=psd.name or "custom", alpha=float(psd.alpha), beta=float(psd.beta),
                    speed_mps=float(speed_mps), duration_s=float(duration_s), dt_s=float(dt_s),
                    seed=seed, track_model=track_model, tires=tuple(tires),
                    obstacles=tuple(obstacles), tire_shape=tire_shape, elements=elements,
-                   record_s=float(record_s))
+                   record_s=float(record_s), **file_kw)
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed, checked like a new one."""
@@ -248,6 +261,13 @@ class Scenario:
                 math.isfinite(self.record_s) and MIN_RECORD_S <= self.record_s <= MAX_DURATION_S):
             fail("record_s", self.record_s, f"a number {MIN_RECORD_S:g} .. {MAX_DURATION_S:g} s "
                  "(at least the run's duration_s keeps the whole run)")
+        if not isinstance(self.terrain_file, str) or not isinstance(self.terrain_sha256, str):
+            fail("terrain_file", self.terrain_file, "a path (str) with its terrain_sha256 (str)")
+        if bool(self.terrain_file) != bool(self.terrain_sha256) or (self.terrain_sha256 and not (
+                len(self.terrain_sha256) == 64
+                and all(c in "0123456789abcdef" for c in self.terrain_sha256))):
+            fail("terrain_sha256", self.terrain_sha256, "the file's sha256 (64 hex digits) with "
+                 "terrain_file, or both empty")
         if len(self.obstacles) > MAX_OBSTACLES:
             fail("obstacles", f"{len(self.obstacles)} obstacles", f"at most {MAX_OBSTACLES} (each "
                  "adds a passage analysis and three files)")
@@ -283,7 +303,9 @@ class Scenario:
                 "seed": self.seed, "track_model": self.track_model, "tires": list(self.tires),
                 "obstacles": list(self.obstacles), "tire_shape": self.tire_shape,
                 "elements": self.elements, "record_s": self.record_s,
-                "params": dict(self.param_values)}
+                "params": dict(self.param_values),
+                **({"terrain_file": self.terrain_file, "terrain_sha256": self.terrain_sha256}
+                   if self.terrain_file else {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Scenario":
@@ -348,9 +370,33 @@ class Scenario:
         for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
             if d[k] == default:
                 d.pop(k)
-        if self.duration_s > TERRAIN_PERIOD_MAX_S and not self.obstacles:
+        # a terrain file enters as its content (the hash), not where it lies; a run on one
+        # is held whole (no repeated period)
+        d.pop("terrain_file", None)
+        if self.duration_s > TERRAIN_PERIOD_MAX_S and not self.obstacles and not self.terrain_file:
             d["terrain_period_max_s"] = TERRAIN_PERIOD_MAX_S
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _terrain_file_fields(path) -> dict:
+    """terrain_file (absolute) and terrain_sha256 of a terrain file; ScenarioError if it
+    cannot be read."""
+    p = Path(path).expanduser()
+    try:
+        digest = file_sha256(p)
+    except OSError as exc:
+        raise ScenarioError(f"terrain_file: {str(p)!r} cannot be read ({exc.strerror}); "
+                            "expected a .crg or .csv terrain file") from None
+    return {"terrain_file": str(p.resolve()), "terrain_sha256": digest}
+
+
+def file_sha256(path) -> str:
+    """The sha256 of a file's bytes (hex): what a Scenario records of a terrain file."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def _toml_value(v) -> str:

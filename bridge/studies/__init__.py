@@ -14,3 +14,7 @@ from ._reproduce import *      # noqa: F401,F403
 from ._twin import *           # noqa: F401,F403
 
 __all__ = [name for mod in (_twin, _passage, _envelope, _optimize, _reproduce, _engine_record) for name in mod.__all__]
+
+from . import _terrain_file  # noqa: E402
+from ._terrain_file import *  # noqa: F401,F403,E402  a scenario over a terrain file
+__all__ += _terrain_file.__all__

@@ -22,6 +22,9 @@ from skidder.bridge.scenario import Scenario
 from ._passage import PASSAGE_UNITS, passage_analysis
 from skidder.bridge.terrain import (PERIOD_MAX_S, default_dx, disc_profile_heightfield,
                                     lay_obstacles, min_feature_m, synthesize)
+from skidder.bridge.terrain import file_heightfield
+
+from ._terrain_file import file_wheel_input, scenario_terrain_profile
 
 __all__ = ["TwinRun", "run_twin", "RIDE_UNITS", "scenario_heightfield", "obstacle_origin_m",
            "CELLS_PER_FEATURE"]
@@ -93,7 +96,10 @@ class TwinRun:
             "steps_per_s": float(np.mean([c.steps_per_s for c in comps.values()])),
             "terrain_seed": s.seed,
             "params": s.params_name, "params_source": s.params_source, "model": s.vehicle,
-            "terrain": {"name": s.terrain, "alpha": s.alpha, "beta": s.beta},
+            "terrain": {"name": s.terrain, "alpha": s.alpha, "beta": s.beta,
+                        **({"file": s.terrain_file, "sha256": s.terrain_sha256,
+                            "resampling": self.hfield.meta.get("resampling")}
+                           if s.terrain_file else {})},
             "track_model": s.track_model, "speed_kmh": s.speed_kmh, "duration_s": s.duration_s,
             "dt_s": s.dt_s, "tires": list(comps), "band_hz": list(BAND_HZ),
             # level 3 (same realisation), the time-domain tensile fraction and the
@@ -181,6 +187,9 @@ def run_twin(scenario: Scenario, *, progress=None,
     params = s.params
     lin = s.linear_model()
     hf = scenario_heightfield(s)
+    ref_kw = {}
+    if s.terrain_file:         # the linear model takes the file's measured spectra
+        ref_kw["inputs"] = file_wheel_input(scenario_terrain_profile(s), params, s.speed_mps)
     # geometric elements are a contact-model option: a bonded ground point is prescribed
     # in world z and keeps the linear tire tendon
     specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
@@ -192,7 +201,8 @@ def run_twin(scenario: Scenario, *, progress=None,
 
     def finished(i: int, result) -> None:
         if "ref" not in jobs:     # one reference for every mode
-            jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s)
+            jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s,
+                                      **ref_kw)
         ref = jobs["ref"]
         jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
         if meanwhile is not None and "meanwhile" not in jobs:
@@ -233,11 +243,15 @@ def scenario_heightfield(s: Scenario):
     dx = None
     if s.obstacles:
         dx = min(default_dx(s.speed_mps), min_feature_m(s.obstacles) / CELLS_PER_FEATURE)
-    # obstacles are laid once along the whole run: its terrain is held whole, not
-    # repeated (terrain.PERIOD_MAX_S)
-    hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
-                    seed=s.seed, track_model=s.track_model, dx_m=dx,
-                    period_max_s=None if s.obstacles else PERIOD_MAX_S)
+    if s.terrain_file:         # the file's own tracks behind the lead-in, held whole
+        hf = file_heightfield(scenario_terrain_profile(s), params, speed_mps=s.speed_mps,
+                              duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256)
+    else:
+        # obstacles are laid once along the whole run: its terrain is held whole, not
+        # repeated (terrain.PERIOD_MAX_S)
+        hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
+                        seed=s.seed, track_model=s.track_model, dx_m=dx,
+                        period_max_s=None if s.obstacles else PERIOD_MAX_S)
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":

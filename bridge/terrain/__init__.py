@@ -12,3 +12,7 @@ from ._obstacles import *  # noqa: F401,F403
 from ._files import *  # noqa: F401,F403  OpenCRG and CSV profiles in and out
 
 __all__ = list(_heightfield.__all__) + list(_obstacles.__all__) + list(_files.__all__)
+
+from . import _drive  # noqa: E402
+from ._drive import *  # noqa: F401,F403,E402  a measured file as the engine's ground
+__all__ += list(_drive.__all__)

@@ -1,0 +1,85 @@
+"""A scenario over a measured terrain file: its tracks, its ground, its four-wheel input.
+
+The engine drives the file's surface (`terrain.file_heightfield`); the linear model takes
+the file's measured auto- and cross-spectra (`analytic.measured_wheel_input`), for
+`skidder response` as for the reference a rollout is compared with (the Welch
+expectation of the output spectra over the measured 4 x 4 input). Level 3 needs nothing
+more: it drives the linear model with the wheel paths the engine traversed, which are
+now the file's own tracks (enveloped by the contact sphere). docs/terrain-files.md,
+'Both models over the file'.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from skidder import analytic
+from skidder.bridge.scenario import Scenario, ScenarioError, file_sha256
+from skidder.bridge.terrain import (TerrainFileError, check_file_length, detrended_tracks,
+                                    read_profile)
+
+__all__ = ["scenario_terrain_profile", "file_track_spectra", "file_wheel_input",
+           "FILE_BAND_LO_HZ", "FILE_INPUT_TOP_HZ", "FILE_INPUT_STEP_HZ", "check_terrain_file"]
+
+FILE_BAND_LO_HZ = 0.5       # the comparison band's low end (compare.BAND_HZ)
+FILE_INPUT_TOP_HZ = 30.0    # the input grid's top: past the band (20 Hz) by Hann's reach
+# the reference's input grid: 1/16 of the 8 s Welch bin, so that the cosines that stand
+# for the measured continuous spectrum sum to its Welch expectation (the Hann kernel's
+# main lobe spans 4 bins, 64 grid steps)
+FILE_INPUT_STEP_HZ = 0.125 / 16
+SEGMENT_MAX_M = 364.0       # as the file analysis: 4/0.011 m (ISO 8608's band from bin 4)
+MIN_SEGMENTS = 4            # Welch segments the file holds at least (75 % overlap)
+FIRST_BIN = 4               # the band's low end lies at or above this Welch bin
+
+
+def scenario_terrain_profile(s: Scenario):
+    """The scenario's terrain file read at the vehicle's half-track, checked against the
+    hash the scenario recorded (`TerrainProfile`)."""
+    if not s.terrain_file:
+        raise ScenarioError("terrain_file: this scenario has no terrain file")
+    p = Path(s.terrain_file)
+    try:
+        digest = file_sha256(p)
+    except OSError as exc:
+        raise TerrainFileError(f"{p}: cannot be read ({exc.strerror}); the scenario drives it")
+    if digest != s.terrain_sha256:
+        raise TerrainFileError(f"{p}: its content changed since the scenario was made (sha256 "
+                               f"{digest[:12]}..., recorded {s.terrain_sha256[:12]}...); "
+                               "expected the same file")
+    return read_profile(p, half_track_m=s.params.T)
+
+
+def check_terrain_file(profile, params, *, speed_mps: float, duration_s: float) -> None:
+    """Refuse a file too short for the run (one line naming it, its length and the length
+    needed), before any work."""
+    check_file_length(profile, params, speed_mps=speed_mps, duration_s=duration_s)
+    detrended_tracks(profile)       # both tracks
+
+
+def file_track_spectra(profile, speed_mps: float) -> analytic.TrackSpectra:
+    """The file's track cross-spectra for a run at speed_mps: Welch segments as long as
+    the file holds MIN_SEGMENTS times, at most SEGMENT_MAX_M, and long enough that the
+    band's low end (FILE_BAND_LO_HZ at this speed) is at least bin FIRST_BIN."""
+    z = detrended_tracks(profile)
+    seg = min(profile.length_m / (1 + (MIN_SEGMENTS - 1) * 0.25), SEGMENT_MAX_M)
+    need = FIRST_BIN * speed_mps / FILE_BAND_LO_HZ
+    if seg < need:
+        raise TerrainFileError(
+            f"{profile.path}: {profile.length_m:.2f} m long holds {MIN_SEGMENTS} Welch segments "
+            f"of only {seg:.2f} m; the spectra at {speed_mps * 3.6:g} km/h need segments of "
+            f">= {need:.2f} m (a file >= {need * 1.75:.2f} m)")
+    return analytic.track_spectra(z, profile.dx_m, segment_m=seg, where=profile.path)
+
+
+def file_wheel_input(profile, params, speed_mps: float, *, spectra=None,
+                     freq_hz=None) -> analytic.WheelInput:
+    """The measured four-wheel input of the file's surface at speed_mps (the linear
+    interpolant of its samples, `analytic.measured_wheel_input`), on an even grid
+    FILE_INPUT_STEP_HZ .. FILE_INPUT_TOP_HZ unless given freq_hz."""
+    sp = file_track_spectra(profile, speed_mps) if spectra is None else spectra
+    f = (FILE_INPUT_STEP_HZ * np.arange(1, int(round(FILE_INPUT_TOP_HZ / FILE_INPUT_STEP_HZ)) + 1)
+         if freq_hz is None else freq_hz)
+    return analytic.measured_wheel_input(f, sp, speed_mps, wheelbase_m=params.WB,
+                                         sample_dx_m=profile.dx_m)
