@@ -10,6 +10,7 @@ from skidder import analytic
 from ._common import (UNITS_RIDE, CLIError, add_band_arg, add_out_args, add_params_args,
                       add_terrain_args, band_from_args, bounded, load_vehicle, speed_from_args,
                       terrain_from_args, to_json, warn_deprecated, write_atomic)
+from ._common import file_terrain, terrain_file_from_args
 from skidder.bridge.io import out_dir, out_file
 
 MODES_FILES = ("modes.json", "modes.png")
@@ -114,7 +115,7 @@ def run_modes(args) -> int:
 
 
 def response_summary(params, model, psd, speed, band, seed, track_model, *,
-                     exposure_h: float = 8.0) -> dict:
+                     exposure_h: float = 8.0, spectra=None, terrain_file=None) -> dict:
     """The analytic response: spectra, rms and validity figures, as a JSON-ready dict.
 
     With a seat (``params.seat``) also "seat": `analytic.seat_exposure` and the seat's
@@ -123,8 +124,12 @@ def response_summary(params, model, psd, speed, band, seed, track_model, *,
     f0, f1 = min(lo, 0.1), max(hi, 30.0)
     # integer steps, ending at or past HI: arange's float end can stop one step short
     f = f0 + FREQ_STEP_HZ * np.arange(int(np.ceil((f1 - f0) / FREQ_STEP_HZ - 1e-9)) + 1)
-    inputs = analytic.wheel_input(f, psd, speed, wheelbase_m=params.WB,
-                                  half_track_m=params.T, track_model=track_model, seed=seed)
+    if spectra is not None:      # a terrain file: its measured 4 x 4 input
+        inputs = analytic.measured_wheel_input(f, spectra, speed, wheelbase_m=params.WB,
+                                               sample_dx_m=spectra.dx_m)
+    else:
+        inputs = analytic.wheel_input(f, psd, speed, wheelbase_m=params.WB,
+                                      half_track_m=params.T, track_model=track_model, seed=seed)
     rms = analytic.ride_rms(model, inputs, band_hz=band)
     tensile = analytic.tensile_fraction(model, inputs)
     out = {
@@ -137,6 +142,11 @@ def response_summary(params, model, psd, speed, band, seed, track_model, *,
         "tensile_fraction_linear": {w: float(x) for w, x in zip(analytic.WHEELS, tensile)},
         "_inputs": inputs,
     }
+    if terrain_file is not None:
+        out["terrain"].update(file=str(terrain_file), input="measured auto- and cross-spectra "
+                              "(analytic.measured_wheel_input); alpha, beta: the file's fit")
+        out["track_model"] = "measured"
+        out["terrain_seed"] = None
     if params.seat is not None:
         out["seat"] = {"name": params.seat.name, "occupant": params.seat.occupant,
                        **analytic.seat_exposure(model, inputs, band_hz=band, exposure_h=exposure_h)}
@@ -149,11 +159,15 @@ def run_response(args) -> int:
     if args.seat is not None:
         params = params.replace(seat=analytic.seat_from_table(args.seat, where="--seat"))
         model = analytic.model13(params) if args.model == "13dof" else analytic.model3(params)
-    psd = terrain_from_args(args)
     speed = speed_from_args(args)
     band = band_from_args(args)
+    tfile, spectra = terrain_file_from_args(args), None
+    if tfile is not None:
+        _, psd, spectra = file_terrain(tfile, params, speed_mps=speed)
+    else:
+        psd = terrain_from_args(args)
     out = response_summary(params, model, psd, speed, band, args.terrain_seed, args.track_model,
-                           exposure_h=args.exposure_h)
+                           exposure_h=args.exposure_h, spectra=spectra, terrain_file=tfile)
     inputs = out.pop("_inputs")
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -167,9 +181,14 @@ def run_response(args) -> int:
         print(to_json(out))
         return 0
     rms = out["rms"]
-    print(f"{out['model']} response, parameters {params.name}; terrain {psd.name} "
-          f"(alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at {speed * 3.6:g} km/h; "
-          f"track model {args.track_model}, terrain seed {args.terrain_seed}; band {band[0]:g}-{band[1]:g} Hz")
+    if tfile is not None:
+        print(f"{out['model']} response, parameters {params.name}; terrain file {tfile} "
+              f"(measured spectra; its fit alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at "
+              f"{speed * 3.6:g} km/h; band {band[0]:g}-{band[1]:g} Hz")
+    else:
+        print(f"{out['model']} response, parameters {params.name}; terrain {psd.name} "
+              f"(alpha {psd.alpha:.3g}, beta {psd.beta:.4g}) at {speed * 3.6:g} km/h; "
+              f"track model {args.track_model}, terrain seed {args.terrain_seed}; band {band[0]:g}-{band[1]:g} Hz")
     print(f"{'':10}{'z (m/s2)':>10}{'theta':>10}{'phi':>10}   (theta, phi in rad/s2)")
     for kind in ("unweighted", "weighted"):
         r = rms[kind]

@@ -237,3 +237,39 @@ def band_from_args(args) -> tuple[float, float]:
         raise CLIError(f"--band-hz: {lo!r} {hi!r} must satisfy 0 < LO < HI <= "
                        f"{MAX_BAND_HZ:g} (Hz)")
     return float(lo), float(hi)
+
+
+TERRAIN_FILE_SUFFIXES = (".crg", ".csv")
+
+
+def terrain_file_from_args(args):
+    """The terrain file --terrain names (a .crg or .csv path), or None for a PSD name."""
+    from pathlib import Path
+    t = getattr(args, "terrain", None)
+    if t is None or not Path(t).suffix.lower() in TERRAIN_FILE_SUFFIXES:
+        return None
+    if getattr(args, "alpha", None) is not None or getattr(args, "beta", None) is not None:
+        raise CLIError(f"--terrain {t}: a terrain file takes no --alpha/--beta (its own "
+                       "spectra are the input)")
+    return Path(t)
+
+
+def file_terrain(path, params, *, speed_mps: float, duration_s: float | None = None):
+    """A terrain file read at the vehicle's half-track and checked for a run (its length
+    for duration_s, if given; the Welch segments its spectra need at this speed), with
+    its own power-law fit (mean over the tracks, for the record).
+
+    Returns (TerrainProfile, analytic.TerrainPSD named "file", analytic.TrackSpectra);
+    a TerrainFileError or ProfileError (SkidderError: exit 2) names the file.
+    """
+    from skidder.bridge.studies import check_terrain_file, file_track_spectra
+    from skidder.bridge.terrain import read_profile
+    prof = read_profile(path, half_track_m=params.T)
+    if duration_s is not None:
+        check_terrain_file(prof, params, speed_mps=speed_mps, duration_s=duration_s)
+    spectra = file_track_spectra(prof, speed_mps)
+    fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks,
+                                   half_track_m=None, where=str(path))
+    alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
+    beta = float(np.mean([f.beta for f in fit.fits]))
+    return prof, analytic.TerrainPSD(alpha, beta, "file"), spectra

@@ -19,6 +19,7 @@ from skidder.bridge.terrain import (LEAD_RAMP_S, LEAD_SETTLE_S, PERIOD_MAX_S, WR
 
 from ._common import (CLIError, add_out_args, add_params_args, add_terrain_args, bounded,
                       load_vehicle, speed_from_args, terrain_from_args, to_json)
+from ._common import file_terrain, terrain_file_from_args
 
 UNITS = {"z": "m/s^2", "theta": "rad/s^2", "phi": "rad/s^2"}
 
@@ -88,7 +89,9 @@ def register(sub) -> None:
         "contact closed (the linear model's assumption); contact is honest one-sided contact, "
         "where lift-off is measured.")
     add_params_args(p)
-    add_terrain_args(p, extra=", or flat (no relief: ground for --obstacle)")
+    add_terrain_args(p, extra=", or flat (no relief: ground for --obstacle), or a terrain "
+                     "file (.crg or two-track .csv: the engine drives its surface, the linear "
+                     "model takes its measured spectra)")
     p.add_argument("--duration-s", type=bounded("duration", MIN_DURATION_S, MAX_DURATION_S,
                                                 unit="s", lo_open=False,
                                                 why=f"two {WELCH_SEG_S:g} s Welch segments at least"),
@@ -156,9 +159,12 @@ def scenario_from_args(args) -> Scenario:
     check_engine_run(params, args.model, speed, args.duration_s, args.dt_s,
                      2 if args.tires == "both" else 1,
                      kept_record_s(record_s, duration_s=args.duration_s, obstacles=args.obstacle),
-                     whole_grid=bool(args.obstacle))
+                     whole_grid=bool(args.obstacle) or terrain_file_from_args(args) is not None)
     obstacles = [parse_obstacle(o).spec for o in args.obstacle]   # ObstacleError names the field
-    if args.terrain == "flat":
+    tfile = terrain_file_from_args(args)
+    if tfile is not None:      # a measured surface: its own tracks and spectra
+        _, psd, _ = file_terrain(tfile, params, speed_mps=speed, duration_s=args.duration_s)
+    elif args.terrain == "flat":
         if args.alpha is not None or args.beta is not None:
             raise CLIError("--terrain flat: takes no --alpha/--beta")
         psd = FLAT_TERRAIN
@@ -178,7 +184,7 @@ def scenario_from_args(args) -> Scenario:
                            speed_mps=speed, duration_s=args.duration_s,
                            dt_s=args.dt_s, seed=args.terrain_seed, track_model=args.track_model,
                            tires=args.tires, obstacles=obstacles, tire_shape=args.tire_shape,
-                           elements=args.elements, record_s=record_s)
+                           elements=args.elements, record_s=record_s, terrain_file=tfile)
 
 
 def run_rollout(args) -> int:
@@ -231,8 +237,10 @@ def findings_lines(mode: str, findings) -> list[str]:
 def _print_table(s, out, run) -> None:
     """The summary ``s`` of the TwinRun ``run`` as text (the findings and the engine's
     tensile fractions from its results' records)."""
-    print(f"skidder rollout: {s['model']} {s['params']}, terrain {s['terrain']['name']} "
-          f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}), "
+    tname = s['terrain'].get('file') or s['terrain']['name']
+    print(f"skidder rollout: {s['model']} {s['params']}, terrain {tname} "
+          f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}"
+          f"{', its fit' if 'file' in s['terrain'] else ''}), "
           f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, terrain seed "
           f"{s['terrain_seed']}")
     w = s["welch"]
