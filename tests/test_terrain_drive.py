@@ -227,3 +227,46 @@ def test_engine_over_the_file_against_the_linear_model(csv_200m):
     summ = run.summary()
     assert summ["terrain"]["sha256"] == s.terrain_sha256
     assert summ["terrain"]["resampling"]["max_abs_m"] < 1e-7
+
+
+@pytest.mark.engine
+def test_a_log_written_into_a_file_passes_as_the_obstacle_of_that_shape(tmp_path):
+    """A half-round log (d = 0.2 m) on flat ground, written into a CSV at 10 mm, against
+    ``--obstacle log:x=3,d=0.2`` on flat terrain; disc tires, both tire modes, 16 s."""
+    from skidder.bridge.engine import SPHERE_RADIUS_M
+    from skidder.bridge.studies import file_passages, run_twin
+    from skidder.bridge.terrain import LEAD_SETTLE_S
+    d_log, x_log, dx = 0.2, 3.0, 0.01
+    spec = f"log:x={x_log:g},d={d_log:g}"
+    obs = Scenario.create(terrain="flat", duration_s=16.0, tires="both", obstacles=(spec,),
+                          tire_shape="disc")
+    r_obs = run_twin(obs, progress=False)
+    # the file's distance 0 is where the ramp ends; the front axle is there WB + V LEAD_SETTLE_S
+    # ahead of it at the analysis start (the rear wheels settle on the file first)
+    a = d_log / 2
+    dist = dx * np.arange(6000)
+    u = (dist - (PARAMS.WB + V * LEAD_SETTLE_S + x_log)) / a
+    z = np.where(np.abs(u) <= 1, a + a * np.sqrt(np.clip(1 - u**2, 0, None)), 0.0)   # a circle on the ground
+    f = tmp_path / "log.csv"
+    f.write_text("distance_m,right_m,left_m\n"
+                 + "\n".join(f"{p:.4f},{h:.9f},{h:.9f}" for p, h in zip(dist, z)) + "\n")
+    s = Scenario.create(terrain=analytic.TerrainPSD(1e-4, 2.0, "file"), duration_s=16.0,
+                        tires="both", tire_shape="disc", terrain_file=f, record_s=16.0)
+    run = run_twin(s, progress=False)
+    po, pf = r_obs.passages[0], file_passages(run, [spec])[0]
+    # Tolerance from the grids: both sample the circle (10 mm here, 9.92 mm in the obstacle
+    # run) and interpolate linearly, each below it by <= dx²/8 |z''|; the disc (radius
+    # rho = R - r) touches the log from the angle asin((rho - a)/(rho + a)) = 50.4 deg up,
+    # where |z''| <= 1/(a sin³) = 21.9 1/m: the surfaces differ by delta <= 5.5e-4 m on
+    # the arc the wheels meet, 0.55 % of the log's radius, and the passage measures (linear
+    # in the profile for the linear model; measured: <= 0.11 % for all three sources)
+    # change by about delta / a
+    rho = PARAMS.R - SPHERE_RADIUS_M
+    sin0 = (rho - a) / (rho + a)
+    delta = (dx**2 + r_obs.hfield.dx_m**2) / 8 / (a * sin0**3)
+    tol = delta / a
+    for src in ("contact", "bonded", "linear"):
+        for ch in ("z", "theta"):          # a straight log excites no roll
+            for k in ("peak", "vdv"):
+                mo, mf = po.metrics[src][ch][k], pf.metrics[src][ch][k]
+                assert mf == pytest.approx(mo, rel=tol), (src, ch, k, mf, mo, tol)

@@ -20,7 +20,7 @@ from skidder.bridge.scenario import Scenario, ScenarioError, file_sha256
 from skidder.bridge.terrain import (TerrainFileError, check_file_length, detrended_tracks,
                                     read_profile)
 
-__all__ = ["scenario_terrain_profile", "file_track_spectra", "file_wheel_input",
+__all__ = ["scenario_terrain_profile", "file_track_spectra", "file_wheel_input", "file_passages",
            "FILE_BAND_LO_HZ", "FILE_INPUT_TOP_HZ", "FILE_INPUT_STEP_HZ", "check_terrain_file"]
 
 FILE_BAND_LO_HZ = 0.5       # the comparison band's low end (compare.BAND_HZ)
@@ -83,3 +83,34 @@ def file_wheel_input(profile, params, speed_mps: float, *, spectra=None,
          if freq_hz is None else freq_hz)
     return analytic.measured_wheel_input(f, sp, speed_mps, wheelbase_m=params.WB,
                                          sample_dx_m=profile.dx_m)
+
+
+def file_passages(run, features) -> list:
+    """The passage measures (`passage_analysis`) of discrete features a terrain file
+    carries in its own surface, declared as obstacle SPECs (``log:x=3,d=0.2``: where and
+    how large; x from the front axle at the analysis start, as for ``--obstacle``).
+    Nothing is laid: the declaration only places the passage windows, so that a feature
+    written into a file and the ``--obstacle`` of that shape are measured alike.
+
+    run : a `TwinRun` over a terrain file with its whole record kept
+        (``record_s >= duration_s``)
+    features : obstacle SPEC texts or `Obstacle` objects
+    """
+    import dataclasses
+
+    from skidder.bridge.scenario import parse_obstacle
+
+    from ._passage import passage_analysis
+    from ._twin import obstacle_origin_m
+    s = run.scenario
+    if not s.terrain_file:
+        raise ScenarioError("terrain_file: file_passages measures a run over a terrain file")
+    if not all(r.recorded_all for r in run.results.values()):
+        raise ScenarioError(f"record_s: {s.record_s:g} s keeps part of the run; the passages "
+                            f"need all of it (record_s >= duration_s = {s.duration_s:g} s)")
+    obs = tuple(parse_obstacle(f) for f in features)
+    hf = run.hfield
+    origin = obstacle_origin_m(s.params, s.speed_mps, hf)
+    ref = dataclasses.replace(run.reference, hfield=dataclasses.replace(
+        hf, obstacles=obs, obstacle_origin_m=origin))
+    return passage_analysis(run.results, ref)
