@@ -270,3 +270,37 @@ def test_a_log_written_into_a_file_passes_as_the_obstacle_of_that_shape(tmp_path
             for k in ("peak", "vdv"):
                 mo, mf = po.metrics[src][ch][k], pf.metrics[src][ch][k]
                 assert mf == pytest.approx(mo, rel=tol), (src, ch, k, mf, mo, tol)
+
+
+@pytest.mark.engine
+def test_record_over_a_file_then_identify_beside_the_files_own_fit(tmp_path, capsys):
+    """A 300 m file at 5 mm of forestry's G(n) (alpha 1e-4, beta 1.7528; paper-mean
+    coherence, what identify assumes), recorded by the 3-DOF engine (bonded, 180 s), then
+    identified: the vehicle's alpha, beta beside the file's fit over the same band."""
+    f = write_csv(tmp_path / "id.csv", tracks(300.0, 0.005, 11), 0.005)
+    rec = tmp_path / "id.npz"
+    assert main(["record", "--model", "3dof", "--tires", "bonded", "--terrain", str(f),
+                 "--duration-s", "180", "--npz", str(rec)]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(rec), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ff = out["terrain_file_fit"]
+    n_lo, n_hi = ff["band_cpm"]
+    assert n_lo == pytest.approx(0.375 / V, rel=0.01) and n_hi == pytest.approx(25 / V, rel=0.01)
+    fits = ff["tracks"].values()
+    # the file's fit is a known answer: its 95 % interval holds the truth on each track
+    # (3.29 sd: 99.9 %, for the two tracks and two parameters together)
+    for fit in fits:
+        sd_b = (fit["beta_ci"][1] - fit["beta_ci"][0]) / (2 * 1.96)
+        assert abs(fit["beta"] - PSD.beta) < 3.29 * sd_b
+    # the vehicle's identification against the file's own fit (mean of the tracks): within
+    # 3.29 combined sd; identify's OLS se treats its Welch bins as independent, and at 75 %
+    # overlap neighbours correlate 0.49 and 0.048 (docs/terrain-files.md), inflating the
+    # variance of a regression on them by about 1 + 2 (0.49² + 0.048²) = 1.48
+    beta_f = np.mean([fit["beta"] for fit in fits])
+    la_f = np.mean([np.log10(fit["alpha"]) for fit in fits])
+    sd_bf = np.mean([(fit["beta_ci"][1] - fit["beta_ci"][0]) / (2 * 1.96) for fit in fits])
+    sd_af = np.mean([np.log10(fit["alpha_ci"][1] / fit["alpha_ci"][0]) / (2 * 1.96) for fit in fits])
+    infl = np.sqrt(1.48)
+    assert abs(out["beta"] - beta_f) < 3.29 * np.hypot(infl * out["beta_se"], sd_bf)
+    assert abs(np.log10(out["alpha"]) - la_f) < 3.29 * np.hypot(infl * out["log10_alpha_se"], sd_af)

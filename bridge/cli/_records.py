@@ -17,6 +17,7 @@ from skidder import analytic
 from skidder.analytic import load_params, model3
 from skidder.bridge.io import out_dir, out_file
 
+from ._common import file_terrain, terrain_file_from_args
 from ._common import (KMH, CLIError, add_band_arg, add_force_arg, add_out_args, add_terrain_args, bounded,
                       bounded_int, speed_from_args, terrain_from_args, to_json, warn_deprecated,
                       write_atomic)
@@ -302,6 +303,12 @@ def run_identify(args) -> int:
                                  smear=not args.pointwise)
     out = res.as_dict()
     out["speed_kmh"] = speed / KMH
+    file_fit = None
+    if record.meta.get("terrain_file"):     # a record over a terrain file: its own fit beside
+        file_fit, why = _file_fit_beside(record, res, params)
+        if why:
+            warnings.append(why)
+        out["terrain_file_fit"] = file_fit
     out["warnings"] = warnings
     for w in warnings:
         print(f"skidder identify: warning: {w}", file=sys.stderr)
@@ -328,7 +335,41 @@ def run_identify(args) -> int:
     print(f"G(n) = {res.alpha:.4g} n^-{res.beta:.4f}  (r2 {res.r2:.4f}; se: beta "
           f"{res.beta_se:.3g}, log10 alpha {res.log10_alpha_se:.3g}, OLS)")
     print(f"median Eq. (15) error {np.median(res.eps):.3f}; alpha in m^3, n in cycles/m")
+    if file_fit is not None:
+        lo, hi = file_fit["band_cpm"]
+        print(f"the terrain file's own fit over {lo:.3g}-{hi:.3g} cycles/m "
+              f"({file_fit['file']}), beside the identified:")
+        print(f"{'':22}{'alpha (m^3)':>11}  {'':24}{'beta':>7}")
+        print(f"{'identified (vehicle)':22}{res.alpha:11.4g}  "
+              f"{'(log10 se ' + format(res.log10_alpha_se, '.3g') + ')':24}"
+              f"{res.beta:7.4f}  (se {res.beta_se:.3g})")
+        for t, f in file_fit["tracks"].items():
+            ci = f"[{f['alpha_ci'][0]:.4g}, {f['alpha_ci'][1]:.4g}]"
+            print(f"{'file, ' + t + ' track':22}{f['alpha']:11.4g}  {ci:24}{f['beta']:7.4f}  "
+                  f"[{f['beta_ci'][0]:.4f}, {f['beta_ci'][1]:.4f}] (95 %)")
     return 0
+
+
+def _file_fit_beside(record, res, params):
+    """The terrain file a record was made over, fitted over the identification's spatial
+    band (n = f / V, its top cut to 4 samples a wavelength): ({"file", "band_cpm",
+    "tracks": {track: fit dict}}, None), or (None, why) when the file is gone or changed."""
+    from skidder.bridge.scenario import file_sha256
+    from skidder.bridge.terrain import read_profile
+    path = record.meta["terrain_file"]
+    try:
+        digest = file_sha256(path)
+    except OSError as exc:
+        return None, f"the record's terrain file {path} cannot be read ({exc.strerror}): no fit beside"
+    if digest != record.meta.get("terrain_sha256"):
+        return None, f"the record's terrain file {path} changed since the record: no fit beside"
+    prof = read_profile(path, half_track_m=params.T)
+    lo = float(np.min(res.n_cpm))
+    hi = float(min(np.max(res.n_cpm), 1.0 / (analytic.SAMPLES_PER_WAVELENGTH * prof.dx_m)))
+    fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks, half_track_m=None,
+                                   band_cpm=(lo, hi), where=str(path))
+    return {"file": str(path), "band_cpm": [lo, hi],
+            "tracks": {t: f.as_dict() for t, f in zip(fit.tracks, fit.fits)}}, None
 
 
 def run_record(args) -> int:
@@ -339,7 +380,8 @@ def run_record(args) -> int:
     path = (out_file("--csv", args.csv, suffixes=(".csv",), force=args.force) if args.csv is not None
             else out_file("--npz", args.npz, suffixes=(".npz",), force=args.force))
     speed = speed_from_args(args)
-    psd = terrain_from_args(args)
+    tfile = terrain_file_from_args(args)
+    psd = terrain_from_args(args) if tfile is None else None
     duration = args.duration_s
     name = args.params or ("table3-unsuspended" if args.model == "3dof" else "table3")
     params = load_params(name)
@@ -347,16 +389,23 @@ def run_record(args) -> int:
     if params.vehicle != args.model:
         raise CLIError(f"--params: {params.name!r} describes the {params.vehicle} vehicle; "
                        f"--model is {args.model} (drop --model, or give a {args.model} set)")
-    check_engine_run(params, args.model, speed, duration, 1e-3, 1)
+    check_engine_run(params, args.model, speed, duration, 1e-3, 1, whole_grid=tfile is not None)
+    prof = None
+    if tfile is not None:      # the engine drives the file's own surface
+        prof, psd, _ = file_terrain(tfile, params, speed_mps=speed, duration_s=duration)
     record = engine_record(params, vehicle=args.model, tires=args.tires, psd=psd,
                            speed_mps=speed, seed=args.terrain_seed,
-                           track_model=args.track_model, duration_s=duration, progress=None)
+                           track_model=args.track_model, duration_s=duration, progress=None,
+                           profile=prof)
     write_atomic(path, analytic.record_to_csv(record) if args.csv is not None
                  else analytic.record_to_npz(record))
     lost = record.meta["contact_loss_fraction"]
+    where = (f"terrain file {tfile} (its fit alpha {psd.alpha:.3g}, beta {psd.beta:.4g})"
+             if tfile is not None else f"terrain {psd.name} (alpha {psd.alpha:.3g}, beta "
+             f"{psd.beta:.4g})")
+    seed = "" if tfile is not None else f", terrain seed {args.terrain_seed}"
     print(f"{path}: {record.duration_s:g} s at {record.fs_hz:g} Hz, {args.model} {name}, "
-          f"tires {args.tires}, terrain {psd.name} (alpha {psd.alpha:.3g}, beta "
-          f"{psd.beta:.4g}) at {speed / KMH:g} km/h, terrain seed {args.terrain_seed}; tires "
+          f"tires {args.tires}, {where} at {speed / KMH:g} km/h{seed}; tires "
           "off the ground "
           + ", ".join(f"{x:.1%}" for x in lost))
     return 0

@@ -144,7 +144,9 @@ def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) ->
     span of the file, m."""
     ramp_end = hf.ramp_end_m
     du = hf.dx_m * m
-    n = int(math.floor((hf.x_end_m - ramp_end) / du + 1e-9))
+    # up to the last whole file step short of the grid's end (its last node's x, recomputed,
+    # may round past the grid)
+    n = int(math.floor((hf.x_end_m - ramp_end) / du + 1e-9)) - 1
     u = np.arange(2 * n + 1) * (du / 2)
     errs = []
     for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
