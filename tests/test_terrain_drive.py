@@ -304,3 +304,39 @@ def test_record_over_a_file_then_identify_beside_the_files_own_fit(tmp_path, cap
     infl = np.sqrt(1.48)
     assert abs(out["beta"] - beta_f) < 3.29 * np.hypot(infl * out["beta_se"], sd_bf)
     assert abs(np.log10(out["alpha"]) - la_f) < 3.29 * np.hypot(infl * out["log10_alpha_se"], sd_af)
+
+
+def test_a_campaign_terrain_may_be_a_file_relative_to_the_spec(csv_200m, tmp_path):
+    from skidder.bridge.campaign import CampaignError, load_spec
+    sub = tmp_path / "specs"
+    sub.mkdir()
+    (sub / "trail.csv").write_bytes(csv_200m.read_bytes())
+    spec = sub / "c.toml"
+    base = ('terrains = ["trail.csv", "forestry"]\n[campaign]\nname = "f"\nseed = 3\n'
+            'duration_s = {d}\nvehicles = ["13dof"]\ntires = ["bonded"]\nspeeds_kmh = [5.0]\nseeds = 1\n')
+    spec.write_text(base.format(d=30.0))
+    runs = load_spec(spec).runs()
+    on_file = [r.scenario for r in runs if r.scenario.terrain_file]
+    assert len(runs) == 2 and len(on_file) == 1
+    assert on_file[0].terrain_file == str((sub / "trail.csv").resolve())
+    assert on_file[0].terrain_sha256 == Scenario.create(terrain_file=csv_200m).terrain_sha256
+    # the other run is the synthesised terrain, its key that of before files existed
+    assert "terrain_file" not in next(r.scenario for r in runs if not r.scenario.terrain_file).to_dict()
+    spec.write_text(base.format(d=300.0))
+    with pytest.raises(CampaignError, match=r"run 0 .*trail\.csv: 199\.95 m long; 300 s .* needs 435"):
+        load_spec(spec).runs()
+    spec.write_text(base.format(d=30.0).replace("trail.csv", "nowhere.csv"))
+    with pytest.raises(CampaignError, match=r"terrains\[0\]: .*nowhere\.csv"):
+        load_spec(spec)
+
+
+@pytest.mark.engine
+def test_a_campaign_run_over_a_file_is_a_row(csv_200m, tmp_path):
+    from skidder.bridge.campaign import run_one
+    s = Scenario.create(terrain=analytic.TerrainPSD(1e-4, 1.75, "file"), duration_s=16.0,
+                        tires="bonded", terrain_file=csv_200m)
+    row = run_one(s)
+    assert row["error"] is None and row["key"] == s.key and row["terrain"] == "file"
+    assert json.loads(row["scenario"])["terrain_sha256"] == s.terrain_sha256
+    # level 3 on the file's own tracks, as in the rollout test (smooth 50 mm file: ~0.03)
+    assert row["nrms_error_bonded_z"] < 0.1

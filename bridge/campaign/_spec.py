@@ -17,6 +17,7 @@ drive the same terrain realisation, so their difference is paired.
 from __future__ import annotations
 
 import difflib
+import functools
 import json
 import math
 import os
@@ -124,8 +125,11 @@ class CampaignSpec:
                                         p, vehicle=vehicle, terrain=psd, speed_mps=speed_kmh / 3.6,
                                         duration_s=self.duration_s, dt_s=self.dt_s,
                                         seed=run_seed(self.seed, coords),
-                                        track_model=self.track_model, tires=tires)
-                                except ScenarioError as exc:
+                                        track_model=self.track_model, tires=tires,
+                                        terrain_file=getattr(psd, "path", None) or None)
+                                    if sc.terrain_file:
+                                        _check_file_run(sc)
+                                except SkidderError as exc:
                                     raise CampaignError(f"run {len(out)} ({_key(dname)}, {vehicle}): "
                                                         f"{exc}") from None
                                 out.append(CampaignRun(len(out), coords, r, dname, pname,
@@ -232,7 +236,37 @@ def _list(name, v):
     return v
 
 
-def _terrain(name, t):
+@dataclass(frozen=True)
+class _FileTerrain(analytic.TerrainPSD):
+    """A campaign's terrain file: its own fit (alpha, beta, for the table) and its path,
+    which the runs' scenarios drive (`Scenario.terrain_file`)."""
+
+    path: str = ""
+
+
+FILE_SUFFIXES = (".crg", ".csv")
+
+
+def _file_terrain(name, t: str, base_dir: Path) -> tuple:
+    """A terrain file named in a spec (relative to the spec's folder): its label and a
+    `_FileTerrain` with its fit, read at table3's half-track (the runs read it at their own)."""
+    from skidder.bridge.terrain import read_profile
+    p = Path(t).expanduser()
+    p = p if p.is_absolute() else base_dir / p
+    try:
+        prof = read_profile(p, half_track_m=analytic.load_params("table3").T)
+        fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks,
+                                       half_track_m=None, where=str(p))
+        alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
+        beta = float(np.mean([f.beta for f in fit.fits]))
+        return t, _FileTerrain(alpha, beta, "file", path=str(p.resolve()))
+    except SkidderError as exc:
+        raise CampaignError(f"{name}: {exc}") from None
+
+
+def _terrain(name, t, base_dir: Path = Path(".")):
+    if isinstance(t, str) and Path(t).suffix.lower() in FILE_SUFFIXES:
+        return _file_terrain(name, t, base_dir)
     if isinstance(t, str):
         try:
             return t, analytic.terrain(t)
@@ -250,7 +284,23 @@ def _terrain(name, t):
         if not isinstance(label, str):
             _fail(f"{name}.name", label, "a string")
         return label, analytic.TerrainPSD(a, b, label)
-    _fail(name, t, "a preset or ISO 8608 name, or a table {alpha, beta}")
+    _fail(name, t, "a preset or ISO 8608 name, a terrain file (.crg, .csv; relative to the "
+          "spec), or a table {alpha, beta}")
+
+
+def _check_file_run(s: Scenario) -> None:
+    """A run over a terrain file: long enough for it (`terrain.check_file_length`), before
+    any work."""
+    from skidder.bridge.terrain import check_file_length
+    check_file_length(_profile(s.terrain_file, s.params.T), s.params,
+                      speed_mps=s.speed_mps, duration_s=s.duration_s)
+
+
+@functools.lru_cache(maxsize=8)
+def _profile(path: str, half_track_m: float):
+    """A terrain file's tracks, read once for all the runs of a spec that drive it."""
+    from skidder.bridge.terrain import read_profile
+    return read_profile(path, half_track_m=half_track_m)
 
 
 def _designs(d, base_dir: Path):
@@ -460,7 +510,7 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
         speeds = tuple(_number("campaign.speeds_kmh", v, positive=True, hi=MAX_SPEED_KMH)
                        for v in _list("campaign.speeds_kmh", c.get("speeds_kmh", [5.0])))
         _distinct("campaign.speeds_kmh", list(speeds), label=lambda v: f"{v:g}")
-        terrains = tuple(_terrain(f"terrains[{i}]", t)
+        terrains = tuple(_terrain(f"terrains[{i}]", t, base_dir)
                          for i, t in enumerate(_list("terrains", raw.get("terrains", ["forestry"]))))
         _distinct("terrains", [t[0] for t in terrains], label=str)
         n_points = len(terrains) * len(speeds)
