@@ -340,3 +340,27 @@ def test_a_campaign_run_over_a_file_is_a_row(csv_200m, tmp_path):
     assert json.loads(row["scenario"])["terrain_sha256"] == s.terrain_sha256
     # level 3 on the file's own tracks, as in the rollout test (smooth 50 mm file: ~0.03)
     assert row["nrms_error_bonded_z"] < 0.1
+
+
+# ------------------------------------------------------------------ explorer
+def test_the_explorer_takes_the_files_measured_spectra(csv_200m, capsys):
+    from skidder.bridge import explorer
+    from skidder.bridge.explorer import Design, measured_terrain
+    t = measured_terrain(csv_200m, PARAMS, speed_mps=V)
+    ev = explorer.evaluate(Design(PARAMS, terrain=t))
+    assert main(["response", "--terrain", str(csv_200m), "--json"]) == 0
+    ref = json.loads(capsys.readouterr().out)["rms"]
+    for kind in ("unweighted", "weighted"):
+        for ch in ("z", "theta", "phi"):
+            # the same measured input on the same 0.01 Hz grid and band integral; only the
+            # order of the weighting product differs: round-off
+            assert ev.rms[kind][ch] == pytest.approx(ref[kind][ch], rel=1e-12), (kind, ch)
+    s = explorer.engine_scenario(Design(PARAMS, terrain=t), 30.0)
+    assert s.terrain_file == str(csv_200m.resolve()) and s.tires == ("bonded", "contact")
+    # the page's server starts on the file (its own choice in the terrain list)
+    app = explorer.ExplorerApp("table3", port=0, terrain=str(csv_200m))
+    try:
+        assert app.initial_terrain.path == s.terrain_file
+        assert app.initial_terrain.name == "file:trail.csv"
+    finally:
+        app.close()

@@ -35,7 +35,8 @@ def register(subparsers) -> None:
                    help="optimize.json written by `skidder optimize --out DIR`: show the design's "
                    "point against that Pareto front")
     p.add_argument("--terrain", default="forestry", metavar="NAME",
-                   help="starting terrain: " + ", ".join(names) + " (default forestry)")
+                   help="starting terrain: " + ", ".join(names) + ", or a terrain file (.crg, "
+                   "two-track .csv: its measured spectra) (default forestry)")
     # the rollout's limits (skidder.bridge.scenario); the page's own ranges are narrower
     # and checked against its controls
     p.add_argument("--speed-kmh", type=bounded("speed", 0, MAX_SPEED_KMH, unit="km/h"), default=5.0,

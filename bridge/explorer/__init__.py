@@ -23,3 +23,5 @@ __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "eval
            "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "BAND_HZ", "TENSILE_WARN", "EngineJob", "EngineState",
            "DEFAULT_ENGINE_DURATION_S", "ExplorerApp", "serve", "HOST", "DEFAULT_PORT"]
+from ._design import MeasuredTerrain as MeasuredTerrain, measured_terrain as measured_terrain  # noqa: E402
+__all__ += ["MeasuredTerrain", "measured_terrain"]

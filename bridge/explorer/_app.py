@@ -133,8 +133,11 @@ class ExplorerPage:
             t.on_change("value", partial(self._on_text, name))
             self.sliders[name], self.texts[name] = s, t
             rows[ctl.group].append(row(s, t))
-        self.terrain_select = Select(title="terrain", options=list(TERRAIN_CHOICES),
-                                     value=self.terrain.name if self.terrain.name in TERRAIN_CHOICES
+        # a terrain file given at the start is a choice of its own (its measured spectra)
+        self._file_terrain = getattr(app.initial_terrain, "path", None) and app.initial_terrain
+        choices = list(TERRAIN_CHOICES) + ([self._file_terrain.name] if self._file_terrain else [])
+        self.terrain_select = Select(title="terrain", options=choices,
+                                     value=self.terrain.name if self.terrain.name in choices
                                      else "custom", name="terrain", width=160)
         self.terrain_select.on_change("value", self._on_terrain)
         self.vehicle_group = RadioButtonGroup(labels=["13-DOF suspended", "3-DOF unsuspended"],
@@ -340,7 +343,10 @@ class ExplorerPage:
                 self.terrain = analytic.TerrainPSD(10 ** self.values["log10_alpha"], self.values["beta"])
                 self.request_update()
             return
-        self.terrain = analytic.terrain(new)
+        if self._file_terrain and new == self._file_terrain.name:
+            self.terrain = self._file_terrain
+        else:
+            self.terrain = analytic.terrain(new)
         self.values["log10_alpha"] = math.log10(self.terrain.alpha)
         self.values["beta"] = self.terrain.beta
 
@@ -383,8 +389,8 @@ class ExplorerPage:
             for n, s in self.sliders.items():
                 s.value = self.values[n]
                 self.texts[n].value = _fmt(self.values[n])
-            self.terrain_select.value = (self.terrain.name if self.terrain.name in TERRAIN_CHOICES
-                                         else "custom")
+            self.terrain_select.value = (self.terrain.name if self.terrain.name
+                                         in self.terrain_select.options else "custom")
             self.track_select.value = self.track_model
             self.seed_input.value = 0
             self.vehicle_group.active = 0

@@ -22,6 +22,7 @@ from skidder.analytic import SkidderError, cut_message, quoted
 __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "evaluate",
            "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "FREQ_STEP_HZ", "BAND_HZ", "TENSILE_WARN", "KMH"]
+__all__ += ["MeasuredTerrain", "measured_terrain"]
 
 KMH = 1 / 3.6
 FREQ_STEP_HZ = 0.01           # as `skidder response`: the displayed rms equal its output
@@ -163,7 +164,8 @@ def engine_scenario(design: Design, duration_s: float):
     return Scenario.create(vehicle_model(design).params, vehicle=design.vehicle,
                            terrain=design.terrain, speed_mps=design.speed_mps,
                            duration_s=duration_s, seed=design.seed,
-                           track_model=design.track_model, tires="both", record_s=duration_s)
+                           track_model=design.track_model, tires="both", record_s=duration_s,
+                           terrain_file=getattr(design.terrain, "path", None) or None)
 
 
 def response_grid(band_hz=BAND_HZ) -> np.ndarray:
@@ -220,10 +222,40 @@ _OUT_ROWS = tuple(r for r, _ in analytic.RIDE_CHANNELS.values()) + ("seat_x", "s
 _OUT_WEIGHTS = tuple(w for _, w in analytic.RIDE_CHANNELS.values()) + ("Wd", "Wd")
 
 
+@dataclass(frozen=True, eq=False)
+class MeasuredTerrain(analytic.TerrainPSD):
+    """A terrain file as the page's terrain: alpha, beta its own fit (the sliders' start),
+    path the file, spectra its tracks' cross-spectra (`analytic.TrackSpectra`), which the
+    linear model takes instead of G(n) (`analytic.measured_wheel_input`); an engine check
+    drives the file itself (`engine_scenario`)."""
+
+    path: str = ""
+    spectra: object = None
+
+
+def measured_terrain(path, params: analytic.Params, *, speed_mps: float) -> MeasuredTerrain:
+    """The page's terrain from a terrain file (.crg, .csv) read at the vehicle's half-track;
+    a TerrainFileError or ProfileError (SkidderError) names the file."""
+    from skidder.bridge.studies import file_track_spectra
+    from skidder.bridge.terrain import read_profile
+    prof = read_profile(path, half_track_m=params.T)
+    fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks, half_track_m=None,
+                                   where=str(path))
+    alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
+    beta = float(np.mean([f.beta for f in fit.fits]))
+    return MeasuredTerrain(alpha, beta, f"file:{Path(path).name}",
+                           path=str(Path(path).resolve()),
+                           spectra=file_track_spectra(prof, speed_mps))
+
+
 @lru_cache(maxsize=16)
 def _inputs(terrain, speed_mps, track_model, seed, wheelbase_m, half_track_m, coarse):
     # the terrain input depends on the conditions and two lengths only: cached, so a
     # stiffness slider costs the model and its response, not the input spectrum
+    if isinstance(terrain, MeasuredTerrain):     # the file's measured 4 x 4 input
+        return analytic.measured_wheel_input(_COARSE if coarse else _GRID, terrain.spectra,
+                                             speed_mps, wheelbase_m=wheelbase_m,
+                                             sample_dx_m=terrain.spectra.dx_m)
     return analytic.wheel_input(_COARSE if coarse else _GRID, terrain, speed_mps,
                                 wheelbase_m=wheelbase_m, half_track_m=half_track_m,
                                 track_model=track_model, seed=seed)

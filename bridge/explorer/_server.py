@@ -20,7 +20,7 @@ import threading
 from pathlib import Path
 
 from skidder import analytic
-from ._design import CONTROLS, KMH, ExplorerError, load_pareto
+from ._design import CONTROLS, KMH, ExplorerError, load_pareto, measured_terrain
 from ._engine import DEFAULT_ENGINE_DURATION_S, EngineJob
 
 __all__ = ["ExplorerApp", "serve", "HOST", "DEFAULT_PORT"]
@@ -56,8 +56,12 @@ class ExplorerApp:
         # a shipped name stays a name; a file becomes an absolute path, so the
         # export loads wherever it is saved
         self.base = str(p.resolve()) if (p.suffix == ".toml" or p.exists() or "/" in params) else params
-        self.initial_terrain = analytic.terrain(terrain)
         self.initial_speed_mps = CONTROLS["speed_kmh"].check(float(speed_kmh)) * KMH
+        if Path(terrain).suffix.lower() in (".crg", ".csv"):     # a terrain file: its spectra
+            self.initial_terrain = measured_terrain(terrain, self.params,
+                                                    speed_mps=self.initial_speed_mps)
+        else:
+            self.initial_terrain = analytic.terrain(terrain)
         self.exposure_h = CONTROLS["exposure_h"].check(float(exposure_h))
         self.engine_duration_s = float(engine_duration_s)
         self.pareto = load_pareto(pareto) if pareto is not None else None
