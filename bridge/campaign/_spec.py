@@ -250,16 +250,12 @@ FILE_SUFFIXES = (".crg", ".csv")
 def _file_terrain(name, t: str, base_dir: Path) -> tuple:
     """A terrain file named in a spec (relative to the spec's folder): its label and a
     `_FileTerrain` with its fit, read at table3's half-track (the runs read it at their own)."""
-    from skidder.bridge.terrain import read_profile
+    from skidder.bridge.studies import file_fit_psd
     p = Path(t).expanduser()
     p = p if p.is_absolute() else base_dir / p
     try:
-        prof = read_profile(p, half_track_m=analytic.load_params("table3").T)
-        fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks,
-                                       half_track_m=None, where=str(p))
-        alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
-        beta = float(np.mean([f.beta for f in fit.fits]))
-        return t, _FileTerrain(alpha, beta, "file", path=str(p.resolve()))
+        fit = file_fit_psd(_profile(str(p), analytic.load_params("table3").T))
+        return t, _FileTerrain(fit.alpha, fit.beta, "file", path=str(p.resolve()))
     except SkidderError as exc:
         raise CampaignError(f"{name}: {exc}") from None
 
@@ -291,16 +287,16 @@ def _terrain(name, t, base_dir: Path = Path(".")):
 def _check_file_run(s: Scenario) -> None:
     """A run over a terrain file: long enough for it (`terrain.check_file_length`), before
     any work."""
-    from skidder.bridge.terrain import check_file_length
-    check_file_length(_profile(s.terrain_file, s.params.T), s.params,
-                      speed_mps=s.speed_mps, duration_s=s.duration_s)
+    from skidder.bridge.studies import check_terrain_file
+    check_terrain_file(_profile(s.terrain_file, s.params.T), s.params,
+                       speed_mps=s.speed_mps, duration_s=s.duration_s)
 
 
 @functools.lru_cache(maxsize=8)
 def _profile(path: str, half_track_m: float):
     """A terrain file's tracks, read once for all the runs of a spec that drive it."""
-    from skidder.bridge.terrain import read_profile
-    return read_profile(path, half_track_m=half_track_m)
+    from skidder.bridge.studies import read_terrain_file
+    return read_terrain_file(path, half_track_m)
 
 
 def _designs(d, base_dir: Path):

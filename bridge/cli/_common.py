@@ -262,14 +262,9 @@ def file_terrain(path, params, *, speed_mps: float, duration_s: float | None = N
     Returns (TerrainProfile, analytic.TerrainPSD named "file", analytic.TrackSpectra);
     a TerrainFileError or ProfileError (SkidderError: exit 2) names the file.
     """
-    from skidder.bridge.studies import check_terrain_file, file_track_spectra
+    from skidder.bridge.studies import check_terrain_file, file_fit_psd, file_track_spectra
     from skidder.bridge.terrain import read_profile
     prof = read_profile(path, half_track_m=params.T)
     if duration_s is not None:
         check_terrain_file(prof, params, speed_mps=speed_mps, duration_s=duration_s)
-    spectra = file_track_spectra(prof, speed_mps)
-    fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks,
-                                   half_track_m=None, where=str(path))
-    alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
-    beta = float(np.mean([f.beta for f in fit.fits]))
-    return prof, analytic.TerrainPSD(alpha, beta, "file"), spectra
+    return prof, file_fit_psd(prof), file_track_spectra(prof, speed_mps)

@@ -236,14 +236,11 @@ class MeasuredTerrain(analytic.TerrainPSD):
 def measured_terrain(path, params: analytic.Params, *, speed_mps: float) -> MeasuredTerrain:
     """The page's terrain from a terrain file (.crg, .csv) read at the vehicle's half-track;
     a TerrainFileError or ProfileError (SkidderError) names the file."""
-    from skidder.bridge.studies import file_track_spectra
+    from skidder.bridge.studies import file_fit_psd, file_track_spectra
     from skidder.bridge.terrain import read_profile
     prof = read_profile(path, half_track_m=params.T)
-    fit = analytic.analyse_profile(prof.z_m, prof.dx_m, tracks=prof.tracks, half_track_m=None,
-                                   where=str(path))
-    alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
-    beta = float(np.mean([f.beta for f in fit.fits]))
-    return MeasuredTerrain(alpha, beta, f"file:{Path(path).name}",
+    fit = file_fit_psd(prof)
+    return MeasuredTerrain(fit.alpha, fit.beta, f"file:{Path(path).name}",
                            path=str(Path(path).resolve()),
                            spectra=file_track_spectra(prof, speed_mps))
 

@@ -21,6 +21,7 @@ from skidder.bridge.terrain import (TerrainFileError, check_file_length, detrend
                                     read_profile)
 
 __all__ = ["scenario_terrain_profile", "file_track_spectra", "file_wheel_input", "file_passages",
+           "file_fit_psd", "read_terrain_file",
            "FILE_BAND_LO_HZ", "FILE_INPUT_TOP_HZ", "FILE_INPUT_STEP_HZ", "check_terrain_file"]
 
 FILE_BAND_LO_HZ = 0.5       # the comparison band's low end (compare.BAND_HZ)
@@ -49,6 +50,23 @@ def scenario_terrain_profile(s: Scenario):
                                f"{digest[:12]}..., recorded {s.terrain_sha256[:12]}...); "
                                "expected the same file")
     return read_profile(p, half_track_m=s.params.T)
+
+
+def read_terrain_file(path, half_track_m: float):
+    """A terrain file's tracks at the half-track (`terrain.read_profile`), for the rooms
+    that reach the terrain through the studies (a campaign spec)."""
+    return read_profile(path, half_track_m=half_track_m)
+
+
+def file_fit_psd(profile, *, name: str = "file") -> analytic.TerrainPSD:
+    """The file's own power-law fit as a `TerrainPSD` (geometric mean of the tracks'
+    alpha, mean beta; `analytic.analyse_profile` over its default band): what a scenario
+    records as its alpha and beta. ProfileError (too short, too coarse) names the file."""
+    fit = analytic.analyse_profile(profile.z_m, profile.dx_m, tracks=profile.tracks,
+                                   half_track_m=None, where=profile.path)
+    alpha = float(np.exp(np.mean([np.log(f.alpha) for f in fit.fits])))
+    beta = float(np.mean([f.beta for f in fit.fits]))
+    return analytic.TerrainPSD(alpha, beta, name)
 
 
 def check_terrain_file(profile, params, *, speed_mps: float, duration_s: float) -> None:
