@@ -241,8 +241,9 @@ def _print_table(s, out, run) -> None:
     print(f"skidder rollout: {s['model']} {s['params']}, terrain {tname} "
           f"(alpha {s['terrain']['alpha']:.3g}, beta {s['terrain']['beta']:.4g}"
           f"{', its fit' if 'file' in s['terrain'] else ''}), "
-          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed, terrain seed "
-          f"{s['terrain_seed']}")
+          f"{s['speed_kmh']:.3g} km/h, {s['duration_s']:g} s analysed"
+          + (f", resampling error <= {s['terrain']['resampling']['max_abs_m']:.2g} m"
+             if 'file' in s['terrain'] else f", terrain seed {s['terrain_seed']}"))
     w = s["welch"]
     print(f"Welch: {w['segments']} segments of 8 s, nu = {w['nu']:.0f}, 95 % band "
           f"[{w['band_factors'][0]:.2f}, {w['band_factors'][1]:.2f}] x analytic; band "
