@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from skidder import analytic
+from skidder.bridge.compare import BAND_HZ
 from skidder.bridge.scenario import Scenario, ScenarioError, file_sha256
 from skidder.bridge.terrain import (TerrainFileError, check_file_length, detrended_tracks,
                                     read_profile)
@@ -24,7 +25,7 @@ __all__ = ["scenario_terrain_profile", "file_track_spectra", "file_wheel_input",
            "file_fit_psd", "read_terrain_file",
            "FILE_BAND_LO_HZ", "FILE_INPUT_TOP_HZ", "FILE_INPUT_STEP_HZ", "check_terrain_file"]
 
-FILE_BAND_LO_HZ = 0.5       # the comparison band's low end (compare.BAND_HZ)
+FILE_BAND_LO_HZ = BAND_HZ[0]  # the comparison band's low end
 FILE_INPUT_TOP_HZ = 30.0    # the input grid's top: past the band (20 Hz) by Hann's reach
 # the reference's input grid: 1/16 of the 8 s Welch bin, so that the cosines that stand
 # for the measured continuous spectrum sum to its Welch expectation (the Hann kernel's
