@@ -17,7 +17,7 @@ from ._figures import save_figure
 
 __all__ = ["write_campaign_report"]
 
-LABELS = {"z": "seat vertical z", "theta": "pitch θ", "phi": "roll φ"}
+LABELS = {"z": "floor z under the seat", "theta": "pitch θ", "phi": "roll φ"}
 SOURCES = {"analytic": ("tab:gray", "analytic (same heightfields)"),
            "bonded": ("tab:blue", "engine, bonded tires"),
            "contact": ("tab:orange", "engine, one-sided contact")}
@@ -31,6 +31,8 @@ def _both(fig, out: Path, stem: str) -> list[Path]:
 def _validity_figures(m: dict, out: Path, stem: str) -> list[Path]:
     panels = {f"{LABELS[ch]}: |contact/linear − 1|": v for ch, v in m["channels"].items()}
     panels["lift-off (worst tire)"] = m["liftoff"]
+    if m.get("end_stops"):
+        panels["seat beyond a stop (linear)"] = m["end_stops"]["linear_fraction"]
     labels = [f"{t}\nα={a:.2g}" for t, a in zip(m["terrains"], m["alpha"])]
     fig = viz.plot_validity_map(np.asarray(m["speeds_kmh"]), "speed (km/h)", labels, panels,
                                 level=m["threshold"],
