@@ -364,3 +364,32 @@ def test_the_explorer_takes_the_files_measured_spectra(csv_200m, capsys):
         assert app.initial_terrain.name == "file:trail.csv"
     finally:
         app.close()
+
+
+@pytest.mark.browser
+def test_the_explorer_page_shows_the_files_numbers(csv_200m, tmp_path, capsys):
+    """`skidder explore --terrain FILE` in Chromium: the terrain list holds the file, and
+    the page's Table 4 block is `skidder response --terrain FILE`'s to three decimals."""
+    from test_explorer import FLAGS, READY, _need_browser, _start, _stop
+    exe = _need_browser()
+    from playwright.sync_api import sync_playwright
+    assert main(["response", "--terrain", str(csv_200m), "--json"]) == 0
+    ref = json.loads(capsys.readouterr().out)["rms"]
+    proc, url, _ = _start(tmp_path, "--terrain", str(csv_200m))
+    try:
+        with sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=exe, headless=True, args=FLAGS)
+            try:
+                page = b.new_page()
+                page.goto(url)
+                page.wait_for_function(READY, timeout=60_000)
+                sel = page.evaluate("Bokeh.documents[0].get_model_by_name('terrain').value")
+                assert sel == "file:trail.csv"
+                for kind in ("unweighted", "weighted"):
+                    for ch in ("z", "theta", "phi"):
+                        shown = page.locator(f"[data-rms='{kind}-{ch}']").inner_text()
+                        assert shown == f"{ref[kind][ch]:.3f}", (kind, ch, shown)
+            finally:
+                b.close()
+    finally:
+        _stop(proc)
