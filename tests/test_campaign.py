@@ -756,7 +756,11 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, when):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
     lines = [x for x in err.splitlines() if x.strip()]
-    assert p.returncode == 130 and lines == ["skidder campaign: interrupted"], err[-2000:]
+    # 130 from main(); -SIGINT when the interrupt lands in the interpreter's own start-up
+    # imports (CPython then ends by re-raising the signal; seen under a load of 8): both
+    # are the shell's status 130, and both print the one line (as tests/test_bad_input.py)
+    assert p.returncode in (130, -signal.SIGINT), err[-2000:]
+    assert lines == ["skidder campaign: interrupted"], err[-2000:]
     if when == "mid-run":
         assert 1 <= len(read_results(tmp_path / "o")) < 6      # finished rows kept
 
