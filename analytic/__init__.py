@@ -46,6 +46,9 @@ __all__ += _profile.__all__
 from . import _seatbatch      # noqa: E402  exposure at the seat interface, many designs at once
 from ._seatbatch import *     # noqa: F401,F403,E402
 __all__ += _seatbatch.__all__
+from . import _measured       # noqa: E402  a measured surface's four-wheel input
+from ._measured import *      # noqa: F401,F403,E402
+__all__ += _measured.__all__
 
 from . import _seatrun        # noqa: E402  a seat's time run with stops and friction: SeatStats
 from ._seatrun import *       # noqa: F401,F403,E402

@@ -28,3 +28,5 @@ from ._seat import SEAT_CONTROLS as SEAT_CONTROLS, SEAT_CHOICES as SEAT_CHOICES 
 from ._seat import seated_params as seated_params, seat_html as seat_html  # noqa: E402
 from ._seat import engine_end_stops_html as engine_end_stops_html  # noqa: E402
 __all__ += ["SEAT_CONTROLS", "SEAT_CHOICES", "seated_params", "seat_html", "engine_end_stops_html"]
+from ._design import MeasuredTerrain as MeasuredTerrain, measured_terrain as measured_terrain  # noqa: E402
+__all__ += ["MeasuredTerrain", "measured_terrain"]
