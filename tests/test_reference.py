@@ -114,8 +114,14 @@ def test_findings_have_one_set_of_names_in_summary_table_and_campaign_row(capsys
         assert isinstance(f, Findings)
         got = summary["findings"][mode]
         assert [k for k in got if k in names] == names
-        assert set(got) - set(names) == {"tensile_fraction_engine_per_tire"}     # not a finding
+        assert list(got) == names                  # the record's fields, nothing added
         np.testing.assert_array_equal(got["airborne_s"], f.airborne_s)
+        # the window statistics likewise by WindowStats' own field names
+        stats = run.results[mode].window_stats
+        ws = summary["window_stats"][mode]
+        assert list(ws) == list(stats.as_dict())
+        np.testing.assert_array_equal(ws["tensile_fraction"], stats.tensile_fraction)
+        np.testing.assert_array_equal(ws["contact_loss_fraction"], stats.contact_loss_fraction)
     _print_table(summary, tmp_path, run)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if " findings: " in ln]
     assert [ln.split(" findings: ")[0] for ln in lines] == list(run.findings())

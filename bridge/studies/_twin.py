@@ -86,7 +86,6 @@ class TwinRun:
             # worst tire, like tensile_fraction_linear; per tire below
             "contact_loss_fraction": float(np.max(loss)) if loss is not None else None,
             "contact_loss_fraction_per_tire": loss,
-            "contact_loss_fraction_bonded_per_tire": bonded.contact_loss_fraction if bonded else None,
             "tensile_fraction_linear": float(np.max(tens)),
             "tensile_fraction_linear_per_tire": tens,
             "tensile_fraction_linear_method": "Gaussian, from the linear tire-force spectrum over "
@@ -109,7 +108,9 @@ class TwinRun:
                       "segments": any_c.segments, "nu": any_c.nu, "band_factors": any_c.band_factors},
             "heightfield": dict(self.hfield.meta),
             "parameters": p.as_dict(),
-            "findings": {t: _findings(r) for t, r in self.results.items()},
+            "findings": {t: r.findings.as_dict() for t, r in self.results.items()},
+            # each mode's statistics over its whole window, by WindowStats' field names
+            "window_stats": {t: r.window_stats.as_dict() for t, r in self.results.items()},
             "obstacles": list(s.obstacles), "tire_shape": s.tire_shape, "elements": s.elements,
             "passages": [ps.summary(s.params.T) for ps in self.passages],
             "scenario": s.to_dict(),
@@ -119,6 +120,8 @@ class TwinRun:
                       "record_s": "s (analysed seconds kept at full rate)",
                       "parameters": "SI (analytic.FIELDS)",
                       "findings": "angles rad, times s, energy ratio to the reference energy",
+                      "window_stats": "fractions of the analysed time, 0-1, per tire 1-4; "
+                      "ride_vdv m/s^1.75 (z), rad/s^1.75 (theta, phi)",
                       "passages": PASSAGE_UNITS},
         }
         if p.seat is not None:           # no seat: the summary of before, key for key
@@ -169,13 +172,6 @@ def _seat_summary(seat, results) -> dict | None:
                       "rms, mtvv, a8": "m/s^2 (Wk vertical; A(8) EU form with the seat surface's "
                       "Wd x, y)", "vdv": "m/s^1.75", "fractions": "of the analysed time, 0-1",
                       "impacts_per_h": "entries into an end-stop per analysed hour"}}
-
-
-def _findings(r) -> dict:
-    """One run's findings for the summary: `Findings.as_dict` (its field names), and the
-    engine's tensile fraction per tire."""
-    return {**r.findings.as_dict(),
-            "tensile_fraction_engine_per_tire": r.window_stats.tensile_fraction}
 
 
 def run_twin(scenario: Scenario, *, progress=None,
