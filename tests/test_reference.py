@@ -163,6 +163,8 @@ def test_comparisons_made_beside_the_stepping_equal_those_made_after_it():
     ref = analytic_reference(s.linear_model(), hf, s.speed_mps, results[0].dt_s)
     for t, r in zip(s.tires, results):
         assert r.total_steps == run.results[t].total_steps
+        # run_twin hands its linear model to the energy monitor; built anew here: the same
+        assert r.findings.peak_energy_ratio == run.results[t].findings.peak_energy_ratio
         after, beside = compare(r, ref), run.comparisons[t]
         for ch in ("z", "theta", "phi"):
             np.testing.assert_array_equal(after.channels[ch].psd_engine, beside.channels[ch].psd_engine)
@@ -179,3 +181,16 @@ def test_the_callers_work_beside_the_stepping_raises_through_run_twin():
     with pytest.raises(RuntimeError, match="display failed to load"):
         run_twin(Scenario.create(vehicle="3dof", duration_s=16.0, seed=5), progress=False,
                  budget=False, meanwhile=fails)
+
+
+@pytest.mark.engine
+def test_a_linear_model_of_another_vehicle_is_refused_by_the_run():
+    from skidder.bridge.engine import EngineError, RunSpec, build, simulate
+    from skidder.bridge.studies import scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, seed=5, tires="bonded")
+    hf = scenario_heightfield(s)
+    em = build(s.params, vehicle="3dof", tires="bonded", hfield=hf, speed_mps=s.speed_mps)
+    other = analytic.model3(s.params.replace(ms=2 * s.params.ms))
+    with pytest.raises(EngineError, match="expected the engine's own"):
+        simulate(RunSpec(em, hf, s.speed_mps, linear=other), duration_s=16.0, progress=False)

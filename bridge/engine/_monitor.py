@@ -34,13 +34,19 @@ class _Monitor:
     """
 
     def __init__(self, em, hf, V: float, dt: float, ymax: float, track_y: np.ndarray,
-                 disc: bool):
+                 disc: bool, *, linear=None):
         self.dt, self.V, self.ymax, self.track_y = dt, V, ymax, track_y
         # over an obstacle with point tires the remedy names the disc first
         self.obstacles = bool(hf.obstacles) and not disc
         # the energy scale for telling a blow-up from honest motion (ENERGY_LIMIT)
         p = em.params
-        lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
+        lin = linear
+        if lin is None:
+            lin = analytic.model13(p) if em.vehicle == "13dof" else analytic.model3(p)
+        elif tuple(lin.coords) != tuple(em.coords) or lin.params != p:
+            raise EngineError(f"linear: a model of {lin.params.name!r} over {len(lin.coords)} "
+                              f"coordinates; expected the engine's own ({p.name!r}, "
+                              f"{len(em.coords)} coordinates)")
         self.coords = tuple(em.coords)
         self.Mq, self.Kq = np.asarray(lin.M, float), np.asarray(lin.K, float)
         # E from Cholesky factors, M = L L': qd' M qd = |qd L|^2, one square-and-sum pass

@@ -99,12 +99,16 @@ class RunSpec:
     hfield : the Heightfield the model was built over (for the traversed path)
     speed_mps : carriage speed, m/s (sets the initial velocity)
     label : free text carried into the result (e.g. "bonded seed 3")
+    linear : the analytic LinearModel of the engine's parameters, when the caller holds it
+        already (`studies.run_twin`); the run's energy monitor takes its M and K instead of
+        building the model again (None: built from ``engine.params``)
     """
 
     engine: object
     hfield: Heightfield
     speed_mps: float
     label: str = ""
+    linear: object = None
 
 
 @dataclass(frozen=True)

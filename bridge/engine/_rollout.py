@@ -124,7 +124,7 @@ class _Run:
         self.bonded = em.tires == "bonded"
         self.ground = _Ground(hf, em, self.r, wx, wy, self.V, self.dt)
         self.monitor = _Monitor(em, hf, self.V, self.dt, self.ground.ymax, self.ground.track_y,
-                                self.ground.disc)
+                                self.ground.disc, linear=spec.linear)
         self.qpos_design = np.asarray(em.qpos_design, float)
         self.qmap = np.asarray(em.qmap, float)
         self.vmap = np.asarray(em.vmap, float)

@@ -212,7 +212,7 @@ def run_twin(scenario: Scenario, *, progress=None,
     specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
                            timestep_s=s.dt_s,
                            elements=s.elements if t == "contact" else "linear"),
-                     hf, s.speed_mps, label=t) for t in s.tires]
+                     hf, s.speed_mps, label=t, linear=lin) for t in s.tires]
     side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="twin-side")
     jobs: dict = {}
 
