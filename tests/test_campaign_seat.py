@@ -109,3 +109,90 @@ def test_validity_map_gains_end_stop_incidence():
     for i, r in enumerate(old):
         r.update(key=f"k{i}", replicate=i, run=i, design_values="{}", scenario=None)
     assert campaign_report(old, table4_draws=0)["validity_map"][0]["end_stops"] is None
+
+
+# ------------------------------------------------------------------ the engine seat's columns
+SEATED_SPEC = """\
+terrains = ["forestry"]
+[campaign]
+name = "seated"
+seed = 5
+duration_s = 16.0
+vehicles = ["3dof"]
+tires = ["contact"]
+speeds_kmh = [5.0]
+seeds = 2
+seat = "suspension"
+"""
+
+
+def test_campaign_seat_key_puts_a_seat_on_every_set_or_none(tmp_path):
+    from skidder.bridge.campaign import CampaignError, load_spec
+    (tmp_path / "s.toml").write_text(SEATED_SPEC)
+    runs = load_spec(tmp_path / "s.toml").runs()
+    assert len(runs) == 2 and all(r.scenario.seat_name == "suspension" for r in runs)
+    assert all(scenario_params(r.scenario).seat.k_N_m == analytic.load_seat("suspension").k_N_m
+               for r in runs)
+    # "none" takes a params file's own seat off; a misspelt seat is refused by name
+    (tmp_path / "v.toml").write_text('base = "table3-unsuspended"\nseat = "cushion"\n')
+    (tmp_path / "n.toml").write_text(SEATED_SPEC.replace('seat = "suspension"', 'seat = "none"')
+                                     .replace("seeds = 2", 'seeds = 1\nparams = ["v.toml"]'))
+    assert load_spec(tmp_path / "n.toml").runs()[0].scenario.seat is None
+    (tmp_path / "own.toml").write_text(SEATED_SPEC.replace('seat = "suspension"', 'params = ["v.toml"]'))
+    assert load_spec(tmp_path / "own.toml").runs()[0].scenario.seat_name == "cushion"
+    (tmp_path / "b.toml").write_text(SEATED_SPEC.replace('"suspension"', '"suspenion"'))
+    with pytest.raises(CampaignError, match=r"campaign\.seat: .*did you mean 'suspension'"):
+        load_spec(tmp_path / "b.toml")
+
+
+def test_engine_seat_columns_none_without_a_run_and_old_parts_resume(tmp_path):
+    from skidder.bridge.campaign import SEAT_ENGINE_COLUMNS, SEAT_OPTIONAL_COLUMNS, seat_engine_columns
+    assert set(SEAT_ENGINE_COLUMNS) <= set(result_columns())
+    assert seat_engine_columns(None) == {c: None for c in SEAT_ENGINE_COLUMNS}
+    assert {"seat_impacts_per_h_contact", "a8_seat_contact", "seat_travel_peak_up_contact_m",
+            "seat_stick_fraction_bonded"} <= set(SEAT_ENGINE_COLUMNS)
+    # a part written with the linear seat columns but before the engine's: resumes, None there
+    cols = [c for c in result_columns() if c not in SEAT_ENGINE_COLUMNS]
+    write_batch(tmp_path, [{**{c: None for c in cols}, "key": "k0", "error": "old"}])
+    got = read_results(tmp_path, columns=result_columns(), optional=SEAT_OPTIONAL_COLUMNS)
+    assert all(got["k0"][c] is None for c in SEAT_ENGINE_COLUMNS)
+
+
+@pytest.mark.engine
+def test_a_seated_dask_campaign_carries_the_engine_seat(tmp_path):
+    """Two short seated runs (3-DOF, suspension seat, contact) on an embedded LocalCluster."""
+    from scipy import stats
+
+    from skidder.bridge.campaign import load_spec, run_campaign
+    (tmp_path / "s.toml").write_text(SEATED_SPEC)
+    spec = load_spec(tmp_path / "s.toml")
+    res = run_campaign(spec, tmp_path / "out", n_workers=2, batch_size=1, progress=False)
+    rows = res.rows
+    assert res.errors == 0 and len(rows) == 2
+    seat = analytic.load_seat("suspension")
+    for r in rows:
+        assert r["seat_name"] == "suspension"
+        assert all(r[k] is None for k in ("seat_impacts_per_h_bonded", "a8_seat_bonded"))  # no bonded run
+        # per hour = the count over the analysed window (16 s), exactly
+        assert r["seat_impacts_per_h_contact"] == pytest.approx(r["seat_impacts_contact"] * 3600 / 16.0,
+                                                               rel=1e-12)
+        assert r["seat_impacts_contact"] >= 1        # forestry on this seat hits its stops (docs/seat.md)
+        # the travel beyond a stop: impacts mean a peak past the free travel, and inside a
+        # few buffer deflections of it (end-stop 1e5 N/m against ~26 kg, not a wall of 20 cm)
+        assert seat.travel_up_m < max(r["seat_travel_peak_up_contact_m"],
+                                      r["seat_travel_peak_down_contact_m"]) < seat.travel_up_m + 0.05
+        assert 0 < r["seat_stop_fraction_contact"] < 1 and 0 <= r["seat_stick_fraction_contact"] < 1
+        # A(8) EU is the largest of 1.4 a_wx, 1.4 a_wy, a_wz over 8 h: never below a_wz
+        assert r["a8_seat_contact"] >= r["wrms_seat_contact_z"] * (1 - 1e-12)
+        assert r["seat_linear_holds_contact"] == (
+            r["seat_stop_fraction_contact"] < analytic.LINEAR_STOP_FRACTION
+            and r["seat_friction_ratio_contact"] < analytic.LINEAR_FRICTION_RATIO)
+        # the friction ratio is friction over the spring's r.m.s. force (SeatStats' definition)
+        assert r["seat_friction_ratio_contact"] == pytest.approx(
+            seat.friction_N / (seat.k_N_m * r["seat_travel_rms_contact_m"]), rel=1e-9)
+    # the validity map's engine end-stop incidence is these rows' mean (Student-t over 2)
+    es = _validity(rows)[0]["end_stops"]
+    x = np.array([r["seat_impacts_per_h_contact"] for r in rows])
+    assert es["engine_per_h"]["mean"][0][0] == pytest.approx(x.mean(), rel=1e-12)
+    h = stats.t.ppf(0.975, 1) * x.std(ddof=1) / np.sqrt(2)
+    assert es["engine_per_h"]["hi"][0][0] == pytest.approx(x.mean() + h, rel=1e-9, abs=1e-9)

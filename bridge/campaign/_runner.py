@@ -26,7 +26,8 @@ from skidder.analytic import RIDE_CHANNELS, SkidderError, quoted
 from skidder.bridge.io import OutputError, to_json, write_atomic
 
 from ._host import HostedCluster
-from ._seatcols import SEAT_COLUMNS, seat_columns
+from ._seatcols import (SEAT_COLUMNS, SEAT_ENGINE_COLUMNS, SEAT_OPTIONAL_COLUMNS, seat_columns,
+                        seat_engine_columns)
 from ._spec import CampaignError, CampaignRun, CampaignSpec
 from ._table import TIMING_COLUMNS, read_results, write_batch, write_table
 
@@ -192,6 +193,7 @@ def run_one(scenario, labels: dict | None = None) -> dict:
         tw = None
         row.update(_outputs(None), error=f"{type(exc).__name__}: {exc}")
     row.update(seat_columns(s))          # linear, at the seat interface: None without a seat
+    row.update(seat_engine_columns(tw))  # the engine seat's per mode: None without one
     engine_s = sum(r.wall_s for r in tw.results.values()) if tw else None
     steps_per_s = [c.steps_per_s for c in tw.comparisons.values()] if tw else []
     row.update(wall_s=time.perf_counter() - t0, engine_s=engine_s,
@@ -217,6 +219,7 @@ _LABEL_COLUMNS = ("run", "campaign", "design", "params_set", "coord_terrain", "c
 def result_columns() -> tuple:
     """The columns of a result row (`run_one`), in order: a part file must have exactly these."""
     return ("key", *_INPUT_COLUMNS, *_versions(), "error", *_outputs(None), *SEAT_COLUMNS,
+            *SEAT_ENGINE_COLUMNS,
             "wall_s", "engine_s", "steps_per_s", "worker")
 
 
@@ -499,9 +502,9 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, scheduler: str | None =
     runs = spec.runs()
     keys = {r.scenario.key for r in runs}
     if out.is_dir():        # refused before the lock file, too, is made in someone's folder
-        _same_campaign(out, spec, keys, read_results(out, columns=result_columns(), optional=SEAT_COLUMNS))
+        _same_campaign(out, spec, keys, read_results(out, columns=result_columns(), optional=SEAT_OPTIONAL_COLUMNS))
     with _folder_lock(out):
-        done = read_results(out, columns=result_columns(), optional=SEAT_COLUMNS)
+        done = read_results(out, columns=result_columns(), optional=SEAT_OPTIONAL_COLUMNS)
         _same_campaign(out, spec, keys, done)
         write_atomic(out / "campaign.json", to_json({
             "name": spec.name, "seed": spec.seed, "n_runs": len(runs), "spec": spec.source,

@@ -20,7 +20,8 @@ import numpy as np
 
 from skidder import analytic
 
-__all__ = ["SEAT_COLUMNS", "seat_columns", "scenario_params", "SEAT_FREQ_HZ"]
+__all__ = ["SEAT_COLUMNS", "seat_columns", "scenario_params", "SEAT_FREQ_HZ",
+           "SEAT_ENGINE_FIELDS", "SEAT_ENGINE_COLUMNS", "seat_engine_columns", "SEAT_OPTIONAL_COLUMNS"]
 
 #: The grid of the linear seat columns, Hz: `skidder response`'s (0.1-30 Hz at 0.01 Hz);
 #: the travel's variance is integrated over all of it, the weighted rms over the band.
@@ -72,3 +73,47 @@ def seat_columns(scenario, *, params: analytic.Params | None = None,
             "seat_travel_rms_analytic_m": e["travel_rms_m"],
             "seat_stop_fraction_analytic": e["stop_fraction"],
             "seat_stop_crossings_per_h_analytic": e["stop_crossings_per_h"]}
+
+
+#: The engine's seat figures a row carries per tire mode: column template ({m}: the mode)
+#: -> how it is read from the run's `analytic.SeatStats` (a field, or (dict field, key)).
+SEAT_ENGINE_FIELDS = {
+    "seat_impacts_{m}": "impacts",
+    "seat_impacts_per_h_{m}": "impacts_per_h",
+    "seat_impact_peak_acc_{m}_m_s2": "impact_peak_acc_m_s2",
+    "seat_travel_peak_up_{m}_m": "travel_peak_up_m",
+    "seat_travel_peak_down_{m}_m": "travel_peak_down_m",
+    "seat_travel_rms_{m}_m": "travel_rms_m",
+    "seat_stop_fraction_{m}": "stop_fraction",
+    "seat_stick_fraction_{m}": "stick_fraction",
+    "seat_friction_ratio_{m}": "friction_ratio",
+    "seat_linear_holds_{m}": "linear_holds",
+    "wrms_seat_{m}_z": ("interface", "rms"),
+    "vdv_seat_{m}_z": ("interface", "vdv"),
+    "crest_seat_{m}_z": ("interface", "crest"),
+    "a8_seat_{m}": ("interface", "a8"),
+}
+_MODES = ("bonded", "contact")
+#: The engine seat columns of every result row, in order (None without a seat, for a mode
+#: that did not run, a failed run, and in a table written before them).
+SEAT_ENGINE_COLUMNS = tuple(t.format(m=m) for m in _MODES for t in SEAT_ENGINE_FIELDS)
+#: The columns a table written before the seat may lack (read as None: it still resumes).
+SEAT_OPTIONAL_COLUMNS = SEAT_COLUMNS + SEAT_ENGINE_COLUMNS
+
+
+def seat_engine_columns(twin) -> dict:
+    """The engine's seat columns of one run ({column: value}, `SEAT_ENGINE_COLUMNS`) from
+    each tire mode's `analytic.SeatStats` (``twin.results[mode].seat_stats``); None where
+    ``twin`` is None (the run failed), the mode did not run or the vehicle has no seat.
+    Units: m, m/s² (a8, wrms: Wk at the seat-occupant interface; A(8) EU form, 8 h),
+    m/s^1.75 (vdv), 1/h, fractions 0-1 of the analysed window."""
+    row = {c: None for c in SEAT_ENGINE_COLUMNS}
+    for m in _MODES:
+        r = twin.results.get(m) if twin is not None else None
+        st = getattr(r, "seat_stats", None)
+        if st is None:
+            continue
+        for t, src in SEAT_ENGINE_FIELDS.items():
+            v = getattr(st, src[0])[src[1]] if isinstance(src, tuple) else getattr(st, src)
+            row[t.format(m=m)] = v if isinstance(v, (bool, int)) else float(v)
+    return row

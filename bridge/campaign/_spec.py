@@ -45,7 +45,7 @@ SAMPLE_STREAM = (2**32 - 1,)
 EST_LEAD_IN_S = 24.0
 TOP_KEYS = {"campaign", "terrains", "designs", "sample"}
 CAMPAIGN_KEYS = {"name", "seed", "duration_s", "dt_s", "speeds_kmh", "seeds", "vehicles", "tires",
-                 "params", "track_model", "est_steps_per_s"}
+                 "params", "track_model", "est_steps_per_s", "seat"}
 SAMPLE_KEYS = {"n", "speed_kmh", "alpha", "beta"}
 DESIGN_FIELDS = ("ky", "kz", "kt", "cz")
 # the 13-DOF vehicle's rear axle, links and torsio-elastic suspension: the 3-DOF vehicle has
@@ -103,6 +103,9 @@ class CampaignSpec:
     track_model: str = "paper"
     sample: dict | None = None
     est_steps_per_s: float = 20e3
+    #: campaign.seat: a `Seat` put on every parameter set, "none" (no seat on any), or
+    #: None (absent: each set keeps its own, e.g. a params file's [seat])
+    seat: object = None
     source: dict = field(default_factory=dict, compare=False)
 
     def runs(self) -> list[CampaignRun]:
@@ -114,6 +117,8 @@ class CampaignSpec:
             for pname, params in self.params:
                 base = params if params is not None else analytic.load_params(
                     "table3" if vehicle == "13dof" else "table3-unsuspended")
+                if self.seat is not None:
+                    base = base.replace(seat=self.seat)
                 for dname, values in self.designs:
                     p = base.replace(**dict(values)) if values else base
                     for tires in self.tires:
@@ -172,6 +177,8 @@ class CampaignSpec:
             for pname, params in self.params:
                 base = params if params is not None else analytic.load_params(
                     "table3" if vehicle == "13dof" else "table3-unsuspended")
+                if self.seat is not None:
+                    base = base.replace(seat=self.seat)
                 for _, values in self.designs:
                     p = base.replace(**dict(values)) if values else base
                     seen.add((p.name, tuple(getattr(p, f) for f in analytic.FIELDS)))
@@ -497,6 +504,16 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
         except SkidderError as exc:
             raise CampaignError(f"campaign.params: {exc}") from None
     _distinct("campaign.params", [name for name, _ in psets], label=str)
+    seat = c.get("seat")
+    if seat is not None:
+        if not isinstance(seat, str):
+            _fail("campaign.seat", seat, "a shipped seat name, a seat TOML path or \"none\"")
+        if seat != "none":
+            q = base_dir / seat if seat.endswith(".toml") and not Path(seat).is_absolute() else seat
+            try:
+                seat = analytic.load_seat(q)
+            except SkidderError as exc:
+                raise CampaignError(f"campaign.seat: {exc}") from None
     track = c.get("track_model", "paper")
     if track not in analytic.TRACK_MODELS:
         _fail("campaign.track_model", track, "one of " + ", ".join(analytic.TRACK_MODELS))
@@ -554,4 +571,5 @@ def spec_from_dict(raw: dict, *, base_dir: Path = Path(".")) -> CampaignSpec:
     return CampaignSpec(name=name, seed=seed, duration_s=duration, dt_s=dt, terrains=terrains,
                         speeds_kmh=speeds, replicates=tuple(replicates), vehicles=vehicles,
                         tires=tuple(tires), params=tuple(psets), designs=designs,
-                        track_model=track, sample=sample, est_steps_per_s=est, source=raw)
+                        track_model=track, sample=sample, est_steps_per_s=est, seat=seat,
+                        source=raw)

@@ -30,7 +30,14 @@ from skidder.analytic import (PAPER_BOUNDS, SEAT_BOUNDS, Params, SeatBatch, Skid
 
 __all__ = ["SeatDesignResult", "SeatCase", "optimize_seat", "four_way", "four_way_cases",
            "engine_confirmation", "SEAT_DESIGN_OBJECTIVES", "DEFAULT_STOP_CAP",
-           "FOUR_WAY_CELLS", "FOUR_WAY_LABELS"]
+           "FOUR_WAY_CELLS", "FOUR_WAY_LABELS", "engine_seat_scenario", "engine_seat_run",
+           "ENGINE_CONFIRM_DURATION_S"]
+
+#: Analysed seconds of one engine-confirmation run (after the lead-in): 60 s holds
+#: about 25-150 end-stop impacts on the table's cells (1,500-9,000 /h measured), a
+#: Poisson relative error of 8-20 % per run that the seeds' interval carries, and 7 Welch
+#: segments' worth of weighted r.m.s.; 20 cases x 3 seeds then fit ~10 min on 2 cores.
+ENGINE_CONFIRM_DURATION_S = 60.0
 
 #: The two objectives, keys of `SeatBatch.evaluate`.
 SEAT_DESIGN_OBJECTIVES = ("interface_z_weighted", "stop_fraction")
@@ -235,6 +242,8 @@ def _t_interval(x, level):
     m = float(x.mean())
     if x.size < 2:
         return m, None, None
+    if float(np.ptp(x)) == 0.0:      # no spread seen (e.g. equal impact counts): a point
+        return m, m, m
     lo, hi = stats.t.interval(level, x.size - 1, loc=m, scale=stats.sem(x))
     return m, float(lo), float(hi)
 
@@ -275,3 +284,41 @@ def engine_confirmation(cases, run, *, seeds=(0, 1, 2, 3), level: float = 0.95) 
             row[key] = {"mean": m, "lo": lo, "hi": hi, "values": vals}
         out.append(row)
     return out
+
+
+def engine_seat_scenario(case: SeatCase, seed: int, *, duration_s: float = ENGINE_CONFIRM_DURATION_S):
+    """The engine twin's `Scenario` of one table cell: ``case.params`` with its seat, its
+    vehicle, ``case.terrain`` at ``case.speed_kmh``, the heightfield of ``seed``, contact
+    tires, ``duration_s`` analysed seconds (s)."""
+    from skidder.bridge.scenario import Scenario
+    return Scenario.create(case.params, vehicle=case.params.vehicle, terrain=case.terrain,
+                           speed_mps=case.speed_kmh / 3.6, duration_s=float(duration_s),
+                           seed=int(seed), tires="contact")
+
+
+def engine_seat_run(case: SeatCase, seed: int, *, duration_s: float = ENGINE_CONFIRM_DURATION_S,
+                    nthread: int = 1) -> dict:
+    """One measured cell for `engine_confirmation`: the engine twin with the seat's stops
+    and friction (`engine_seat_scenario`, contact tires), read from the run's
+    `analytic.SeatStats` over the analysed window.
+
+    Returns
+    -------
+    dict: a8 (EU A(8) at the seat-occupant interface, m/s²), impacts_per_h (end-stop
+    entries per analysed hour), a8_floor (m/s²), interface_rms (Wk z, m/s²),
+    travel_peak_up_m, travel_peak_down_m (m), stop_fraction, stick_fraction (1),
+    wall_s (s)
+    """
+    import time
+
+    from ._twin import run_twin
+    t0 = time.perf_counter()
+    tw = run_twin(engine_seat_scenario(case, seed, duration_s=duration_s), progress=False,
+                  nthread=nthread, budget=False)
+    st = tw.results["contact"].seat_stats
+    return {"a8": float(st.interface["a8"]), "impacts_per_h": float(st.impacts_per_h),
+            "a8_floor": float(st.floor["a8"]), "interface_rms": float(st.interface["rms"]),
+            "travel_peak_up_m": float(st.travel_peak_up_m),
+            "travel_peak_down_m": float(st.travel_peak_down_m),
+            "stop_fraction": float(st.stop_fraction), "stick_fraction": float(st.stick_fraction),
+            "wall_s": time.perf_counter() - t0}
