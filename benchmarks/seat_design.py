@@ -8,26 +8,75 @@ cushion seat; the wheel input is the expectation over Eq. (10)'s cross-slope dra
 (paper-mean) on `skidder response`'s grid (0.1-30 Hz at 0.01 Hz), band 0.5-20 Hz.
 With ``--optimize`` the design `skidder optimize --seat suspension` chooses on
 forestry at 5 km/h is added as a fifth case. With ``--figure PATH`` the grouped-bar
-figure is written (viz draws, bridge writes).
+figure is written (viz draws, bridge writes). With ``--confirm-engine`` every case is
+also run on the engine twin (contact tires, the seat's stops and friction; ``--seeds``
+heightfields of ``--duration`` analysed seconds, ``--workers`` processes) and the table
+and figure carry the engine's A(8) and end-stop impacts per hour with Student-t 95 %
+intervals over the seeds beside the linear values.
 
-    python benchmarks/seat_design.py [--optimize] [--figure docs/img/seat_four_way.png]
+    python benchmarks/seat_design.py [--optimize] [--confirm-engine [--seeds 3]
+        [--duration 60] [--workers 2]] [--figure docs/img/seat_four_way.png]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
 from skidder import analytic, viz
 from skidder.bridge.display import save_figure
-from skidder.bridge.studies import FOUR_WAY_CELLS, four_way, four_way_cases, optimize_seat
+from skidder.bridge.studies import (ENGINE_CONFIRM_DURATION_S, FOUR_WAY_CELLS, engine_confirmation,
+                                   engine_seat_run, four_way, four_way_cases, optimize_seat)
+
+
+def _one(job):
+    case, seed, duration_s = job
+    return engine_seat_run(case, seed, duration_s=duration_s)
+
+
+def _engine(cases, seeds, duration_s, workers):
+    """engine_confirmation over a process pool: every (case, seed) run once, then read."""
+    jobs = [(c, s, duration_s) for c in cases for s in seeds]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers) as ex:
+        got = list(ex.map(_one, jobs))
+    wall = time.perf_counter() - t0
+    done = {(id(c), s): g for (c, s, _), g in zip(jobs, got)}
+    rows = engine_confirmation(cases, lambda c, s: done[(id(c), s)], seeds=seeds)
+    for row, c in zip(rows, cases):
+        row["duration_s"] = duration_s
+        row["extra"] = {k: float(np.mean([done[(id(c), s)][k] for s in seeds]))
+                        for k in ("a8_floor", "travel_peak_up_m", "travel_peak_down_m",
+                                  "stop_fraction", "stick_fraction")}
+    print(f"engine: {len(jobs)} runs of {duration_s:g} s analysed, {workers} workers, "
+          f"{wall:.0f} s wall (runs {sum(g['wall_s'] for g in got):.0f} s)")
+    return rows
+
+
+def _ci(d, fmt="{:.2f}"):
+    if d["lo"] is None:
+        return fmt.format(d["mean"])
+    return f"{fmt.format(d['mean'])} ({fmt.format(d['lo'])}–{fmt.format(d['hi'])})"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--optimize", action="store_true", help="add the optimised design (pop 100 x gen 100)")
     ap.add_argument("--figure", default=None, metavar="PATH", help="write the figure (.png/.svg)")
+    ap.add_argument("--confirm-engine", action="store_true",
+                    help="run every case on the engine twin (contact tires) over --seeds")
+    ap.add_argument("--seeds", type=int, default=3, help="heightfield seeds 0..N-1 (default 3)")
+    ap.add_argument("--duration", type=float, default=ENGINE_CONFIRM_DURATION_S,
+                    help="analysed seconds per engine run")
+    ap.add_argument("--engine-json", default=None, metavar="PATH",
+                    help="with --confirm-engine: also write the engine rows there; without it: "
+                         "read them from there instead of running")
+    ap.add_argument("--workers", type=int, default=2, help="engine processes (default 2)")
     args = ap.parse_args()
     extra = {}
     if args.optimize:
@@ -39,7 +88,15 @@ def main() -> None:
         extra["both, optimised"] = p.replace(seat=seat, **x)
         print("optimised (forestry 5 km/h, " + r.rule + "): "
               + ", ".join(f"{n} {v:.4g}" for n, v in zip(r.names, r.chosen_X)))
-    rows = four_way(cases=four_way_cases(extra=extra))
+    cases = four_way_cases(extra=extra)
+    rows = four_way(cases=cases)
+    eng = None
+    if args.confirm_engine:
+        eng = _engine(cases, list(range(args.seeds)), args.duration, args.workers)
+        if args.engine_json:
+            Path(args.engine_json).write_text(json.dumps(eng, indent=1))
+    elif args.engine_json:
+        eng = json.loads(Path(args.engine_json).read_text())
     labels = list(dict.fromkeys(r["label"] for r in rows))
     print("| terrain, speed | case | vehicle | seat | A(8) operator (m/s²) | A(8) floor | "
           "interface a_wz | floor a_wz | 1.4 a_wx, 1.4 a_wy at the seat | travel rms | "
@@ -52,17 +109,49 @@ def main() -> None:
               f"{1.4 * r['x_weighted']:.2f}, {1.4 * r['y_weighted']:.2f} | "
               f"{r['travel_rms_m'] * 1e3:.1f} mm | {r['stop_fraction']:.1%} | "
               f"{r['impacts_per_h']:,.0f} |")
+    if eng:
+        print()
+        print(f"engine twin, contact tires, {eng[0]['duration_s']:g} s analysed, seeds {eng[0]['seeds']}: "
+              "mean (Student-t 95 % interval)")
+        print("| terrain, speed | case | A(8) operator, linear | A(8) operator, engine | "
+              "A(8) floor, engine | impacts / h, linear (Rice) | impacts / h, engine | "
+              "travel peak up / down mm | time on a stop | stick |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r, e in zip(rows, eng):
+            x = e["extra"]
+            print(f"| {r['terrain']}, {r['speed_kmh']:g} km/h | {r['label']} | {r['a8_operator']:.2f} | "
+                  f"{_ci(e['a8'])} | {x['a8_floor']:.2f} | {r['impacts_per_h']:,.0f} | "
+                  f"{_ci(e['impacts_per_h'], '{:,.0f}')} | {x['travel_peak_up_m'] * 1e3:.1f} / "
+                  f"{x['travel_peak_down_m'] * 1e3:.1f} | {x['stop_fraction']:.1%} | "
+                  f"{x['stick_fraction']:.1%} |")
     if args.figure:
         groups = [f"{t} {v:g} km/h" for t, v in FOUR_WAY_CELLS]
         grid = lambda key: np.array([[next(r[key] for r in rows if r["label"] == lab and   # noqa: E731
                                            (r["terrain"], r["speed_kmh"]) == cell)
                                       for lab in labels] for cell in FOUR_WAY_CELLS])
-        fig = viz.plot_grouped_bars(groups, labels, {
-            "A(8) at the operator, EU (m/s²)": grid("a8_operator"),
-            "interface a_wz, Wk (m/s²)": grid("interface_z_weighted"),
-            "end-stop impacts / h (linear, Rice)": grid("impacts_per_h")},
-            log=("end-stop impacts / h (linear, Rice)",),
-            title="Axle suspension and seat (linear model; engine confirmation pending)")
+        if eng is None:
+            fig = viz.plot_grouped_bars(groups, labels, {
+                "A(8) at the operator, EU (m/s²)": grid("a8_operator"),
+                "interface a_wz, Wk (m/s²)": grid("interface_z_weighted"),
+                "end-stop impacts / h (linear, Rice)": grid("impacts_per_h")},
+                log=("end-stop impacts / h (linear, Rice)",),
+                title="Axle suspension and seat (linear model only)")
+        else:
+            def egrid(key, part):
+                return np.array([[next(e[key][part] for e in eng if e["label"] == lab and
+                                       (e["terrain"], e["speed_kmh"]) == cell)
+                                  for lab in labels] for cell in FOUR_WAY_CELLS], dtype=float)
+            a8e, impe = "A(8) at the operator, engine (m/s²)", "end-stop impacts / h, engine"
+            fig = viz.plot_grouped_bars(groups, labels, {
+                "A(8) at the operator, linear (m/s²)": grid("a8_operator"),
+                a8e: egrid("a8", "mean"),
+                "end-stop impacts / h, linear (Rice)": grid("impacts_per_h"),
+                impe: egrid("impacts_per_h", "mean")},
+                errors={a8e: np.stack([egrid("a8", "lo"), egrid("a8", "hi")]),
+                        impe: np.stack([egrid("impacts_per_h", "lo"), egrid("impacts_per_h", "hi")])},
+                log=("end-stop impacts / h, linear (Rice)", impe),
+                title=f"Axle suspension and seat: linear model and engine twin (contact tires, "
+                      f"{eng[0]['n']} seeds x {eng[0]['duration_s']:g} s, 95 % intervals)")
         print("figure:", save_figure(fig, args.figure))
 
 

@@ -154,3 +154,39 @@ def test_grouped_bars_figure_checks_shapes():
     assert len(fig.axes) == 1 and len(fig.axes[0].patches) == 6
     with pytest.raises(viz.VizError, match="panels"):
         viz.plot_grouped_bars(["a", "b"], ["x"], {"q (1)": np.ones((3, 1))})
+
+
+def test_a_no_spread_sample_is_a_point_interval():
+    # equal impact counts on every seed (e.g. none): the interval is the mean, not NaN
+    case = SeatCase("c", load_params("table3").replace(seat="cushion"), "forestry", 5.0)
+    row = engine_confirmation([case], lambda c, s: {"a8": 1.0 + s, "impacts_per_h": 0.0}, seeds=[0, 1, 2])[0]
+    assert row["impacts_per_h"]["lo"] == row["impacts_per_h"]["hi"] == 0.0
+    h = stats.t.ppf(0.975, 2) * 1.0 / math.sqrt(3)     # sd of (1, 2, 3) is 1
+    assert row["a8"]["hi"] == pytest.approx(2.0 + h, rel=1e-12)
+
+
+@pytest.mark.engine
+def test_engine_seat_run_reads_the_seat_stats_of_its_scenario():
+    """The real `run` of `engine_confirmation`: the Scenario it builds carries the case's
+    seat, vehicle, terrain, speed and seed with contact tires, and what it returns is that
+    scenario's run's `SeatStats` (a second run of the Scenario written out here)."""
+    from skidder.bridge.scenario import Scenario
+    from skidder.bridge.studies import engine_seat_run, engine_seat_scenario, run_twin
+    p = load_params("table3-unsuspended").replace(seat="suspension")
+    case = SeatCase("seat alone", p, "pasture", 10.0)
+    s = engine_seat_scenario(case, 7, duration_s=16.0)
+    assert (s.vehicle, s.terrain, s.speed_kmh, s.seed, s.tires, s.seat_name) == (
+        "3dof", "pasture", pytest.approx(10.0), 7, ("contact",), "suspension")
+    assert s.seat == p.seat
+    got = engine_seat_run(case, 7, duration_s=16.0)
+    ref = Scenario.create(p, vehicle="3dof", terrain="pasture", speed_mps=10 / 3.6, duration_s=16.0,
+                          seed=7, tires="contact")
+    assert ref.key == s.key
+    st = run_twin(ref, progress=False, nthread=1, budget=False).results["contact"].seat_stats
+    # the engine is deterministic on one thread: the same scenario gives the same numbers
+    assert got["a8"] == pytest.approx(st.interface["a8"], rel=1e-12)
+    assert got["impacts_per_h"] == pytest.approx(st.impacts_per_h, rel=1e-12)
+    assert got["travel_peak_up_m"] == pytest.approx(st.travel_peak_up_m, rel=1e-12)
+    # per hour is the count over the 16 analysed seconds; pasture at 10 km/h hits the stops
+    assert st.impacts >= 1 and got["impacts_per_h"] == pytest.approx(st.impacts * 3600 / 16.0, rel=1e-12)
+    assert got["a8"] >= got["interface_rms"] * (1 - 1e-12)     # A(8) EU: max over axes, >= a_wz
