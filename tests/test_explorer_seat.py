@@ -76,11 +76,50 @@ def test_a_seat_study_is_not_a_ride_front(tmp_path):
         explorer.load_pareto(tmp_path / "optimize.json")
 
 
-def test_engine_end_stops_hook():
-    assert "no seat yet" in explorer.engine_end_stops_html({"channels": {}}, True)
+def test_engine_end_stops_without_a_seat_in_the_result():
+    assert "carried no seat" in explorer.engine_end_stops_html({"channels": {}}, True)
     assert explorer.engine_end_stops_html({"channels": {}}, False) == ""
-    got = explorer.engine_end_stops_html({"seat": {"impacts_per_h": 1234.0, "travel_peak_m": 0.051}}, True)
-    assert "1,234 per hour" in got and "51.0 mm" in got
+    assert explorer.engine_end_stops_html({"seat": None}, False) == ""
+
+
+@pytest.mark.parametrize("vehicle", ["13dof", "3dof"])
+def test_the_engine_check_and_the_export_carry_the_seat(vehicle, tmp_path):
+    base = analytic.load_params("table3")
+    p = seated_params(base, "suspension", {"seat_k": 5000.0})
+    s = explorer.engine_scenario(Design(p, vehicle=vehicle), 16.0)
+    assert s.seat == p.seat and s.seat_name == "suspension" and s.vehicle == vehicle
+    # the exported set reloads to the same seat (and "none" drops a loaded set's seat)
+    (tmp_path / "x.toml").write_text(explorer.export_toml(base, p, base="table3"))
+    assert analytic.load_params(tmp_path / "x.toml").seat == p.seat
+    (tmp_path / "n.toml").write_text(explorer.export_toml(p, base, base="table3"))
+    assert analytic.load_params(tmp_path / "n.toml").seat is None
+    assert "[seat]" not in explorer.export_toml(base, base, base="table3")
+
+
+@pytest.mark.engine
+def test_engine_check_shows_the_engine_seat_beside_the_linear():
+    """A short seated engine check (3-DOF, contact, 16 s): the worker's seat block is the
+    run's SeatStats and the linear interface A(8) of the same scenario, and the page shows it."""
+    from skidder.bridge.explorer._worker import _seat_result
+    from skidder.bridge.studies import run_twin
+    p = seated_params(analytic.load_params("table3"), "suspension", {})
+    s = explorer.engine_scenario(Design(p, vehicle="3dof", terrain=analytic.terrain("pasture"),
+                                        speed_mps=10 / 3.6, seed=2), 16.0).replace(tires=("contact",))
+    tw = run_twin(s, progress=False, nthread=1, budget=False)
+    st = tw.results["contact"].seat_stats
+    res = _seat_result(s, {"contact": tw})
+    assert res["runs"]["contact"]["impacts_per_h"] == st.impacts_per_h
+    assert st.impacts >= 1                               # pasture at 10 km/h reaches the stops
+    # the linear side: seat_exposure of the same vehicle, terrain, speed, seed, track model
+    f = np.arange(0.1, 30.005, 0.01)
+    e = analytic.seat_exposure(s.linear_model(), analytic.wheel_input(
+        f, analytic.terrain("pasture"), 10 / 3.6, wheelbase_m=p.WB, half_track_m=p.T,
+        track_model=s.track_model, seed=2))
+    assert res["linear"]["a8"] == pytest.approx(e["interface"]["a8_eu"], rel=1e-12)
+    got = explorer.engine_end_stops_html({"seat": res}, True)
+    assert f"{st.impacts_per_h:,.0f} ({st.impacts})" in got
+    assert f"{st.travel_peak_up_m * 1e3:.1f} / {st.travel_peak_down_m * 1e3:.1f}" in got
+    assert f">{st.interface['a8']:.2f}<" in got and f">{e['interface']['a8_eu']:.2f}<" in got
 
 
 @pytest.fixture(scope="module")

@@ -329,7 +329,10 @@ def export_toml(loaded: analytic.Params, current: analytic.Params, *, base: str,
     if conditions:
         lines.append(f"# judged under: {conditions}")
     lines += [f"base = {_toml_str(base)}",
-              f"description = {_toml_str('explored from ' + (loaded.name or base))}", "", "[values]"]
+              f"description = {_toml_str('explored from ' + (loaded.name or base))}"]
+    if current.seat is None and loaded.seat is not None:
+        lines.append('seat = "none"  # the explored design has no seat')
+    lines += ["", "[values]"]
     changed = [k for k, v in current.as_dict().items() if v != getattr(loaded, k)]
     for k in changed:
         old = getattr(loaded, k)
@@ -337,7 +340,37 @@ def export_toml(loaded: analytic.Params, current: analytic.Params, *, base: str,
         lines.append(f"{k} = {{ value = {getattr(current, k)!r}, note = {_toml_str(note)} }}")
     if not changed:
         lines.append("# no value changed from the base")
+    lines += _seat_toml(loaded.seat, current.seat)
     return "\n".join(lines) + "\n"
+
+
+def _seat_toml(loaded_seat, seat) -> list[str]:
+    """The design's seat as the set's [seat] table (a shipped seat as its ``base`` with the
+    values that differ; another seat with every value); ``seat = "none"`` where the design
+    drops the loaded set's seat; nothing where neither has one."""
+    if seat is None:
+        return []          # "none" is a top-level key, written before [values] (export_toml)
+    lines = ["", "[seat]"]
+    fields = analytic.SEAT_FIELDS
+    if seat.name in analytic.SEATS:
+        ref = analytic.load_seat(seat.name)
+        lines += [f"base = {_toml_str(seat.name)}", "", "[seat.values]"]
+        keys = [k for k in fields if getattr(seat, k) != getattr(ref, k)]
+        was = lambda k: f"set in skidder explore (was {getattr(ref, k)!r} in {seat.name})"  # noqa: E731
+    else:
+        lines += [f"name = {_toml_str(seat.name or 'explored')}", "", "[seat.values]"]
+        keys, ref = list(fields), None
+        was = lambda k: seat.notes.get(k, "set in skidder explore") if isinstance(seat.notes, dict) \
+            else "set in skidder explore"  # noqa: E731
+    for k in keys:
+        lines.append(f"{k} = {{ value = {_toml_value(getattr(seat, k))}, note = {_toml_str(was(k))} }}")
+    if not keys:
+        lines.append(f"# the shipped {seat.name} seat unchanged")
+    return lines
+
+
+def _toml_value(v) -> str:
+    return _toml_str(v) if isinstance(v, str) else repr(float(v) if not isinstance(v, bool) else v)
 
 
 # ------------------------------------------------------------------ Pareto front

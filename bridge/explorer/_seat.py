@@ -156,16 +156,36 @@ def seat_html(block: dict | None) -> str:
 
 
 def engine_end_stops_html(result: dict, seat_chosen: bool) -> str:
-    """The engine check's end-stop impacts (the hook): from ``result["seat"]`` when the
-    engine reports a seat ({"impacts_per_h", "impacts", "travel_peak_m", ...}), else a
-    line saying the engine has no seat yet (only when a seat is chosen)."""
+    """The engine check's seat block: ``result["seat"]`` as the worker writes it
+    ({"name", "linear": {"a8", "z_weighted", "stop_crossings_per_h"}, "runs": {mode:
+    `analytic.SeatStats.as_dict`}}): per tire mode the end-stop impacts (per hour and
+    count), the travel peaks, time on a stop and in stick, and the interface A(8) engine
+    against linear (the same terrain, speed, seed and track model). Without a seat in the
+    result: a line saying the engine ran without one (only when a seat is chosen)."""
     s = result.get("seat") if isinstance(result, dict) else None
-    if s:
-        return (f"<div data-engine='end-stops'>engine seat: end-stop impacts "
-                f"{float(s.get('impacts_per_h', np.nan)):,.0f} per hour"
-                + (f", peak travel {float(s['travel_peak_m']) * 1e3:.1f} mm" if "travel_peak_m" in s else "")
-                + "</div>")
+    if s and s.get("runs"):
+        lin = s.get("linear") or {}
+        rows = []
+        for m, r in s["runs"].items():
+            rows.append(
+                f"<tr data-engine-seat='{html.escape(m)}'><th style='text-align:left'>{html.escape(m)}</th>"
+                f"<td data-seat-engine='impacts-{m}' style='text-align:right'>"
+                f"{float(r['impacts_per_h']):,.0f} ({int(r['impacts'])})</td>"
+                f"<td data-seat-engine='travel-{m}' style='text-align:right'>"
+                f"{float(r['travel_peak_up_m']) * 1e3:.1f} / {float(r['travel_peak_down_m']) * 1e3:.1f}</td>"
+                f"<td style='text-align:right'>{float(r['stop_fraction']):.1%}</td>"
+                f"<td style='text-align:right'>{float(r['stick_fraction']):.1%}</td>"
+                f"<td data-seat-engine='a8-{m}' style='text-align:right'>{float(r['interface']['a8']):.2f}</td>"
+                f"<td style='text-align:right'>{float(r['floor']['a8']):.2f}</td></tr>")
+        a8_lin = (f"; linear interface A(8) <span data-seat-engine='a8-linear'>{float(lin['a8']):.2f}"
+                  f"</span> m/s², stop crossings (Rice) {float(lin['stop_crossings_per_h']):,.0f} per hour"
+                  if "a8" in lin else "")
+        return (f"<div data-engine='end-stops' style='font-size:10pt'><b>engine seat</b> "
+                f"{html.escape(str(s.get('name', '')))} (stops and friction){a8_lin}"
+                f"<table cellpadding=2><tr><th></th><th>end-stop impacts / h (count)</th>"
+                f"<th>travel peak up / down mm</th><th>on a stop</th><th>stick</th>"
+                f"<th>A(8) interface m/s²</th><th>A(8) floor m/s²</th></tr>{''.join(rows)}</table></div>")
     if seat_chosen:
         return ("<div data-engine='end-stops' style='color:#666'>end-stop impacts: the engine "
-                "run has no seat yet (its seat comes with the engine seat, issue 28 item 2)</div>")
+                "run carried no seat</div>")
     return ""

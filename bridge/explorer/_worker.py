@@ -75,6 +75,26 @@ def _twins(scenario) -> tuple[dict, dict]:
     return twins, errors
 
 
+def _seat_result(s, twins) -> dict | None:
+    """The engine seat of each mode (`analytic.SeatStats.as_dict`) and the linear seat's
+    interface figures on the same terrain, speed, seed and track model
+    (`analytic.seat_exposure` on `skidder response`'s grid); None without a seat."""
+    from skidder import analytic
+    seat = s.seat
+    if seat is None:
+        return None
+    runs = {m: tw.results[m].seat_stats.as_dict() for m, tw in twins.items()
+            if getattr(tw.results[m], "seat_stats", None) is not None}
+    p = s.params
+    f = np.arange(0.1, 30.0 + 0.005, 0.01)
+    inputs = analytic.wheel_input(f, s.terrain_psd, s.speed_mps, wheelbase_m=p.WB,
+                                  half_track_m=p.T, track_model=s.track_model, seed=s.seed)
+    e = analytic.seat_exposure(s.linear_model(), inputs)
+    return {"name": seat.name, "runs": runs,
+            "linear": {"a8": e["interface"]["a8_eu"], "z_weighted": e["interface"]["z_weighted"],
+                       "stop_crossings_per_h": e["stop_crossings_per_h"]}}
+
+
 def run(job_dir: Path) -> dict:
     from skidder.analytic import RIDE_CHANNELS as CHANNELS
     from skidder.bridge.display import write_playback
@@ -105,6 +125,7 @@ def run(job_dir: Path) -> dict:
         out["contact_loss_fraction"] = np.asarray(comps["contact"].contact_loss_fraction).tolist()
     # the engine's findings by their field names (studies.Findings), as the summary's
     out["findings"] = {m: tw.results[m].findings.as_dict() for m, tw in twins.items()}
+    out["seat"] = _seat_result(s, twins)
     if twins:
         emit(phase="playback", fraction=PHASES["playback"])
         mode = "contact" if "contact" in twins else "bonded"
