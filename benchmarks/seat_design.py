@@ -27,6 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from skidder import analytic, viz
 from skidder.bridge.display import save_figure
@@ -124,6 +125,22 @@ def main() -> None:
                   f"{_ci(e['impacts_per_h'], '{:,.0f}')} | {x['travel_peak_up_m'] * 1e3:.1f} / "
                   f"{x['travel_peak_down_m'] * 1e3:.1f} | {x['stop_fraction']:.1%} | "
                   f"{x['stick_fraction']:.1%} |")
+        # the cases share each seed's heightfield: paired differences are the sharper test
+        print()
+        print("paired differences of the engine's A(8) at the operator over the same seeds, "
+              "mean (Student-t 95 %), m/s²:")
+        pairs = (("both", "axle suspension alone"), ("seat alone", "neither"),
+                 ("both, optimised", "both"))
+        for cell in FOUR_WAY_CELLS:
+            got = {e["label"]: np.array(e["a8"]["values"]) for e in eng
+                   if (e["terrain"], e["speed_kmh"]) == cell}
+            parts = []
+            for a, b in pairs:
+                if a in got and b in got:
+                    d = got[a] - got[b]
+                    lo, hi = stats.t.interval(0.95, d.size - 1, loc=d.mean(), scale=stats.sem(d))
+                    parts.append(f"{a} - {b} {d.mean():+.2f} ({lo:+.2f} .. {hi:+.2f})")
+            print(f"  {cell[0]} {cell[1]:g} km/h: " + "; ".join(parts))
     if args.figure:
         groups = [f"{t} {v:g} km/h" for t, v in FOUR_WAY_CELLS]
         grid = lambda key: np.array([[next(r[key] for r in rows if r["label"] == lab and   # noqa: E731
