@@ -14,7 +14,7 @@ heightfields of ``--duration`` analysed seconds, ``--workers`` processes) and th
 and figure carry the engine's A(8) and end-stop impacts per hour with Student-t 95 %
 intervals over the seeds beside the linear values.
 
-    python benchmarks/seat_design.py [--optimize] [--confirm-engine [--seeds 3]
+    python benchmarks/seat_design.py [--optimize] [--confirm-engine [--seeds 4]
         [--duration 60] [--workers 2]] [--figure docs/img/seat_four_way.png]
 """
 
@@ -71,7 +71,7 @@ def main() -> None:
     ap.add_argument("--figure", default=None, metavar="PATH", help="write the figure (.png/.svg)")
     ap.add_argument("--confirm-engine", action="store_true",
                     help="run every case on the engine twin (contact tires) over --seeds")
-    ap.add_argument("--seeds", type=int, default=3, help="heightfield seeds 0..N-1 (default 3)")
+    ap.add_argument("--seeds", type=int, default=4, help="heightfield seeds 0..N-1 (default 4)")
     ap.add_argument("--duration", type=float, default=ENGINE_CONFIRM_DURATION_S,
                     help="analysed seconds per engine run")
     ap.add_argument("--engine-json", default=None, metavar="PATH",
