@@ -12,7 +12,8 @@
   crossings of both stop levels). "No axle suspension" is the conventional vehicle
   (``table3-unsuspended``, 3-DOF), "no suspension seat" the shipped cushion seat.
 - `engine_confirmation`: the same cases measured by a ``run(case, seed)`` callable
-  (the engine twin's seat once it has one) with Student-t 95 % intervals over seeds.
+  (`engine_seat_run`: the engine twin with the seat's stops and friction, contact
+  tires) with Student-t 95 % intervals over seeds.
 
 Method and numbers: docs/seat.md, 'The design question'.
 """
@@ -256,7 +257,7 @@ def engine_confirmation(cases, run, *, seeds=(0, 1, 2, 3), level: float = 0.95) 
     cases : iterable of SeatCase
     run : callable (case, seed) -> {"a8": m/s², "impacts_per_h": 1/h}: one measured run
         (the engine twin with the seat's stops and friction, on the heightfield of
-        ``seed``). Until the engine has a seat this is a hook: tests pass a fake.
+        ``seed``): `engine_seat_run`, or a fake in tests.
     seeds : terrain realisations (independent draws: a Student-t interval of the mean)
     level : the interval's confidence
 
