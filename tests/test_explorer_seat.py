@@ -127,7 +127,7 @@ def page(tmp_path_factory):
     exe = _need_browser()
     from playwright.sync_api import sync_playwright
     tmp = tmp_path_factory.mktemp("explore-seat")
-    proc, url, _ = _start(tmp)
+    proc, url, _ = _start(tmp, "--engine-duration-s", "16")      # the shortest engine check
     try:
         with sync_playwright() as pw:
             ctx = pw.chromium.launch_persistent_context(
@@ -168,34 +168,17 @@ def test_page_seat_selector_and_slider(page):
 
 @pytest.mark.browser
 @pytest.mark.engine
-def test_page_engine_check_shows_the_engine_seat(tmp_path):
+def test_page_engine_check_shows_the_engine_seat(page):
     """The page's engine check with the suspension seat chosen (16 s, both modes): the
     seat block appears with each mode's impacts and the interface A(8) engine and linear."""
-    exe = _need_browser()
-    from playwright.sync_api import sync_playwright
-    proc, url, _ = _start(tmp_path, "--engine-duration-s", "16")
-    try:
-        with sync_playwright() as pw:
-            ctx = pw.chromium.launch_persistent_context(
-                str(tmp_path / "profile"), executable_path=exe, headless=True, args=FLAGS,
-                viewport={"width": 1400, "height": 1400})
-            pg = ctx.new_page()
-            errors = []
-            pg.on("pageerror", lambda e: errors.append(str(e)))
-            pg.goto(url)
-            pg.wait_for_function(READY, timeout=60_000)
-            pg.evaluate("Bokeh.documents[0].get_model_by_name('seat').value = 'suspension'")
-            pg.wait_for_function(f"() => {STAMP}.seat === 'suspension'", timeout=20_000)
-            pg.locator(".bk-btn", has_text="Check on the engine").click()
-            pg.locator("[data-engine='done']").wait_for(timeout=180_000)
-            block = pg.locator("[data-engine='end-stops']").inner_text()
-            assert "engine seat" in block and "suspension" in block
-            for m in ("bonded", "contact"):
-                assert pg.locator(f"[data-seat-engine='impacts-{m}']").count() == 1
-                assert float(pg.locator(f"[data-seat-engine='a8-{m}']").inner_text()) > 0
-            assert float(pg.locator("[data-seat-engine='a8-linear']").inner_text()) > 0
-            assert errors == []
-            ctx.close()
-    finally:
-        if proc.poll() is None:
-            _stop(proc)
+    page.evaluate("Bokeh.documents[0].get_model_by_name('seat').value = 'suspension'")
+    page.wait_for_function(f"() => {STAMP}.seat === 'suspension'", timeout=20_000)
+    page.locator(".bk-btn", has_text="Check on the engine").click()
+    page.locator("[data-engine='done']").wait_for(timeout=180_000)
+    block = page.locator("[data-engine='end-stops']").inner_text()
+    assert "engine seat" in block and "suspension" in block
+    for m in ("bonded", "contact"):
+        assert page.locator(f"[data-seat-engine='impacts-{m}']").count() == 1
+        assert float(page.locator(f"[data-seat-engine='a8-{m}']").inner_text()) > 0
+    assert float(page.locator("[data-seat-engine='a8-linear']").inner_text()) > 0
+    assert page.errors == []
