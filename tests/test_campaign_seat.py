@@ -184,6 +184,8 @@ def test_a_seated_dask_campaign_carries_the_engine_seat(tmp_path):
         assert 0 < r["seat_stop_fraction_contact"] < 1 and 0 <= r["seat_stick_fraction_contact"] < 1
         # A(8) EU is the largest of 1.4 a_wx, 1.4 a_wy, a_wz over 8 h: never below a_wz
         assert r["a8_seat_contact"] >= r["wrms_seat_contact_z"] * (1 - 1e-12)
+        assert isinstance(r["seat_linear_holds_contact"], bool)
+        assert isinstance(r["seat_impacts_contact"], int)
         assert r["seat_linear_holds_contact"] == (
             r["seat_stop_fraction_contact"] < analytic.LINEAR_STOP_FRACTION
             and r["seat_friction_ratio_contact"] < analytic.LINEAR_FRICTION_RATIO)

@@ -115,5 +115,11 @@ def seat_engine_columns(twin) -> dict:
             continue
         for t, src in SEAT_ENGINE_FIELDS.items():
             v = getattr(st, src[0])[src[1]] if isinstance(src, tuple) else getattr(st, src)
-            row[t.format(m=m)] = v if isinstance(v, (bool, int)) else float(v)
+            if isinstance(v, (bool, np.bool_)):
+                v = bool(v)
+            elif isinstance(v, (int, np.integer)):
+                v = int(v)
+            else:
+                v = float(v)
+            row[t.format(m=m)] = v
     return row
