@@ -35,9 +35,10 @@ __all__ = ["SeatDesignResult", "SeatCase", "optimize_seat", "four_way", "four_wa
            "ENGINE_CONFIRM_DURATION_S"]
 
 #: Analysed seconds of one engine-confirmation run (after the lead-in): 60 s holds
-#: about 25-150 end-stop impacts on the table's cells (1,500-9,000 /h measured), a
-#: Poisson relative error of 8-20 % per run that the seeds' interval carries, and 7 Welch
-#: segments' worth of weighted r.m.s.; 20 cases x 3 seeds then fit ~10 min on 2 cores.
+#: 35-175 end-stop impacts with the suspension seat on the table's cells (2,000-10,400 /h
+#: measured; Poisson error 8-17 % a run, carried by the seeds' interval), 4-80 with the
+#: cushion; 20 cases x 4 seeds took 352 s on 2 processes of a shared 2-core machine
+#: (docs/seat.md, 'Confirmation on the engine').
 ENGINE_CONFIRM_DURATION_S = 60.0
 
 #: The two objectives, keys of `SeatBatch.evaluate`.
