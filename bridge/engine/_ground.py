@@ -95,11 +95,15 @@ class _Ground:
         T = hf.half_track_m
         self.track_y = np.array([-T, T, -T, T])
         self.flat_ribbons = False
+        self.windowed = hf.source is not None
         if self.bonded and not self.disc:
-            lines = {y: hf.elevation_line(y) for y in dict.fromkeys(wy.tolist())}
-            # the wheels on one line (front and rear of a track) interpolated together
-            self.lines = [(np.array([i for i, yi in enumerate(wy.tolist()) if yi == y]), line)
-                          for y, line in lines.items()]
+            # the wheels on one line (front and rear of a track) interpolated together; a
+            # windowed terrain's lines are taken per chunk from its view (`along_lines`)
+            self.line_y = list(dict.fromkeys(wy.tolist()))
+            self.line_cols = [np.array([i for i, yi in enumerate(wy.tolist()) if yi == y])
+                              for y in self.line_y]
+            if not self.windowed:
+                self.lines = [(c, hf.elevation_line(y)) for c, y in zip(self.line_cols, self.line_y)]
             # the record's path, the surface under the wheel centres: where each ribbon
             # (its track +- the allowed lateral offset, _monitor) lies between two
             # equal grid rows, the surface does not vary across y there and is the line
@@ -133,7 +137,10 @@ class _Ground:
         out = np.empty(x.shape)
         if self.hf.wrap is not None:
             x = self.hf.wrap_x(x)
-        for cols, (xl, zl) in self.lines:
+        lines = self.lines if not self.windowed else [
+            (c, v.elevation_line(y)) for v in [self.hf.view(float(x.min()), float(x.max()))]
+            for c, y in zip(self.line_cols, self.line_y)]
+        for cols, (xl, zl) in lines:
             # wheel by wheel (the transpose): np.interp starts each search from the last
             # point's interval, so sorted x costs O(1) a point; front and rear wheels
             # interleaved jump a wheelbase each point, a full search (4x slower)
@@ -215,3 +222,76 @@ class _Wrap:
                               f"(front wheel at x = {float(x.max()):.2f} m, the grid placed to "
                               f"{self.wrap_hi + self.shift * self.period_m:.2f} m): its speed rose "
                               f"25 % over {self.V:g} m/s")
+
+
+class _Slide:
+    """A windowed terrain (Heightfield.source; docs/engine.md, 'The moving heightfield
+    window'): the run's own model copy (``model``), whose compiled hfield holds a window
+    of the grid's columns; before each chunk `place_ground` writes the columns ahead into
+    ``model.hfield_data`` and moves the hfield geom over them when the chunk would leave
+    the window, so the surface under every wheel is the whole grid's, value for value.
+    Chunks are cut short enough to stay on the window (``max_chunk_steps``)."""
+
+    BACK_M = 1.0        # grid kept behind the rear wheels' spheres
+
+    def __init__(self, hf, m: mujoco.MjModel, V: float, r: float, dt: float,
+                 wx: np.ndarray, centre_cols: slice):
+        self.hf, self.V, self.r, self.dt = hf, V, r, dt
+        self.model = copy.copy(m)           # the caller's model is never written to
+        g = [i for i in range(self.model.ngeom) if self.model.geom_type[i] == mujoco.mjtGeom.mjGEOM_HFIELD]
+        if len(g) != 1 or self.model.body_bvhnum[0] > 1:
+            raise EngineError(f"engine: a windowed terrain needs the hfield as the world's one "
+                              f"geom; the model has {len(g)} hfield geom(s) and "
+                              f"{int(self.model.body_bvhnum[0])} world volumes")
+        self.ground_geom = g[0]
+        h = int(self.model.geom_dataid[g[0]])
+        self.nrow, self.ncol = int(self.model.hfield_nrow[h]), int(self.model.hfield_ncol[h])
+        if (self.nrow, self.ncol) != hf.z_m.shape:
+            raise EngineError(f"engine: the model's hfield is {self.nrow} x {self.ncol}, the "
+                              f"terrain's window {hf.z_m.shape[0]} x {hf.z_m.shape[1]}: build "
+                              "the model from this terrain")
+        self.adr = int(self.model.hfield_adr[h])
+        self.ground_x = float(self.model.geom_pos[g[0], 0])      # the window at column 0
+        self.c0 = None                                           # not yet written
+        self.reach = self.r + float(hf.disc_radius_m or 0.0) + 2 * hf.dx_m
+        # the room a chunk has: the window less the grid behind, the vehicle and the
+        # sphere ahead; at 1.25 V (a carriage holds V within a few % on honest ground)
+        room = (self.ncol - 3) * hf.dx_m - self.BACK_M - float(np.ptp(wx)) - 2 * self.reach
+        self.max_chunk_steps = int(room / (1.25 * self.V) / self.dt)
+        if self.max_chunk_steps < 1:
+            raise EngineError(f"terrain: its window of {self.ncol} columns leaves {room:.2f} m "
+                              f"of room for a chunk at {self.V:g} m/s (synthesize it with this "
+                              "vehicle and speed)")
+        self.centre_x = np.arange(centre_cols.start, centre_cols.stop, 3)
+
+    def _covers(self, lo: float, hi: float) -> bool:
+        if self.c0 is None:
+            return False
+        x0 = self.hf.x0_m + self.c0 * self.hf.dx_m
+        return x0 + self.hf.dx_m <= lo and hi <= x0 + (self.ncol - 2) * self.hf.dx_m
+
+    def place_ground(self, x: np.ndarray) -> None:
+        """Before a chunk, wheels at centre x (4,): if the chunk's reach (the rear sphere
+        less BACK_M to the front one at 1.25 V over a chunk) leaves the window, the window
+        from BACK_M behind the rear sphere: its heights written, the geom moved there."""
+        hf = self.hf
+        lo = float(x.min()) - self.reach
+        hi = float(x.max()) + self.reach + 1.25 * self.V * self.max_chunk_steps * self.dt
+        if self._covers(lo, hi):
+            return
+        c0 = int(np.floor((lo - self.BACK_M - hf.x0_m) / hf.dx_m))
+        c0 = min(max(c0, 0), hf.n_columns - self.ncol)
+        if c0 != self.c0:
+            data = hf.window_data(c0)
+            self.model.hfield_data[self.adr:self.adr + data.size] = data.ravel()
+            self.model.geom_pos[self.ground_geom, 0] = self.ground_x + c0 * hf.dx_m
+            self.c0 = c0
+
+    def check_window(self, x: np.ndarray, i1: int) -> None:
+        """After a chunk, wheels at centre x (4,): still on the window as placed."""
+        x_hi = self.hf.x0_m + (self.c0 + self.ncol - 1) * self.hf.dx_m - self.reach
+        if float(x.max()) > x_hi:
+            raise EngineError(f"engine: the vehicle outran its terrain's window near t = "
+                              f"{i1 * self.dt:.1f} s (front wheel at x = {float(x.max()):.2f} m, "
+                              f"the window placed to {x_hi:.2f} m): its speed rose 25 % over "
+                              f"{self.V:g} m/s")

@@ -53,7 +53,8 @@ class _Monitor:
         mass = float(np.sum(np.diag(lin.M)[[self.coords.index(c) for c in self.coords
                                             if c.startswith("z")]]))
         H = p.R + p.h1 + p.h
-        span = float(np.ptp(np.asarray(hf.z_m)))
+        lo, hi = hf.elevation_range()       # the whole grid's (a windowed terrain's too)
+        span = hi - lo
         self.E_ref = mass * (9.81 * (H + span) + 0.5 * self.V ** 2)
         self.E_peak = 0.0
         ith = self.coords.index("theta_s")

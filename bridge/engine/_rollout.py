@@ -29,7 +29,7 @@ from skidder.bridge.scenario import DEFAULT_DURATION_S
 from skidder.bridge.terrain import analysis_start_s
 
 from ._flights import _FlightCounter
-from ._ground import _Ground, _Wrap, check_length, check_start
+from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
@@ -120,6 +120,10 @@ class _Run:
             self._setup_wrap(hf, wx, float(duration_s))
         else:
             check_length(hf, wx, self.r, self.V, self.total_s, duration_s)
+            if hf.source is not None:    # a windowed terrain: its hfield moves with the vehicle
+                self.wrap = _Slide(hf, self.m, self.V, self.r, self.dt, wx, cols.centre_cols)
+                self.m = self.wrap.model
+                self.max_chunk_steps = self.wrap.max_chunk_steps
         self.bonded = em.tires == "bonded"
         self.ground = _Ground(hf, em, self.r, wx, wy, self.V, self.dt)
         self.monitor = _Monitor(em, hf, self.V, self.dt, self.ground.ymax, self.ground.track_y,

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import zipfile
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -55,7 +56,8 @@ from ..scenario import TERRAIN_PERIOD_MAX_S, Obstacle, parse_obstacle
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
            "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S",
-           "PERIOD_MAX_S", "WRAP_GUARD_M", "WRAP_SPARE_S"]
+           "PERIOD_MAX_S", "WRAP_GUARD_M", "WRAP_SPARE_S", "WINDOW_MIN_M", "WINDOW_M",
+           "WINDOW_S", "windowed"]
 
 # Lead-in (docs/twin.md, 'Lead-in'): the vehicle starts at rest on a flat stretch,
 # the roughness fades in over LEAD_RAMP_S seconds of travel (raised cosine, slow
@@ -76,6 +78,13 @@ SYNTH_BAND_HZ = (0.1, 25.0)  # component band at the design speed (covers 0.5-20
 PERIOD_MAX_S = TERRAIN_PERIOD_MAX_S    # the scenario's, which hashes it (Scenario.key)
 WRAP_GUARD_M = 2.0      # a wrapped grid's margin past the ramp and before its end (> R)
 WRAP_SPARE_S = 12.0     # a wrapped grid's travel beyond one period: the engine's chunk room
+# The moving window (docs/engine.md, 'The moving heightfield window'): a grid that does not
+# repeat and is longer than WINDOW_MIN_M is synthesised block by block (`_stream`), the
+# engine's hfield holding WINDOW_M + WINDOW_S of travel at the design speed of it; shorter
+# grids stay whole, exactly as before
+WINDOW_MIN_M = 1000.0
+WINDOW_M = 64.0
+WINDOW_S = 10.0
 
 
 class HeightfieldError(SkidderError):
@@ -143,6 +152,10 @@ class Heightfield:
     wheel_radius_m: float | None = field(default=None, kw_only=True)
     obstacles: tuple[Obstacle, ...] = field(default=(), kw_only=True)
     obstacle_origin_m: float | None = field(default=None, kw_only=True)
+    # a windowed terrain (docs/engine.md, 'The moving heightfield window'): z_m holds the
+    # first window only, the source every column (`view`); z_range pins the quantisation
+    source: object | None = field(default=None, kw_only=True, repr=False, compare=False)
+    z_range: tuple[float, float] | None = field(default=None, kw_only=True)
 
     def __post_init__(self):
         z = np.array(self.z_m, dtype=float)   # our own copy, read-only: the cached views below stay true
@@ -164,6 +177,10 @@ class Heightfield:
             object.__setattr__(self, "track_rows", r)
         if self.wrap is not None:
             object.__setattr__(self, "wrap", (float(self.wrap[0]), int(self.wrap[1])))
+        if self.z_range is not None:
+            object.__setattr__(self, "z_range", (float(self.z_range[0]), float(self.z_range[1])))
+        if self.source is not None and self.wrap is not None:
+            raise HeightfieldError("source: a windowed terrain cannot also repeat (wrap)")
         object.__setattr__(self, "obstacles", tuple(parse_obstacle(o) for o in self.obstacles))
 
     @property
@@ -178,8 +195,41 @@ class Heightfield:
 
     @property
     def x_end_m(self) -> float:
-        """Last grid x, m."""
-        return self.x0_m + self.dx_m * (self.z_m.shape[1] - 1)
+        """Last grid x, m (a windowed terrain's: its source's last column)."""
+        return self.x0_m + self.dx_m * (self.n_columns - 1)
+
+    @property
+    def n_columns(self) -> int:
+        """Columns of the whole grid (a windowed terrain's source, not its first window)."""
+        return int(self.source.nx) if self.source is not None else int(self.z_m.shape[1])
+
+    def elevation_range(self) -> tuple[float, float]:
+        """(lowest, highest) elevation of the whole grid, m."""
+        if self.z_range is not None:
+            return float(self.z_range[0]), float(self.z_range[1])
+        return float(self.z_m.min()), float(self.z_m.max())
+
+    def columns(self, c0: int, c1: int) -> np.ndarray:
+        """Elevations of grid columns c0 .. c1 - 1 (ny, c1 - c0), m (a windowed terrain
+        reads them from its source)."""
+        if self.source is not None:
+            return self.source.columns(c0, c1)
+        return np.array(self.z_m[:, c0:c1])
+
+    def view(self, x_lo_m: float, x_hi_m: float, *, pad_cols: int = 2) -> "Heightfield":
+        """The grid's columns covering [x_lo_m, x_hi_m] (plus pad_cols each side, clipped
+        to the grid) as a plain Heightfield with this one's fields and quantisation (its
+        z_range): what a windowed terrain's readers use. Itself where not windowed."""
+        if self.source is None:
+            return self
+        nx = self.n_columns
+        c0 = max(int(np.floor((float(x_lo_m) - self.x0_m) / self.dx_m)) - pad_cols, 0)
+        c1 = min(int(np.ceil((float(x_hi_m) - self.x0_m) / self.dx_m)) + pad_cols + 1, nx)
+        if c1 - c0 < 2:
+            raise HeightfieldError(f"view: x [{x_lo_m}, {x_hi_m}] m outside the grid "
+                                   f"[{self.x0_m}, {self.x_end_m}]")
+        return dataclasses.replace(self, x0_m=self.x0_m + c0 * self.dx_m, z_m=self.columns(c0, c1),
+                                   source=None, z_range=self.elevation_range())
 
     def _wrap_u(self, u: np.ndarray) -> np.ndarray:
         """Grid coordinates u = (x - x0) / dx mapped onto the grid: whole periods off,
@@ -206,14 +256,27 @@ class Heightfield:
         size[3]); it only matters for objects below the surface.
         """
         z = self.z_m
-        zmin, zmax = float(z.min()), float(z.max())
+        zmin, zmax = self.elevation_range()
         span = max(zmax - zmin, 1e-6)   # MuJoCo needs elevation_z > 0 (as skidder.bridge.engine)
         ny, nx = z.shape
         rx = 0.5 * self.dx_m * (nx - 1)
         ry = 0.5 * self.dy_m * (ny - 1)
         data = ((z - zmin) / span).astype(np.float32)
+        if self.source is not None:
+            # MuJoCo's compiler rescales an hfield's data to [0, 1]: the window's last
+            # column (never under a wheel: the engine rewrites the window before its first
+            # chunk) carries 0 and 1, so that the rest compiles exactly as given
+            data[0, -1], data[-1, -1] = 0.0, 1.0
         return HFieldArgs(ny, nx, (rx, ry, span, max(float(base_m), span)),
                           (self.x0_m + rx, self.y0_m + ry, zmin), data)
+
+    def window_data(self, c0: int) -> np.ndarray:
+        """A windowed terrain: the hfield data (float32, normalised as `mujoco_hfield`)
+        of the window from grid column c0, (ny, window columns)."""
+        zmin, zmax = self.elevation_range()
+        span = max(zmax - zmin, 1e-6)
+        z = self.columns(c0, c0 + self.z_m.shape[1])
+        return ((z - zmin) / span).astype(np.float32)
 
     def quantised(self) -> np.ndarray:
         """The elevations exactly as MuJoCo stores them (float32 normalised), m (read-only)."""
@@ -236,6 +299,10 @@ class Heightfield:
         wrapped terrain, `wrap`, x past the grid is read whole periods back).
         """
         x, y = np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float))
+        if self.source is not None:
+            if not x.size:
+                return np.empty(x.shape)
+            return self.view(float(x.min()), float(x.max())).elevation(x, y)
         z = self.quantised()
         ny, nx = z.shape
         u = self._wrap_u((x - self.x0_m) / self.dx_m)
@@ -259,7 +326,11 @@ class Heightfield:
         the grid columns and the points where the line crosses the cells' diagonals
         (u - c = v - r), so ``np.interp(x, *line)`` equals ``elevation(x, y_m)`` on the
         whole grid, for a fraction of its cost (a bonded rollout asks every chunk).
+        A windowed terrain has no whole line in memory: ask its `view` of the x needed.
         """
+        if self.source is not None:
+            raise HeightfieldError("elevation_line: a windowed terrain (source) holds no whole "
+                                   "line; take the line of its view(x_lo, x_hi)")
         z = self.quantised()
         ny, nx = z.shape
         v = (float(y_m) - self.y0_m) / self.dy_m
@@ -306,6 +377,10 @@ class Heightfield:
         if several and (x.ndim == 0 or x.shape[-1] != len(tracks)):
             raise HeightfieldError(f"track: {len(tracks)} tracks for x_m of shape {x.shape}; "
                                    "expected one per entry of its last axis")
+        if self.source is not None and x.size:
+            m = int(np.ceil(r / self.dx_m)) + 2
+            return self.view(float(x.min()), float(x.max()), pad_cols=m).wheel_path(
+                x_m, track, radius_m)
         zq = self.quantised()
         n_col = zq.shape[1]
         u = self._wrap_u((x - self.x0_m) / self.dx_m)
@@ -376,6 +451,9 @@ class Heightfield:
     def save(self, path: str | Path) -> Path:
         """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
         path = Path(path)
+        if self.source is not None:
+            raise HeightfieldError("heightfield: a windowed terrain (source) is not held whole "
+                                   "and cannot be saved; synthesize it with window=False")
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
         return save_npz(path, {"z_m": self.z_m,
@@ -532,7 +610,8 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
                dx_m: float | None = None, band_hz: tuple[float, float] = SYNTH_BAND_HZ,
                x_start_m: float = 0.0, compensate: bool = True,
                lead_in: bool = True,
-               period_max_s: float | None = PERIOD_MAX_S) -> Heightfield:
+               period_max_s: float | None = PERIOD_MAX_S,
+               window: bool | None = None) -> Heightfield:
     """A two-track heightfield for a run of ``duration_s`` analysed seconds at ``speed_mps``.
 
     Parameters
@@ -552,6 +631,10 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         exactly one period long plus the closing vertex; for checks)
     period_max_s : longest period of the profile, s of travel (None: one period whatever
         the duration; the grid then holds the whole run)
+    window : a windowed terrain (`Heightfield.source`: the heights synthesised block by
+        block, the same as the whole grid's to ~1e-15 of their amplitude; docs/engine.md,
+        'The moving heightfield window'); None: when the grid does not repeat and is longer
+        than WINDOW_MIN_M
 
     The profile's period is ``speed_mps * duration_s / n``, n = ceil(duration_s /
     period_max_s) whole periods in the analysed window: over it the cosines (spacing
@@ -645,6 +728,28 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         return z[np.arange(M + 1) % N]
 
     amp = comp.amp_m / gain
+    fields = dict(half_track_m=T, track_rows=(0, 3), components=comp,
+                  wrap=None if wrap is None else (wrap["from_m"], N),
+                  speed_mps=float(speed_mps), duration_s=float(duration_s),
+                  flat_end_m=flat_end, ramp_end_m=ramp_end, lead_settle_s=LEAD_SETTLE_S)
+    if window is None:
+        window = wrap is None and lead_in and (M + 1) * dx > WINDOW_MIN_M
+    if window:
+        if wrap is not None or not lead_in:
+            raise HeightfieldError("window: a windowed terrain needs the lead-in and a grid "
+                                   "that does not repeat (period_max_s=None or a short run)")
+        from ._stream import CosineSource
+        # the lines' coefficients exactly as track() puts them into the inverse FFT
+        shift = np.exp(2j * np.pi * comp.n_cpm * x0)
+        coef_r = amp * np.exp(1j * comp.phase_rad) * shift
+        coef_l = amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
+                        + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)) * shift
+        src = CosineSource(coef_r, coef_l, k_lo, N, M + 1, x0, dx, (flat_end, ramp_end))
+        cols = min(M + 1, int(np.ceil((WINDOW_M + WINDOW_S * speed_mps + params.WB1
+                                       + params.WB2) / dx)) + 1)
+        meta["window"] = {"columns": cols, "source": "CosineSource (block-wise chirp-z)"}
+        return windowed(Heightfield(float(x0), dx, -1.5 * T, T, src.columns(0, cols), meta,
+                                    **fields), src)
     z_r = track(amp * np.exp(1j * comp.phase_rad))
     z_l = track(amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
                        + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)))
@@ -655,10 +760,26 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     z = np.stack([z_r, z_r, z_l, z_l])
     # rows -1.5T, -0.5T (right, flat across y), 0.5T, 1.5T (left): the middle cell
     # row blends linearly between the tracks
-    return Heightfield(float(x0), dx, -1.5 * T, T, z, meta, half_track_m=T, track_rows=(0, 3),
-                       components=comp, wrap=None if wrap is None else (wrap["from_m"], N),
-                       speed_mps=float(speed_mps), duration_s=float(duration_s),
-                       flat_end_m=flat_end, ramp_end_m=ramp_end, lead_settle_s=LEAD_SETTLE_S)
+    return Heightfield(float(x0), dx, -1.5 * T, T, z, meta, **fields)
+
+
+def windowed(hf: Heightfield, source=None, *, window_cols: int | None = None) -> Heightfield:
+    """hf as a windowed terrain: z_m its first window_cols columns, the rest read from
+    source (a `_stream` source of the whole grid; default an `ArraySource` of hf.z_m, e.g.
+    a long file's grid), the quantisation pinned to the whole grid's range (one pass over
+    the source's blocks). The engine moves the window with the vehicle
+    (docs/engine.md, 'The moving heightfield window')."""
+    from ._stream import ArraySource
+    if hf.wrap is not None:
+        raise HeightfieldError("window: a repeating terrain (wrap) is bounded already")
+    src = ArraySource(hf.z_m) if source is None else source
+    cols = hf.z_m.shape[1] if window_cols is None else int(window_cols)
+    if not (2 <= cols <= src.nx):
+        raise HeightfieldError(f"window_cols: {window_cols!r} must be in [2, {src.nx}]")
+    meta = dict(hf.meta)
+    meta["window"] = dict(meta.get("window") or {}, columns=cols)
+    return dataclasses.replace(hf, z_m=hf.z_m[:, :cols] if hf.z_m.shape[1] != cols else hf.z_m,
+                               meta=meta, source=src, z_range=src.z_range())
 
 
 def analysis_start_s(hf: Heightfield, x_rear0_m: float, speed_mps: float) -> float:

@@ -1,0 +1,154 @@
+"""Surfaces read block by block: the heights of a terrain too long to hold whole
+(docs/engine.md, 'The moving heightfield window').
+
+A source gives the grid's columns c0 .. c1 - 1 on demand, (ny, c1 - c0) float64, m:
+
+- `ArraySource`: a grid held in memory (or a numpy memmap of a file), sliced;
+- `CosineSource`: `synthesize`'s two-track cosine sum evaluated for the block only. The
+  whole-grid synthesis is one inverse FFT over the period's N columns,
+  z_i = Re sum_k c_k exp(2 pi j k i / N); a block of B columns from c0 is the same sum
+  at i = c0 + b, b = 0 .. B - 1: the phasors d_k = c_k exp(2 pi j k c0 / N) (O(components),
+  k c0 reduced mod N in integers), then a chirp-z transform (Bluestein, by scipy.fft) for the B
+  points, O((K + B) log(K + B)) time and memory a block. The heights equal the FFT's to
+  ~1e-13 m (tested), far below the float32 storage step of the grid (span / 2^24 ~ 1e-8 m).
+
+A windowed `Heightfield` (its ``source``) holds only its first window in ``z_m`` and reads
+everything else through `Heightfield.view`; the engine writes the window ahead into
+``model.hfield_data`` between chunks (`skidder.bridge.engine`, `_Slide`).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+
+import numpy as np
+from scipy import fft as sfft
+
+__all__ = ["ArraySource", "CosineSource", "BLOCK_COLS"]
+
+BLOCK_COLS = 1 << 17     # columns a block (1.3 km at 1 cm): the last few are kept (LRU)
+CACHE_BLOCKS = 4
+
+
+class _Blocks:
+    """Columns assembled from fixed blocks, the last CACHE_BLOCKS kept (thread-safe: the
+    engine's native threads place the window while the main thread reads the record's
+    path)."""
+
+    def __init__(self, ny: int, nx: int):
+        self.ny, self.nx = int(ny), int(nx)
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def _block(self, b: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def block(self, b: int) -> np.ndarray:
+        with self._lock:
+            z = self._cache.get(b)
+            if z is not None:
+                self._cache.move_to_end(b)
+                return z
+        z = self._block(b)
+        z.flags.writeable = False
+        with self._lock:
+            self._cache[b] = z
+            while len(self._cache) > CACHE_BLOCKS:
+                self._cache.popitem(last=False)
+        return z
+
+    def columns(self, c0: int, c1: int) -> np.ndarray:
+        """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""
+        c0, c1 = int(c0), int(c1)
+        if not (0 <= c0 < c1 <= self.nx):
+            raise ValueError(f"columns [{c0}, {c1}) outside the source's [0, {self.nx})")
+        out = np.empty((self.ny, c1 - c0))
+        for b in range(c0 // BLOCK_COLS, (c1 - 1) // BLOCK_COLS + 1):
+            z = self.block(b)
+            a0, a1 = max(c0, b * BLOCK_COLS), min(c1, b * BLOCK_COLS + z.shape[1])
+            out[:, a0 - c0:a1 - c0] = z[:, a0 - b * BLOCK_COLS:a1 - b * BLOCK_COLS]
+        return out
+
+    def z_range(self) -> tuple[float, float]:
+        """(min, max) of every height, m: one pass over the blocks (memory of one)."""
+        lo, hi = np.inf, -np.inf
+        for b in range((self.nx - 1) // BLOCK_COLS + 1):
+            z = self._block(b)           # not cached: a pass over all of them
+            lo, hi = min(lo, float(z.min())), max(hi, float(z.max()))
+        return lo, hi
+
+
+class ArraySource(_Blocks):
+    """A grid z (ny, nx), m, read by slices (a numpy memmap stays on disk)."""
+
+    def __init__(self, z: np.ndarray):
+        super().__init__(*z.shape)
+        self.z = z
+
+    def _block(self, b: int) -> np.ndarray:
+        return np.array(self.z[:, b * BLOCK_COLS:min((b + 1) * BLOCK_COLS, self.nx)], dtype=float)
+
+    def z_range(self) -> tuple[float, float]:
+        return float(np.min(self.z)), float(np.max(self.z))
+
+
+def _chirp(m: np.ndarray, N: int) -> np.ndarray:
+    """exp(j pi m^2 / N) for integers m, the exponent reduced mod 2N exactly (int64)."""
+    m = np.asarray(m, dtype=np.int64)
+    return np.exp(1j * np.pi * ((m * m) % (2 * N)) / N)
+
+
+def _czt_unit(d: np.ndarray, n_out: int, N: int) -> np.ndarray:
+    """X[..., b] = sum_n d[..., n] exp(2 pi j n b / N), b = 0 .. n_out - 1 (Bluestein:
+    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT).
+
+    scipy.signal.czt forms its chirps as w ** (k^2 / 2) in floating point, whose phase
+    error grows with k^2 / N (~1e-7 of the amplitude at 700 000 lines): here the
+    exponents are reduced mod 2N in integers first, so the error is the FFTs' own.
+    """
+    K = d.shape[-1]
+    L = sfft.next_fast_len(K + n_out - 1)
+    a = np.zeros(d.shape[:-1] + (L,), complex)
+    a[..., :K] = d * _chirp(np.arange(K), N)
+    h = np.zeros(L, complex)
+    h[:n_out] = np.conj(_chirp(np.arange(n_out), N))
+    if K > 1:
+        h[L - (K - 1):] = np.conj(_chirp(np.arange(K - 1, 0, -1), N))
+    y = sfft.ifft(sfft.fft(a, axis=-1) * sfft.fft(h), axis=-1)[..., :n_out]
+    return y * _chirp(np.arange(n_out), N)
+
+
+class CosineSource(_Blocks):
+    """`synthesize`'s two-track grid, rows (right, right, left, left), block by block.
+
+    coef_r, coef_l (K,) complex: the spectrum lines k_lo .. k_lo + K - 1 of the period's
+    inverse FFT (z_i = Re sum_k coef_k exp(2 pi j k i / N)), m; n_period: N columns a
+    period; nx: the grid's columns; x0_m, dx_m: its first x and step; ramp: (flat_end_m,
+    ramp_end_m) of the raised-cosine lead-in, or None.
+    """
+
+    def __init__(self, coef_r: np.ndarray, coef_l: np.ndarray, k_lo: int, n_period: int,
+                 nx: int, x0_m: float, dx_m: float, ramp: tuple[float, float] | None):
+        super().__init__(4, nx)
+        self.coef = np.stack([np.asarray(coef_r, complex), np.asarray(coef_l, complex)])
+        self.k = int(k_lo) + np.arange(self.coef.shape[1], dtype=np.int64)
+        self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
+
+    def _block(self, b: int) -> np.ndarray:
+        c0 = b * BLOCK_COLS
+        n = min(BLOCK_COLS, self.nx - c0)
+        N = self.N
+        # d_k = c_k exp(2 pi j k c0 / N), the block's phasors (k c0 mod N exactly in integers)
+        d = self.coef * np.exp(2j * np.pi * ((self.k * (c0 % N)) % N) / N)
+        # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
+        # transform (Bluestein), its chirps reduced mod 2N in integers
+        X = _czt_unit(d, n, N)
+        bb = np.arange(n, dtype=np.int64)
+        z = np.real(X * np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N))
+        if self.ramp is not None:
+            flat_end, ramp_end = self.ramp
+            x = self.x0 + self.dx * np.arange(c0, c0 + n)       # as synthesize's grid x
+            w = np.clip((x - flat_end) / (ramp_end - flat_end), 0.0, 1.0)
+            z = (0.5 - 0.5 * np.cos(np.pi * w)) * z
+        return np.stack([z[0], z[0], z[1], z[1]])
