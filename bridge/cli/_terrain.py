@@ -215,8 +215,8 @@ def export_heightfield(args):
 def _unrolled(hf, scenario) -> tuple[np.ndarray, float]:
     """(ny, nx) grid over the whole run: a wrapped terrain (one period held, repeated past
     it) laid out along the run's length; and its first x, m."""
-    if hf.wrap is None:
-        return hf.z_m, hf.x0_m
+    if hf.wrap is None:       # whole (a windowed terrain's every column, from its source)
+        return hf.columns(0, hf.n_columns), hf.x0_m
     p = scenario.params
     x_end = (hf.ramp_end_m + scenario.speed_mps * (hf.lead_settle_s + scenario.duration_s)
              + p.WB1 + p.WB2 + 4.0)

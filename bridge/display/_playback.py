@@ -277,6 +277,8 @@ class RolloutScene:
 
 
 def _display_terrain(hf, x_reach_m: float | None = None) -> tuple:
+    if hf.source is not None:     # a windowed terrain: the columns the record reaches
+        hf = hf.view(hf.x0_m, hf.x_end_m if x_reach_m is None else min(x_reach_m, hf.x_end_m))
     z = np.asarray(hf.quantised(), float)
     x = np.asarray(hf.x_m, float)
     if hf.wrap is not None and x_reach_m is not None and x_reach_m > hf.x_end_m:

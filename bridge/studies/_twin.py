@@ -237,7 +237,8 @@ def scenario_heightfield(s: Scenario):
     # repeated (terrain.PERIOD_MAX_S)
     hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
                     seed=s.seed, track_model=s.track_model, dx_m=dx,
-                    period_max_s=None if s.obstacles else PERIOD_MAX_S)
+                    period_max_s=None if s.obstacles else PERIOD_MAX_S,
+                    window=False if s.obstacles or s.tire_shape == "disc" else None)
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":

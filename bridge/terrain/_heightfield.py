@@ -82,7 +82,7 @@ WRAP_SPARE_S = 12.0     # a wrapped grid's travel beyond one period: the engine'
 # repeat and is longer than WINDOW_MIN_M is synthesised block by block (`_stream`), the
 # engine's hfield holding WINDOW_M + WINDOW_S of travel at the design speed of it; shorter
 # grids stay whole, exactly as before
-WINDOW_MIN_M = 1000.0
+WINDOW_MIN_M = 5000.0
 WINDOW_M = 64.0
 WINDOW_S = 10.0
 

@@ -106,6 +106,9 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     if hf.wrap is not None:     # an obstacle on it would come back every period
         raise HeightfieldError("obstacles: this heightfield repeats one period along the "
                                "run; synthesize it with period_max_s=None to lay obstacles on it")
+    if hf.source is not None:   # its z_m is the first window only
+        raise HeightfieldError("obstacles: this heightfield is windowed (not held whole); "
+                               "synthesize it with window=False to lay obstacles on it")
     T = float(hf.half_track_m)
     z = np.array(hf.z_m, float)
     x = hf.x_m
@@ -167,6 +170,10 @@ def disc_profile_heightfield(hf, radius_m: float, *, wheel_radius_m: float | Non
     wheel_radius_m : the disc tire's radius R the profile stands for, m (its
     ``wheel_radius_m``: a wheel's reach ahead of its centre), or None. The meta records
     both (and ``tire_shape`` "disc" with a wheel radius)."""
+    from ._heightfield import HeightfieldError
+    if hf.source is not None:   # its z_m is the first window only
+        raise HeightfieldError("tire_shape: a disc profile needs the whole grid; this one is "
+                               "windowed (synthesize it with window=False)")
     z = np.array(hf.z_m, float)
     for rows in ((0, 1), (2, 3)):
         prof = rolling_disc(z[rows[0]], hf.dx_m, radius_m)

@@ -1,0 +1,184 @@
+"""The moving heightfield window (docs/engine.md, 'The moving heightfield window'):
+heights synthesised block by block equal the whole grid's, a windowed terrain reads as
+the whole grid, and a run whose hfield moves with the vehicle is the whole grid's run."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from skidder import analytic
+from skidder.bridge.terrain import (HeightfieldError, disc_profile_heightfield, lay_obstacles,
+                                    synthesize, windowed)
+from skidder.bridge.terrain import _heightfield, _stream
+
+V = 5 / 3.6
+SEED = 4
+P = analytic.load_params("table3")
+PSD = analytic.terrain("forestry")
+
+
+def _pair(duration_s=40.0, **kw):
+    """The same non-repeating terrain whole and synthesised block by block."""
+    a = dict(speed_mps=V, duration_s=duration_s, seed=SEED, period_max_s=None, **kw)
+    return synthesize(PSD, P, window=False, **a), synthesize(PSD, P, window=True, **a)
+
+
+def _f32_step(hf) -> float:
+    """The grid's float32 storage step near its top: span * 2^-24, m."""
+    lo, hi = hf.elevation_range()
+    return (hi - lo) * 2.0 ** -24
+
+
+def test_block_synthesis_is_the_whole_grids_inverse_fft(monkeypatch):
+    """The block-wise chirp-z evaluation against the whole grid's one inverse FFT (a
+    second method) and, at a few columns, the cosine sum typed out (a third).
+
+    Both are sums of ~1,800 cosines in float64: rounding ~ eps * sum |A_k| ~ 1e-16 m
+    (sum |A_k| ~ 0.4 m). Asserted 1e-3 of the float32 step MuJoCo stores the grid in
+    (span 2^-24 ~ 1.2e-8 m), so the stored grids differ only where a height lies within
+    that of a rounding boundary: at most one step, at a fraction of the values < 1 %
+    (expected ~1e-3 from the tolerance). Small blocks (500 columns, a cache of 4) put
+    ~20 block seams and cache evictions in the grid, and the grid runs past one period
+    (the lead-in makes it longer than the period: columns past N wrap)."""
+    monkeypatch.setattr(_stream, "BLOCK_COLS", 500)
+    whole, win = _pair()
+    src = win.source
+    assert src.nx == whole.z_m.shape[1] > src.N                 # past one period
+    step = _f32_step(whole)
+    z = win.columns(0, src.nx)
+    np.testing.assert_allclose(z, whole.z_m, rtol=0, atol=1e-3 * step)
+    # out of order and across seams: the cache hands back the same numbers
+    for c0, c1 in ((7003, 7777), (499, 1501), (0, 3), (src.nx - 10, src.nx)):
+        np.testing.assert_array_equal(win.columns(c0, c1), z[:, c0:c1])
+    # the cosine sum typed out (right track, rows 0 and 1), past the ramp
+    c = whole.components
+    gain = _heightfield.interpolation_gain(c.n_cpm, whole.dx_m)
+    for i in (5000, 8000, src.nx - 1):
+        x = whole.x0_m + whole.dx_m * i
+        direct = np.sum(c.amp_m / gain * np.cos(2 * np.pi * c.n_cpm * x + c.phase_rad))
+        assert z[0, i] == pytest.approx(direct, abs=1e-9)    # x's own rounding * n * A: ~1e-12
+    # the stored float32 grid: equal but for rare one-step flips
+    d_whole = whole.mujoco_hfield().data
+    d_win = np.concatenate([win.window_data(c0) for c0 in (0,)], axis=1)
+    n = d_win.shape[1]
+    diff = d_win[:, :n - 1].astype(float) - d_whole[:, :n - 1]
+    assert np.count_nonzero(diff) <= 0.01 * diff.size
+    assert np.abs(diff).max() <= 2.0 ** -23
+
+
+def test_a_windowed_terrain_reads_as_its_whole_grid():
+    """elevation and wheel_path through the views (the record's path, level 4's plain
+    surface) against the whole grid's, at points spread over the run and across view
+    edges: the same interpolation of the same stored heights, the view's x0 rounded
+    differently (x eps ~1e-14 m * slope < 1e-13 m); asserted 1e-12 m."""
+    whole, win = _pair()
+    rng = np.random.default_rng(SEED)
+    x = rng.uniform(whole.x0_m + 0.1, whole.x_end_m - 0.1, size=(400, 4))
+    y = np.broadcast_to(np.array([-1, 1, -1, 1]) * whole.half_track_m, x.shape)
+    np.testing.assert_allclose(win.elevation(x, y), whole.elevation(x, y), rtol=0, atol=1e-12)
+    tracks = ("right", "left", "right", "left")
+    np.testing.assert_allclose(win.wheel_path(x, tracks, 0.03), whole.wheel_path(x, tracks, 0.03),
+                               rtol=0, atol=1e-12)
+    assert win.x_end_m == whole.x_end_m and win.n_columns == whole.z_m.shape[1]
+    assert win.z_m.shape[1] == win.meta["window"]["columns"] < whole.z_m.shape[1]
+
+
+@pytest.mark.engine
+@pytest.mark.parametrize("tires, q_rtol", [("contact", 1e-7), ("bonded", 1e-10)])
+def test_a_run_on_a_moving_window_is_the_whole_grids_run(tires, q_rtol):
+    """The same terrain whole (a fixed hfield) and as a 12 m window (1,200 columns) that
+    the engine rewrites and moves ~8 times over the 97 m run.
+
+    The heights under every wheel are the same stored values; the runs differ only in
+    where the hfield geom sits, i.e. in the rounding of the spheres' coordinates in its
+    frame, as a repeating terrain's moved grid (tests/test_streaming.py: measured 7e-10
+    of q's range in contact mode and 5e-13 bonded there): the same tolerances, 100x
+    above; here measured 1.1e-10 and 1e-11. A window one cell off fails it
+    (`test_a_window_one_cell_off_is_other_ground`)."""
+    from skidder.bridge.engine import RunSpec, build, simulate
+
+    whole, _ = _pair()
+    win = windowed(whole, window_cols=1200)
+    runs = []
+    for h in (whole, win):
+        em = build(P, vehicle="13dof", tires=tires, hfield=h, speed_mps=V)
+        data = em.model.hfield_data.copy()
+        runs.append(simulate(RunSpec(em, h, V), duration_s=40.0, progress=False))
+        np.testing.assert_array_equal(em.model.hfield_data, data)   # the caller's model stays
+    a, b = runs
+    assert b.wheel_x_m[-1].min() > win.x0_m + 6 * 1200 * win.dx_m     # the window moved
+    scale = np.abs(a.q).max(axis=0)
+    np.testing.assert_allclose(b.q / scale, a.q / scale, rtol=0, atol=q_rtol)
+    np.testing.assert_allclose(b.wheel_path_m, a.wheel_path_m, rtol=0, atol=1e-12)
+    ps = a.window_stats.ride_welch.psd.max(axis=0)
+    np.testing.assert_allclose(b.window_stats.ride_welch.psd / ps, a.window_stats.ride_welch.psd / ps,
+                               rtol=0, atol=10 * q_rtol)
+    n_win = a.total_steps - a.window.start
+    np.testing.assert_allclose(b.window_stats.contact_loss_fraction,
+                               a.window_stats.contact_loss_fraction, rtol=0, atol=5 / n_win)
+    assert b.findings.peak_energy_ratio == pytest.approx(a.findings.peak_energy_ratio, rel=1e-6)
+    if tires == "contact":
+        assert a.window_stats.contact_loss_fraction.max() > 0.01    # lift-off exercised
+
+
+@pytest.mark.engine
+def test_a_window_one_cell_off_is_other_ground(monkeypatch):
+    """The previous test can fail: the window's geom placed one cell (1 cm) ahead of its
+    heights puts the wheels on ground ~1 cm of slope away (mm of height): q differs by
+    far more than its 1e-7 of the range."""
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.engine import _ground
+
+    whole, _ = _pair(duration_s=20.0)
+    win = windowed(whole, window_cols=1200)
+    place = _ground._Slide.place_ground
+
+    def off(self, x):
+        moved = self.c0
+        place(self, x)
+        if self.c0 != moved and self.c0 > 0:
+            self.model.geom_pos[self.ground_geom, 0] += self.hf.dx_m
+    monkeypatch.setattr(_ground._Slide, "place_ground", off)
+    runs = [simulate(RunSpec(build(P, vehicle="13dof", tires="contact", hfield=h, speed_mps=V), h, V),
+                     duration_s=20.0, progress=False) for h in (whole, win)]
+    scale = np.abs(runs[0].q).max(axis=0)
+    assert np.abs((runs[1].q - runs[0].q) / scale).max() > 1e-4
+
+
+def test_the_window_is_the_default_for_long_grids_only(monkeypatch):
+    """synthesize's default: a grid that does not repeat is windowed past WINDOW_MIN_M
+    (here lowered to 50 m) and whole below it, where it is the very array as before; a
+    repeating grid (period_max_s) is never windowed."""
+    a = dict(speed_mps=V, duration_s=40.0, seed=SEED, period_max_s=None)
+    short = synthesize(PSD, P, **a)
+    assert short.source is None
+    np.testing.assert_array_equal(short.z_m, synthesize(PSD, P, window=False, **a).z_m)
+    monkeypatch.setattr(_heightfield, "WINDOW_MIN_M", 50.0)
+    assert synthesize(PSD, P, **a).source is not None
+    rep = synthesize(PSD, P, speed_mps=V, duration_s=40.0, seed=SEED, period_max_s=15.0)
+    assert rep.wrap is not None and rep.source is None
+    with pytest.raises(HeightfieldError, match="window"):
+        synthesize(PSD, P, speed_mps=V, duration_s=40.0, seed=SEED, period_max_s=15.0, window=True)
+
+
+def test_a_windowed_terrain_refuses_what_needs_the_whole_grid(tmp_path):
+    """What reads z_m as the whole grid refuses a windowed terrain, naming the remedy,
+    and writes nothing."""
+    _, win = _pair()
+    with pytest.raises(HeightfieldError, match="window=False"):
+        win.save(tmp_path / "t.npz")
+    assert not list(tmp_path.iterdir())
+    with pytest.raises(HeightfieldError, match="view"):
+        win.elevation_line(win.half_track_m)
+    with pytest.raises(HeightfieldError, match="window=False"):
+        lay_obstacles(win, ["log:x=30,d=0.2"], x_origin_m=0.0)
+    with pytest.raises(HeightfieldError, match="window=False"):
+        disc_profile_heightfield(win, 0.5)
+    rep = synthesize(PSD, P, speed_mps=V, duration_s=40.0, seed=SEED, period_max_s=15.0)
+    with pytest.raises(HeightfieldError, match="repeating"):
+        windowed(rep)
+    with pytest.raises(HeightfieldError, match="window_cols"):
+        windowed(dataclasses.replace(rep, wrap=None), window_cols=1)
