@@ -39,7 +39,7 @@ V = 5 / 3.6
 dur = length / V - (LEAD_RAMP_S + LEAD_SETTLE_S) - 8.0      # the analysed seconds of that length
 t0 = time.perf_counter()
 hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=dur, seed=1,
-                period_max_s=None, window=False if whole else None)
+                period_max_s=None, window=not whole)
 t_syn = time.perf_counter() - t0
 after_syn = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 ems = [build(p, vehicle="13dof", tires=t, hfield=hf, speed_mps=V) for t in ("bonded", "contact")]

@@ -717,7 +717,6 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     }
     comp = _components(meta)
     gain = interpolation_gain(comp.n_cpm, dx) if compensate else np.ones_like(comp.n_cpm)
-    x = x0 + dx * np.arange(M + 1)
 
     def track(coef):
         # z(x_i) = Re sum_k coef_k exp(j 2 pi k (x0 + i dx) / P): one period by an
@@ -750,6 +749,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         meta["window"] = {"columns": cols, "source": "CosineSource (block-wise chirp-z)"}
         return windowed(Heightfield(float(x0), dx, -1.5 * T, T, src.columns(0, cols), meta,
                                     **fields), src)
+    x = x0 + dx * np.arange(M + 1)
     z_r = track(amp * np.exp(1j * comp.phase_rad))
     z_l = track(amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
                        + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)))

@@ -99,24 +99,35 @@ def _chirp(m: np.ndarray, N: int) -> np.ndarray:
     return np.exp(1j * np.pi * ((m * m) % (2 * N)) / N)
 
 
-def _czt_unit(d: np.ndarray, n_out: int, N: int) -> np.ndarray:
-    """X[..., b] = sum_n d[..., n] exp(2 pi j n b / N), b = 0 .. n_out - 1 (Bluestein:
-    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT).
+def _chirp_filter(K: int, n_out: int, N: int) -> np.ndarray:
+    """The FFT of Bluestein's chirp filter conj(exp(j pi m^2 / N)), m = -(K - 1) .. n_out - 1,
+    laid out circularly on next_fast_len(K + n_out - 1) points (complex)."""
+    L = sfft.next_fast_len(K + n_out - 1)
+    h = np.zeros(L, complex)
+    h[:n_out] = np.conj(_chirp(np.arange(n_out), N))
+    if K > 1:
+        h[L - (K - 1):] = np.conj(_chirp(np.arange(K - 1, 0, -1), N))
+    return sfft.fft(h, overwrite_x=True)
+
+
+def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None) -> np.ndarray:
+    """X[b] = sum_n d[n] exp(2 pi j n b / N), b = 0 .. n_out - 1, d (K,) complex (Bluestein:
+    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT; H: `_chirp_filter`'s, if made).
 
     scipy.signal.czt forms its chirps as w ** (k^2 / 2) in floating point, whose phase
     error grows with k^2 / N (~1e-7 of the amplitude at 700 000 lines): here the
     exponents are reduced mod 2N in integers first, so the error is the FFTs' own.
     """
     K = d.shape[-1]
-    L = sfft.next_fast_len(K + n_out - 1)
-    a = np.zeros(d.shape[:-1] + (L,), complex)
-    a[..., :K] = d * _chirp(np.arange(K), N)
-    h = np.zeros(L, complex)
-    h[:n_out] = np.conj(_chirp(np.arange(n_out), N))
-    if K > 1:
-        h[L - (K - 1):] = np.conj(_chirp(np.arange(K - 1, 0, -1), N))
-    y = sfft.ifft(sfft.fft(a, axis=-1) * sfft.fft(h), axis=-1)[..., :n_out]
-    return y * _chirp(np.arange(n_out), N)
+    if H is None:
+        H = _chirp_filter(K, n_out, N)
+    a = np.zeros(H.size, complex)
+    a[:K] = d
+    a[:K] *= _chirp(np.arange(K), N)
+    a = sfft.fft(a, overwrite_x=True)
+    a *= H
+    a = sfft.ifft(a, overwrite_x=True)[:n_out]
+    return a * _chirp(np.arange(n_out), N)
 
 
 class CosineSource(_Blocks):
@@ -134,18 +145,24 @@ class CosineSource(_Blocks):
         self.coef = np.stack([np.asarray(coef_r, complex), np.asarray(coef_l, complex)])
         self.k = int(k_lo) + np.arange(self.coef.shape[1], dtype=np.int64)
         self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
+        self._filters: dict[int, np.ndarray] = {}    # Bluestein's filter per block length
 
     def _block(self, b: int) -> np.ndarray:
         c0 = b * BLOCK_COLS
         n = min(BLOCK_COLS, self.nx - c0)
         N = self.N
-        # d_k = c_k exp(2 pi j k c0 / N), the block's phasors (k c0 mod N exactly in integers)
-        d = self.coef * np.exp(2j * np.pi * ((self.k * (c0 % N)) % N) / N)
-        # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
-        # transform (Bluestein), its chirps reduced mod 2N in integers
-        X = _czt_unit(d, n, N)
+        H = self._filters.get(n)
+        if H is None:
+            H = self._filters[n] = _chirp_filter(self.coef.shape[1], n, N)
+        # the block's phasors exp(2 pi j k c0 / N) (k c0 mod N exactly in integers)
+        rot = np.exp(2j * np.pi * ((self.k * (c0 % N)) % N) / N)
         bb = np.arange(n, dtype=np.int64)
-        z = np.real(X * np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N))
+        out = np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N)
+        z = np.empty((2, n))
+        for t in range(2):       # track by track: one FFT length of memory at a time
+            # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
+            # transform (Bluestein), its chirps reduced mod 2N in integers
+            z[t] = np.real(_czt_unit(self.coef[t] * rot, n, N, H) * out)
         if self.ramp is not None:
             flat_end, ramp_end = self.ramp
             x = self.x0 + self.dx * np.arange(c0, c0 + n)       # as synthesize's grid x
