@@ -15,8 +15,11 @@ Cost: one process, the same 1 km terrain whole and windowed (a 78 m window, move
 ~70 m), bonded and contact runs alternated --repeats times: the ratio of steps per
 second (same process, so the machine's load is shared).
 
+With --compare the child also makes the analytic reference and compares each run (what
+`run_twin` adds: the reference's O(components) phasors and frequency responses).
+
 Usage: python benchmarks/terrain_window.py [--lengths 1000 10000 40000] [--run-s 60]
-       [--whole] [--full] [--cost] [--repeats 3]
+       [--whole] [--full] [--compare] [--cost] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from skidder import analytic
 from skidder.bridge.engine import RunSpec, build, simulate
 from skidder.bridge.terrain import synthesize, LEAD_RAMP_S, LEAD_SETTLE_S
 length, run_s, whole, full = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "1", sys.argv[4] == "1"
+with_compare = sys.argv[5] == "1"
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 p = analytic.load_params("table3")
 V = 5 / 3.6
@@ -47,8 +51,20 @@ t0 = time.perf_counter()
 res = simulate([RunSpec(em, hf, V) for em in ems], duration_s=dur if full else run_s, progress=False,
                record_s=30.0)
 wall = time.perf_counter() - t0
+run_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t_cmp = 0.0
+if with_compare:       # the analytic side as run_twin does it: the reference and each comparison
+    from skidder.bridge.compare import analytic_reference, compare
+    from skidder.bridge.scenario import Scenario
+    t0 = time.perf_counter()
+    lin = Scenario.create("table3", vehicle="13dof", terrain="forestry", speed_mps=V,
+                          duration_s=60.0, seed=1).linear_model()
+    ref = analytic_reference(lin, hf, V, res[0].dt_s)
+    comps = [compare(r, ref) for r in res]
+    t_cmp = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({"base_mb": base / 1024, "synth_mb": after_syn / 1024, "peak_mb": peak / 1024,
+                  "run_peak_mb": run_peak / 1024, "compare_s": t_cmp,
                   "synth_s": t_syn, "wall_s": wall, "km": hf.x_end_m / 1000,
                   "windowed": hf.source is not None, "columns": int(hf.n_columns),
                   "components": int(hf.meta["n_components"]),
@@ -92,6 +108,8 @@ def main(argv=None) -> int:
     ap.add_argument("--whole", action="store_true", help="today's whole grid (window=False)")
     ap.add_argument("--full", action="store_true", help="run the whole length")
     ap.add_argument("--cost", action="store_true", help="the window's cost per step")
+    ap.add_argument("--compare", action="store_true",
+                    help="also the analytic reference and comparisons (as run_twin)")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
     if args.cost:
@@ -106,14 +124,17 @@ def main(argv=None) -> int:
         return 0
     for L in args.lengths:
         out = subprocess.run([sys.executable, "-c", CHILD, repr(L), repr(args.run_s),
-                              "1" if args.whole else "0", "1" if args.full else "0"],
+                              "1" if args.whole else "0", "1" if args.full else "0",
+                              "1" if args.compare else "0"],
                              check=True, capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
         kind = "window" if r["windowed"] else "whole grid"
         print(f"{L / 1000:6.1f} km ({kind}, {r['columns']} columns, {r['components']} cosines): "
               f"peak {r['peak_mb']:6.0f} MB (imports {r['base_mb']:.0f}, after synthesis "
-              f"{r['synth_mb']:.0f}), synthesis {r['synth_s']:.1f} s, ran {r['ran_s']:.0f} s "
-              f"to x = {r['x_end_m']:.0f} m in {r['wall_s']:.0f} s wall")
+              f"{r['synth_mb']:.0f}, after the runs {r['run_peak_mb']:.0f}), synthesis "
+              f"{r['synth_s']:.1f} s, ran {r['ran_s']:.0f} s "
+              f"to x = {r['x_end_m']:.0f} m in {r['wall_s']:.0f} s wall"
+              + (f", reference + comparisons {r['compare_s']:.0f} s" if args.compare else ""))
     return 0
 
 

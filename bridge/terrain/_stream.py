@@ -151,18 +151,20 @@ class CosineSource(_Blocks):
         c0 = b * BLOCK_COLS
         n = min(BLOCK_COLS, self.nx - c0)
         N = self.N
-        H = self._filters.get(n)
+        nb = min(BLOCK_COLS, self.nx)   # the last block too (then cut): one chirp filter
+        H = self._filters.get(nb)
         if H is None:
-            H = self._filters[n] = _chirp_filter(self.coef.shape[1], n, N)
+            H = self._filters[nb] = _chirp_filter(self.coef.shape[1], nb, N)
         # the block's phasors exp(2 pi j k c0 / N) (k c0 mod N exactly in integers)
         rot = np.exp(2j * np.pi * ((self.k * (c0 % N)) % N) / N)
-        bb = np.arange(n, dtype=np.int64)
+        bb = np.arange(nb, dtype=np.int64)
         out = np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N)
-        z = np.empty((2, n))
+        z = np.empty((2, nb))
         for t in range(2):       # track by track: one FFT length of memory at a time
             # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
             # transform (Bluestein), its chirps reduced mod 2N in integers
-            z[t] = np.real(_czt_unit(self.coef[t] * rot, n, N, H) * out)
+            z[t] = np.real(_czt_unit(self.coef[t] * rot, nb, N, H) * out)
+        z = z[:, :n]
         if self.ramp is not None:
             flat_end, ramp_end = self.ramp
             x = self.x0 + self.dx * np.arange(c0, c0 + n)       # as synthesize's grid x
