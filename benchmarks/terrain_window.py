@@ -37,6 +37,7 @@ from skidder.bridge.engine import RunSpec, build, simulate
 from skidder.bridge.terrain import synthesize, LEAD_RAMP_S, LEAD_SETTLE_S
 length, run_s, whole, full = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "1", sys.argv[4] == "1"
 with_compare = sys.argv[5] == "1"
+tires = sys.argv[6].split(",")
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 p = analytic.load_params("table3")
 V = 5 / 3.6
@@ -46,7 +47,7 @@ hf = synthesize(analytic.terrain("forestry"), p, speed_mps=V, duration_s=dur, se
                 period_max_s=None, window=not whole)
 t_syn = time.perf_counter() - t0
 after_syn = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-ems = [build(p, vehicle="13dof", tires=t, hfield=hf, speed_mps=V) for t in ("bonded", "contact")]
+ems = [build(p, vehicle="13dof", tires=t, hfield=hf, speed_mps=V) for t in tires]
 t0 = time.perf_counter()
 res = simulate([RunSpec(em, hf, V) for em in ems], duration_s=dur if full else run_s, progress=False,
                record_s=30.0)
@@ -111,6 +112,7 @@ def main(argv=None) -> int:
     ap.add_argument("--compare", action="store_true",
                     help="also the analytic reference and comparisons (as run_twin)")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--tires", default="bonded,contact", help="the modes run together")
     args = ap.parse_args(argv)
     if args.cost:
         out = subprocess.run([sys.executable, "-c", COST, str(args.repeats)], check=True,
@@ -125,10 +127,10 @@ def main(argv=None) -> int:
     for L in args.lengths:
         out = subprocess.run([sys.executable, "-c", CHILD, repr(L), repr(args.run_s),
                               "1" if args.whole else "0", "1" if args.full else "0",
-                              "1" if args.compare else "0"],
+                              "1" if args.compare else "0", args.tires],
                              check=True, capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
-        kind = "window" if r["windowed"] else "whole grid"
+        kind = ("window" if r["windowed"] else "whole grid") + f", {args.tires}"
         print(f"{L / 1000:6.1f} km ({kind}, {r['columns']} columns, {r['components']} cosines): "
               f"peak {r['peak_mb']:6.0f} MB (imports {r['base_mb']:.0f}, after synthesis "
               f"{r['synth_mb']:.0f}, after the runs {r['run_peak_mb']:.0f}), synthesis "

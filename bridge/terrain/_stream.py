@@ -110,9 +110,12 @@ def _chirp_filter(K: int, n_out: int, N: int) -> np.ndarray:
     return sfft.fft(h, overwrite_x=True)
 
 
-def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None) -> np.ndarray:
+def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None, *,
+              chirped: bool = False) -> np.ndarray:
     """X[b] = sum_n d[n] exp(2 pi j n b / N), b = 0 .. n_out - 1, d (K,) complex (Bluestein:
-    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT; H: `_chirp_filter`'s, if made).
+    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT; H: `_chirp_filter`'s, if made;
+    chirped: d already carries exp(j pi n^2 / N)). Returns the convolution's first n_out
+    points times their chirp (a new array).
 
     scipy.signal.czt forms its chirps as w ** (k^2 / 2) in floating point, whose phase
     error grows with k^2 / N (~1e-7 of the amplitude at 700 000 lines): here the
@@ -123,7 +126,8 @@ def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None) ->
         H = _chirp_filter(K, n_out, N)
     a = np.zeros(H.size, complex)
     a[:K] = d
-    a[:K] *= _chirp(np.arange(K), N)
+    if not chirped:
+        a[:K] *= _chirp(np.arange(K), N)
     a = sfft.fft(a, overwrite_x=True)
     a *= H
     a = sfft.ifft(a, overwrite_x=True)[:n_out]
@@ -142,8 +146,12 @@ class CosineSource(_Blocks):
     def __init__(self, coef_r: np.ndarray, coef_l: np.ndarray, k_lo: int, n_period: int,
                  nx: int, x0_m: float, dx_m: float, ramp: tuple[float, float] | None):
         super().__init__(4, nx)
+        # the lines' coefficients with Bluestein's input chirp exp(j pi n^2 / N) folded in
+        # once (it does not depend on the block), n = k - k_lo
+        K = np.asarray(coef_r).size
         self.coef = np.stack([np.asarray(coef_r, complex), np.asarray(coef_l, complex)])
-        self.k = int(k_lo) + np.arange(self.coef.shape[1], dtype=np.int64)
+        self.coef *= _chirp(np.arange(K), int(n_period))
+        self.k = int(k_lo) + np.arange(K, dtype=np.int64)
         self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
         self._filters: dict[int, np.ndarray] = {}    # Bluestein's filter per block length
 
@@ -155,15 +163,25 @@ class CosineSource(_Blocks):
         H = self._filters.get(nb)
         if H is None:
             H = self._filters[nb] = _chirp_filter(self.coef.shape[1], nb, N)
-        # the block's phasors exp(2 pi j k c0 / N) (k c0 mod N exactly in integers)
-        rot = np.exp(2j * np.pi * ((self.k * (c0 % N)) % N) / N)
+        # the block's phasors exp(2 pi j k c0 / N) (k c0 mod N exactly in integers), made
+        # in place: a block's temporaries are a few arrays of K, not a dozen
+        ph = self.k * (c0 % N)
+        ph %= N
+        ph = ph.astype(float)
+        ph *= 2 * np.pi / N
+        rot = np.empty(ph.size, complex)
+        np.cos(ph, out=rot.real)
+        np.sin(ph, out=rot.imag)
+        del ph
         bb = np.arange(nb, dtype=np.int64)
         out = np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N)
         z = np.empty((2, nb))
         for t in range(2):       # track by track: one FFT length of memory at a time
             # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
             # transform (Bluestein), its chirps reduced mod 2N in integers
-            z[t] = np.real(_czt_unit(self.coef[t] * rot, nb, N, H) * out)
+            d = np.multiply(self.coef[t], rot)
+            z[t] = np.real(_czt_unit(d, nb, N, H, chirped=True) * out)
+            del d
         z = z[:, :n]
         if self.ramp is not None:
             flat_end, ramp_end = self.ramp
