@@ -12,8 +12,10 @@ the blocks the run visits, which are the same size everywhere (4 kept); --full c
 `--whole` runs the same cases on today's whole grid (window=False).
 
 Cost: one process, the same 1 km terrain whole and windowed (a 78 m window, moved every
-~70 m), bonded and contact runs alternated --repeats times: the ratio of steps per
-second (same process, so the machine's load is shared).
+~70 m), 120 s runs (148 s with the lead-in, 205 m: the window moves ~3 times) bonded and
+contact alternated --repeats times: the ratio of CPU time per step (process time, the
+native thread's and the main thread's; same process, runs interleaved, so the machine's
+load is shared), each pair's and of the medians.
 
 With --compare the child also makes the analytic reference and compares each run (what
 `run_twin` adds: the reference's O(components) phasors and frequency responses).
@@ -91,12 +93,15 @@ for tires in ("bonded", "contact"):
     walls = {k: [] for k in hfs}
     for _ in range(repeats):
         for k, h in hfs.items():
-            t0 = time.perf_counter()
-            r = simulate(RunSpec(ems[k], h, V), duration_s=300.0, progress=False, record_s=30.0,
+            # CPU time of the process (the native thread and the main thread's processing):
+            # on a shared machine far steadier than wall time
+            t0 = time.process_time()
+            r = simulate(RunSpec(ems[k], h, V), duration_s=120.0, progress=False, record_s=30.0,
                          nthread=1)
-            walls[k].append((time.perf_counter() - t0) / r.total_steps)
+            walls[k].append((time.process_time() - t0) / r.total_steps)
     out[tires] = {"us_per_step": {k: [1e6 * w for w in v] for k, v in walls.items()},
                   "ratio_window_over_whole": [w / h for w, h in zip(walls["window"], walls["whole"])],
+                  "ratio_of_medians": float(np.median(walls["window"]) / np.median(walls["whole"])),
                   "window_cols": int(hfs["window"].z_m.shape[1])}
 print(json.dumps(out))
 """
@@ -119,7 +124,8 @@ def main(argv=None) -> int:
                              capture_output=True, text=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
         for tires, v in r.items():
-            print(f"{tires}: window ({v['window_cols']} columns) / whole grid, time per step: "
+            print(f"{tires}: window ({v['window_cols']} columns) / whole grid, CPU time per step: "
+              f"median ratio {v['ratio_of_medians']:.3f}; each pair "
                   + ", ".join(f"{x:.3f}" for x in v["ratio_window_over_whole"])
                   + f"  (us/step whole {[round(x, 2) for x in v['us_per_step']['whole']]}, "
                     f"window {[round(x, 2) for x in v['us_per_step']['window']]})")
