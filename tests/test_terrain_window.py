@@ -182,3 +182,25 @@ def test_a_windowed_terrain_refuses_what_needs_the_whole_grid(tmp_path):
         windowed(rep)
     with pytest.raises(HeightfieldError, match="window_cols"):
         windowed(dataclasses.replace(rep, wrap=None), window_cols=1)
+
+
+@pytest.mark.engine
+def test_flat_ribbons_are_judged_on_the_whole_grid():
+    """The bonded record's path takes the line along a track only where the ribbon is
+    flat across y along the whole grid: a windowed grid whose rows part after its first
+    window (a bump on row 1 only, 60 m on) is not judged on that window alone."""
+    from skidder.bridge.engine import build
+    from skidder.bridge.engine._ground import _Ground
+
+    whole, _ = _pair()
+    z = np.array(whole.z_m)
+    z[1, 6000:6010] += 0.01
+    bumped = dataclasses.replace(whole, z_m=z)
+    win = windowed(bumped, window_cols=1200)
+    em = build(P, vehicle="13dof", tires="bonded", hfield=win, speed_mps=V)
+    wx = np.array([1.0, 1.0, -2.0, -2.0])
+    wy = np.array([-1, 1, -1, 1]) * whole.half_track_m
+    args = (em, 0.03, wx, wy, V, 1e-3)
+    assert not _Ground(win, *args).flat_ribbons and not _Ground(bumped, *args).flat_ribbons
+    assert _Ground(windowed(whole, window_cols=1200), *args).flat_ribbons
+    assert _Ground(_pair()[1], *args).flat_ribbons                  # CosineSource

@@ -111,9 +111,12 @@ class _Ground:
             z, ymax = hf.quantised(), self.ymax
             rows = [int(np.clip(np.floor((y - hf.y0_m) / hf.dy_m), 0, z.shape[0] - 2))
                     for y in self.track_y.tolist()]
+            # (a windowed terrain: its rows along the whole grid, not the first window's)
+            same = ((lambda r: hf.source.rows_equal(r, r + 1)) if self.windowed
+                    else (lambda r: np.array_equal(z[r], z[r + 1])))
             self.flat_ribbons = all(
                 hf.y0_m + r * hf.dy_m <= y - ymax and y + ymax <= hf.y0_m + (r + 1) * hf.dy_m
-                and np.array_equal(z[r], z[r + 1]) for r, y in zip(rows, self.track_y.tolist()))
+                and same(r) for r, y in zip(rows, self.track_y.tolist()))
         self.wx0, self.wy0 = wx, wy
 
     def wheel_paths(self, x: np.ndarray) -> np.ndarray:

@@ -70,6 +70,11 @@ class _Blocks:
             out[:, a0 - c0:a1 - c0] = z[:, a0 - b * BLOCK_COLS:a1 - b * BLOCK_COLS]
         return out
 
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        """Whether grid rows r0 and r1 are equal along the whole grid (one pass)."""
+        return all(np.array_equal(z[r0], z[r1]) for z in
+                   (self._block(b) for b in range((self.nx - 1) // BLOCK_COLS + 1)))
+
     def z_range(self) -> tuple[float, float]:
         """(min, max) of every height, m: one pass over the blocks (memory of one)."""
         lo, hi = np.inf, -np.inf
@@ -91,6 +96,9 @@ class ArraySource(_Blocks):
 
     def z_range(self) -> tuple[float, float]:
         return float(np.min(self.z)), float(np.max(self.z))
+
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        return bool(np.array_equal(self.z[r0], self.z[r1]))
 
 
 def _chirp(m: np.ndarray, N: int) -> np.ndarray:
@@ -154,6 +162,10 @@ class CosineSource(_Blocks):
         self.k = int(k_lo) + np.arange(K, dtype=np.int64)
         self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
         self._filters: dict[int, np.ndarray] = {}    # Bluestein's filter per block length
+
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        """Rows (right, right, left, left): equal within a track's pair, by construction."""
+        return r0 == r1 or {r0, r1} in ({0, 1}, {2, 3})
 
     def _block(self, b: int) -> np.ndarray:
         c0 = b * BLOCK_COLS
