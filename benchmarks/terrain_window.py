@@ -141,7 +141,7 @@ def main(argv=None) -> int:
               f"peak {r['peak_mb']:6.0f} MB (imports {r['base_mb']:.0f}, after synthesis "
               f"{r['synth_mb']:.0f}, after the runs {r['run_peak_mb']:.0f}), synthesis "
               f"{r['synth_s']:.1f} s, ran {r['ran_s']:.0f} s "
-              f"to x = {r['x_end_m']:.0f} m in {r['wall_s']:.0f} s wall"
+              f"({r['ran_s'] * 5 / 3.6 / 1000:.1f} km) in {r['wall_s']:.0f} s wall"
               + (f", reference + comparisons {r['compare_s']:.0f} s" if args.compare else ""))
     return 0
 
