@@ -204,3 +204,16 @@ def test_flat_ribbons_are_judged_on_the_whole_grid():
     assert not _Ground(win, *args).flat_ribbons and not _Ground(bumped, *args).flat_ribbons
     assert _Ground(windowed(whole, window_cols=1200), *args).flat_ribbons
     assert _Ground(_pair()[1], *args).flat_ribbons                  # CosineSource
+
+
+def test_block_seams_at_the_real_block_size():
+    """At the real block size (2^17 columns, a 1.4 km grid holds one seam): the columns
+    either side of the seam, and the last block's (shorter, cut from a full-length
+    transform), are the whole grid's to the first test's tolerance."""
+    whole, win = _pair(duration_s=1000.0)
+    B = _stream.BLOCK_COLS
+    assert win.n_columns > B + 1000
+    step = _f32_step(whole)
+    for c0, c1 in ((B - 700, B + 700), (win.n_columns - 500, win.n_columns), (0, 500)):
+        np.testing.assert_allclose(win.columns(c0, c1), whole.z_m[:, c0:c1], rtol=0,
+                                   atol=1e-3 * step)

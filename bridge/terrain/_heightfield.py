@@ -185,7 +185,7 @@ class Heightfield:
 
     @property
     def x_m(self) -> np.ndarray:
-        """(nx,) grid x coordinates, m."""
+        """(nx,) grid x coordinates of z_m, m (a windowed terrain's: its first window's)."""
         return self.x0_m + self.dx_m * np.arange(self.z_m.shape[1])
 
     @property
