@@ -22,6 +22,7 @@ from skidder.analytic import SkidderError, cut_message, quoted
 __all__ = ["ExplorerError", "Control", "CONTROLS", "Design", "Evaluation", "evaluate",
            "vehicle_model", "engine_scenario", "export_toml", "ParetoFront", "load_pareto", "pareto_point",
            "parse_value", "FREQ_STEP_HZ", "BAND_HZ", "TENSILE_WARN", "KMH"]
+__all__ += ["MeasuredTerrain", "measured_terrain"]
 
 KMH = 1 / 3.6
 FREQ_STEP_HZ = 0.01           # as `skidder response`: the displayed rms equal its output
@@ -163,7 +164,8 @@ def engine_scenario(design: Design, duration_s: float):
     return Scenario.create(vehicle_model(design).params, vehicle=design.vehicle,
                            terrain=design.terrain, speed_mps=design.speed_mps,
                            duration_s=duration_s, seed=design.seed,
-                           track_model=design.track_model, tires="both", record_s=duration_s)
+                           track_model=design.track_model, tires="both", record_s=duration_s,
+                           terrain_file=getattr(design.terrain, "path", None) or None)
 
 
 def response_grid(band_hz=BAND_HZ) -> np.ndarray:
@@ -206,6 +208,7 @@ class Evaluation:
     modes: list
     coords: tuple
     tensile: np.ndarray
+    seat: dict | None = None      # with a seat: `_seat.seat_block` (interface and floor)
 
     def table(self) -> dict[str, float]:
         """Flat view for display and comparison: '<kind>.<channel>', 'a_v', 'a8_eq19', 'a8_eu'."""
@@ -220,10 +223,37 @@ _OUT_ROWS = tuple(r for r, _ in analytic.RIDE_CHANNELS.values()) + ("seat_x", "s
 _OUT_WEIGHTS = tuple(w for _, w in analytic.RIDE_CHANNELS.values()) + ("Wd", "Wd")
 
 
+@dataclass(frozen=True, eq=False)
+class MeasuredTerrain(analytic.TerrainPSD):
+    """A terrain file as the page's terrain: alpha, beta its own fit (the sliders' start),
+    path the file, spectra its tracks' cross-spectra (`analytic.TrackSpectra`), which the
+    linear model takes instead of G(n) (`analytic.measured_wheel_input`); an engine check
+    drives the file itself (`engine_scenario`)."""
+
+    path: str = ""
+    spectra: object = None
+
+
+def measured_terrain(path, params: analytic.Params, *, speed_mps: float) -> MeasuredTerrain:
+    """The page's terrain from a terrain file (.crg, .csv) read at the vehicle's half-track;
+    a TerrainFileError or ProfileError (SkidderError) names the file."""
+    from skidder.bridge.studies import file_fit_psd, file_track_spectra
+    from skidder.bridge.terrain import read_profile
+    prof = read_profile(path, half_track_m=params.T)
+    fit = file_fit_psd(prof)
+    return MeasuredTerrain(fit.alpha, fit.beta, f"file:{Path(path).name}",
+                           path=str(Path(path).resolve()),
+                           spectra=file_track_spectra(prof, speed_mps))
+
+
 @lru_cache(maxsize=16)
 def _inputs(terrain, speed_mps, track_model, seed, wheelbase_m, half_track_m, coarse):
     # the terrain input depends on the conditions and two lengths only: cached, so a
     # stiffness slider costs the model and its response, not the input spectrum
+    if isinstance(terrain, MeasuredTerrain):     # the file's measured 4 x 4 input
+        return analytic.measured_wheel_input(_COARSE if coarse else _GRID, terrain.spectra,
+                                             speed_mps, wheelbase_m=wheelbase_m,
+                                             sample_dx_m=terrain.spectra.dx_m)
     return analytic.wheel_input(_COARSE if coarse else _GRID, terrain, speed_mps,
                                 wheelbase_m=wheelbase_m, half_track_m=half_track_m,
                                 track_model=track_model, seed=seed)
@@ -265,7 +295,10 @@ def evaluate(design: Design) -> Evaluation:
     a8eu = float(analytic.a8_eu(awx, awy, awz, exposure_h=design.exposure_h))
     tinputs = inputs if design.track_model == "paper" else design_inputs(design, coarse=True)
     tensile = np.asarray(analytic.tensile_fraction(model, tinputs), dtype=float)
-    return Evaluation(freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
+    from ._seat import seat_block      # here: _seat imports this module
+    return Evaluation(seat=seat_block(model, inputs, modal=mf, exposure_h=design.exposure_h,
+                                      seat_xy_weighted=(awx, awy)),
+                      freq_hz=f, psd=psd[:, :3], rms=rms, seat_xy_weighted={"x": awx, "y": awy},
                       a_v=av, a8_eq19=a8, a8_eu=a8eu, eu_class=analytic.eu_class(a8=a8eu),
                       exposure_h=design.exposure_h, modes=analytic.modes(model),
                       coords=tuple(model.coords), tensile=tensile)
@@ -343,6 +376,10 @@ def load_pareto(path: str | Path) -> ParetoFront:
     try:
         # strict JSON, as skidder writes it: NaN and Infinity are not numbers of a front
         doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
+        if isinstance(doc, dict) and "stop_cap" in doc and "chosen" in doc:
+            raise ExplorerError(f"--pareto: {str(path)!r} is the seat study's optimize.json "
+                                "(skidder optimize --seat); expected the ride front of "
+                                "`skidder optimize --out DIR` without --seat")
         obj = lambda d: np.array([float(d["objectives"][c]) for c in _CH])  # noqa: E731
         front = np.array([obj(d) for d in doc["front"]])
         t = doc["terrain"]
