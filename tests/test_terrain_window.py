@@ -217,3 +217,38 @@ def test_block_seams_at_the_real_block_size():
     for c0, c1 in ((B - 700, B + 700), (win.n_columns - 500, win.n_columns), (0, 500)):
         np.testing.assert_allclose(win.columns(c0, c1), whole.z_m[:, c0:c1], rtol=0,
                                    atol=1e-3 * step)
+
+
+@pytest.mark.engine
+def test_a_long_files_scenario_runs_on_a_window_as_on_its_whole_grid(tmp_path, monkeypatch):
+    """A terrain file longer than WINDOW_MIN_M (here lowered to 50 m for a 200 m file) is
+    held once and driven on a moving window (scenario_heightfield): run_twin's engine run,
+    level 3 (the record's path) and level 4 (the measured spectra) equal those over the
+    whole grid, to the moving-window tolerance (q 1e-10 of its range bonded, the errors
+    and ratios derived from it to 1e-8)."""
+    from skidder.bridge.scenario import Scenario
+    from skidder.bridge.studies import _twin, run_twin, scenario_heightfield
+
+    rng = np.random.default_rng(SEED)
+    d = 0.05 * np.arange(4001)
+    n = rng.uniform(0.05, 5.0, 40)
+    z = [sum(1e-3 / (1 + 3 * nk) * np.cos(2 * np.pi * nk * d + rng.uniform(0, 2 * np.pi))
+             for nk in n) for _ in range(2)]
+    rows = "\n".join(f"{a:.4f},{b * 1e3:.6f},{c * 1e3:.6f}" for a, b, c in zip(d, *z))
+    f = tmp_path / "trail.csv"
+    f.write_text("# two tracks\ndistance_m,right_mm,left_mm\n" + rows + "\n")
+    s = Scenario.create(terrain=analytic.TerrainPSD(1e-4, 1.75, "file"), duration_s=60.0,
+                        tires="bonded", terrain_file=str(f))
+    whole = run_twin(s, progress=False)
+    assert scenario_heightfield(s).source is None
+    monkeypatch.setattr(_twin, "WINDOW_MIN_M", 50.0)
+    hf = scenario_heightfield(s)
+    assert hf.source is not None and hf.z_m.shape[1] < hf.n_columns
+    win = run_twin(s, progress=False)
+    a, b = whole.results["bonded"], win.results["bonded"]
+    scale = np.abs(a.q).max(axis=0)
+    np.testing.assert_allclose(b.q / scale, a.q / scale, rtol=0, atol=1e-10)
+    ca, cb = whole.comparisons["bonded"], win.comparisons["bonded"]
+    for ch in analytic.RIDE_CHANNELS:
+        assert cb.channels[ch].nrms_error == pytest.approx(ca.channels[ch].nrms_error, abs=1e-8)
+        assert cb.channels[ch].ratio == pytest.approx(ca.channels[ch].ratio, rel=1e-8)

@@ -23,6 +23,7 @@ from ._passage import PASSAGE_UNITS, passage_analysis
 from skidder.bridge.terrain import (PERIOD_MAX_S, default_dx, disc_profile_heightfield,
                                     lay_obstacles, min_feature_m, synthesize)
 from skidder.bridge.terrain import file_heightfield
+from skidder.bridge.terrain import WINDOW_MIN_M, window_columns, windowed
 
 from ._terrain_file import file_wheel_input, scenario_terrain_profile
 
@@ -253,6 +254,11 @@ def scenario_heightfield(s: Scenario):
                         seed=s.seed, track_model=s.track_model, dx_m=dx,
                         period_max_s=None if s.obstacles else PERIOD_MAX_S,
                         window=False if s.obstacles or s.tire_shape == "disc" else None)
+    if (s.terrain_file and not s.obstacles and s.tire_shape != "disc"
+            and hf.x_end_m - hf.x0_m > WINDOW_MIN_M):
+        # a long file's grid: held once, the engine's hfield a window moving with the
+        # vehicle (docs/engine.md, 'The moving heightfield window')
+        hf = windowed(hf, window_cols=window_columns(hf.dx_m, s.speed_mps, params))
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":

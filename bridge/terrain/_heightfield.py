@@ -57,7 +57,7 @@ __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
            "synthesize", "track_components", "wheel_phasors", "default_dx",
            "interpolation_gain", "analysis_start_s", "LEAD_RAMP_S", "LEAD_SETTLE_S",
            "PERIOD_MAX_S", "WRAP_GUARD_M", "WRAP_SPARE_S", "WINDOW_MIN_M", "WINDOW_M",
-           "WINDOW_S", "windowed"]
+           "WINDOW_S", "windowed", "window_columns"]
 
 # Lead-in (docs/twin.md, 'Lead-in'): the vehicle starts at rest on a flat stretch,
 # the roughness fades in over LEAD_RAMP_S seconds of travel (raised cosine, slow
@@ -744,8 +744,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         coef_l = amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
                         + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)) * shift
         src = CosineSource(coef_r, coef_l, k_lo, N, M + 1, x0, dx, (flat_end, ramp_end))
-        cols = min(M + 1, int(np.ceil((WINDOW_M + WINDOW_S * speed_mps + params.WB1
-                                       + params.WB2) / dx)) + 1)
+        cols = min(M + 1, window_columns(dx, speed_mps, params))
         meta["window"] = {"columns": cols, "source": "CosineSource (block-wise chirp-z)"}
         return windowed(Heightfield(float(x0), dx, -1.5 * T, T, src.columns(0, cols), meta,
                                     **fields), src)
@@ -761,6 +760,12 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
     # rows -1.5T, -0.5T (right, flat across y), 0.5T, 1.5T (left): the middle cell
     # row blends linearly between the tracks
     return Heightfield(float(x0), dx, -1.5 * T, T, z, meta, **fields)
+
+
+def window_columns(dx_m: float, speed_mps: float, params) -> int:
+    """Columns of the engine's moving window: WINDOW_M + WINDOW_S of travel at speed_mps
+    + the wheelbase (params.WB1 + WB2), m, on a grid of step dx_m."""
+    return int(np.ceil((WINDOW_M + WINDOW_S * speed_mps + params.WB1 + params.WB2) / dx_m)) + 1
 
 
 def windowed(hf: Heightfield, source=None, *, window_cols: int | None = None) -> Heightfield:
