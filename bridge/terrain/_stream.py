@@ -40,22 +40,35 @@ class _Blocks:
         self.ny, self.nx = int(ny), int(nx)
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._lock = threading.Lock()
+        # one block synthesised at a time: two runs' native threads (and the main thread's
+        # views) that need the same new block would otherwise each make it, their
+        # temporaries (~50 MB at 716,000 cosines) side by side
+        self._making = threading.Lock()
 
     def _block(self, b: int) -> np.ndarray:
         raise NotImplementedError
 
-    def block(self, b: int) -> np.ndarray:
+    def _cached(self, b: int) -> np.ndarray | None:
         with self._lock:
             z = self._cache.get(b)
             if z is not None:
                 self._cache.move_to_end(b)
+            return z
+
+    def block(self, b: int) -> np.ndarray:
+        z = self._cached(b)
+        if z is not None:
+            return z
+        with self._making:
+            z = self._cached(b)            # made meanwhile by another thread
+            if z is not None:
                 return z
-        z = self._block(b)
-        z.flags.writeable = False
-        with self._lock:
-            self._cache[b] = z
-            while len(self._cache) > CACHE_BLOCKS:
-                self._cache.popitem(last=False)
+            z = self._block(b)
+            z.flags.writeable = False
+            with self._lock:
+                self._cache[b] = z
+                while len(self._cache) > CACHE_BLOCKS:
+                    self._cache.popitem(last=False)
         return z
 
     def columns(self, c0: int, c1: int) -> np.ndarray:
