@@ -88,6 +88,24 @@ def design_inputs(params: Params, psd: TerrainPSD, speed_mps: float, *,
                        track_model=track_model, seed=seed)
 
 
+def _element_matrices(m: LinearModel, groups, X: np.ndarray, rows: np.ndarray):
+    """Batched M, C, K (n, q, q), CF, KF (n, q, 4) and output rows (n, r, q) of designs X
+    (n, n_var) whose variables are element stiffnesses or dampings (``groups``: per column
+    ("k"|"c", element mask), as `_element_groups` finds them): K = Σ_e k_e a_eᵀ a_e, as
+    _models._assemble, one design per leading index."""
+    n = X.shape[0]
+    k = np.broadcast_to(m.k, (n, m.k.size)).copy()
+    c = np.broadcast_to(m.c, (n, m.c.size)).copy()
+    for j, (kind, mask) in enumerate(groups):
+        (k if kind == "k" else c)[:, mask] = X[:, j:j + 1]
+    K = np.einsum("ei,ne,ej->nij", m.a, k, m.a, optimize=True)
+    C = np.einsum("ei,ne,ej->nij", m.a, c, m.a, optimize=True)
+    KF = np.einsum("ei,ne,ew->niw", m.a, k, m.b, optimize=True)
+    CF = np.einsum("ei,ne,ew->niw", m.a, c, m.b, optimize=True)
+    M = np.broadcast_to(m.M, (n,) + m.M.shape)
+    return M, C, K, CF, KF, np.broadcast_to(rows, (n,) + rows.shape)
+
+
 def _element_groups(p: Params, model: LinearModel) -> dict[str, tuple[str, np.ndarray]]:
     """Fields that are an element's stiffness or damping: field -> ("k"|"c", element mask).
 
@@ -191,21 +209,9 @@ class RideBatch:
     def matrices(self, X):
         """Batched M, C, K (n, 13, 13), CF, KF (n, 13, 4) and output rows (n, 3, 13)."""
         X = self._check(X)
-        n = X.shape[0]
         m = self.model
         if self._linear:
-            k = np.broadcast_to(m.k, (n, m.k.size)).copy()
-            c = np.broadcast_to(m.c, (n, m.c.size)).copy()
-            for j, (kind, mask) in enumerate(self._groups):
-                (k if kind == "k" else c)[:, mask] = X[:, j:j + 1]
-            # K = Σ_e k_e a_eᵀ a_e, as _models._assemble, one design per leading index
-            K = np.einsum("ei,ne,ej->nij", m.a, k, m.a, optimize=True)
-            C = np.einsum("ei,ne,ej->nij", m.a, c, m.a, optimize=True)
-            KF = np.einsum("ei,ne,ew->niw", m.a, k, m.b, optimize=True)
-            CF = np.einsum("ei,ne,ew->niw", m.a, c, m.b, optimize=True)
-            M = np.broadcast_to(m.M, (n,) + m.M.shape)
-            rows = np.broadcast_to(self._rows, (n,) + self._rows.shape)
-            return M, C, K, CF, KF, rows
+            return _element_matrices(m, self._groups, X, self._rows)
         models = [model13(self.params.replace(**dict(zip(self.names, x)))) for x in X]
         stack = [np.stack([getattr(md, a) for md in models]) for a in ("M", "C", "K", "CF", "KF")]
         rows = np.stack([[md.output_row(r) for r, _ in RIDE_CHANNELS.values()] for md in models])

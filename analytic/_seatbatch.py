@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy.special import ndtr
 
-from ._batch import BatchError, _element_groups
+from ._batch import BatchError, _element_groups, _element_matrices
 from ._iso2631 import K_FACTORS, band_rms
 from ._models import model13
 from ._params import FIELDS, Params
@@ -175,20 +175,9 @@ class SeatBatch:
     def matrices(self, X):
         """Batched M, C, K (n, q, q), CF, KF (n, q, 4) and output rows (n, 5, q)."""
         X = self._check(X)
-        n = X.shape[0]
         m = self.model
         if self._linear:
-            k = np.broadcast_to(m.k, (n, m.k.size)).copy()
-            c = np.broadcast_to(m.c, (n, m.c.size)).copy()
-            for j, (kind, mask) in enumerate(self._groups):
-                (k if kind == "k" else c)[:, mask] = X[:, j:j + 1]
-            K = np.einsum("ei,ne,ej->nij", m.a, k, m.a, optimize=True)
-            C = np.einsum("ei,ne,ej->nij", m.a, c, m.a, optimize=True)
-            KF = np.einsum("ei,ne,ew->niw", m.a, k, m.b, optimize=True)
-            CF = np.einsum("ei,ne,ew->niw", m.a, c, m.b, optimize=True)
-            M = np.broadcast_to(m.M, (n,) + m.M.shape)
-            rows = np.broadcast_to(self._rows, (n,) + self._rows.shape)
-            return M, C, K, CF, KF, rows
+            return _element_matrices(m, self._groups, X, self._rows)
         models = [model13(self._variant(x)) for x in X]
         stack = [np.stack([getattr(md, a) for md in models]) for a in ("M", "C", "K", "CF", "KF")]
         rows = np.stack([[md.output_row(r) for r in _ROWS] for md in models])
