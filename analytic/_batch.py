@@ -88,6 +88,26 @@ def design_inputs(params: Params, psd: TerrainPSD, speed_mps: float, *,
                        track_model=track_model, seed=seed)
 
 
+def _check_designs(X, names, kinds: dict) -> np.ndarray:
+    """Designs X as a float (n_design, n_var) array, checked: finite, and each variable
+    positive or non-negative as ``kinds[name] = (kind, unit)`` says ("pos", "nonneg",
+    or "any"); `BatchError` names the variable, its value and the bound."""
+    X = np.asarray(X, dtype=float)
+    if X.ndim == 1:
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] != len(names):
+        raise BatchError(f"X: shape {X.shape} must be (n_design, {len(names)}) for {names}")
+    if not np.all(np.isfinite(X)):
+        raise BatchError("X: values must be finite")
+    for j, n in enumerate(names):
+        kind, unit = kinds[n]
+        bad = (X[:, j] <= 0) if kind == "pos" else (X[:, j] < 0) if kind == "nonneg" else None
+        if bad is not None and bad.any():
+            raise BatchError(f"X: {n} = {float(X[bad, j][0])!r} must be "
+                             f"{'> 0' if kind == 'pos' else '>= 0'} ({unit})")
+    return X
+
+
 def _element_matrices(m: LinearModel, groups, X: np.ndarray, rows: np.ndarray):
     """Batched M, C, K (n, q, q), CF, KF (n, q, 4) and output rows (n, r, q) of designs X
     (n, n_var) whose variables are element stiffnesses or dampings (``groups``: per column
@@ -190,21 +210,8 @@ class RideBatch:
         return np.array([getattr(self.params, n) for n in self.names])
 
     def _check(self, X) -> np.ndarray:
-        X = np.asarray(X, dtype=float)
-        if X.ndim == 1:
-            X = X[None, :]
-        if X.ndim != 2 or X.shape[1] != len(self.names):
-            raise BatchError(f"X: shape {X.shape} must be (n_design, {len(self.names)}) "
-                             f"for {self.names}")
-        if not np.all(np.isfinite(X)):
-            raise BatchError("X: values must be finite")
-        for j, n in enumerate(self.names):
-            kind = FIELDS[n]["kind"]
-            if (kind == "pos" and np.any(X[:, j] <= 0)) or (kind == "nonneg" and np.any(X[:, j] < 0)):
-                bad = X[(X[:, j] <= 0) if kind == "pos" else (X[:, j] < 0), j][0]
-                sign = "> 0" if kind == "pos" else ">= 0"
-                raise BatchError(f"X: {n} = {float(bad)!r} must be {sign} ({FIELDS[n]['unit']})")
-        return X
+        return _check_designs(X, self.names, {n: (FIELDS[n]["kind"], FIELDS[n]["unit"])
+                                             for n in self.names})
 
     def matrices(self, X):
         """Batched M, C, K (n, 13, 13), CF, KF (n, 13, 4) and output rows (n, 3, 13)."""

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy.special import ndtr
 
-from ._batch import BatchError, _element_groups, _element_matrices
+from ._batch import BatchError, _element_groups, _element_matrices, _check_designs
 from ._iso2631 import K_FACTORS, band_rms
 from ._models import model13
 from ._params import FIELDS, Params
@@ -135,23 +135,10 @@ class SeatBatch:
                          else getattr(self.params, n) for n in self.names])
 
     def _check(self, X) -> np.ndarray:
-        X = np.asarray(X, dtype=float)
-        if X.ndim == 1:
-            X = X[None, :]
-        if X.ndim != 2 or X.shape[1] != len(self.names):
-            raise BatchError(f"X: shape {X.shape} must be (n_design, {len(self.names)}) "
-                             f"for {self.names}")
-        if not np.all(np.isfinite(X)):
-            raise BatchError("X: values must be finite")
-        for j, n in enumerate(self.names):
-            if n in SEAT_DESIGN_FIELDS:
-                kind, unit = ("pos", "N/m") if n == "seat_k" else ("nonneg", "N*s/m")
-            else:
-                kind, unit = FIELDS[n]["kind"], FIELDS[n]["unit"]
-            bad = (X[:, j] <= 0) if kind == "pos" else (X[:, j] < 0) if kind == "nonneg" else None
-            if bad is not None and bad.any():
-                raise BatchError(f"X: {n} = {float(X[bad, j][0])!r} must be "
-                                 f"{'> 0' if kind == 'pos' else '>= 0'} ({unit})")
+        X = _check_designs(X, self.names, {
+            n: ({"seat_k": ("pos", "N/m"), "seat_c": ("nonneg", "N*s/m")}[n]
+                if n in SEAT_DESIGN_FIELDS else (FIELDS[n]["kind"], FIELDS[n]["unit"]))
+            for n in self.names})
         if "seat_k" in self.names and self.seat.kind == "cushion":
             k = X[:, self.names.index("seat_k")]
             stroke = self.seat.travel_up_m + self.seat.travel_down_m
