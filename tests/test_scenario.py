@@ -11,6 +11,8 @@ import pytest
 from skidder import analytic
 from skidder.bridge.scenario import Scenario, ScenarioError
 
+from _keys import key_of_before
+
 
 @pytest.fixture(scope="module")
 def scenario():
@@ -161,28 +163,13 @@ def test_the_obstacle_parser_does_not_import_the_scenario():
 
 
 # ------------------------------------------------------------------ the record
-def _key_before_record_s(s):
-    """Scenario.key as written before record_s was a field, typed out (docs/campaigns.md)."""
-    import hashlib
-
-    d = s.to_dict()
-    d.pop("params_source")
-    d.pop("record_s")                          # to_dict had no record_s then
-    for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
-        if d[k] == default:
-            d.pop(k)
-    if s.duration_s > 600.0 and not s.obstacles:
-        d["terrain_period_max_s"] = 600.0
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-
-
 def test_record_s_keeps_the_keys_of_before_where_the_default_applies(scenario):
     from skidder.bridge.scenario import RECORD_S
     # computed by the code of before (commit 7f0ae97) for Scenario.create()
     assert Scenario.create().key == "de83ba322691ea2e"
     for s in (Scenario.create(), scenario, scenario.replace(duration_s=3600.0),
               Scenario.create(vehicle="3dof", duration_s=16.0, tires="contact")):
-        assert s.record_s == RECORD_S and s.key == _key_before_record_s(s)
+        assert s.record_s == RECORD_S and s.key == key_of_before(s)
     # what a record keeps decides the key, not the number asked: a run shorter than the
     # default record keeps all of itself either way, and obstacles keep the whole run
     short = Scenario.create(duration_s=20.0)
@@ -195,7 +182,7 @@ def test_a_record_that_keeps_other_seconds_changes_the_key(scenario):
     keys = {scenario.key}
     for r in (60.0, 10.0, scenario.duration_s):      # the last keeps the whole run
         s = scenario.replace(record_s=r)
-        assert s.key != _key_before_record_s(s)
+        assert s.key != key_of_before(s)
         keys.add(s.key)
     assert len(keys) == 4
     assert scenario.replace(record_s=60.0).record_kept_s == 60.0
@@ -243,7 +230,7 @@ def test_a_campaign_table_with_keys_of_before_resumes_without_running(tmp_path):
     rows = []
     for i, r in enumerate(runs):
         row = dict.fromkeys(result_columns())
-        row.update(key=_key_before_record_s(r.scenario), scenario=r.scenario.to_json(),
+        row.update(key=key_of_before(r.scenario), scenario=r.scenario.to_json(),
                    seed=r.scenario.seed, rms_analytic_z=0.1 + i, error=None)
         rows.append(row)
     write_batch(tmp_path / "out", rows)

@@ -3,33 +3,18 @@ only when there is one (docs/seat.md, 'In the engine')."""
 
 from __future__ import annotations
 
-import hashlib
-import json
-
 import pytest
 
 from skidder import analytic
 from skidder.bridge.scenario import Scenario, ScenarioError
+
+from _keys import key_of_before
 
 
 @pytest.fixture(scope="module")
 def seated():
     p = analytic.load_params("table3").replace(seat="suspension")
     return Scenario.create(p, terrain="pasture", speed_mps=10 / 3.6, duration_s=60.0, seed=2)
-
-
-def _key_before_seats(s):
-    """Scenario.key as written before the seat was a field, typed out (tests/test_scenario.py
-    writes the record_s formula the same way)."""
-    d = s.to_dict()
-    d.pop("params_source")
-    d.pop("record_s")
-    for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
-        if d[k] == default:
-            d.pop(k)
-    if s.duration_s > 600.0 and not s.obstacles:
-        d["terrain_period_max_s"] = 600.0
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def test_params_carry_the_seat_it_was_made_from(seated):
@@ -51,10 +36,10 @@ def test_round_trips_with_the_seat(seated):
 def test_keys_without_a_seat_are_those_of_before(seated):
     for s in (Scenario.create("table3"), Scenario.create("table3-unsuspended", vehicle="3dof"),
               seated.replace(seat_values=(), seat_name="")):
-        assert s.key == _key_before_seats(s)
+        assert s.key == key_of_before(s)
     assert Scenario.create().key == "de83ba322691ea2e"   # the value tests/test_scenario.py pins
     # with a seat: a new key, seen by each value, blind to the name
-    assert seated.key != _key_before_seats(seated)
+    assert seated.key != key_of_before(seated)
     softer = dict(seated.seat_values, k_N_m=5000.0)
     assert seated.replace(seat_values=tuple(softer.items())).key != seated.key
     assert seated.replace(seat_name="renamed").key == seated.key
