@@ -114,6 +114,8 @@ def test_end_stop_mapping_static_and_dynamic():
     r = -(L + seat.travel_down_m)
     assert r > 0
     k_static = (F - k * (-L)) / r
+    # exact in the static limit; 1e-6 is the solver's residual after 20 s (the transient
+    # has decayed by exp(-9.5 * 20))
     assert k_static / ks == pytest.approx(1 / (1 - SEAT_STOP_IMPEDANCE), rel=1e-6)
     d.qvel[m.joint("seat_top_z").dofadr[0]] = -0.02
     x = []
@@ -127,6 +129,8 @@ def test_end_stop_mapping_static_and_dynamic():
     T, dec = (pk[1] - pk[0]) * h, np.log(x[pk[0]] / x[pk[1]])
     wd, sigma = 2 * np.pi / T, dec / T
     ms = seat.supported_mass_kg
+    # 3 %: the measured +1.4 % / +0.9 % of the mapping, plus the period read from peak
+    # indices at one step in ~167 (0.6 % in T, 1.2 % in w^2)
     assert ms * (wd**2 + sigma**2) == pytest.approx(k + ks, rel=0.03)
     assert 2 * ms * sigma == pytest.approx(seat.c_Ns_m + seat.stop_c_Ns_m, rel=0.03)
 

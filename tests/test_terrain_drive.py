@@ -286,6 +286,8 @@ def test_record_over_a_file_then_identify_beside_the_files_own_fit(tmp_path, cap
     out = json.loads(capsys.readouterr().out)
     ff = out["terrain_file_fit"]
     n_lo, n_hi = ff["band_cpm"]
+    # the identification's points are its Welch bins inside 0.375-25 Hz (0.125 Hz apart, both
+    # edges on the grid): n = f / V at the edges, 1 % for V's float rounding and the fit's cut
     assert n_lo == pytest.approx(0.375 / V, rel=0.01) and n_hi == pytest.approx(25 / V, rel=0.01)
     fits = ff["tracks"].values()
     # the file's fit is a known answer: its 95 % interval holds the truth on each track

@@ -486,6 +486,8 @@ def test_a_file_that_scales_its_width_is_checked_as_modified(tmp_path):
     f = tmp_path / "wide.crg"
     pycrg.write(str(f), z, 0.05, [-1.0, 0.0, 1.0], mods={"scale_width": 2.0})
     prof = read_profile(f, half_track_m=T)
+    # 1e-7 m: the stored float32 heights of 0.1-0.2 m are 1.5e-8 m apart; a few such
+    # roundings through the C API's interpolation in v
     np.testing.assert_allclose(prof.z_m[0], [0.1 * (1 - T / 2), 0.1 * (1 + T / 2)], atol=1e-7)
     g = tmp_path / "narrow.crg"
     pycrg.write(str(g), z, 0.05, [-1.0, 0.0, 1.0], mods={})

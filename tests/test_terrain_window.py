@@ -119,6 +119,8 @@ def test_a_run_on_a_moving_window_is_the_whole_grids_run(tires, q_rtol):
     n_win = a.total_steps - a.window.start
     np.testing.assert_allclose(b.window_stats.contact_loss_fraction,
                                a.window_stats.contact_loss_fraction, rtol=0, atol=5 / n_win)
+    # the energy is quadratic in q and qdot, which agree to q_rtol (<= 1e-7) of their range:
+    # 1e-6 leaves a factor 5 for the peak's sample
     assert b.findings.peak_energy_ratio == pytest.approx(a.findings.peak_energy_ratio, rel=1e-6)
     if tires == "contact":
         assert a.window_stats.contact_loss_fraction.max() > 0.01    # lift-off exercised
@@ -215,6 +217,9 @@ def test_block_seams_at_the_real_block_size():
     assert win.n_columns > B + 1000
     step = _f32_step(whole)
     for c0, c1 in ((B - 700, B + 700), (win.n_columns - 500, win.n_columns), (0, 500)):
+        # the block sums agree with the whole grid's FFT to ~2e-18 m (docs/engine.md); a
+        # thousandth of one float32 step is far below the height change from one column
+        # to the next, so a block placed one column off fails
         np.testing.assert_allclose(win.columns(c0, c1), whole.z_m[:, c0:c1], rtol=0,
                                    atol=1e-3 * step)
 
@@ -250,5 +255,7 @@ def test_a_long_files_scenario_runs_on_a_window_as_on_its_whole_grid(tmp_path, m
     np.testing.assert_allclose(b.q / scale, a.q / scale, rtol=0, atol=1e-10)
     ca, cb = whole.comparisons["bonded"], win.comparisons["bonded"]
     for ch in analytic.RIDE_CHANNELS:
+        # q agrees to 1e-10 of its range (above); the level-3 error and the band-rms ratio,
+        # sums of squares of q-linear signals, to 1e-8 with room for the Welch sums' rounding
         assert cb.channels[ch].nrms_error == pytest.approx(ca.channels[ch].nrms_error, abs=1e-8)
         assert cb.channels[ch].ratio == pytest.approx(ca.channels[ch].ratio, rel=1e-8)
