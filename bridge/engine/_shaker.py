@@ -170,10 +170,8 @@ def seat_shaker_run(seat: analytic.Seat, history: analytic.ShakerHistory, *,
         raise EngineError("engine: the shaker run diverged (NaN); try a smaller timestep_s")
     stats = analytic.seat_stats(seat, s("seat_travel"), s("seat_travel_rate"), acc_seat, acc_plat,
                                 fs_new, settle=n_new, stick_threshold_m_s=stick_threshold_mps(seat))
-    fs = fs_new
-    wp = analytic.weight_signal(acc_plat, fs, "Wk")[n_new:]
-    ws = analytic.weight_signal(acc_seat, fs, "Wk")[n_new:]
     err = float(np.max(np.abs(s("platform_z") - z_p)))
-    return ShakerRun(seat_factor=float(analytic.rms(ws) / analytic.rms(wp)),
-                     vdv_ratio=float(analytic.vdv(ws, fs) / analytic.vdv(wp, fs)),
-                     stats=stats, fs_hz=fs, wall_s=wall, platform_error_m=err)
+    # SEAT and the VDV ratio from the stats' own Wk-weighted interface and platform ("floor")
+    return ShakerRun(seat_factor=stats.interface["rms"] / stats.floor["rms"],
+                     vdv_ratio=stats.interface["vdv"] / stats.floor["vdv"],
+                     stats=stats, fs_hz=fs_new, wall_s=wall, platform_error_m=err)
