@@ -19,7 +19,7 @@ from skidder.bridge.compare import (BAND_HZ, WELCH_OVERLAP, WELCH_SEG_S, Analyti
 from skidder.bridge.engine import SPHERE_RADIUS_M, RunSpec, build, simulate
 from skidder.bridge.scenario import Scenario
 
-from ._passage import PASSAGE_UNITS, passage_analysis
+from ._passage import PASSAGE_UNITS, passage_analysis, passage_windows_x
 from skidder.bridge.terrain import (PERIOD_MAX_S, default_dx, disc_profile_heightfield,
                                     lay_obstacles, min_feature_m, synthesize)
 from skidder.bridge.terrain import file_heightfield
@@ -226,9 +226,15 @@ def run_twin(scenario: Scenario, *, progress=None,
         if meanwhile is not None and "meanwhile" not in jobs:
             jobs["meanwhile"] = side.submit(meanwhile)
 
+    # a long obstacle run keeps its record's first part and a window about each passage
+    # (Scenario.passage_windows; docs/obstacles.md, 'Long runs: the passages' windows')
+    keep = (passage_windows_x(hf, lin, s.speed_mps, s.dt_s,
+                              reach_m=float(hf.wheel_radius_m or SPHERE_RADIUS_M))
+            if s.passage_windows else ())
     try:
         results = simulate(specs, duration_s=s.duration_s, progress=progress,
-                           record_s=s.record_kept_s, nthread=nthread, on_result=finished)
+                           record_s=s.record_kept_s, nthread=nthread, on_result=finished,
+                           windows_x_m=keep)
         ref = jobs["ref"].result()
         comps = {t: jobs[i].result() for i, t in enumerate(s.tires)}
         if "meanwhile" in jobs:
@@ -265,13 +271,14 @@ def scenario_heightfield(s: Scenario):
         hf = file_heightfield(scenario_terrain_profile(s), params, speed_mps=s.speed_mps,
                               duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256)
     else:
-        # obstacles are laid once along the whole run: its terrain is held whole, not
-        # repeated (terrain.PERIOD_MAX_S)
+        # obstacles are laid once along the whole run: its terrain is not repeated
+        # (terrain.PERIOD_MAX_S); past WINDOW_MIN_M it is windowed, the obstacles laid into
+        # its blocks (terrain.ObstacleSource); a disc profile needs the whole grid
         hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
                         seed=s.seed, track_model=s.track_model, dx_m=dx,
                         period_max_s=None if s.obstacles else PERIOD_MAX_S,
-                        window=False if s.obstacles or s.tire_shape == "disc" else None)
-    if (s.terrain_file and not s.obstacles and s.tire_shape != "disc"
+                        window=False if s.tire_shape == "disc" else None)
+    if (s.terrain_file and s.tire_shape != "disc"
             and hf.x_end_m - hf.x0_m > WINDOW_MIN_M):
         # a long file's grid: held once, the engine's hfield a window moving with the
         # vehicle (docs/engine.md, 'The moving heightfield window')

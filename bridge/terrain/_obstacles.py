@@ -28,7 +28,7 @@ import numpy as np
 from skidder.bridge.scenario import Obstacle, ObstacleError, parse_obstacle
 
 __all__ = ["obstacle_heights", "obstacle_extent", "lay_obstacles", "rolling_disc",
-           "disc_profile_heightfield", "min_feature_m"]
+           "disc_profile_heightfield", "min_feature_m", "ObstacleSource"]
 
 
 def obstacle_heights(ob: Obstacle, x_m, track: str, half_track_m: float,
@@ -98,6 +98,11 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     ground. Where obstacles overlap the highest (for ditches, the lowest) wins.
     The copy's ``obstacles`` are the `Obstacle` objects, ``obstacle_origin_m`` the origin;
     its meta records them (their dicts and the origin).
+
+    A windowed terrain (``hf.source``; docs/engine.md, 'The moving heightfield window')
+    gets a source that lays them into each block it gives (`ObstacleSource`): the obstacles
+    are local, so only the columns about them change, and every column equals the whole
+    grid's with the obstacles laid, value for value (its range, the quantisation's, too).
     """
     from ._heightfield import HeightfieldError
     obs = [parse_obstacle(o) for o in obstacles]
@@ -106,12 +111,26 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
     if hf.wrap is not None:     # an obstacle on it would come back every period
         raise HeightfieldError("obstacles: this heightfield repeats one period along the "
                                "run; synthesize it with period_max_s=None to lay obstacles on it")
+    meta = dict(hf.meta)
+    meta["obstacles"] = [o.as_dict() for o in obs]
+    meta["obstacle_origin_m"] = float(x_origin_m)
+    fields = dict(meta=meta, obstacles=tuple(obs), obstacle_origin_m=float(x_origin_m))
     if hf.source is not None:   # its z_m is the first window only
-        raise HeightfieldError("obstacles: this heightfield is windowed (not held whole); "
-                               "synthesize it with window=False to lay obstacles on it")
-    T = float(hf.half_track_m)
+        src = ObstacleSource(hf, obs, x_origin_m=x_origin_m)
+        cols = hf.z_m.shape[1]
+        return dataclasses.replace(hf, z_m=src.columns(0, cols), source=src,
+                                   z_range=src.z_range(), **fields)
     z = np.array(hf.z_m, float)
-    x = hf.x_m
+    _lay(z, hf.x_m, obs, hf, x_origin_m)
+    return dataclasses.replace(hf, z_m=z, **fields)
+
+
+def _lay(z: np.ndarray, x: np.ndarray, obs, hf, x_origin_m: float) -> None:
+    """Lay the obstacles, in order, on the columns z (ny, n) at grid x (n,), m, in place
+    (`lay_obstacles`; the whole grid, or an `ObstacleSource` patch holding every column
+    each of its obstacles covers)."""
+    from ._heightfield import HeightfieldError
+    T = float(hf.half_track_m)
     ribbons = {"right": (0, 1), "left": (2, 3)}
     for ob in obs:
         for track in ob.tracks():
@@ -130,11 +149,81 @@ def lay_obstacles(hf, obstacles, *, x_origin_m: float):
                 new = np.where(sel, np.maximum(prof, base + np.nan_to_num(h)), prof)
             for r in ribbons[track]:
                 z[r] = new
-    meta = dict(hf.meta)
-    meta["obstacles"] = [o.as_dict() for o in obs]
-    meta["obstacle_origin_m"] = float(x_origin_m)
-    return dataclasses.replace(hf, z_m=z, meta=meta, obstacles=tuple(obs),
-                               obstacle_origin_m=float(x_origin_m))
+
+
+class ObstacleSource:
+    """A windowed terrain's source (skidder.bridge.terrain._stream) with obstacles laid:
+    the base source's columns, and where they meet an obstacle the patch that
+    `lay_obstacles` lays there on the whole grid.
+
+    Each obstacle covers the columns of its `obstacle_extent` (one more either side);
+    obstacles whose columns meet are laid together, in order, on one patch (a later one
+    reads the ground an earlier one left, as on the whole grid). A patch is made once
+    (O(its columns)); blocks away from every patch are the base's own.
+
+    hf : the windowed Heightfield (its ``source``, grid and half track)
+    obs : the `Obstacle` objects; x_origin_m : world x of their distance 0, m
+    """
+
+    def __init__(self, hf, obs, *, x_origin_m: float):
+        from ._heightfield import HeightfieldError
+        self.base = hf.source
+        self.ny, self.nx = int(self.base.ny), int(self.base.nx)
+        T = float(hf.half_track_m)
+        spans = []
+        for ob in obs:
+            lo, hi = obstacle_extent(ob, T, x_origin_m)
+            c0 = max(int(np.floor((lo - hf.x0_m) / hf.dx_m)) - 1, 0)
+            c1 = min(int(np.ceil((hi - hf.x0_m) / hf.dx_m)) + 2, self.nx)
+            if c1 - c0 < 1:
+                raise HeightfieldError(f"{ob.kind}.x: {ob.x:g} m lies outside the terrain "
+                                       f"(grid x {hf.x0_m:.1f} .. {hf.x_end_m:.1f} m)")
+            spans.append([c0, c1, [ob]])
+        merged: list = []
+        for c0, c1, o in sorted(spans, key=lambda s: s[0]):
+            if merged and c0 <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], c1)
+                merged[-1][2] += o
+            else:
+                merged.append([c0, c1, o])
+        self.patches = []      # (c0, c1, heights (ny, c1 - c0)) in column order
+        for c0, c1, group in merged:
+            group = [ob for ob in obs if any(ob is g for g in group)]     # laid in order
+            z = self.base.columns(c0, c1)
+            _lay(z, hf.x0_m + hf.dx_m * np.arange(c0, c1), group, hf, x_origin_m)
+            z.flags.writeable = False
+            self.patches.append((c0, c1, z))
+
+    def columns(self, c0: int, c1: int) -> np.ndarray:
+        """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""
+        out = self.base.columns(c0, c1)
+        for p0, p1, z in self.patches:
+            a0, a1 = max(c0, p0), min(c1, p1)
+            if a0 < a1:
+                out[:, a0 - c0:a1 - c0] = z[:, a0 - p0:a1 - p0]
+        return out
+
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        """Whether grid rows r0 and r1 are equal along the whole grid: the base's, and
+        each patch's (an obstacle is laid on both rows of its track's ribbon)."""
+        return self.base.rows_equal(r0, r1) and all(np.array_equal(z[r0], z[r1])
+                                                    for _, _, z in self.patches)
+
+    def z_range(self) -> tuple[float, float]:
+        """(min, max) of every height, m: the base's blocks' ranges (one pass over them,
+        kept by the base) where no patch lies, the blocks with a patch again."""
+        from ._stream import BLOCK_COLS
+        lo, hi = np.inf, -np.inf
+        hit = {b for p0, p1, _ in self.patches
+               for b in range(p0 // BLOCK_COLS, (p1 - 1) // BLOCK_COLS + 1)}
+        for b in range((self.nx - 1) // BLOCK_COLS + 1):
+            if b in hit:
+                z = self.columns(b * BLOCK_COLS, min((b + 1) * BLOCK_COLS, self.nx))
+                blo, bhi = float(z.min()), float(z.max())
+            else:
+                blo, bhi = self.base.block_range(b)
+            lo, hi = min(lo, blo), max(hi, bhi)
+        return lo, hi
 
 
 def rolling_disc(z_m, dx_m: float, radius_m: float) -> np.ndarray:

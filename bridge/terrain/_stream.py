@@ -65,6 +65,7 @@ class _Blocks:
         # views) that need the same new block would otherwise each make it, their
         # temporaries (~50 MB at 716,000 cosines) side by side
         self._making = threading.Lock()
+        self._ranges: dict[int, tuple[float, float]] = {}    # (min, max) a block, m
 
     def _block(self, b: int) -> np.ndarray:
         raise NotImplementedError
@@ -114,11 +115,23 @@ class _Blocks:
         """(min, max) of every height, m: one pass over the blocks (memory of one)."""
         lo, hi = np.inf, -np.inf
         for b in range((self.nx - 1) // BLOCK_COLS + 1):
-            z = self._block(b)           # not cached: a pass over all of them
-            lo, hi = min(lo, float(z.min())), max(hi, float(z.max()))
+            blo, bhi = self.block_range(b)
+            lo, hi = min(lo, blo), max(hi, bhi)
+        return lo, hi
+
+    def block_range(self, b: int) -> tuple[float, float]:
+        """(min, max) of block b's heights, m, kept once found (`z_range`'s pass finds
+        them all: a source with obstacles laid asks again only for the blocks they
+        touch)."""
+        got = self._ranges.get(b)
+        if got is None:
+            z = self._cached(b)
+            if z is None:
+                z = self._block(b)       # not cached: a pass over all of them
+            got = self._ranges[b] = (float(z.min()), float(z.max()))
             del z
             _release_freed()
-        return lo, hi
+        return got
 
 
 class ArraySource(_Blocks):
@@ -133,6 +146,10 @@ class ArraySource(_Blocks):
 
     def z_range(self) -> tuple[float, float]:
         return float(np.min(self.z)), float(np.max(self.z))
+
+    def block_range(self, b: int) -> tuple[float, float]:
+        z = self.z[:, b * BLOCK_COLS:min((b + 1) * BLOCK_COLS, self.nx)]
+        return float(np.min(z)), float(np.max(z))
 
     def rows_equal(self, r0: int, r1: int) -> bool:
         return bool(np.array_equal(self.z[r0], self.z[r1]))
