@@ -140,8 +140,12 @@ def test_a_scenario_whose_terrain_repeats_hashes_its_period(scenario):
         assert s.key == old_key(s)
     long_ = scenario.replace(duration_s=3600.0)
     assert long_.key != old_key(long_)
-    logs = scenario.replace(duration_s=3600.0, obstacles=("log:x=40,d=0.3",))   # held whole
+    logs = scenario.replace(duration_s=600.0, obstacles=("log:x=40,d=0.3",))    # held whole
     assert logs.key == old_key(logs)
+    # past OBSTACLE_WHOLE_RECORD_MAX_S an obstacle run keeps windows, not its whole record
+    # (tests/test_obstacle_window.py): not the rows of before either
+    logs = scenario.replace(duration_s=3600.0, obstacles=("log:x=40,d=0.3",))
+    assert logs.key != old_key(logs)
 
 
 def test_the_obstacle_parser_does_not_import_the_scenario():

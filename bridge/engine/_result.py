@@ -8,7 +8,12 @@ import numpy as np
 
 from skidder.bridge.terrain import Heightfield
 
-__all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS"]
+__all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS",
+           "RecordWindow", "WINDOW_SENSORS"]
+
+# the sensors a kept window holds (what the passage analysis reads: the seat's vertical
+# accelerometer, gravity removed; the step accelerations come from qacc)
+WINDOW_SENSORS = ("seat_z",)
 
 # the findings with one value per tire 1-4 (front right, front left, rear right, rear left)
 PER_TIRE_FINDINGS = ("airborne_s", "longest_flight_s", "contact_chatter_fraction")
@@ -91,6 +96,32 @@ class WindowStats:
                 "tensile_fraction": self.tensile_fraction, "ride_vdv": self.ride_vdv}
 
 
+@dataclass(frozen=True, eq=False)
+class RecordWindow:
+    """A stretch of a run kept at full rate beside (or past) the record: the columns an
+    obstacle passage is measured from (`simulate`'s ``windows_x_m``; docs/obstacles.md,
+    'Long runs: the passages' windows'). Its samples are the run's own, n_w of them from
+    step ``first_step`` (t = first_step dt), aligned as `RolloutResult`'s.
+
+    time_s (n_w,), s; dt_s; qacc (n_w, n_q), the analytic coordinates' step accelerations,
+    m/s² / rad/s²; sensors {name: (n_w,)} of WINDOW_SENSORS (accelerometers with gravity
+    removed), m/s²; wheel_x_m (n_w, 4) sphere-centre x, m; wheel_path_m (n_w, 4) the
+    elevation traversed, m; tire_force_n (n_w, 4), N; contact_lost (n_w, 4) bool: as the
+    record's (flights decided on the window's own steps: a flight that meets its ends may
+    differ there, never inside).
+    """
+
+    first_step: int
+    time_s: np.ndarray
+    dt_s: float
+    qacc: np.ndarray
+    sensors: dict
+    wheel_x_m: np.ndarray
+    wheel_path_m: np.ndarray
+    tire_force_n: np.ndarray
+    contact_lost: np.ndarray
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run: an engine model over its heightfield at constant speed.
@@ -150,6 +181,8 @@ class RolloutResult:
     seat_stats: analytic.SeatStats of the operator's seat over the whole analysed window
     (travel, end-stop impacts, friction stick, exposure at the interface beside the
     floor's; docs/seat.md 'In the engine'), None without a seat.
+    windows: the `RecordWindow`s kept at full rate (`simulate`'s ``windows_x_m``), in the
+    order asked; () when none were asked.
     """
 
     time_s: np.ndarray
@@ -181,6 +214,7 @@ class RolloutResult:
     window_stats: WindowStats | None = None
     findings: Findings | None = None
     seat_stats: object = None
+    windows: tuple = ()
 
     @property
     def window(self) -> slice:

@@ -33,7 +33,7 @@ from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import Findings, RolloutResult, Rollover, RunSpec, WindowStats
+from ._result import WINDOW_SENSORS, Findings, RecordWindow, RolloutResult, Rollover, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
 from ._window import _Window
@@ -74,7 +74,8 @@ class _Run:
     steps. Past the record, memory does not grow with the simulated time.
     """
 
-    def __init__(self, spec: RunSpec, duration_s: float, record_s: float | None = None):
+    def __init__(self, spec: RunSpec, duration_s: float, record_s: float | None = None,
+                 windows_x_m=()):
         em = spec.engine
         self.spec, self.em, self.m = spec, em, em.model
         m = self.m
@@ -149,6 +150,7 @@ class _Run:
         self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
         self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         self.window = _Window(self.dt, cols.stream, cols.g_up, self.monitor.i_angle)
+        self.kept = self._kept_windows(windows_x_m)
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.seat = _SeatSeries(em, kin, cols.g_up, self.nstep)     # inactive without a seat
         self.done = 0
@@ -156,6 +158,70 @@ class _Run:
         self.q_prev = (self.state0[1:self.iq] - self.qpos_design) @ self.qmap.T
         self.qdot_prev = self.state0[self.iq:self.iv] @ self.vmap.T
         self.wall = 0.0
+
+    def _kept_windows(self, windows_x) -> list[dict]:
+        """The windows kept at full rate (`RecordWindow`), each (x_lo, x_hi), m: the steps
+        from the first whose front sphere centre is at x_lo or past it, while the rear
+        one is not past x_hi (contiguous: the wheels move forward)."""
+        out = []
+        for k, w in enumerate(windows_x):
+            lo, hi = (float(v) for v in w)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise EngineError(f"windows_x_m[{k}]: {w!r}; expected (x_lo, x_hi) m with x_lo < x_hi")
+            out.append({"lo": lo, "hi": hi, "s0": None, "closed": False, "parts": []})
+        missing = [name for name in WINDOW_SENSORS if out and name not in self.em.sensors]
+        if missing:
+            raise EngineError(f"windows_x_m: the model has no {missing[0]!r} sensor to keep")
+        return out
+
+    def _keep(self, i0: int, qacc, sens, centre, F) -> None:
+        """A chunk's steps from i0 into the kept windows it meets (the record's gravity
+        removal and traversed path, for the window's rows only)."""
+        x = centre[:, :, 0]
+        front, rear = x.max(axis=1), x.min(axis=1)
+        for w in self.kept:
+            if w["closed"]:
+                continue
+            a = 0
+            if w["s0"] is None:
+                past = np.flatnonzero(front >= w["lo"])
+                if not past.size:
+                    continue
+                a = int(past[0])
+                w["s0"] = i0 + a
+            out = np.flatnonzero(rear[a:] > w["hi"])
+            b = a + int(out[0]) if out.size else qacc.shape[0]
+            w["closed"] = bool(out.size)
+            if a >= b:
+                continue
+            phys = sens[a:b, :self.cols.nphys].copy()
+            self.cols.remove_gravity(phys, sens[a:b])
+            w["parts"].append({"qacc": qacc[a:b].copy(),
+                               "sens": {name: phys[:, self.em.sensors[name][0]].copy()
+                                        for name in WINDOW_SENSORS},
+                               "x": x[a:b].copy(),
+                               "path": self.ground.path(x[a:b], centre[a:b, :, 1]),
+                               "F": np.array(F[a:b])})
+
+    def _window_result(self, w: dict, nq: int) -> RecordWindow:
+        from ._flights import FLIGHT_MIN_STEPS, _flights
+        parts = w["parts"]
+
+        def cat(key, shape):
+            return np.concatenate([p[key] for p in parts]) if parts else np.empty(shape)
+        F = cat("F", (0, 4))
+        s0 = 0 if w["s0"] is None else w["s0"]
+        # contact lost as the record's (flights of >= FLIGHT_MIN_STEPS): decided on the
+        # window's own steps, the same as the whole run's but where a flight meets the
+        # window's ends (inside its pad)
+        lost = (_flights(F <= 0.0, FLIGHT_MIN_STEPS) if not self.bonded and F.size
+                else np.zeros(F.shape, dtype=bool))
+        sens = {name: (np.concatenate([p["sens"][name] for p in parts]) if parts else np.empty(0))
+                for name in WINDOW_SENSORS}
+        return RecordWindow(first_step=s0, time_s=(s0 + np.arange(F.shape[0])) * self.dt,
+                            dt_s=self.dt, qacc=cat("qacc", (0, nq)), sensors=sens,
+                            wheel_x_m=cat("x", (0, 4)), wheel_path_m=cat("path", (0, 4)),
+                            tire_force_n=F, contact_lost=lost)
 
     def _setup_wrap(self, hf, wx: np.ndarray, duration_s: float) -> None:
         """A repeating terrain: the run's own model copy, its hfield moved between chunks (`_Wrap`)."""
@@ -217,6 +283,8 @@ class _Run:
         if not self.bonded:            # a bonded ground point cannot be left: no flights
             self.fl.push(i0, F <= 0.0, self.lost)
         self.seat.push(i0, sens)
+        if self.kept:
+            self._keep(i0, qacc, sens, centre, F)
         # the record
         if r > 0:
             if not inside:
@@ -268,6 +336,7 @@ class _Run:
                                      tensile_fraction=self.window.tensile / n_win,
                                      ride_welch=welch, ride_vdv=vdv),
             findings=findings, seat_stats=self.seat.stats(self.n0, 1.0 / self.dt),
+            windows=tuple(self._window_result(w, self.qmap.shape[0]) for w in self.kept),
             meta={"nstep": self.nstep, "record_steps": n,
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
@@ -295,7 +364,7 @@ class _Callback:
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
              progress=None, record_s: float | None = None,
-             on_result=None) -> RolloutResult | list[RolloutResult]:
+             on_result=None, windows_x_m=()) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
     Parameters
@@ -319,6 +388,11 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         in ``runs``) has finished, while the others may still be stepping, so that its
         analysis can overlap theirs (`studies.run_twin` compares a finished tire mode on a
         core the engine no longer needs); the same RolloutResult is returned at the end.
+    windows_x_m : sequence of (x_lo, x_hi), m: stretches of the way whose passage columns
+        each result also keeps at full rate (`RecordWindow`, ``RolloutResult.windows``),
+        inside or past the record: from the step the front sphere centre reaches x_lo to
+        the last before the rear one passes x_hi (an obstacle run past its record:
+        `studies.passage_windows_x`)
 
     Returns
     -------
@@ -338,7 +412,7 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         raise EngineError("runs: empty; give at least one RunSpec")
     if not (np.isfinite(duration_s) and duration_s > 0):
         raise EngineError(f"duration_s: {duration_s!r} must be finite and > 0 s")
-    objs = [_Run(s, duration_s, record_s) for s in specs]
+    objs = [_Run(s, duration_s, record_s, windows_x_m) for s in specs]
     cpu = os.cpu_count() or 1
     nthr = min(cpu, len(objs)) if nthread is None else int(nthread)
     if nthr < 1:

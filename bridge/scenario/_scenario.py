@@ -27,6 +27,7 @@ from ._obstacles import MAX_OBSTACLES, ObstacleError, check_obstacles, parse_obs
 __all__ = ["Scenario", "SCENARIO_FORMAT", "VEHICLES", "TIRE_MODES",
            "TIRE_SHAPES", "ELEMENTS", "FLAT_TERRAIN", "DEFAULT_DT_S", "DEFAULT_DURATION_S", "RECORD_S", "MIN_RECORD_S", "MIN_DURATION_S", "MAX_DT_S",
            "MAX_DURATION_S", "MAX_SPEED_KMH", "TERRAIN_PERIOD_MAX_S", "kept_record_s"]
+__all__ += ["keeps_passage_windows", "OBSTACLE_WHOLE_RECORD_MAX_S"]
 __all__ += ["file_sha256"]
 
 SCENARIO_FORMAT = "skidder-scenario/1"
@@ -58,11 +59,28 @@ MAX_DURATION_S = 28_800.0    # an 8 h working shift, the A(8) reference duration
 MAX_SPEED_KMH = 200.0        # terrain PSDs are of rough ground; no skidder goes faster
 
 
+# A run with obstacles up to this long keeps its whole record, as every obstacle run did
+# before (their tests and tables stay what they were; the boundary past which a run
+# without obstacles repeats its terrain); a longer one keeps the first record_s and, for
+# each obstacle, a window of its passage's columns (docs/obstacles.md, 'Long runs')
+OBSTACLE_WHOLE_RECORD_MAX_S = TERRAIN_PERIOD_MAX_S
+
+
 def kept_record_s(record_s: float, *, duration_s: float, obstacles) -> float | None:
-    """The analysed seconds a rollout keeps at full rate, s; None: the whole run (with
-    obstacles, whose passages need their time histories, or a record_s at least as long
-    as the run). The one rule; `Scenario.record_kept_s` applies it."""
-    return None if obstacles or record_s >= duration_s else float(record_s)
+    """The analysed seconds a rollout keeps at full rate, s; None: the whole run (a
+    record_s at least as long as the run, or obstacles on a run of at most
+    OBSTACLE_WHOLE_RECORD_MAX_S, whose passages are cut from it). The one rule;
+    `Scenario.record_kept_s` applies it, `keeps_passage_windows` follows from it."""
+    if record_s >= duration_s or (obstacles and duration_s <= OBSTACLE_WHOLE_RECORD_MAX_S):
+        return None
+    return float(record_s)
+
+
+def keeps_passage_windows(record_s: float, *, duration_s: float, obstacles) -> bool:
+    """Whether a rollout keeps a window of each obstacle passage's columns beside its
+    record: with obstacles, where the record is not the whole run (`kept_record_s`)."""
+    return bool(obstacles) and kept_record_s(record_s, duration_s=duration_s,
+                                             obstacles=obstacles) is not None
 
 
 def _num(name: str, v) -> float:
@@ -109,8 +127,9 @@ class Scenario:
         through the wheel centre, the closing bushing and the lateral tire springs act on
         the true relative positions; docs/obstacles.md)
     record_s : analysed seconds kept at full rate, s (level 3, the time-domain tensile
-        fraction, the playback); a record as long as the run, or any run with obstacles,
-        keeps the whole run (`record_kept_s`)
+        fraction, the playback); a record as long as the run, or a run with obstacles of
+        at most OBSTACLE_WHOLE_RECORD_MAX_S, keeps the whole run (`record_kept_s`); a longer
+        one with obstacles keeps the passages' windows beside it (`passage_windows`)
     seat_values : the operator's seat, ((field, value), ...) over every field of
         `analytic.SEAT_FIELDS` (numbers SI, ``kind`` and ``occupant`` strings), or ()
         for none (the floor model); `params` carries it as ``Params.seat``, `seat` is it
@@ -238,6 +257,13 @@ class Scenario:
 
     def _kept(self, record_s: float) -> float | None:
         return kept_record_s(record_s, duration_s=self.duration_s, obstacles=self.obstacles)
+
+    @property
+    def passage_windows(self) -> bool:
+        """Whether the rollout keeps a window of each obstacle passage beside its record
+        (`keeps_passage_windows`)."""
+        return keeps_passage_windows(self.record_s, duration_s=self.duration_s,
+                                     obstacles=self.obstacles)
 
     # ------------------------------------------------------------ validation
     def _check(self) -> None:
@@ -426,6 +452,8 @@ class Scenario:
         d.pop("record_s")
         if self.record_kept_s != self._kept(RECORD_S):
             d["record_s"] = self.record_kept_s          # None (JSON null): the whole run
+        if self.passage_windows:        # not a whole record, as such a run kept before
+            d["passage_windows"] = True
         for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
             if d[k] == default:
                 d.pop(k)

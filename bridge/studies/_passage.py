@@ -23,22 +23,32 @@ docs/obstacles.md gives the derivations and the measured tables.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
-from skidder.bridge.compare import BAND_HZ, bandpass, engine_channels
+from skidder.bridge.compare import BAND_HZ, CompareError, bandpass, engine_channels
+from skidder.bridge.compare._compare import BANDPASS_ORDER
 from skidder.bridge.scenario import Obstacle
 from skidder.bridge.terrain import obstacle_extent
 
 __all__ = ["Passage", "passage_analysis", "PASSAGE_UNITS", "PRE_S", "TAIL_S",
-           "LINEAR_USABLE_REL", "SOURCES"]
+           "LINEAR_USABLE_REL", "SOURCES", "passage_pads_s", "passage_windows_x",
+           "PASSAGE_WINDOW_TOL", "SPEED_MARGIN"]
 
 PRE_S = 1.0      # before the first wheel can touch: the pre-passage state
 TAIL_S = 5.0     # after the last wheel leaves: > 2 time constants 1/(zeta w) of the
                  # lightly damped body modes (zeta ~ 0.035 at 1.9 Hz: 2.4 s)
+# a long run's passages come from windows kept about them (docs/obstacles.md, 'Long
+# runs: the passages' windows'): their pads let the filters started at a window's edge
+# forget it to this fraction (exp(-pad / tau) of the slowest pole, `passage_pads_s`)
+PASSAGE_WINDOW_TOL = 1e-3
+SPEED_MARGIN = 1.1    # the windows' travel at 1.1 V: a carriage holds V within 0.04 % on
+                      # honest ground (docs/engine.md), a pushed one within a few %
 MTVV_WINDOW_S = 1.0                   # ISO 2631-1 §6.3.1 running r.m.s., 1 s
 LINEAR_USABLE_REL = 0.10              # the verdict's threshold on |peak| and |VDV| error
 SOURCES = ("contact", "bonded", "linear")
@@ -133,60 +143,186 @@ def _intervals(mask: np.ndarray, t: np.ndarray, dt: float) -> list:
     return [[float(t[a]), float(t[b - 1] + dt)] for a, b in zip(e[::2], e[1::2])]
 
 
-def passage_analysis(results: dict, reference) -> list[Passage]:
+def _decay_s(sos: np.ndarray, fs_hz: float) -> float:
+    """The slowest time constant of a digital filter's poles, s (-1 / Re(log(z) fs))."""
+    z = np.concatenate([np.roots(sec[3:]) for sec in np.atleast_2d(sos)]).astype(complex)
+    return float(np.max(-1.0 / (np.log(z).real * fs_hz)))
+
+
+def passage_pads_s(model, dt_s: float) -> tuple[float, float]:
+    """(before, after): the pads a passage's window keeps either side of the passage
+    window (PRE_S before the first touch to TAIL_S after the last wheel left), s, so that
+    the passage measured from the window equals the one cut from the whole record to
+    PASSAGE_WINDOW_TOL of the transient the window's edges start (docs/obstacles.md,
+    'Long runs: the passages' windows').
+
+    Before: the linear model driven from rest at the window's start (`compare.LinearFilter`),
+    the ISO weightings and the band-pass's forward pass, all started from rest there, forget
+    their start as exp(-t / tau) of their slowest pole: tau the largest of the model's
+    1 / (zeta omega) (4.2 s for table3's 13-DOF, its 1.08 Hz pitch mode at zeta 0.035),
+    the weightings' (0.56 s, the 0.4 Hz high-pass) and the band-pass's (0.86 s), times
+    ln(1 / PASSAGE_WINDOW_TOL). After: the band-pass's backward pass only (the rest is
+    causal), its 0.86 s times the same log.
+    """
+    fs = 1.0 / float(dt_s)
+    lam = [m.freq_hz * 2 * np.pi * m.damping_ratio for m in analytic.modes(model)]
+    tau_model = 1.0 / min(lam)
+    tau_w = max(_decay_s(analytic.weighting_sos(w, fs), fs) for w in set(WEIGHTING.values()))
+    tau_bp = _decay_s(signal.butter(BANDPASS_ORDER, BAND_HZ, btype="bandpass", fs=fs,
+                                    output="sos"), fs)
+    k = np.log(1.0 / PASSAGE_WINDOW_TOL)
+    return max(tau_model, tau_w, tau_bp) * k, tau_bp * k
+
+
+def passage_windows_x(hf, model, speed_mps: float, dt_s: float, *,
+                      reach_m: float) -> list[tuple[float, float]]:
+    """The stretches of the way an obstacle run keeps at full rate, one per obstacle on
+    hf (its ``obstacles``), m: (x_lo, x_hi) for `engine.simulate`'s ``windows_x_m``.
+
+    From the front wheel's centre, reach_m (the wheel's reach ahead of its centre, as
+    `passage_analysis`) before the obstacle's start, less (PRE_S + the pad before) of
+    travel, to the rear wheel's reach_m past its end plus (TAIL_S + the pad after) of
+    travel (`passage_pads_s`), the travel at SPEED_MARGIN times the speed: known before the
+    run (wheel x = x0 + V t).
+    """
+    before, after = passage_pads_s(model, dt_s)
+    T, origin = float(hf.half_track_m), float(hf.obstacle_origin_m)
+    v = SPEED_MARGIN * float(speed_mps)
+    out = []
+    for ob in hf.obstacles:
+        lo, hi = obstacle_extent(ob, T, origin)
+        out.append((lo - reach_m - v * (PRE_S + before), hi + reach_m + v * (TAIL_S + after)))
+    return out
+
+
+def _signals(runs: dict, drive, lf, model) -> tuple[dict, dict, dict, np.ndarray]:
+    """Raw, band-passed and ISO-weighted z, theta, phi of every source (n, 3) and the
+    linear model's tensile mask (n, 4), over one stretch of samples."""
+    raw = {src: engine_channels(runs[src], model) for src in ("contact", "bonded") if src in runs}
+    raw["linear"] = lf.outputs(drive.wheel_path_m)
+    F_lin = lf.tire_forces(drive.wheel_path_m)
+    tensile = F_lin > analytic.static_tire_loads(model)[None]
+    dt = drive.dt_s
+    fs = 1.0 / dt
+    bp = {s: bandpass(y, dt, BAND_HZ) for s, y in raw.items()}
+    wtd = {s: np.column_stack([analytic.weight_signal(y[:, j], fs, WEIGHTING[ch])
+                               for j, ch in enumerate(RIDE_CHANNELS)]) for s, y in raw.items()}
+    return raw, bp, wtd, tensile
+
+
+def _times(ob, wx: np.ndarray, t: np.ndarray, reach: float, T: float, origin: float):
+    """(t_first, t_last, sel): first touch, last wheel left, and the passage window's
+    samples of t (PRE_S before to TAIL_S after)."""
+    lo, hi = obstacle_extent(ob, T, origin)
+    touch = np.flatnonzero(wx.max(axis=1) >= lo - reach)
+    left = np.flatnonzero(wx.min(axis=1) > hi + reach)
+    t_first = float(t[touch[0]]) if touch.size else float(t[-1])
+    t_last = float(t[left[0]]) if left.size else float(t[-1])
+    sel = slice(int(np.searchsorted(t, t_first - PRE_S)),
+                int(np.searchsorted(t, t_last + TAIL_S)))
+    return t_first, t_last, sel
+
+
+def _passage(ob, t, t_first, t_last, sel, raw, bp, wtd, tensile, lost, dt) -> Passage:
+    fs = 1.0 / dt
+    tw = t[sel]
+    metrics = {}
+    for s in raw:
+        m = {}
+        for j, ch in enumerate(RIDE_CHANNELS):
+            w = wtd[s][sel, j]
+            rms = float(np.sqrt(np.mean(w ** 2)))
+            m[ch] = {"peak": float(np.max(np.abs(bp[s][sel, j]))),
+                     "vdv": float(analytic.vdv(w, fs)),
+                     "mtvv": float(analytic.mtvv(w, fs, window_s=min(MTVV_WINDOW_S, tw.size / fs))),
+                     "crest_factor": float(np.max(np.abs(w)) / rms) if rms > 0 else float("nan")}
+        metrics[s] = m
+    air = ([_intervals(lost[sel, i], tw, dt) for i in range(4)]
+           if lost is not None else [[] for _ in range(4)])
+    tens = [_intervals(tensile[sel, i], tw, dt) for i in range(4)]
+    return Passage(ob, t_first, t_last, tw, {s: bp[s][sel] for s in SOURCES if s in bp},
+                   {s: wtd[s][sel] for s in SOURCES if s in wtd}, metrics, air, tens)
+
+
+def passage_analysis(results: dict, reference, *, windows: bool | None = None) -> list[Passage]:
     """The passages of every obstacle laid on the heightfield (its ``obstacles``; module
     docstring).
 
     results : {tire mode: RolloutResult} of one scenario (same heightfield, step, length)
     reference : the scenario's `compare.AnalyticReference` (its linear model, heightfield
         and the record's linear filter, shared with the comparison)
+    windows : measure each passage from the runs' kept windows (``RolloutResult.windows``,
+        one per obstacle: `passage_windows_x`), the linear model, band-pass and weighting run
+        on the padded window and the pad discarded; False: from the whole record; None
+        (default): the windows where the runs kept them
+
+    Raises
+    ------
+    CompareError
+        A window that does not hold its passage with the pads `passage_pads_s` asks (the
+        vehicle went more than SPEED_MARGIN faster than its speed), or runs without one
+        window per obstacle.
     """
     model, hf = reference.model, reference.hfield
     obstacles = hf.obstacles
     if not obstacles:
         return []
     first = next(iter(results.values()))
-    t, dt = first.time_s, first.dt_s
-    fs = 1.0 / dt
-    n = t.size
-    lf = reference.linear_filter(n)
-    drive = results["bonded"] if "bonded" in results else first
-    raw = {src: engine_channels(results[src], model) for src in ("contact", "bonded") if src in results}
-    raw["linear"] = lf.outputs(drive.wheel_path_m)
-    F_lin = lf.tire_forces(drive.wheel_path_m)
-    tensile = F_lin > analytic.static_tire_loads(model)[None]
-    bp = {s: bandpass(y, dt, BAND_HZ) for s, y in raw.items()}
-    wtd = {s: np.column_stack([analytic.weight_signal(y[:, j], fs, WEIGHTING[ch])
-                               for j, ch in enumerate(RIDE_CHANNELS)]) for s, y in raw.items()}
+    if windows is None:
+        windows = bool(first.windows)
+    drive_src = "bonded" if "bonded" in results else next(iter(results))
     # reach of a wheel ahead of its centre: the disc radius, else the contact sphere's
     reach = float(hf.wheel_radius_m or first.sphere_radius_m)
     T = float(hf.half_track_m)
     origin = float(hf.obstacle_origin_m)
-    wx = drive.wheel_x_m
+    dt = first.dt_s
+    if not windows:
+        t = first.time_s
+        drive = results[drive_src]
+        raw, bp, wtd, tensile = _signals(results, drive, reference.linear_filter(t.size), model)
+        lost = results["contact"].contact_lost if "contact" in results else None
+        out = []
+        for ob in obstacles:
+            t_first, t_last, sel = _times(ob, drive.wheel_x_m, t, reach, T, origin)
+            out.append(_passage(ob, t, t_first, t_last, sel, raw, bp, wtd, tensile, lost, dt))
+        return out
+    for src, r in results.items():
+        if len(r.windows) != len(obstacles):
+            raise CompareError(f"{src}: {len(r.windows)} kept windows for {len(obstacles)} "
+                               "obstacles; expected one per obstacle (passage_windows_x)")
+    before, after = passage_pads_s(model, dt)
     out = []
-    for ob in obstacles:
-        lo, hi = obstacle_extent(ob, T, origin)
-        touch = np.flatnonzero(wx.max(axis=1) >= lo - reach)
-        left = np.flatnonzero(wx.min(axis=1) > hi + reach)
-        t_first = float(t[touch[0]]) if touch.size else float(t[-1])
-        t_last = float(t[left[0]]) if left.size else float(t[-1])
-        sel = slice(int(np.searchsorted(t, t_first - PRE_S)),
-                    int(np.searchsorted(t, t_last + TAIL_S)))
-        tw = t[sel]
-        metrics = {}
-        for s in raw:
-            m = {}
-            for j, ch in enumerate(RIDE_CHANNELS):
-                w = wtd[s][sel, j]
-                rms = float(np.sqrt(np.mean(w ** 2)))
-                m[ch] = {"peak": float(np.max(np.abs(bp[s][sel, j]))),
-                         "vdv": float(analytic.vdv(w, fs)),
-                         "mtvv": float(analytic.mtvv(w, fs, window_s=min(MTVV_WINDOW_S, tw.size / fs))),
-                         "crest_factor": float(np.max(np.abs(w)) / rms) if rms > 0 else float("nan")}
-            metrics[s] = m
-        air = ([_intervals(results["contact"].contact_lost[sel, i], tw, dt) for i in range(4)]
-               if "contact" in results else [[] for _ in range(4)])
-        tens = [_intervals(tensile[sel, i], tw, dt) for i in range(4)]
-        out.append(Passage(ob, t_first, t_last, tw, {s: bp[s][sel] for s in SOURCES if s in bp},
-                           {s: wtd[s][sel] for s in SOURCES if s in wtd}, metrics, air, tens))
+    for k, ob in enumerate(obstacles):
+        # the sources' windows over their common steps (a contact run's carriage may
+        # reach an x a few steps after the bonded one's)
+        s0 = max(r.windows[k].first_step for r in results.values())
+        s1 = min(r.windows[k].first_step + r.windows[k].time_s.size for r in results.values())
+        if s1 - s0 < 2:
+            raise CompareError(f"{ob.spec}: the runs' kept windows have no common steps")
+        runs = {src: _cut(r.windows[k], s0, s1) for src, r in results.items()}
+        drive = runs[drive_src]
+        t = drive.time_s
+        raw, bp, wtd, tensile = _signals(runs, drive, reference.linear_filter(t.size), model)
+        t_first, t_last, sel = _times(ob, drive.wheel_x_m, t, reach, T, origin)
+        # the pads the window holds: none is needed at the run's first step (there the
+        # whole record's filters start from rest as well) or at its last
+        short_before = s0 > 0 and (t_first - PRE_S) - t[0] < before
+        short_after = (s1 < first.total_steps and t[-1] - (t_last + TAIL_S) < after)
+        if short_before or short_after:
+            raise CompareError(f"{ob.spec}: its kept window {t[0]:.2f}-{t[-1]:.2f} s does not hold "
+                               f"the passage {t_first - PRE_S:.2f}-{t_last + TAIL_S:.2f} s with "
+                               f"{before:.1f} s before and {after:.1f} s after; expected a "
+                               f"speed within {SPEED_MARGIN:g} x the scenario's")
+        lost = runs["contact"].contact_lost if "contact" in runs else None
+        out.append(_passage(ob, t, t_first, t_last, sel, raw, bp, wtd, tensile, lost, dt))
     return out
+
+
+def _cut(w, s0: int, s1: int):
+    """A kept window's steps s0 .. s1 - 1 (`engine.RecordWindow`)."""
+    a, b = s0 - w.first_step, s1 - w.first_step
+    return dataclasses.replace(
+        w, first_step=s0, time_s=w.time_s[a:b], qacc=w.qacc[a:b],
+        sensors={n: v[a:b] for n, v in w.sensors.items()}, wheel_x_m=w.wheel_x_m[a:b],
+        wheel_path_m=w.wheel_path_m[a:b], tire_force_n=w.tire_force_n[a:b],
+        contact_lost=w.contact_lost[a:b])
