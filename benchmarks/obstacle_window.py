@@ -1,0 +1,77 @@
+"""Long obstacle runs in bounded memory (issue 27, item 5): peak memory of `run_twin` over
+an obstacle scenario against its length, today's rule against the one before.
+
+Each case runs in a fresh Python process (ru_maxrss is a high-water mark): a forestry
+terrain (13-DOF table3, 5 km/h, both tire modes, record_s 30 s, seed 1) as long as the
+given length, three obstacles spread along it (a rock under each track and a two-track
+ditch, at 10 %, 50 % and 90 % of the analysed way), `run_twin` over the whole length (the
+engine, the comparisons, the passages), then the summary. Now: past
+OBSTACLE_WHOLE_RECORD_MAX_S the record is its first 30 s plus a window about each passage
+and past WINDOW_MIN_M the terrain is windowed with the obstacles laid into its blocks
+(docs/obstacles.md, 'Long runs: the passages' windows'). `--before`: the rule of before
+(the whole record kept, the terrain held whole), by setting both thresholds to infinity.
+
+Usage: python benchmarks/obstacle_window.py [--lengths 1000 10000 40000] [--before]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+CHILD = r"""
+import json, math, resource, sys, time
+from skidder.bridge.scenario import Scenario, _scenario
+from skidder.bridge.studies import run_twin
+from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, _heightfield
+length, before = float(sys.argv[1]), sys.argv[2] == "1"
+if before:
+    _scenario.OBSTACLE_WHOLE_RECORD_MAX_S = math.inf
+    _heightfield.WINDOW_MIN_M = math.inf
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+V = 5 / 3.6
+dur = round(length / V - (LEAD_RAMP_S + LEAD_SETTLE_S) - 8.0)     # the analysed seconds
+way = V * dur
+obs = [f"rock:x={0.1 * way:.1f},h=0.05,l=0.6,side=left",
+       f"ditch:x={0.5 * way:.1f},depth=0.05,w=0.4",
+       f"rock:x={0.9 * way:.1f},h=0.08,l=1.0,side=right"]
+s = Scenario.create(terrain="forestry", speed_mps=V, duration_s=float(dur), seed=1, obstacles=obs)
+t0 = time.perf_counter()
+run = run_twin(s, progress=False)
+summ = run.summary()
+wall = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+r = run.results["contact"]
+print(json.dumps({"base_mb": base / 1024, "peak_mb": peak / 1024, "wall_s": wall,
+                  "duration_s": dur, "windowed": run.hfield.source is not None,
+                  "record_steps": int(r.time_s.size), "total_steps": int(r.total_steps),
+                  "window_steps": [int(w.time_s.size) for w in r.windows],
+                  "passage_windows": s.passage_windows,
+                  "vdv_z_contact": [p["metrics"]["contact"]["z"]["vdv"] for p in summ["passages"]]}))
+"""
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lengths", type=float, nargs="+", default=[1000.0, 10000.0, 40000.0])
+    ap.add_argument("--before", action="store_true",
+                    help="the rule of before: the whole record, the terrain held whole")
+    args = ap.parse_args(argv)
+    for L in args.lengths:
+        out = subprocess.run([sys.executable, "-c", CHILD, repr(L), "1" if args.before else "0"],
+                             check=True, capture_output=True, text=True).stdout
+        r = json.loads(out.strip().splitlines()[-1])
+        kind = "before (whole record, whole grid)" if args.before else (
+            f"now ({'windowed terrain' if r['windowed'] else 'whole grid'}, "
+            f"{'record 30 s + windows' if r['passage_windows'] else 'whole record'})")
+        print(f"{L / 1000:6.1f} km, {r['duration_s']} s analysed, {kind}: peak {r['peak_mb']:6.0f} MB "
+              f"(imports {r['base_mb']:.0f}); record {r['record_steps']} of {r['total_steps']} steps, "
+              f"windows {r['window_steps']} steps; {r['wall_s']:.0f} s wall; passages' seat VDV "
+              + ", ".join(f"{v:.4f}" for v in r["vdv_z_contact"]) + " m/s^1.75")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
