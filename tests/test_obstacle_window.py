@@ -14,7 +14,8 @@ import pytest
 from skidder import analytic
 from skidder.bridge.scenario import (OBSTACLE_WHOLE_RECORD_MAX_S, RECORD_S, Scenario,
                                      kept_record_s, keeps_passage_windows)
-from skidder.bridge.terrain import ObstacleSource, lay_obstacles, synthesize, windowed
+from skidder.bridge.terrain import (DiscSource, ObstacleSource, disc_profile_heightfield,
+                                    lay_obstacles, synthesize, windowed)
 from skidder.bridge.terrain import _heightfield, _stream
 
 V = 5 / 3.6
@@ -59,6 +60,32 @@ def test_obstacles_on_a_windowed_grid_are_the_whole_grids(monkeypatch):
     assert b.source.rows_equal(0, 1) and not b.source.rows_equal(1, 2)
 
 
+def test_a_disc_profile_on_a_windowed_grid_is_the_whole_grids(monkeypatch):
+    """The rolling-disc profile (R - r = 0.74 m, 148 columns of 5 mm either side) of the
+    grid with its obstacles, whole and windowed (1,000-column blocks and range passes, so
+    that every block's profile reads its neighbours' columns): every column, the range and
+    the stored window data value for value (`rolling_disc`'s arithmetic on the same
+    columns: exact)."""
+    monkeypatch.setattr(_stream, "BLOCK_COLS", 1000)
+    monkeypatch.setattr(DiscSource, "BLOCK", 1000)
+    whole = _whole()
+    origin = whole.x0_m + 30.0
+    rho = P.R - 0.03
+    a = disc_profile_heightfield(lay_obstacles(whole, OBSTACLES, x_origin_m=origin), rho,
+                                 wheel_radius_m=P.R)
+    b = disc_profile_heightfield(lay_obstacles(windowed(whole, window_cols=1200), OBSTACLES,
+                                               x_origin_m=origin), rho, wheel_radius_m=P.R)
+    assert isinstance(b.source, DiscSource) and b.disc_radius_m == a.disc_radius_m == rho
+    np.testing.assert_array_equal(b.columns(0, b.n_columns), a.z_m)
+    assert b.elevation_range() == a.elevation_range()
+    data = a.mujoco_hfield().data
+    for c0 in (0, 999 - 148, 4321, a.z_m.shape[1] - 1200):
+        np.testing.assert_array_equal(b.window_data(c0), data[:, c0:c0 + 1200])
+    assert b.meta["tire_shape"] == "disc" and b.wheel_radius_m == P.R
+    # the profile does differ from the ground it was made from
+    assert np.abs(a.z_m - lay_obstacles(whole, OBSTACLES, x_origin_m=origin).z_m).max() > 1e-3
+
+
 def test_obstacles_on_synthesised_blocks_are_the_whole_grids():
     """A terrain synthesised block by block (CosineSource): with the obstacles laid, every
     column equals the whole grid's to the block synthesis' own tolerance (1e-3 of a
@@ -77,8 +104,8 @@ def test_obstacles_on_synthesised_blocks_are_the_whole_grids():
 
 def test_a_long_obstacle_scenario_is_windowed(monkeypatch):
     """scenario_heightfield: an obstacle run past WINDOW_MIN_M (lowered here to 50 m) is
-    windowed, its obstacles in the source; shorter, it is the whole grid of before; a
-    disc tire keeps the whole grid (its profile needs it)."""
+    windowed, its obstacles in the source (and a disc tire's profile); shorter, it is the
+    whole grid of before."""
     from skidder.bridge.studies import scenario_heightfield
     s = Scenario.create(terrain="forestry", obstacles=["log:x=20,d=0.1"], duration_s=40)
     short = scenario_heightfield(s)
@@ -89,7 +116,35 @@ def test_a_long_obstacle_scenario_is_windowed(monkeypatch):
     np.testing.assert_allclose(long.columns(0, long.n_columns), short.z_m, rtol=0,
                                atol=1e-3 * np.ptp(short.z_m) * 2.0 ** -24)
     disc = scenario_heightfield(dataclasses.replace(s, tire_shape="disc"))
-    assert disc.source is None
+    assert isinstance(disc.source, DiscSource) and isinstance(disc.source.base, ObstacleSource)
+    monkeypatch.setattr(_heightfield, "WINDOW_MIN_M", 5000.0)
+    assert scenario_heightfield(dataclasses.replace(s, tire_shape="disc")).source is None
+
+
+@pytest.mark.engine
+def test_a_disc_run_over_a_log_on_a_moving_window_is_the_whole_grids(monkeypatch):
+    """A disc-tire contact run over a log, its terrain whole and (WINDOW_MIN_M lowered to
+    50 m, the window to 20 m) windowed, obstacles and profile made block by block and the
+    window moved along: the same heights under the
+    wheels, so the runs differ only by the moved hfield's rounding (q within 1e-7 of its
+    range in contact mode, tests/test_terrain_window.py) and the passages' measures
+    follow to 1e-6."""
+    from skidder.bridge.studies import run_twin
+    s = Scenario.create(terrain="forestry", obstacles=["log:x=10,d=0.2"], duration_s=20,
+                        tires=("contact",), tire_shape="disc")
+    a = run_twin(s, progress=False, budget=False)
+    monkeypatch.setattr(_heightfield, "WINDOW_MIN_M", 50.0)
+    monkeypatch.setattr(_heightfield, "WINDOW_M", 2.0)      # a 20 m window over a 70 m grid
+    b = run_twin(s, progress=False, budget=False)
+    assert a.hfield.source is None and isinstance(b.hfield.source, DiscSource)
+    assert 3 * b.hfield.z_m.shape[1] < b.hfield.n_columns
+    ra, rb = a.results["contact"], b.results["contact"]
+    scale = np.abs(ra.q).max(axis=0)
+    np.testing.assert_allclose(rb.q / scale, ra.q / scale, rtol=0, atol=1e-7)
+    pa, pb = a.passages[0].metrics["contact"], b.passages[0].metrics["contact"]
+    for ch in pa:
+        assert pb[ch]["peak"] == pytest.approx(pa[ch]["peak"], rel=1e-6)
+        assert pb[ch]["vdv"] == pytest.approx(pa[ch]["vdv"], rel=1e-6)
 
 
 @pytest.mark.parametrize("duration_s, record_s, kept, windows", [

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from skidder import analytic
-from skidder.bridge.terrain import (HeightfieldError, disc_profile_heightfield, synthesize,
-                                    windowed)
+from skidder.bridge.terrain import HeightfieldError, synthesize, windowed
 from skidder.bridge.terrain import _heightfield, _stream
 
 V = 5 / 3.6
@@ -168,15 +167,14 @@ def test_the_window_is_the_default_for_long_grids_only(monkeypatch):
 
 def test_a_windowed_terrain_refuses_what_needs_the_whole_grid(tmp_path):
     """What reads z_m as the whole grid refuses a windowed terrain, naming the remedy,
-    and writes nothing (obstacles are laid into its blocks: tests/test_obstacle_window.py)."""
+    and writes nothing (obstacles and a disc profile are made in its blocks:
+    tests/test_obstacle_window.py)."""
     _, win = _pair()
     with pytest.raises(HeightfieldError, match="window=False"):
         win.save(tmp_path / "t.npz")
     assert not list(tmp_path.iterdir())
     with pytest.raises(HeightfieldError, match="view"):
         win.elevation_line(win.half_track_m)
-    with pytest.raises(HeightfieldError, match="window=False"):
-        disc_profile_heightfield(win, 0.5)
     rep = synthesize(PSD, P, speed_mps=V, duration_s=40.0, seed=SEED, period_max_s=15.0)
     with pytest.raises(HeightfieldError, match="repeating"):
         windowed(rep)

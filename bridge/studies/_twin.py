@@ -272,14 +272,12 @@ def scenario_heightfield(s: Scenario):
                               duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256)
     else:
         # obstacles are laid once along the whole run: its terrain is not repeated
-        # (terrain.PERIOD_MAX_S); past WINDOW_MIN_M it is windowed, the obstacles laid into
-        # its blocks (terrain.ObstacleSource); a disc profile needs the whole grid
+        # (terrain.PERIOD_MAX_S); past WINDOW_MIN_M it is windowed, the obstacles and a disc
+        # profile made in its blocks (terrain.ObstacleSource, DiscSource)
         hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
                         seed=s.seed, track_model=s.track_model, dx_m=dx,
-                        period_max_s=None if s.obstacles else PERIOD_MAX_S,
-                        window=False if s.tire_shape == "disc" else None)
-    if (s.terrain_file and s.tire_shape != "disc"
-            and hf.x_end_m - hf.x0_m > WINDOW_MIN_M):
+                        period_max_s=None if s.obstacles else PERIOD_MAX_S)
+    if s.terrain_file and hf.x_end_m - hf.x0_m > WINDOW_MIN_M:
         # a long file's grid: held once, the engine's hfield a window moving with the
         # vehicle (docs/engine.md, 'The moving heightfield window')
         hf = windowed(hf, window_cols=window_columns(hf.dx_m, s.speed_mps, params))

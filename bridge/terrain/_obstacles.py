@@ -28,7 +28,7 @@ import numpy as np
 from skidder.bridge.scenario import Obstacle, ObstacleError, parse_obstacle
 
 __all__ = ["obstacle_heights", "obstacle_extent", "lay_obstacles", "rolling_disc",
-           "disc_profile_heightfield", "min_feature_m", "ObstacleSource"]
+           "disc_profile_heightfield", "min_feature_m", "ObstacleSource", "DiscSource"]
 
 
 def obstacle_heights(ob: Obstacle, x_m, track: str, half_track_m: float,
@@ -259,19 +259,77 @@ def disc_profile_heightfield(hf, radius_m: float, *, wheel_radius_m: float | Non
     wheel_radius_m : the disc tire's radius R the profile stands for, m (its
     ``wheel_radius_m``: a wheel's reach ahead of its centre), or None. The meta records
     both (and ``tire_shape`` "disc" with a wheel radius)."""
-    from ._heightfield import HeightfieldError
-    if hf.source is not None:   # its z_m is the first window only
-        raise HeightfieldError("tire_shape: a disc profile needs the whole grid; this one is "
-                               "windowed (synthesize it with window=False)")
-    z = np.array(hf.z_m, float)
-    for rows in ((0, 1), (2, 3)):
-        prof = rolling_disc(z[rows[0]], hf.dx_m, radius_m)
-        for r in rows:
-            z[r] = prof
     meta = dict(hf.meta)
     meta["disc_radius_m"] = float(radius_m)
     if wheel_radius_m is not None:
         meta["tire_shape"] = "disc"
         meta["wheel_radius_m"] = wheel_radius_m
-    return dataclasses.replace(hf, z_m=z, meta=meta, disc_radius_m=float(radius_m),
-                               wheel_radius_m=None if wheel_radius_m is None else float(wheel_radius_m))
+    fields = dict(meta=meta, disc_radius_m=float(radius_m),
+                  wheel_radius_m=None if wheel_radius_m is None else float(wheel_radius_m))
+    if hf.source is not None:   # its z_m is the first window only: the profile block by block
+        src = DiscSource(hf, radius_m)
+        return dataclasses.replace(hf, z_m=src.columns(0, hf.z_m.shape[1]), source=src,
+                                   z_range=src.z_range(), **fields)
+    z = np.array(hf.z_m, float)
+    _disc_rows(z, hf.dx_m, radius_m)
+    return dataclasses.replace(hf, z_m=z, **fields)
+
+
+def _disc_rows(z: np.ndarray, dx_m: float, radius_m: float) -> None:
+    """The track ribbons of z (4, n) replaced by their rolling-disc profile, in place."""
+    for rows in ((0, 1), (2, 3)):
+        prof = rolling_disc(z[rows[0]], dx_m, radius_m)
+        for r in rows:
+            z[r] = prof
+
+
+class DiscSource:
+    """A windowed terrain's source (skidder.bridge.terrain._stream) carrying the
+    rolling-disc profile of radius rho on its track ribbons (`disc_profile_heightfield`).
+
+    The profile at a column is a maximum over the columns within m = floor(rho / dx) of it
+    (`rolling_disc`): columns c0 .. c1 - 1 are made from the base's c0 - m .. c1 + m - 1
+    (clipped to the grid, whose ends `rolling_disc` pads with their values, as on the whole
+    grid), so each equals the whole grid's profile value for value. The range (for the
+    quantisation) is one pass over the grid at construction.
+    """
+
+    BLOCK = 1 << 17      # columns a pass reads at a time (the base's block size)
+
+    def __init__(self, hf, radius_m: float):
+        from ._heightfield import HeightfieldError
+        rho = float(radius_m)
+        if not (math.isfinite(rho) and rho > 0):
+            raise ObstacleError(f"radius_m: {radius_m!r}; expected a finite radius > 0 m")
+        if hf.disc_radius_m is not None:
+            raise HeightfieldError("tire_shape: this terrain carries a disc profile already")
+        self.base, self.dx, self.rho = hf.source, float(hf.dx_m), rho
+        self.ny, self.nx = int(self.base.ny), int(self.base.nx)
+        self.m = int(math.floor(rho / self.dx))
+        self._range = None
+
+    def columns(self, c0: int, c1: int) -> np.ndarray:
+        """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""
+        c0, c1 = int(c0), int(c1)
+        if not (0 <= c0 < c1 <= self.nx):
+            raise ValueError(f"columns [{c0}, {c1}) outside the source's [0, {self.nx})")
+        a0, a1 = max(c0 - self.m, 0), min(c1 + self.m, self.nx)
+        z = self.base.columns(a0, a1)
+        _disc_rows(z, self.dx, self.rho)
+        return np.ascontiguousarray(z[:, c0 - a0:c1 - a0])
+
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        """Rows equal along the whole grid: within a ribbon, by construction (both rows
+        carry one profile); else the base's (two ribbons' profiles differ where their
+        grounds do)."""
+        return r0 == r1 or {r0, r1} in ({0, 1}, {2, 3}) or self.base.rows_equal(r0, r1)
+
+    def z_range(self) -> tuple[float, float]:
+        """(min, max) of every height, m (one pass, kept)."""
+        if self._range is None:
+            lo, hi = np.inf, -np.inf
+            for c0 in range(0, self.nx, self.BLOCK):
+                z = self.columns(c0, min(c0 + self.BLOCK, self.nx))
+                lo, hi = min(lo, float(z.min())), max(hi, float(z.max()))
+            self._range = (lo, hi)
+        return self._range
