@@ -27,6 +27,8 @@ from skidder.bridge.scenario import Scenario, _scenario
 from skidder.bridge.studies import run_twin
 from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, _heightfield
 length, before = float(sys.argv[1]), sys.argv[2] == "1"
+if len(sys.argv) > 3:       # a lower window threshold (a check of the windowed path, shorter)
+    _heightfield.WINDOW_MIN_M = float(sys.argv[3])
 if before:
     _scenario.OBSTACLE_WHOLE_RECORD_MAX_S = math.inf
     _heightfield.WINDOW_MIN_M = math.inf
@@ -60,8 +62,12 @@ def main(argv=None) -> int:
                     help="the rule of before: the whole record, the terrain held whole")
     args = ap.parse_args(argv)
     for L in args.lengths:
-        out = subprocess.run([sys.executable, "-c", CHILD, repr(L), "1" if args.before else "0"],
-                             check=True, capture_output=True, text=True).stdout
+        proc = subprocess.run([sys.executable, "-c", CHILD, repr(L), "1" if args.before else "0"],
+                              capture_output=True, text=True)
+        if proc.returncode:
+            print(f"{L / 1000:6.1f} km: failed\n{proc.stderr}", file=sys.stderr)
+            return 1
+        out = proc.stdout
         r = json.loads(out.strip().splitlines()[-1])
         kind = "before (whole record, whole grid)" if args.before else (
             f"now ({'windowed terrain' if r['windowed'] else 'whole grid'}, "

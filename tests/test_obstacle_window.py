@@ -207,6 +207,16 @@ def test_pads_from_the_slowest_poles():
 
 
 # ------------------------------------------------------------------ engine
+def _cut(w, s0: int, s1: int):
+    """A kept window's steps s0 .. s1 - 1 (`engine.RecordWindow`)."""
+    a, b = s0 - w.first_step, s1 - w.first_step
+    return dataclasses.replace(
+        w, first_step=s0, time_s=w.time_s[a:b], qacc=w.qacc[a:b],
+        sensors={n: v[a:b] for n, v in w.sensors.items()}, wheel_x_m=w.wheel_x_m[a:b],
+        wheel_path_m=w.wheel_path_m[a:b], tire_force_n=w.tire_force_n[a:b],
+        contact_lost=w.contact_lost[a:b])
+
+
 @pytest.fixture(scope="module")
 def both_ways():
     """One short run over a log on forestry ground keeping its whole record AND the
@@ -275,7 +285,6 @@ def test_a_window_short_of_its_pads_is_refused(both_ways):
     faster than SPEED_MARGIN V) is refused, naming the obstacle, not measured."""
     from skidder.bridge.compare import CompareError
     from skidder.bridge.studies import passage_analysis
-    from skidder.bridge.studies._passage import _cut
     _, res, ref, _, _ = both_ways
     cut = {}
     for t, r in res.items():
@@ -306,3 +315,23 @@ def test_run_twin_past_the_rule_measures_from_windows(both_ways, monkeypatch):
             for k in ("peak", "vdv", "mtvv"):
                 assert b.metrics[src][ch][k] == pytest.approx(m[ch][k], rel=1e-3), (src, ch, k)
     assert run.summary()["passages"][0]["window_s"] == [float(a.time_s[0]), float(a.time_s[-1])]
+
+
+@pytest.mark.engine
+def test_a_lagging_contact_run_is_measured_at_its_own_passage(both_ways):
+    """A contact run's carriage falls behind the bonded one's (0.1 % of the time run,
+    3.4 s at 1 h measured): from the windows, each run's passage is found at its own wheel
+    x. The same contact window relabelled 2 s later (as if it lagged) gives the same
+    contact measures and airborne intervals, exactly (the same samples, laid on the drive's
+    passage times); the bonded and linear ones are untouched."""
+    from skidder.bridge.studies import passage_analysis
+    _, res, ref, _, win = both_ways
+    r = res["contact"]
+    w = r.windows[0]
+    lag = 2000
+    late = dataclasses.replace(w, first_step=w.first_step + lag,
+                               time_s=(w.first_step + lag + np.arange(w.time_s.size)) * r.dt_s)
+    shifted = dict(res, contact=dataclasses.replace(r, windows=(late,)))
+    a, b = win[0], passage_analysis(shifted, ref)[0]
+    assert b.metrics == a.metrics and b.airborne == a.airborne
+    np.testing.assert_array_equal(b.series["contact"], a.series["contact"])

@@ -205,8 +205,7 @@ def _signals(runs: dict, drive, lf, model) -> tuple[dict, dict, dict, np.ndarray
     dt = drive.dt_s
     fs = 1.0 / dt
     bp = {s: bandpass(y, dt, BAND_HZ) for s, y in raw.items()}
-    wtd = {s: np.column_stack([analytic.weight_signal(y[:, j], fs, WEIGHTING[ch])
-                               for j, ch in enumerate(RIDE_CHANNELS)]) for s, y in raw.items()}
+    wtd = {s: _weighted(y, fs) for s, y in raw.items()}
     return raw, bp, wtd, tensile
 
 
@@ -293,36 +292,46 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
     before, after = passage_pads_s(model, dt)
     out = []
     for k, ob in enumerate(obstacles):
-        # the sources' windows over their common steps (a contact run's carriage may
-        # reach an x a few steps after the bonded one's)
-        s0 = max(r.windows[k].first_step for r in results.values())
-        s1 = min(r.windows[k].first_step + r.windows[k].time_s.size for r in results.values())
-        if s1 - s0 < 2:
-            raise CompareError(f"{ob.spec}: the runs' kept windows have no common steps")
-        runs = {src: _cut(r.windows[k], s0, s1) for src, r in results.items()}
-        drive = runs[drive_src]
-        t = drive.time_s
-        raw, bp, wtd, tensile = _signals(runs, drive, reference.linear_filter(t.size), model)
-        t_first, t_last, sel = _times(ob, drive.wheel_x_m, t, reach, T, origin)
-        # the pads the window holds: none is needed at the run's first step (there the
-        # whole record's filters start from rest as well) or at its last
-        short_before = s0 > 0 and (t_first - PRE_S) - t[0] < before
-        short_after = (s1 < first.total_steps and t[-1] - (t_last + TAIL_S) < after)
-        if short_before or short_after:
-            raise CompareError(f"{ob.spec}: its kept window {t[0]:.2f}-{t[-1]:.2f} s does not hold "
-                               f"the passage {t_first - PRE_S:.2f}-{t_last + TAIL_S:.2f} s with "
-                               f"{before:.1f} s before and {after:.1f} s after; expected a "
-                               f"speed within {SPEED_MARGIN:g} x the scenario's")
-        lost = runs["contact"].contact_lost if "contact" in runs else None
-        out.append(_passage(ob, t, t_first, t_last, sel, raw, bp, wtd, tensile, lost, dt))
+        # each run's passage from its own wheel x: a contact run's carriage falls behind
+        # the bonded one's by up to ~0.1 % of the time run (3.4 s at 1 h measured), so its
+        # passage comes later; its samples are laid on the drive's passage times, as the
+        # record's are (there the lag is the record's, within its PRE_S and TAIL_S)
+        drive = results[drive_src].windows[k]
+        lf = reference.linear_filter(drive.time_s.size)
+        lin = {"linear": lf.outputs(drive.wheel_path_m)}
+        tensile = lf.tire_forces(drive.wheel_path_m) > analytic.static_tire_loads(model)[None]
+        t_first, t_last, sel = _times(ob, drive.wheel_x_m, drive.time_s, reach, T, origin)
+        n = sel.stop - sel.start
+        own = {src: (r.windows[k], r.total_steps) for src, r in results.items()}
+        raw_c, bp_c, wtd_c, lost = {}, {}, {}, None
+        for src in list(own) + ["linear"]:
+            w, total = own.get(src, own[drive_src])
+            t = w.time_s
+            tf, tl, sl = (t_first, t_last, sel) if src in ("linear", drive_src) else _times(
+                ob, w.wheel_x_m, t, reach, T, origin)
+            # the pads the window holds: none is needed at the run's first step (there the
+            # whole record's filters start from rest as well) or at its last
+            short_before = w.first_step > 0 and (tf - PRE_S) - t[0] < before
+            short_after = (w.first_step + t.size < total and t[-1] - (tl + TAIL_S) < after)
+            if short_before or short_after or sl.start + n > t.size:
+                raise CompareError(f"{ob.spec}: the {src} run's kept window {t[0]:.2f}-{t[-1]:.2f} s "
+                                   f"does not hold the passage {tf - PRE_S:.2f}-{tl + TAIL_S:.2f} s "
+                                   f"with {before:.1f} s before and {after:.1f} s after; expected "
+                                   f"a speed within {SPEED_MARGIN:g} x the scenario's")
+            y = lin["linear"] if src == "linear" else engine_channels(w, model)
+            cut = slice(sl.start, sl.start + n)
+            raw_c[src] = y[cut]
+            bp_c[src] = bandpass(y, dt, BAND_HZ)[cut]
+            wtd_c[src] = _weighted(y, 1.0 / dt)[cut]
+            if src == "contact":
+                lost = w.contact_lost[cut]
+        tw = drive.time_s[sel]
+        out.append(_passage(ob, tw, t_first, t_last, slice(None), raw_c, bp_c, wtd_c,
+                            tensile[sel], lost, dt))
     return out
 
 
-def _cut(w, s0: int, s1: int):
-    """A kept window's steps s0 .. s1 - 1 (`engine.RecordWindow`)."""
-    a, b = s0 - w.first_step, s1 - w.first_step
-    return dataclasses.replace(
-        w, first_step=s0, time_s=w.time_s[a:b], qacc=w.qacc[a:b],
-        sensors={n: v[a:b] for n, v in w.sensors.items()}, wheel_x_m=w.wheel_x_m[a:b],
-        wheel_path_m=w.wheel_path_m[a:b], tire_force_n=w.tire_force_n[a:b],
-        contact_lost=w.contact_lost[a:b])
+def _weighted(y: np.ndarray, fs: float) -> np.ndarray:
+    """(n, 3) z, theta, phi ISO-weighted (Wk, We, We), from rest."""
+    return np.column_stack([analytic.weight_signal(y[:, j], fs, WEIGHTING[ch])
+                            for j, ch in enumerate(RIDE_CHANNELS)])
