@@ -252,8 +252,9 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
         and the record's linear filter, shared with the comparison)
     windows : measure each passage from the runs' kept windows (``RolloutResult.windows``,
         one per obstacle: `passage_windows_x`), the linear model, band-pass and weighting run
-        on the padded window and the pad discarded; False: from the whole record; None
-        (default): the windows where the runs kept them
+        on the padded window and the pad discarded, each run's passage at its own wheel x
+        (laid on the drive's times); False: from the whole record, every source cut at the
+        drive's times; None (default): the windows where the runs kept them
 
     Raises
     ------
