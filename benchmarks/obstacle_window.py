@@ -23,6 +23,7 @@ import sys
 
 CHILD = r"""
 import json, math, resource, sys, time
+import numpy as np
 from skidder.bridge.scenario import Scenario, _scenario
 from skidder.bridge.studies import run_twin
 from skidder.bridge.terrain import LEAD_RAMP_S, LEAD_SETTLE_S, _heightfield
@@ -46,11 +47,19 @@ summ = run.summary()
 wall = time.perf_counter() - t0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 r = run.results["contact"]
+b = run.results["bonded"]
+# the contact run's lag behind the bonded one at each passage: when each front wheel
+# reaches the middle of the window's way, s
+lag = [float(np.interp(0.5 * (wc.wheel_x_m.max(axis=1)[0] + wc.wheel_x_m.max(axis=1)[-1]),
+                       wc.wheel_x_m.max(axis=1), wc.time_s)
+             - np.interp(0.5 * (wc.wheel_x_m.max(axis=1)[0] + wc.wheel_x_m.max(axis=1)[-1]),
+                         wb.wheel_x_m.max(axis=1), wb.time_s))
+       for wc, wb in zip(r.windows, b.windows)]
 print(json.dumps({"base_mb": base / 1024, "peak_mb": peak / 1024, "wall_s": wall,
                   "duration_s": dur, "windowed": run.hfield.source is not None,
                   "record_steps": int(r.time_s.size), "total_steps": int(r.total_steps),
                   "window_steps": [int(w.time_s.size) for w in r.windows],
-                  "passage_windows": s.passage_windows,
+                  "passage_windows": s.passage_windows, "contact_lag_s": lag,
                   "vdv_z_contact": [p["metrics"]["contact"]["z"]["vdv"] for p in summ["passages"]]}))
 """
 
@@ -74,7 +83,9 @@ def main(argv=None) -> int:
             f"{'record 30 s + windows' if r['passage_windows'] else 'whole record'})")
         print(f"{L / 1000:6.1f} km, {r['duration_s']} s analysed, {kind}: peak {r['peak_mb']:6.0f} MB "
               f"(imports {r['base_mb']:.0f}); record {r['record_steps']} of {r['total_steps']} steps, "
-              f"windows {r['window_steps']} steps; {r['wall_s']:.0f} s wall; passages' seat VDV "
+              f"windows {r['window_steps']} steps; contact run's lag at the passages "
+              + ", ".join(f"{v:.3f}" for v in r["contact_lag_s"]) + f" s; {r['wall_s']:.0f} s "
+              "wall; passages' seat VDV (contact) "
               + ", ".join(f"{v:.4f}" for v in r["vdv_z_contact"]) + " m/s^1.75")
     return 0
 

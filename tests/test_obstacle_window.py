@@ -254,7 +254,8 @@ def test_a_passage_from_its_window_is_the_whole_records(both_ways):
     r = res["contact"]
     w = r.windows[0]
     i = slice(w.first_step, w.first_step + w.time_s.size)
-    np.testing.assert_array_equal(w.qacc, r.qacc[i])
+    lin = s.linear_model()
+    np.testing.assert_array_equal(w.qacc, r.qacc[i][:, [lin.index("theta_s"), lin.index("phi_s")]])
     np.testing.assert_array_equal(w.sensors["seat_z"], r.sensors["seat_z"][i])
     np.testing.assert_array_equal(w.wheel_path_m, r.wheel_path_m[i])
     np.testing.assert_array_equal(w.contact_lost[100:-100], r.contact_lost[i][100:-100])

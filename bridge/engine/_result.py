@@ -9,11 +9,12 @@ import numpy as np
 from skidder.bridge.terrain import Heightfield
 
 __all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS",
-           "RecordWindow", "WINDOW_SENSORS"]
+           "RecordWindow", "WINDOW_SENSORS", "WINDOW_COORDS"]
 
 # the sensors a kept window holds (what the passage analysis reads: the seat's vertical
 # accelerometer, gravity removed; the step accelerations come from qacc)
 WINDOW_SENSORS = ("seat_z",)
+WINDOW_COORDS = ("theta_s", "phi_s")
 
 # the findings with one value per tire 1-4 (front right, front left, rear right, rear left)
 PER_TIRE_FINDINGS = ("airborne_s", "longest_flight_s", "contact_chatter_fraction")
@@ -103,8 +104,8 @@ class RecordWindow:
     'Long runs: the passages' windows'). Its samples are the run's own, n_w of them from
     step ``first_step`` (t = first_step dt), aligned as `RolloutResult`'s.
 
-    time_s (n_w,), s; dt_s; qacc (n_w, n_q), the analytic coordinates' step accelerations,
-    m/s² / rad/s²; sensors {name: (n_w,)} of WINDOW_SENSORS (accelerometers with gravity
+    time_s (n_w,), s; dt_s; qacc (n_w, 2), the step accelerations of theta_s and phi_s
+    (WINDOW_COORDS), rad/s²; sensors {name: (n_w,)} of WINDOW_SENSORS (accelerometers with gravity
     removed), m/s²; wheel_x_m (n_w, 4) sphere-centre x, m; wheel_path_m (n_w, 4) the
     elevation traversed, m; tire_force_n (n_w, 4), N; contact_lost (n_w, 4) bool: as the
     record's (flights decided on the window's own steps: a flight that meets its ends may

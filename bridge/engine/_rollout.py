@@ -33,7 +33,7 @@ from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import WINDOW_SENSORS, Findings, RecordWindow, RolloutResult, Rollover, RunSpec, WindowStats
+from ._result import WINDOW_COORDS, WINDOW_SENSORS, Findings, RecordWindow, RolloutResult, Rollover, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
 from ._window import _Window
@@ -177,7 +177,7 @@ class _Run:
         return out
 
     def _window_buffers(self, n: int, nq: int) -> dict:
-        return {"qacc": np.empty((n, nq)), "x": np.empty((n, 4)), "path": np.empty((n, 4)),
+        return {"qacc": np.empty((n, len(WINDOW_COORDS))), "x": np.empty((n, 4)), "path": np.empty((n, 4)),
                 "F": np.empty((n, 4)), **{name: np.empty(n) for name in WINDOW_SENSORS}}
 
     def _keep(self, i0: int, qacc, sens, centre, F) -> None:
@@ -213,7 +213,7 @@ class _Run:
             self.cols.remove_gravity(phys, sens[a:b])
             for name in WINDOW_SENSORS:
                 buf[name][n0:n1] = phys[:, self.em.sensors[name][0]]
-            buf["qacc"][n0:n1] = qacc[a:b]
+            buf["qacc"][n0:n1] = qacc[a:b][:, list(self.monitor.i_angle)]     # WINDOW_COORDS
             buf["x"][n0:n1] = x[a:b]
             buf["path"][n0:n1] = self.ground.path(x[a:b], centre[a:b, :, 1])
             buf["F"][n0:n1] = F[a:b]

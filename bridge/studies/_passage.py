@@ -23,7 +23,6 @@ docs/obstacles.md gives the derivations and the measured tables.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +46,8 @@ TAIL_S = 5.0     # after the last wheel leaves: > 2 time constants 1/(zeta w) of
 # runs: the passages' windows'): their pads let the filters started at a window's edge
 # forget it to this fraction (exp(-pad / tau) of the slowest pole, `passage_pads_s`)
 PASSAGE_WINDOW_TOL = 1e-3
-SPEED_MARGIN = 1.1    # the windows' travel at 1.1 V: a carriage holds V within 0.04 % on
-                      # honest ground (docs/engine.md), a pushed one within a few %
+SPEED_MARGIN = 1.1    # the windows' travel at 1.1 V: a contact carriage held its mean speed
+                      # to 0.1 % over 10 km (docs/obstacles.md), a pushed one within a few %
 MTVV_WINDOW_S = 1.0                   # ISO 2631-1 §6.3.1 running r.m.s., 1 s
 LINEAR_USABLE_REL = 0.10              # the verdict's threshold on |peak| and |VDV| error
 SOURCES = ("contact", "bonded", "linear")
@@ -319,7 +318,9 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
                                    f"does not hold the passage {tf - PRE_S:.2f}-{tl + TAIL_S:.2f} s "
                                    f"with {before:.1f} s before and {after:.1f} s after; expected "
                                    f"a speed within {SPEED_MARGIN:g} x the scenario's")
-            y = lin["linear"] if src == "linear" else engine_channels(w, model)
+            # the engine's z, theta, phi as engine_channels makes them of a record
+            y = lin["linear"] if src == "linear" else np.column_stack(
+                [w.sensors["seat_z"], w.qacc[:, 0], w.qacc[:, 1]])
             cut = slice(sl.start, sl.start + n)
             raw_c[src] = y[cut]
             bp_c[src] = bandpass(y, dt, BAND_HZ)[cut]
