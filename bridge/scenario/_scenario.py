@@ -443,8 +443,10 @@ class Scenario:
         that its rows from before terrains repeated are not taken for its own. The record
         enters as what it keeps (`record_kept_s`), and only where that differs from what
         the default RECORD_S keeps: every scenario from before record_s was a field ran
-        with the default and keeps its key. A seat enters only when there is one (its
-        values, not its name): a scenario without a seat hashes as before seats existed."""
+        with the default and keeps its key; a run whose passages come from windows
+        (`passage_windows`) says so, apart from a whole-record run of before. A seat
+        enters only when there is one (its values, not its name): a scenario without a
+        seat hashes as before seats existed."""
         d = self.to_dict()
         d.pop("params_source")
         if "seat" in d:

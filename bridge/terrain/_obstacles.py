@@ -220,8 +220,11 @@ class ObstacleSource:
             if b in hit:
                 z = self.columns(b * BLOCK_COLS, min((b + 1) * BLOCK_COLS, self.nx))
                 blo, bhi = float(z.min()), float(z.max())
-            else:
+            elif hasattr(self.base, "block_range"):
                 blo, bhi = self.base.block_range(b)
+            else:                  # a source without block ranges (a DiscSource): read it
+                z = self.base.columns(b * BLOCK_COLS, min((b + 1) * BLOCK_COLS, self.nx))
+                blo, bhi = float(z.min()), float(z.max())
             lo, hi = min(lo, blo), max(hi, bhi)
         return lo, hi
 
