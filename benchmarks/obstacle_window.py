@@ -60,7 +60,8 @@ print(json.dumps({"base_mb": base / 1024, "peak_mb": peak / 1024, "wall_s": wall
                   "record_steps": int(r.time_s.size), "total_steps": int(r.total_steps),
                   "window_steps": [int(w.time_s.size) for w in r.windows],
                   "passage_windows": s.passage_windows, "contact_lag_s": lag,
-                  "vdv_z_contact": [p["metrics"]["contact"]["z"]["vdv"] for p in summ["passages"]]}))
+                  "vdv_z_contact": [p["metrics"]["contact"]["z"]["vdv"] for p in summ["passages"]],
+                  "vdv_z_bonded": [p["metrics"]["bonded"]["z"]["vdv"] for p in summ["passages"]]}))
 """
 
 
@@ -85,7 +86,8 @@ def main(argv=None) -> int:
               f"(imports {r['base_mb']:.0f}); record {r['record_steps']} of {r['total_steps']} steps, "
               f"windows {r['window_steps']} steps; contact run's lag at the passages "
               + ", ".join(f"{v:.3f}" for v in r["contact_lag_s"]) + f" s; {r['wall_s']:.0f} s "
-              "wall; passages' seat VDV (contact) "
+              "wall; passages' seat VDV bonded "
+              + ", ".join(f"{v:.4f}" for v in r["vdv_z_bonded"]) + ", contact "
               + ", ".join(f"{v:.4f}" for v in r["vdv_z_contact"]) + " m/s^1.75")
     return 0
 
