@@ -320,8 +320,8 @@ def test_run_twin_past_the_rule_measures_from_windows(both_ways, monkeypatch):
 
 @pytest.mark.engine
 def test_a_lagging_contact_run_is_measured_at_its_own_passage(both_ways):
-    """A contact run's carriage falls behind the bonded one's (0.1 % of the time run,
-    3.4 s at 1 h measured): from the windows, each run's passage is found at its own wheel
+    """A contact run's carriage falls behind the bonded one's (2.3 s by 2.7 km, 184 s by
+    36 km measured, docs/obstacles.md): from the windows, each run's passage is found at its own wheel
     x. The same contact window relabelled 2 s later (as if it lagged) gives the same
     contact measures and airborne intervals, exactly (the same samples, laid on the drive's
     passage times); the bonded and linear ones are untouched."""

@@ -46,8 +46,8 @@ TAIL_S = 5.0     # after the last wheel leaves: > 2 time constants 1/(zeta w) of
 # runs: the passages' windows'): their pads let the filters started at a window's edge
 # forget it to this fraction (exp(-pad / tau) of the slowest pole, `passage_pads_s`)
 PASSAGE_WINDOW_TOL = 1e-3
-SPEED_MARGIN = 1.1    # the windows' travel at 1.1 V: a contact carriage held its mean speed
-                      # to 0.1 % over 10 km (docs/obstacles.md), a pushed one within a few %
+SPEED_MARGIN = 1.1    # the windows' travel at 1.1 V: room for a vehicle 10 % fast (a slow
+                      # one, as a contact carriage over hours, ~1 %, only lengthens the pads)
 MTVV_WINDOW_S = 1.0                   # ISO 2631-1 §6.3.1 running r.m.s., 1 s
 LINEAR_USABLE_REL = 0.10              # the verdict's threshold on |peak| and |VDV| error
 SOURCES = ("contact", "bonded", "linear")
@@ -293,9 +293,9 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
     out = []
     for k, ob in enumerate(obstacles):
         # each run's passage from its own wheel x: a contact run's carriage falls behind
-        # the bonded one's by up to ~0.1 % of the time run (3.4 s at 1 h measured), so its
-        # passage comes later; its samples are laid on the drive's passage times, as the
-        # record's are (there the lag is the record's, within its PRE_S and TAIL_S)
+        # the bonded one's (184 s over 8 h measured, docs/obstacles.md), so its
+        # passage comes later; its samples are laid on the drive's passage times (the
+        # whole record's analysis, kept as it was, cuts every source at the drive's times)
         drive = results[drive_src].windows[k]
         lf = reference.linear_filter(drive.time_s.size)
         lin = {"linear": lf.outputs(drive.wheel_path_m)}
