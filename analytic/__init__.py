@@ -14,6 +14,7 @@ from . import (_batch, _errors, _exposure, _identify, _iso2631, _json, _models, 
 from . import _seat, _seatride
 from . import _profile
 from ._errors import *        # noqa: F401,F403  SkidderError, RecordError
+from ._lazy import *          # noqa: F401,F403  scipy.signal & co. imported at first use
 from ._json import *          # noqa: F401,F403  strict JSON (no NaN)
 from ._params import *        # noqa: F401,F403  parameter sets (TOML with provenance)
 from ._models import *        # noqa: F401,F403  M, C, K, CF, KF from the Appendix rows

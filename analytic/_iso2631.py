@@ -30,7 +30,9 @@ import types
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from ._lazy import LazyModule
+
+signal = LazyModule("scipy.signal")
 
 from ._errors import SkidderError
 

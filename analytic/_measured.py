@@ -24,7 +24,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from ._lazy import LazyModule
+
+signal = LazyModule("scipy.signal")
 
 from ._terrain import TerrainError, WheelInput
 from ._welch import welch_dof, welch_segments

@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal, special, stats
+from ._lazy import LazyModule
+
+signal, special, stats = (LazyModule(f"scipy.{m}") for m in ("signal", "special", "stats"))
 
 from ._errors import SkidderError
 from ._terrain import isotropic_coherence

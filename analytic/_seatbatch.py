@@ -22,14 +22,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import ndtr
 
+from ._lazy import LazyModule
 from ._batch import BatchError, _element_groups, _element_matrices, _check_designs
 from ._iso2631 import K_FACTORS, band_rms
 from ._models import model13
 from ._params import FIELDS, Params
 from ._response import GRAVITY, modal_form, output_psd
 from ._terrain import WheelInput
+
+special = LazyModule("scipy.special")
 
 __all__ = ["SeatBatch", "SEAT_DESIGN_FIELDS", "SEAT_BOUNDS", "SEAT_BATCH_OUTPUTS",
            "stop_risk_arrays"]
@@ -60,7 +62,7 @@ def stop_risk_arrays(sigma_m, sigma_v_m_s, travel_up_m, travel_down_m):
     zero = sz == 0.0
     s = np.where(zero, 1.0, sz)
     up, down = float(travel_up_m), float(travel_down_m)
-    p = ndtr(-up / s) + ndtr(-down / s)
+    p = special.ndtr(-up / s) + special.ndtr(-down / s)
     rate = sv / (2 * math.pi * s) * (np.exp(-0.5 * (up / s) ** 2) + np.exp(-0.5 * (down / s) ** 2))
     return np.where(zero, 0.0, p), np.where(zero, 0.0, 3600.0 * rate)
 

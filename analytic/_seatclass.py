@@ -25,7 +25,9 @@ import types
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from ._lazy import LazyModule
+
+signal = LazyModule("scipy.signal")
 
 from ._errors import SkidderError
 from ._iso2631 import MIN_FS_HZ, rms, vdv, weight_signal, weighting

@@ -12,14 +12,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import trapezoid
-from scipy.special import ndtr
 
+from ._lazy import LazyModule
 from ._iso2631 import a8_eq19, a8_eu, a_v, band_rms
 from ._models import LinearModel
 from ._response import ModalForm, modal_form, output_psd
 from ._seat import SeatError
 from ._terrain import WheelInput
+
+special = LazyModule("scipy.special")
 
 __all__ = ["seat_psd", "seat_exposure", "gaussian_stop_risk", "SEAT_CHANNELS"]
 
@@ -101,9 +102,10 @@ def seat_exposure(model: LinearModel, inputs: WheelInput, *, band_hz=(0.5, 20.0)
                     "a8_eu": float(a8_eu(awx, awy, awz, exposure_h=exposure_h)),
                     "a8_eq19": float(a8_eq19(a_v(awx, awy, awz), exposure_h=exposure_h))}
     out["seat_transmission"] = out["interface"]["z_weighted"] / out["floor"]["z_weighted"]
-    sigma = math.sqrt(trapezoid(psd[:, 2], f))
-    sigma_v = math.sqrt(trapezoid(psd[:, 3], f))
-    up, down = float(ndtr(-seat.travel_up_m / sigma)), float(ndtr(-seat.travel_down_m / sigma))
+    sigma = math.sqrt(np.trapezoid(psd[:, 2], f))
+    sigma_v = math.sqrt(np.trapezoid(psd[:, 3], f))
+    up = float(special.ndtr(-seat.travel_up_m / sigma))
+    down = float(special.ndtr(-seat.travel_down_m / sigma))
     _, per_h = gaussian_stop_risk(sigma, sigma_v, seat.travel_up_m, seat.travel_down_m)
     out.update({"travel_rms_m": sigma, "travel_rate_rms_m_s": sigma_v,
                 "stop_fraction": up + down, "stop_fraction_up": up, "stop_fraction_down": down,
@@ -127,7 +129,7 @@ def gaussian_stop_risk(sigma_m, sigma_v_m_s, travel_up_m, travel_down_m):
     up, down = float(travel_up_m), float(travel_down_m)
     if sz == 0.0:
         return 0.0, 0.0
-    p = float(ndtr(-up / sz) + ndtr(-down / sz))
+    p = float(special.ndtr(-up / sz) + special.ndtr(-down / sz))
     rate = sv / (2 * math.pi * sz) * (math.exp(-0.5 * (up / sz) ** 2)
                                       + math.exp(-0.5 * (down / sz) ** 2))
     return p, 3600.0 * rate

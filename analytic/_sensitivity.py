@@ -21,7 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from ._lazy import LazyModule
+
+stats = LazyModule("scipy.stats")
 
 from ._batch import (PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, BatchError,
                      RideBatch)

@@ -16,7 +16,9 @@ import difflib
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
+from ._lazy import LazyModule
+
+special = LazyModule("scipy.special")
 
 from ._errors import SkidderError
 

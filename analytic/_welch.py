@@ -11,7 +11,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal, stats
+from ._lazy import LazyModule
+
+signal, stats = LazyModule("scipy.signal"), LazyModule("scipy.stats")
 
 from ._errors import RecordError
 

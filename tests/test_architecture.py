@@ -160,6 +160,29 @@ def test_analysis_commands_do_not_load_the_engine(command):
     assert r.stdout.strip().splitlines()[-1] == "MUJOCO False", r.stderr[-2000:]
 
 
+@pytest.mark.engine
+def test_a_rollout_steps_before_scipy_signal_has_loaded():
+    """What `skidder rollout` imports up to the engine's first step does not import
+    scipy.signal (~0.6 s with the scipy.stats, .integrate, .interpolate it loads): the
+    analytic room and the others load it at first use (analytic.LazyModule), the engine's
+    window filters on a thread of its own (docs/viewer.md, 'Where a rollout's time goes').
+    A module-level `from scipy import signal` anywhere on that path fails this."""
+    code = ("import sys\n"
+            "import skidder.bridge.studies._twin as tw\n"
+            "from skidder.bridge.cli import main\n"
+            "def first_step(*a, **k):\n"
+            "    print('LOADED', sorted(m for m in ('scipy.signal', 'scipy.stats', 'scipy.optimize',"
+            " 'scipy.integrate', 'matplotlib', 'meshcat') if m in sys.modules))\n"
+            "    raise SystemExit(0)\n"
+            "tw.simulate = first_step\n"
+            "main(['rollout', '--out', sys.argv[1], '--force', '--duration-s', '20'])\n")
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        r = subprocess.run([sys.executable, "-c", code, d], capture_output=True, text=True,
+                           timeout=120)
+    assert r.stdout.strip().splitlines()[-1] == "LOADED []", (r.stdout[-1000:], r.stderr[-2000:])
+
+
 def test_the_package_is_installed_not_read_from_the_checkout():
     # `skidder` is a namespace package mapped onto the user's folders; no generic
     # top-level `analytic`, `bridge`, `viz` or `mjcf` is importable from site-packages

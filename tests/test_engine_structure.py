@@ -268,3 +268,23 @@ def test_build_errors(kwargs, match):
     p = analytic.load_params("table3")
     with pytest.raises(_mjcf.EngineError, match=match):
         _mjcf.build(p, **kwargs)
+
+
+@pytest.mark.engine
+def test_the_tires_start_on_scipys_bilinear_height_of_the_grid():
+    """The tire bodies' start heights (`_equilibrium._bilinear`, written out to keep scipy's
+    interpolate off a rollout's start) are what scipy's RegularGridInterpolator gives, linear
+    with extrapolation, inside and around an uneven grid (rounding only)."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    from skidder.bridge.engine._equilibrium import _bilinear
+
+    rng = np.random.default_rng(3)
+    xg, yg = np.cumsum(rng.uniform(0.01, 0.1, 40)), np.cumsum(rng.uniform(0.1, 0.5, 5))
+    z = rng.standard_normal((5, 40))
+    ref = RegularGridInterpolator((yg, xg), z, bounds_error=False, fill_value=None)
+    pts = np.column_stack([rng.uniform(xg[0] - 0.2, xg[-1] + 0.2, 500),
+                           rng.uniform(yg[0] - 0.3, yg[-1] + 0.3, 500)])
+    pts[:5] = np.column_stack([xg[[0, 7, 11, -1, 20]], yg[[0, 2, 4, 1, -1]]])     # nodes
+    got = [_bilinear(xg, yg, z, x, y) for x, y in pts]
+    np.testing.assert_allclose(got, ref(pts[:, ::-1]), rtol=0, atol=1e-13)   # |z| ~ 3

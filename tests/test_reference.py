@@ -172,6 +172,62 @@ def test_comparisons_made_beside_the_stepping_equal_those_made_after_it():
 
 
 @pytest.mark.engine
+def test_the_playback_written_beside_the_stepping_is_the_one_written_after_it(tmp_path):
+    # skidder rollout writes the playback's files from each run's record as soon as it is
+    # complete (engine.simulate's on_record), on run_twin's side thread: the record is the
+    # result's own arrays, so the files are the bytes written from the finished result; a
+    # record handed over before its last step was processed would hold unwritten poses
+    from skidder.bridge.display import write_record_outputs
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.studies import run_twin, scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=24.0, seed=5, record_s=8.0)
+    got = {}
+
+    def record_files(mode, record, engine_model, hfield):
+        got[mode] = record
+        write_record_outputs(record, engine_model, hfield, tmp_path / mode)
+
+    run = run_twin(s, progress=False, budget=False, on_record=record_files)
+    assert sorted(got) == sorted(s.tires)
+    for mode, record in got.items():
+        res = run.results[mode]
+        assert record.body_pos is res.body_pos and record.body_quat is res.body_quat
+        np.testing.assert_array_equal(record.pose_time_s, res.pose_time_s)
+        assert (record.analysis_start_s, record.meta["hfield"]) == (res.analysis_start_s,
+                                                                   res.meta["hfield"])
+        write_record_outputs(res, run.engines[mode], run.hfield, tmp_path / f"{mode}-after")
+        for f in ("terrain.npz", "playback.html", "scene.npz"):
+            assert ((tmp_path / mode / f).read_bytes()
+                    == (tmp_path / f"{mode}-after" / f).read_bytes()), (mode, f)
+    # and the record is handed over while its run still steps, before its result
+    hf = scenario_heightfield(s)
+    specs = [RunSpec(build(s.params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    done, events = [0], []
+    simulate(specs, duration_s=s.duration_s, record_s=s.record_kept_s,
+             progress=lambda n, total: done.__setitem__(0, n),
+             on_record=lambda i, r: events.append(("record", i, done[0])),
+             on_result=lambda i, r: events.append(("result", i, done[0])))
+    for i in range(len(specs)):
+        (rec,) = [e for e in events if e[:2] == ("record", i)]
+        (fin,) = [e for e in events if e[:2] == ("result", i)]
+        assert events.index(rec) < events.index(fin) and rec[2] < fin[2]
+
+
+@pytest.mark.engine
+def test_a_failing_record_callback_raises_through_run_twin():
+    from skidder.bridge.studies import run_twin
+
+    def fails(mode, record, engine_model, hfield):
+        raise RuntimeError(f"playback of {mode} failed")
+
+    with pytest.raises(RuntimeError, match="playback of .* failed"):
+        run_twin(Scenario.create(vehicle="3dof", duration_s=16.0, seed=5), progress=False,
+                 budget=False, on_record=fails)
+
+
+@pytest.mark.engine
 def test_the_callers_work_beside_the_stepping_raises_through_run_twin():
     from skidder.bridge.studies import run_twin
 

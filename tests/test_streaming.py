@@ -176,6 +176,46 @@ def test_a_partial_record_loses_nothing_of_the_whole_window():
     np.testing.assert_array_equal(part.sensors["seat_z"], full.sensors["seat_z"][:n])
 
 
+@pytest.mark.parametrize("pending_s", [None, 1e9, 2.5])
+def test_chunks_that_wait_for_the_weighting_filters_give_the_same_vdv(monkeypatch, pending_s):
+    """The window's VDV filters wait for scipy.signal (loaded on a thread of its own while
+    the first chunks step), and so do its Welch sums (scipy's Hann window): chunks pushed
+    before it has loaded are taken in later, in order.
+    pending_s None: the filters at once; 1e9: every chunk waits to the end; 2.5 s: the wait
+    is cut short when its chunks pass 2.5 s. All three give what the whole series weighted
+    from rest gives (analytic.weight_signal, then analytic.vdv over the window) and
+    scipy.signal.welch of the window."""
+    import threading
+
+    from skidder.bridge.engine import _window
+
+    fs, n, n0 = 500.0, 6_001, 1_234
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((n, 5))              # z, seat x, seat y (phys); theta, phi (qacc)
+    if pending_s is not None:
+        monkeypatch.setattr(_window, "_LOADED", threading.Event())     # never loaded ...
+        monkeypatch.setattr(_window, "_start_loading", lambda: None)   # ... by a thread
+        monkeypatch.setattr(_window, "PENDING_S", pending_s)
+    win = _window._Window(1 / fs, {"cols": [0, 1, 2], "g_rows": [], "g_src": []}, 9.81, (0, 1))
+    waited = []
+    for a, b in _chunks(rng, n, 700):
+        phys, qacc = x[a:b, :3], x[a:b, 3:]
+        win.push(min(max(n0 - a, 0), b - a), qacc, phys, phys, np.ones((b - a, 4)))
+        waited.append(win.welch is None)
+    welch, vdv = win.result()
+    ride = x[:, [0, 3, 4, 1, 2]]                 # STREAM_CHANNELS: z, theta, phi, seat x, y
+    ref = [analytic.vdv(analytic.weight_signal(ride[:, j], fs, wname)[n0:], fs)
+           for j, (_, wname) in enumerate(analytic.RIDE_CHANNELS.values())]
+    # the same filter sections chunk by chunk instead of at once: rounding only
+    np.testing.assert_allclose(list(vdv.values()), ref, rtol=1e-12)
+    psd = analytic.welch_psd(ride[n0:], fs).psd          # scipy.signal.welch on the window
+    np.testing.assert_allclose(welch.psd, psd, rtol=1e-11, atol=1e-12 * psd.max())
+    if pending_s == 2.5:       # the cut: it waited, then filtered before the end
+        assert waited[0] and not waited[-1]
+    else:
+        assert all(waited) == (pending_s is not None)
+
+
 def test_gravity_in_the_site_frame_is_scipys_inverse_rotation():
     """The rollout's gravity removal (`_layout._Columns.remove_gravity`: g R^T e_z from the sites'
     worldz sensors) against scipy's Rotation of MuJoCo's own site frames, at a pose turned

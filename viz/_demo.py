@@ -8,9 +8,7 @@ import math
 
 import numpy as np
 
-from scipy.spatial.transform import Rotation
-
-from ._scene import BodyShape, Playback, _bilinear
+from ._scene import BodyShape, Playback, _bilinear, transform
 from ._util import VizError
 
 __all__ = ["demo_playback"]
@@ -19,13 +17,13 @@ __all__ = ["demo_playback"]
 _WB, _TRACK, _R_WHEEL, _W_WHEEL = 3.2, 2.2, 0.75, 0.6
 
 
-def _rpy(roll, pitch, yaw=None) -> Rotation:
+def _rpy(roll, pitch, yaw=None):
     """R = Rz(yaw) Ry(pitch) Rx(roll), angles (n,) in rad."""
     yaw = np.zeros_like(roll) if yaw is None else yaw
-    return Rotation.from_euler("ZYX", np.column_stack([yaw, pitch, roll]))
+    return transform.Rotation.from_euler("ZYX", np.column_stack([yaw, pitch, roll]))
 
 
-def _wxyz(r: Rotation) -> np.ndarray:
+def _wxyz(r) -> np.ndarray:
     return r.as_quat(scalar_first=True)
 
 

@@ -21,9 +21,12 @@ from pathlib import Path
 
 import msgpack
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from skidder.analytic import LazyModule
 
 from ._util import VizError, as_array
+
+# loaded at the first scene (or ahead, by load_libraries), not with viz
+transform = LazyModule("scipy.spatial.transform")
 
 __all__ = [
     "BodyShape",
@@ -181,8 +184,8 @@ class Playback:
 
 # --- quaternions, scalar first (w, x, y, z) as meshcat and MuJoCo: scipy's Rotation
 
-def _rot(q) -> Rotation:
-    return Rotation.from_quat(np.asarray(q, float), scalar_first=True)
+def _rot(q):
+    return transform.Rotation.from_quat(np.asarray(q, float), scalar_first=True)
 
 
 def _qcontinuous(q):
@@ -227,7 +230,7 @@ def resample_poses(times_s, poses, *, fps: float = 30.0):
     # fewer rotations when the record is finer than the frames (a rollout's 100 Hz)
     i = np.clip(np.searchsorted(t, tf) - 1, 0, t.size - 2)
     keep = np.unique(np.concatenate([i, i + 1]))
-    out[:, 3:] = Slerp(t[keep], _rot(p[keep, 3:]))(tf).as_quat(scalar_first=True)
+    out[:, 3:] = transform.Slerp(t[keep], _rot(p[keep, 3:]))(tf).as_quat(scalar_first=True)
     return tf, out
 
 
@@ -258,7 +261,7 @@ def exaggerate_poses(poses, factor: float, *, z_ref: float | None = None):
     rm = r.mean()                       # chordal mean attitude (sign-free)
     rv = (r * rm.inv()).as_rotvec()
     rv[:, :2] *= factor
-    p[:, 3:] = (Rotation.from_rotvec(rv) * rm).as_quat(scalar_first=True)
+    p[:, 3:] = (transform.Rotation.from_rotvec(rv) * rm).as_quat(scalar_first=True)
     return p
 
 
@@ -410,7 +413,7 @@ def load_libraries() -> None:
     import importlib
 
     _import_meshcat()
-    for name in ("matplotlib.figure", "meshcat.geometry", "meshcat.animation",
+    for name in ("scipy.spatial.transform", "matplotlib.figure", "meshcat.geometry", "meshcat.animation",
                  "meshcat.commands", "trimesh", "umsgpack", "matplotlib.backends.backend_agg",
                  "matplotlib.backends.backend_svg", "PIL.PngImagePlugin"):
         importlib.import_module(name)

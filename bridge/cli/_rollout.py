@@ -210,17 +210,27 @@ def scenario_from_args(args) -> Scenario:
 
 def run_rollout(args) -> int:
     from skidder import viz
-    from skidder.bridge.display import ROLLOUT_FILES, write_rollout_outputs
+    from skidder.bridge.display import (ROLLOUT_FILES, playback_mode, write_record_outputs,
+                                        write_run_outputs)
+    from skidder.bridge.io import staged_folder
     from skidder.bridge.studies import run_twin
 
     files = ROLLOUT_FILES + tuple(f"passage{i + 1}.{e}" for i in range(len(args.obstacle))
                                   for e in ("png", "svg", "csv"))
     out = out_dir("--out", args.out, files=files, force=args.force)     # before any work
     scenario = scenario_from_args(args)
-    # the display's libraries load on the core the bonded run frees
-    run = run_twin(scenario, meanwhile=viz.load_libraries)
-    summary = run.summary()
-    write_rollout_outputs(run, out, summary=summary)
+    shown = playback_mode(scenario.tires)
+
+    # one set of files, moved in when all are written (a failure leaves out as it was);
+    # the display's libraries load, and the playback's files are written, on the core the
+    # bonded run frees while the contact run steps (docs/viewer.md)
+    with staged_folder(out) as stage:
+        def record_files(mode, record, engine_model, hfield) -> None:
+            if mode == shown:
+                write_record_outputs(record, engine_model, hfield, stage)
+        run = run_twin(scenario, meanwhile=viz.load_libraries, on_record=record_files)
+        summary = run.summary()
+        write_run_outputs(run, stage, summary=summary)
     if args.json:
         print(to_json(summary))
     else:

@@ -14,12 +14,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import fft as sfft, signal, stats
 
 from skidder import analytic
-from skidder.analytic import (RIDE_CHANNELS, SkidderError, band_rms, welch_band,
+from skidder.analytic import (RIDE_CHANNELS, LazyModule, SkidderError, band_rms, welch_band,
                               welch_expectation_cosines, welch_psd)
-from skidder.bridge.terrain import Heightfield, wheel_phasors
+from skidder.bridge.terrain import Heightfield, track_components, wheel_phasors
+
+# loaded by the analysis after a run, not by the import (analytic.LazyModule)
+sfft, signal, stats = (LazyModule(f"scipy.{m}") for m in ("fft", "signal", "stats"))
 
 if TYPE_CHECKING:   # the comparison takes an engine result but needs no mujoco
     from skidder.bridge.engine import RolloutResult
@@ -52,6 +54,7 @@ def channel_rows(model: analytic.LinearModel) -> np.ndarray:
 FREQ_BLOCK = 4096
 
 TIRES = tuple(f"tire{i}" for i in range(1, 5))
+REACH_HZ = 4.0       # welch_expectation_cosines' reach: its Hann kernel is < 1e-10 beyond
 
 class LinearFilter:
     """The linear model as a filter on wheel-path records of one length (cached FFT grid).
@@ -215,11 +218,9 @@ class AnalyticReference:
     model : the linear model; hfield : the heightfield the runs use; speed_mps, m/s;
     dt_s : the engine's step, s (the Welch grid and the record's filter depend on it);
     band_hz : the band of the band rms and the in-band fractions, Hz;
-    freq_hz (n_k,) : the heightfield's cosines at speed_mps, Hz;
-    response (n_k, 5) : complex amplitudes of the z (seat, m/s²), theta, phi (rad/s²),
-        seat x, seat y (m/s²) accelerations to each cosine;
     welch_freq_hz (n_f,) : the Welch bins of seg_s segments at 1/dt_s, Hz; nperseg;
-    psd (n_f, 5) : Welch's expectation of those outputs (one-sided per Hz);
+    psd (n_f, 5) : Welch's expectation of the z (seat, m/s²), theta, phi (rad/s²), seat x,
+        seat y (m/s²) accelerations (one-sided per Hz), from the heightfield's cosines;
     rms (3,) : band rms of z, theta, phi (`analytic.band_rms` over band_hz);
     integrator_predicted (3,) : implicitfast's predicted same-realisation error;
     tensile_fraction (4,) : the Gaussian estimate of the time the linear tire forces pull;
@@ -231,8 +232,6 @@ class AnalyticReference:
     speed_mps: float
     dt_s: float
     band_hz: tuple
-    freq_hz: np.ndarray
-    response: np.ndarray
     welch_freq_hz: np.ndarray
     nperseg: int
     psd: np.ndarray
@@ -270,38 +269,55 @@ def analytic_reference(model: analytic.LinearModel, hf: Heightfield, speed_mps: 
     fs = 1.0 / dt_s
     if inputs is not None:
         fk, U = analytic.measured_phasors(inputs)
+        n_k = fk.size
+
+        def phasors(sl):
+            return fk[sl], U[sl]
+        lo_hz, hi_hz = fk[0], fk[-1]
     else:
-        fk, U = wheel_phasors(hf, V, wheelbase_m=model.params.WB)
-    if fk[-1] < band_hz[1] or fk[0] > band_hz[0] * 0.5:
-        raise CompareError(f"heightfield: its cosines span {fk[0]:.2f}-{fk[-1]:.1f} Hz at "
+        n_k = track_components(hf).n_cpm.size
+
+        def phasors(sl):
+            return wheel_phasors(hf, V, wheelbase_m=model.params.WB, components=sl)
+        lo_hz, hi_hz = phasors(slice(0, 1))[0][0], phasors(slice(n_k - 1, n_k))[0][0]
+    if hi_hz < band_hz[1] or lo_hz > band_hz[0] * 0.5:
+        raise CompareError(f"heightfield: its cosines span {lo_hz:.2f}-{hi_hz:.1f} Hz at "
                            f"{V:.3f} m/s, which does not cover the band {band_hz} Hz; "
                            "synthesize it for this speed")
     rows = channel_rows(model)
     rows5 = np.vstack([rows, [model.output_row(r) for r in ("seat_x", "seat_y")]])
-    Y5 = np.empty((fk.size, rows5.shape[0]), dtype=complex)
-    F = np.empty((fk.size, 4), dtype=complex)
-    for i in range(0, fk.size, FREQ_BLOCK):
-        f, u = fk[i:i + FREQ_BLOCK], U[i:i + FREQ_BLOCK]
-        H = analytic.frf(model, f)                                       # (n, n_q, 4)
-        Y5[i:i + FREQ_BLOCK] = np.einsum("oq,kqw,kw->ko", rows5, H, u)
-        F[i:i + FREQ_BLOCK] = np.einsum("kiw,kw->ki",
-                                        analytic.element_transfer(model, f, TIRES, H=H), u)
-    Y5 *= ((2j * np.pi * fk) ** 2)[:, None]                              # accelerations
     nperseg = int(round(fs * seg_s))
     f_b = np.fft.rfftfreq(nperseg, 1.0 / fs)     # as scipy and analytic.WelchStream make it
-    S5 = welch_expectation_cosines(f_b, fk, np.abs(Y5) ** 2 / 2, fs, nperseg)
+    # block by block over the cosines: every sum below is additive over them, so an 8 h
+    # terrain's ~7e5 cosines never stand as (n_k, ...) arrays (docs/engine.md, 'The moving
+    # heightfield window'); a block's cosines reach the Welch bins within REACH_HZ only
+    S5 = np.zeros((f_b.size, rows5.shape[0]))
+    pw_in = np.zeros(3)          # the band's power of z, theta, phi ...
+    pw_err = np.zeros(3)         # ... weighted by the integrator's error
+    F2 = np.zeros(4)             # sum_k |F_ik|² of the linear tire forces
+    for i in range(0, n_k, FREQ_BLOCK):
+        f, u = phasors(slice(i, i + FREQ_BLOCK))
+        H = analytic.frf(model, f)                                       # (n, n_q, 4)
+        y = np.einsum("oq,kqw,kw->ko", rows5, H, u) * ((2j * np.pi * f) ** 2)[:, None]
+        F = np.einsum("kiw,kw->ki", analytic.element_transfer(model, f, TIRES, H=H), u)
+        b0 = np.searchsorted(f_b, f[0] - REACH_HZ)
+        b1 = np.searchsorted(f_b, f[-1] + REACH_HZ, side="right")
+        pw = np.abs(y) ** 2 / 2
+        S5[b0:b1] += welch_expectation_cosines(f_b[b0:b1], f, pw, fs, nperseg,
+                                               reach_hz=REACH_HZ)
+        # implicitfast shifts a mode by ~ -zeta w dt/2, which near a lightly damped
+        # peak changes the response by ~ w dt / 2 relative: power-weighted over the band
+        inb = (f >= band_hz[0]) & (f <= band_hz[1])
+        pw_in += np.sum(pw[inb, :3], axis=0)
+        pw_err += np.sum(pw[inb, :3] * ((np.pi * f[inb] * dt_s) ** 2)[:, None], axis=0)
+        F2 += np.sum(np.abs(F) ** 2, axis=0)
     rms = np.array([band_rms(f_b, S5[:, j], band_hz=tuple(band_hz)) for j in range(3)])
-    # implicitfast shifts a mode by ~ -zeta w dt/2, which near a lightly damped
-    # peak changes the response by ~ w dt / 2 relative: power-weighted over the band
-    pw = np.abs(Y5[:, :3]) ** 2
-    inb = (fk >= band_hz[0]) & (fk <= band_hz[1])
-    e_int = np.sqrt(np.sum(pw[inb] * ((np.pi * fk[inb] * dt_s) ** 2)[:, None], axis=0)
-                    / np.sum(pw[inb], axis=0))
+    e_int = np.sqrt(pw_err / pw_in)
     # sigma_i² = sum_k |F_ik|² / 2 over the heightfield's cosines (the spectrum the engine
     # is driven with, not a wider band); W_i = analytic.static_tire_loads
-    sigma = np.sqrt(np.sum(np.abs(F) ** 2, axis=0) / 2)
+    sigma = np.sqrt(F2 / 2)
     tens = stats.norm.cdf(-analytic.static_tire_loads(model) / sigma)
-    return AnalyticReference(model, hf, V, float(dt_s), tuple(band_hz), fk, Y5, f_b, nperseg, S5,
+    return AnalyticReference(model, hf, V, float(dt_s), tuple(band_hz), f_b, nperseg, S5,
                              rms, e_int, tens, rows)
 
 

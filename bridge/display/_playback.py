@@ -26,16 +26,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from skidder import viz
-from skidder.analytic import SkidderError, cut_message
+from skidder.analytic import LazyModule, SkidderError, cut_message
 
 from skidder.analytic import RIDE_CHANNELS
 from skidder.bridge.compare import BAND_HZ
 from skidder.bridge.io import save_npz, write_atomic
 
 from ._figures import save_figures
+
+transform = LazyModule("scipy.spatial.transform")   # with the display's libraries (viz.load_libraries)
 
 __all__ = ["SceneError", "Part", "RolloutScene", "body_parts", "rollout_scene",
            "write_playback", "save_rollout_scene", "load_rollout_scene", "figures",
@@ -77,9 +78,9 @@ class SceneError(SkidderError):
     """A rollout scene cannot be built or read; the message names the argument or file."""
 
 
-def _rot(q) -> Rotation:
+def _rot(q):
     """scipy Rotation of (w, x, y, z) quaternions, MuJoCo's and meshcat's order."""
-    return Rotation.from_quat(np.asarray(q, float), scalar_first=True)
+    return transform.Rotation.from_quat(np.asarray(q, float), scalar_first=True)
 
 
 # ------------------------------------------------------------------------ parts

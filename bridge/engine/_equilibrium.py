@@ -139,15 +139,25 @@ def _preload_from_flat(spec, m, flat, hf):
             spec.actuator(flat.model.actuator(a).name).biasprm[0] = float(flat.model.actuator_biasprm[a, 0])
     qpos = flat.qpos_design.copy()
     z = np.asarray(hf.z_m, dtype=float)
-    from scipy.interpolate import RegularGridInterpolator
-    interp = RegularGridInterpolator((hf.y_m, hf.x_m), z, bounds_error=False, fill_value=None)
     d = mujoco.MjData(flat.model)
     d.qpos[:] = flat.qpos_design
     mujoco.mj_kinematics(flat.model, d)
     for i, name in enumerate(TIRE_BODIES):
         x, y = d.xpos[flat.model.body(name).id][:2]
-        qpos[m.joint(f"{name}_z").qposadr[0]] += float(interp([[y, x]])[0])
+        qpos[m.joint(f"{name}_z").qposadr[0]] += _bilinear(hf.x_m, hf.y_m, z, float(x), float(y))
     return qpos, flat.tire_static_n, flat.tire_defl_design
+
+
+def _bilinear(xg: np.ndarray, yg: np.ndarray, z: np.ndarray, x: float, y: float) -> float:
+    """z (ny, nx) on the grid xg, yg at one point, bilinear (extrapolated from the edge
+    cell outside): scipy's RegularGridInterpolator did this, but its import (~0.17 s,
+    scipy.optimize with it) stood before a rollout's first step, for four points."""
+    c = int(np.clip(np.searchsorted(xg, x) - 1, 0, xg.size - 2))
+    r = int(np.clip(np.searchsorted(yg, y) - 1, 0, yg.size - 2))
+    u = (x - xg[c]) / (xg[c + 1] - xg[c])
+    v = (y - yg[r]) / (yg[r + 1] - yg[r])
+    return float((z[r, c] * (1 - u) + z[r, c + 1] * u) * (1 - v)
+                 + (z[r + 1, c] * (1 - u) + z[r + 1, c + 1] * u) * v)
 
 
 def _set_tires(m, d, tir, tire_t, tendon_rest, s):

@@ -8,7 +8,8 @@ import numpy as np
 
 from skidder.bridge.terrain import Heightfield
 
-__all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS"]
+__all__ = ["RolloutResult", "RunRecord", "RunSpec", "Findings", "Rollover", "WindowStats",
+           "PER_TIRE_FINDINGS"]
 
 # the findings with one value per tire 1-4 (front right, front left, rear right, rear left)
 PER_TIRE_FINDINGS = ("airborne_s", "longest_flight_s", "contact_chatter_fraction")
@@ -89,6 +90,32 @@ class WindowStats:
         """The fractions and the VDV by field name (the Welch estimate is arrays: apart)."""
         return {"contact_loss_fraction": self.contact_loss_fraction,
                 "tensile_fraction": self.tensile_fraction, "ride_vdv": self.ride_vdv}
+
+
+@dataclass(frozen=True, eq=False)
+class RunRecord:
+    """A run's record as soon as it is complete, while the run goes on (`simulate`'s
+    ``on_record``): the kinematics of its first part, the same arrays its `RolloutResult`
+    will hold (not copies: the engine writes them no more), which is what the playback
+    shows (skidder.bridge.display `rollout_scene` takes either).
+
+    time_s (n,), dt_s, analysis_start_s : s; pose_time_s (n_p,) s, body_names, body_pos
+    (n_p, n_b, 3) m, body_quat (n_p, n_b, 4) (w, x, y, z); vehicle, tires, speed_mps, label,
+    meta (``"hfield"``: the heightfield's meta) as the result's.
+    """
+
+    time_s: np.ndarray
+    dt_s: float
+    analysis_start_s: float
+    pose_time_s: np.ndarray
+    body_names: list
+    body_pos: np.ndarray
+    body_quat: np.ndarray
+    vehicle: str
+    tires: str
+    speed_mps: float
+    label: str
+    meta: dict
 
 
 @dataclass(frozen=True)

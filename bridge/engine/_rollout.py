@@ -33,7 +33,7 @@ from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import Findings, RolloutResult, Rollover, RunSpec, WindowStats
+from ._result import Findings, RolloutResult, Rollover, RunRecord, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
 from ._window import _Window
@@ -234,6 +234,19 @@ class _Run:
         mon.last_q = q[-1].copy()
         self.done = i1
 
+    def record_complete(self) -> bool:
+        """Whether every step of the record has been processed."""
+        return self.done >= self.n_rec
+
+    def record(self) -> RunRecord:
+        """The record once complete (`RunRecord`: the result's own arrays)."""
+        n = self.n_rec
+        return RunRecord(time_s=np.arange(n) * self.dt, dt_s=self.dt, analysis_start_s=self.t_start,
+                         pose_time_s=self.pose_idx * self.dt, body_names=self.names,
+                         body_pos=self.bpos, body_quat=self.bquat, vehicle=self.em.vehicle,
+                         tires=self.em.tires, speed_mps=self.V, label=self.spec.label,
+                         meta={"hfield": dict(self.spec.hfield.meta)})
+
     def result(self) -> RolloutResult:
         em, hf = self.em, self.spec.hfield
         self.fl.finish(self.lost)
@@ -295,7 +308,7 @@ class _Callback:
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
              progress=None, record_s: float | None = None,
-             on_result=None) -> RolloutResult | list[RolloutResult]:
+             on_result=None, on_record=None) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
     Parameters
@@ -319,6 +332,11 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         in ``runs``) has finished, while the others may still be stepping, so that its
         analysis can overlap theirs (`studies.run_twin` compares a finished tire mode on a
         core the engine no longer needs); the same RolloutResult is returned at the end.
+    on_record : callable, optional
+        on_record(i, record): called from the calling thread as soon as run i's record
+        (the first record_s, `RunRecord`) is complete, before its on_result, while it
+        may still be stepping: what depends on the record alone (the playback) can be
+        made meanwhile.
 
     Returns
     -------
@@ -364,13 +382,20 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         blas = _blas().limit(limits=1, user_api="blas")
         streams = [_Stream(r, chunk_s) for r in objs]
         finished: dict[int, RolloutResult] = {}
+        recorded: set[int] = set()
+
+        def chunk(stream) -> None:
+            i = streams.index(stream)
+            if on_record is not None and i not in recorded and objs[i].record_complete():
+                recorded.add(i)
+                on_record(i, objs[i].record())
 
         def done(stream) -> None:
             i = streams.index(stream)
             finished[i] = objs[i].result()
             if on_result is not None:
                 on_result(i, finished[i])
-        _advance(streams, nthr, bar, on_done=done)
+        _advance(streams, nthr, bar, on_done=done, on_chunk=chunk)
     finally:
         if blas is not None:
             blas.restore_original_limits()

@@ -83,7 +83,7 @@ class _Stream:
 
 
 def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1,
-             on_done=None) -> None:
+             on_done=None, on_chunk=None) -> None:
     """Run every stream's chunks, in order within each run, on nthread native threads.
 
     A run's next chunk is queued as soon as the engine has finished its previous one, the
@@ -94,7 +94,8 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1,
     come while the engine runs the next ones (the native call releases the GIL; the GIL
     serialises the Python work of all runs anyway). It waits in poll_s steps, so a
     Ctrl-C is acted on at once. on_done(stream), if given, is called in the main thread as
-    soon as a stream's last chunk is processed (the others may still be running).
+    soon as a stream's last chunk is processed (the others may still be running);
+    on_chunk(stream) after each of its chunks is processed (before on_done).
     """
     done: queue.SimpleQueue = queue.SimpleQueue()
     stop = threading.Event()
@@ -169,6 +170,8 @@ def _advance(streams: list[_Stream], nthread: int, bar, poll_s: float = 0.1,
             launch(s)
             if bar is not None:
                 bar.update(st.shape[0])
+            if on_chunk is not None:
+                on_chunk(s)
             if on_done is not None and s.processed == s.n:
                 on_done(s)
     finally:

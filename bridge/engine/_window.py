@@ -8,18 +8,47 @@ measures over its whole window, in memory of one chunk.
 from __future__ import annotations
 
 import functools
+import importlib
+import threading
 
 import numpy as np
-from scipy import signal
 
 from skidder import analytic
 
 __all__ = ["STREAM_CHANNELS"]
 
+signal = analytic.LazyModule("scipy.signal")
+
 # the channels a rollout accumulates Welch sums of over its whole window: the ride
 # channels (analytic.RIDE_CHANNELS, z theta phi), then the seat's fore-aft and lateral
 # accelerations (Wd-weighted for the daily exposure A(8))
 STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
+
+
+# the Hann window's and the weighting filters' library (~0.6 s to import) loads on a thread
+# of its own while the first chunks step; until it has, a run's chunks wait in order, at
+# most PENDING_S of simulated time (~2.4 MB at 1 kHz; then the main thread imports it)
+PENDING_S = 60.0
+_LOADED = threading.Event()
+_LOADER_LOCK = threading.Lock()
+_LOADER: list = []
+
+
+def _load_signal() -> None:
+    try:
+        importlib.import_module("scipy.signal")
+    finally:           # a failed import is raised where the filter is first used
+        _LOADED.set()
+
+
+def _start_loading() -> None:
+    """scipy.signal imported on a daemon thread, once a process (nothing if loaded)."""
+    with _LOADER_LOCK:
+        if _LOADER or _LOADED.is_set():
+            return
+        t = threading.Thread(target=_load_signal, name="skidder-load-scipy-signal", daemon=True)
+        _LOADER.append(t)
+        t.start()
 
 
 @functools.lru_cache(maxsize=16)
@@ -40,18 +69,39 @@ class _Window:
 
     def __init__(self, dt: float, stream: dict | None, g_up: float, i_angle: tuple[int, int]):
         self.dt, self.stream, self.g_up, self.i_angle = dt, stream, g_up, i_angle
-        # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
-        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
-        # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
-        # analytic.weight_signal on the whole record), fourth powers summed over the window
-        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt)
-                        for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
+        # the whole analysed window, accumulated: the ride channels' Welch sums and VDV
+        # (ISO 2631-1 §6.3.2) of z, theta, phi, weighted causally from rest at t = 0 (as
+        # analytic.weight_signal on the whole record), fourth powers summed over the window;
+        # both need scipy.signal (the Hann window, the weighting filters): they are made
+        # once it has loaded (`_ready`), the chunks before then kept in order
+        weights = dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())
         self.vdv_rows = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
-                         for w in self.vdv_sos}
-        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
-                       for w, sos in self.vdv_sos.items()}
+                         for w in weights}
+        self.welch = self.vdv_sos = self.vdv_zi = None
+        self.pending: list = []             # (a, ride rows) of the chunks that waited
+        self.pending_steps = 0
         self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
         self.tensile = np.zeros(4)
+
+    def _ready(self) -> None:
+        """The Welch sums and the weighting filters made (their library imported, if not
+        yet), and the chunks that waited for them taken in, in order."""
+        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
+        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt) for w in self.vdv_rows}
+        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
+                       for w, sos in self.vdv_sos.items()}
+        for a, ride in self.pending:
+            self._take(a, ride)
+        self.pending.clear()
+
+    def _take(self, a: int, ride: np.ndarray) -> None:
+        for w, sos in self.vdv_sos.items():
+            rows = self.vdv_rows[w]
+            y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
+            y2 = np.square(y[:, a:])
+            self.vdv4[rows] += np.sum(y2 * y2, axis=1)
+        if a < ride.shape[1]:
+            self.welch.push(ride[:, a:].T)
 
     def push(self, a: int, qacc: np.ndarray, phys: np.ndarray | None, sens: np.ndarray,
              F: np.ndarray) -> None:
@@ -71,20 +121,27 @@ class _Window:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
                 if seat["g_rows"]:
                     ride[seat["g_rows"]] -= self.g_up * sens[:, seat["g_src"]].T
-            for w, sos in self.vdv_sos.items():
-                rows = self.vdv_rows[w]
-                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
-                y2 = np.square(y[:, a:])
-                self.vdv4[rows] += np.sum(y2 * y2, axis=1)
-            if a < nstep:
-                self.welch.push(ride[:, a:].T)
+            if self.welch is None and not self.pending:
+                # the first chunk: the native calls are under way, so the import no longer
+                # delays their start (it did, by ~0.3 s, started with the window)
+                _start_loading()
+            if self.welch is None and (_LOADED.is_set()
+                                       or (self.pending_steps + nstep) * self.dt > PENDING_S):
+                self._ready()
+            if self.welch is None:
+                self.pending.append((a, ride))      # a new array each chunk: no copy
+                self.pending_steps += nstep
+            else:
+                self._take(a, ride)
         if a < nstep:
             self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
 
     def result(self) -> tuple:
         """The window's Welch estimate (None under one segment) and VDV (None without the
         seat's channels), m/s^1.75 and rad/s^1.75."""
-        welch = self.welch.result() if self.welch.n_segments else None
+        if self.stream is not None and self.welch is None:
+            self._ready()
+        welch = self.welch.result() if self.welch is not None and self.welch.n_segments else None
         vdv = (dict(zip(analytic.RIDE_CHANNELS, (self.vdv4 * self.dt) ** 0.25))
                if self.stream is not None and self.welch.n_samples else None)
         return welch, vdv

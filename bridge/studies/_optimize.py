@@ -31,12 +31,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize as sopt
 
-from skidder.analytic import Params, SkidderError, WheelInput, model13
+from skidder.analytic import LazyModule, Params, SkidderError, WheelInput, model13
 from skidder.analytic import PAPER_BOUNDS, RMS_CHANNELS, RMS_KINDS, RideBatch
 
 from skidder.bridge.io import write_atomic
+
+sopt = LazyModule("scipy.optimize")     # at first use: not with the package
 
 __all__ = ["OptimizeError", "ParetoResult", "optimize", "confirm_engine", "check_weights", "scalarise", "refine",
            "OBJECTIVES", "DEFAULT_WEIGHTS", "CONFIRM_RTOL", "CHECKPOINT_FORMAT"]

@@ -6,11 +6,11 @@ in it is computed here (``skidder reproduce``).
 
 from __future__ import annotations
 
-
 import numpy as np
-from scipy import optimize
 
 from skidder import analytic
+
+optimize = analytic.LazyModule("scipy.optimize")     # at first use: not with the package
 
 __all__ = ["build_report", "sprung_modes", "calibrate_tire_damping", "variants", "PAPER_FREQ",
            "PAPER_T4", "MEASURED_T4"]

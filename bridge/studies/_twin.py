@@ -176,7 +176,8 @@ def _seat_summary(seat, results) -> dict | None:
 
 
 def run_twin(scenario: Scenario, *, progress=None,
-             nthread: int | None = None, budget: bool = True, meanwhile=None) -> TwinRun:
+             nthread: int | None = None, budget: bool = True, meanwhile=None,
+             on_record=None) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
     The record kept at full rate is the scenario's (`Scenario.record_kept_s`). The
@@ -193,6 +194,12 @@ def run_twin(scenario: Scenario, *, progress=None,
         The caller's own work to overlap with the last mode's stepping (e.g. loading the
         display's libraries), run on the side thread after the first mode's comparison;
         its exception is raised here
+    on_record : callable, optional
+        on_record(mode, record, engine_model, hfield) for each tire mode, on the side thread,
+        as soon as that mode's record (`engine.RunRecord`, complete long before its run
+        ends) is and a core is spare (after the first mode's comparison and ``meanwhile``):
+        the files that depend on the record alone, written while the last mode steps
+        (`skidder rollout`'s playback); its exception is raised here
 
     Raises
     ------
@@ -216,6 +223,16 @@ def run_twin(scenario: Scenario, *, progress=None,
                      hf, s.speed_mps, label=t, linear=lin) for t in s.tires]
     side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="twin-side")
     jobs: dict = {}
+    waiting: list = []       # records complete before a core was spare
+
+    def record_job(i: int, record) -> None:
+        jobs[("record", i)] = side.submit(on_record, s.tires[i], record, specs[i].engine, hf)
+
+    def recorded(i: int, record) -> None:
+        if "ref" in jobs:          # a mode has finished: the side thread has a core
+            record_job(i, record)
+        else:                      # both cores still step: it waits for one
+            waiting.append((i, record))
 
     def finished(i: int, result) -> None:
         if "ref" not in jobs:     # one reference for every mode
@@ -225,14 +242,18 @@ def run_twin(scenario: Scenario, *, progress=None,
         jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
         if meanwhile is not None and "meanwhile" not in jobs:
             jobs["meanwhile"] = side.submit(meanwhile)
+        while waiting:
+            record_job(*waiting.pop(0))
 
     try:
         results = simulate(specs, duration_s=s.duration_s, progress=progress,
-                           record_s=s.record_kept_s, nthread=nthread, on_result=finished)
+                           record_s=s.record_kept_s, nthread=nthread, on_result=finished,
+                           on_record=recorded if on_record is not None else None)
         ref = jobs["ref"].result()
         comps = {t: jobs[i].result() for i, t in enumerate(s.tires)}
-        if "meanwhile" in jobs:
-            jobs["meanwhile"].result()
+        for key in ("meanwhile",) + tuple(("record", i) for i in range(len(s.tires))):
+            if key in jobs:
+                jobs[key].result()
     finally:
         side.shutdown(wait=True, cancel_futures=True)
     res = dict(zip(s.tires, results))

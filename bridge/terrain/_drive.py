@@ -24,12 +24,15 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
+
+from skidder.analytic import LazyModule
 
 from ..scenario import file_sha256
 from ._files import TerrainFileError, TerrainProfile
 from ._heightfield import (END_MARGIN_M, FLAT_MARGIN_M, LEAD_RAMP_S, LEAD_SETTLE_S, Heightfield,
                            default_dx)
+
+signal = LazyModule("scipy.signal")   # at first use: not before a rollout's first step
 
 __all__ = ["file_heightfield", "check_file_length", "file_length_needed_m", "detrended_tracks"]
 

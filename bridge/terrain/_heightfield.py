@@ -584,11 +584,14 @@ def track_components(hf: Heightfield) -> TrackComponents:
 
 
 def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
-                  front_x_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                  front_x_m: float = 0.0, components: slice = slice(None)
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Complex amplitudes of each wheel's elevation cosine, wheels 1-4.
 
     A wheel at x_w(t) = x_w0 + V t sees ``Re[U_kw exp(j 2 pi f_k t)]`` of the terrain's
-    component k (after interpolation, before enveloping).
+    component k (after interpolation, before enveloping). components: the cosines k to
+    give (a slice of the terrain's, ascending; default all): a long terrain's reference
+    is made in blocks of them (`compare.analytic_reference`).
 
     Returns
     -------
@@ -596,13 +599,14 @@ def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
     rear right, rear left; front axle at front_x_m at t = 0, rear WB behind it.
     """
     c = track_components(hf)
-    f = c.freq_hz(speed_mps)
-    base = c.amp_m * np.exp(1j * (c.phase_rad + 2 * np.pi * c.n_cpm * front_x_m))
-    base2 = c.amp_m * np.exp(1j * (c.psi2_rad + 2 * np.pi * c.n_cpm * front_x_m))
+    n, amp = c.n_cpm[components], c.amp_m[components]
+    base = amp * np.exp(1j * (c.phase_rad[components] + 2 * np.pi * n * front_x_m))
+    base2 = amp * np.exp(1j * (c.psi2_rad[components] + 2 * np.pi * n * front_x_m))
     right = base
-    left = c.left[:, 0] * base + c.left[:, 1] * base2
-    rear = np.exp(-2j * np.pi * c.n_cpm * wheelbase_m)
-    return f, np.stack([right, left, right * rear, left * rear], axis=-1)
+    cl = c.left[components]
+    left = cl[:, 0] * base + cl[:, 1] * base2
+    rear = np.exp(-2j * np.pi * n * wheelbase_m)
+    return n * speed_mps, np.stack([right, left, right * rear, left * rear], axis=-1)
 
 
 def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: float,
