@@ -278,3 +278,21 @@ def test_a_replaced_copy_saves_as_it_is(tmp_path):
     other = (parse_obstacle("log:x=40,d=0.3"),)
     dataclasses.replace(logged, obstacles=other).save(tmp_path / "b.npz")
     assert Heightfield.load(tmp_path / "b.npz").obstacles == other
+
+
+def test_the_period_is_scipys_next_fast_length_and_numpys_fft_is_scipys():
+    """synthesize sizes a period by `next_fast_len` (written out to keep scipy.fft off a
+    rollout's start) and sums it by numpy's inverse FFT: the first must be scipy.fft's
+    answer for a complex transform at every size (all 1..20,000 and random ones to 1e8),
+    the second scipy.fft's own transform to the bit at sizes synthesize makes (smooth
+    and not), or a terrain would change with the library that makes it."""
+    import scipy.fft as sfft
+
+    from skidder.bridge.terrain._heightfield import next_fast_len
+
+    rng = np.random.default_rng(4)
+    sizes = list(range(1, 20_001)) + [int(n) for n in rng.integers(20_001, 10**8, 2_000)]
+    assert [next_fast_len(n) for n in sizes] == [sfft.next_fast_len(n) for n in sizes]
+    for n in (next_fast_len(100_238), 2**17, 196_611, 30_011):
+        spec = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        np.testing.assert_array_equal(np.fft.ifft(spec), sfft.ifft(spec))

@@ -45,7 +45,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy import fft as sfft
 
 from skidder import analytic
 from skidder.analytic import SkidderError
@@ -609,6 +608,34 @@ def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
     return n * speed_mps, np.stack([right, left, right * rear, left * rear], axis=-1)
 
 
+def next_fast_len(target: int) -> int:
+    """The least n >= target whose prime factors are all <= 11: scipy.fft.next_fast_len's
+    answer for a complex transform (pocketfft's radices; tested equal to it). Written
+    out because importing scipy.fft (its array-API layer loads numpy.testing and f2py,
+    ~0.15 s) stood before a rollout's first step, for this and one inverse FFT, which
+    numpy.fft (the same pocketfft) gives to the bit."""
+    target = int(target)
+    if target <= 1:
+        return 1
+    best = 1 << (target - 1).bit_length()          # a power of two always qualifies
+    p11 = 1
+    while p11 < best:
+        p7 = p11
+        while p7 < best:
+            p5 = p7
+            while p5 < best:
+                p3 = p5
+                while p3 < best:
+                    # the least power of two taking p3 to target or past it
+                    n = p3 << max(0, (-(-target // p3) - 1).bit_length())
+                    best = min(best, n)
+                    p3 *= 3
+                p5 *= 5
+            p7 *= 7
+        p11 *= 11
+    return best
+
+
 def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: float,
                duration_s: float, seed: int = 0, track_model: str = "paper",
                dx_m: float | None = None, band_hz: tuple[float, float] = SYNTH_BAND_HZ,
@@ -689,7 +716,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
                                f"{duration_s / n_per:g} s, shorter than 1 / the band's {lo:g} Hz; "
                                f"give period_max_s >= {1.0 / lo:g} s or None")
     P = speed_mps * duration_s / n_per
-    N = sfft.next_fast_len(int(np.ceil(P / dx)))
+    N = next_fast_len(int(np.ceil(P / dx)))
     dx = P / N
     wrap = None
     if n_per > 1:
@@ -727,7 +754,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         # inverse FFT, repeated over the grid (i = 0..M)
         spec = np.zeros(N, dtype=complex)
         spec[k_lo:k_hi + 1] = coef * np.exp(2j * np.pi * comp.n_cpm * x0)
-        z = np.real(sfft.ifft(spec)) * N
+        z = np.real(np.fft.ifft(spec)) * N
         return z[np.arange(M + 1) % N]
 
     amp = comp.amp_m / gain

@@ -26,7 +26,10 @@ import threading
 from collections import OrderedDict
 
 import numpy as np
-from scipy import fft as sfft
+
+from skidder.analytic import LazyModule
+
+sfft = LazyModule("scipy.fft")     # a long terrain's blocks: not before every rollout's first step
 
 __all__ = ["ArraySource", "CosineSource", "BLOCK_COLS"]
 
