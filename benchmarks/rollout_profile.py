@@ -5,8 +5,8 @@ child process per repeat, under cProfile, and prints the shares of that run's wa
 
 engine    the engine's native stepping: wall time during which a native rollout
           (mujoco's ``Rollout.rollout``) runs on at least one of the engine's threads
-          (the union of the calls' intervals, recorded by a profile hook on each
-          thread the run starts; cProfile itself sees only the main thread)
+          (the union of the calls' intervals, recorded by a wrapper around that
+          method: no cost on any other call; cProfile itself sees only the main thread)
 before    from the command's start to the first native call: imports, synthesis, model
           building (the wall time nothing overlaps)
 after     from the end of the last native call to the command's end: the last tire
@@ -50,22 +50,25 @@ SHARES = ("engine", "before", "after", "gaps")
 KINDS = ("playback", "figures", "imports")
 
 
-def _native_hook(intervals: list):
-    """A profile function for the engine's threads: (start, end) of each native rollout,
-    the calls of mujoco's ``Rollout.rollout`` (its own checks in Python are microseconds;
-    the pybind11 method it calls raises no c_call event)."""
+def _time_native_calls(intervals: list):
+    """(start, end) of each native rollout appended to ``intervals``: mujoco's
+    ``Rollout.rollout`` (its own checks in Python are microseconds around the pybind11
+    call) wrapped once in this process; returns the undo. A profile hook on every thread
+    (``threading.setprofile``, which this replaced) also ran on each Python call of the
+    side threads (the reference, the display's imports, the playback) and slowed them
+    several-fold, a cost no user's run has."""
     from mujoco.rollout import Rollout
 
-    code = Rollout.rollout.__code__
-    starts: dict = {}
+    native = Rollout.rollout
 
-    def hook(frame, event, arg):
-        if frame.f_code is code:
-            if event == "call":
-                starts[id(frame)] = time.perf_counter()
-            elif event == "return":
-                intervals.append((starts.pop(id(frame)), time.perf_counter()))
-    return hook
+    def timed(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return native(self, *args, **kwargs)
+        finally:
+            intervals.append((t0, time.perf_counter()))
+    Rollout.rollout = timed
+    return lambda: setattr(Rollout, "rollout", native)
 
 
 def _union_s(intervals) -> float:
@@ -86,21 +89,20 @@ def child(rollout_args: list[str], top: int, profile: bool = True) -> dict:
     (then only the total and the engine's intervals); its shares (seconds)."""
     import cProfile
     import pstats
-    import threading
 
     intervals: list = []
     running = cProfile.Profile()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         from skidder.bridge.cli import main
-        threading.setprofile(_native_hook(intervals))
+        undo = _time_native_calls(intervals)     # imports mujoco: timed from t0 as the run's
         if profile:
             running.enable()
         rc = main(["rollout", "--out", str(Path(tmp) / "out"), *rollout_args])
         if profile:
             running.disable()
         t1 = time.perf_counter()
-        threading.setprofile(None)
+        undo()
     first, last = _span(intervals)
     engine = _union_s(intervals)
     out = {"rc": rc, "total_s": t1 - t0, "engine_s": engine, "native_calls": len(intervals),

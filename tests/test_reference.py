@@ -216,6 +216,45 @@ def test_the_playback_written_beside_the_stepping_is_the_one_written_after_it(tm
 
 
 @pytest.mark.engine
+def test_a_run_ended_before_scipy_signal_has_loaded_is_finished_beside_the_others(monkeypatch):
+    # two runs on two cores: scipy.signal loads when the first one ends (on the core it
+    # frees) and that run, whose window waits for it, is finished on a thread of
+    # simulate's own while the other keeps stepping; its statistics are those of the
+    # same runs with the library there from the start (the same sums, in order)
+    import threading
+    import time
+
+    from skidder.bridge.engine import RunSpec, _window, build, simulate
+    from skidder.bridge.studies import scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, seed=5)
+    hf = scenario_heightfield(s)
+    specs = [RunSpec(build(s.params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    before = simulate(specs, duration_s=s.duration_s, progress=False, nthread=2)
+    loaded = threading.Event()
+
+    def slow_load():               # a load still under way when the first run ends
+        time.sleep(0.5)
+        loaded.set()
+    monkeypatch.setattr(_window, "_LOADED", loaded)
+    monkeypatch.setattr(_window, "_LOADER", [])
+    monkeypatch.setattr(_window, "_load_signal", slow_load)
+    import types
+    monkeypatch.setattr(_window, "sys", types.SimpleNamespace(modules={}))   # "not imported"
+    import os
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)     # two runs leave no core free
+    where = {}
+    after = simulate(specs, duration_s=s.duration_s, progress=False, nthread=2,
+                     on_result=lambda i, r: where.setdefault(i, threading.current_thread().name))
+    assert any(name.startswith("skidder-finish-run-") for name in where.values()), where
+    for a, b in zip(before, after):
+        assert a.window_stats.ride_vdv == b.window_stats.ride_vdv
+        np.testing.assert_array_equal(a.window_stats.ride_welch.psd, b.window_stats.ride_welch.psd)
+        np.testing.assert_array_equal(a.q, b.q)
+
+
+@pytest.mark.engine
 def test_a_failing_record_callback_raises_through_run_twin():
     from skidder.bridge.studies import run_twin
 

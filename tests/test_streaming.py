@@ -182,7 +182,7 @@ def test_chunks_that_wait_for_the_weighting_filters_give_the_same_vdv(monkeypatc
     the first chunks step), and so do its Welch sums (scipy's Hann window): chunks pushed
     before it has loaded are taken in later, in order.
     pending_s None: the filters at once; 1e9: every chunk waits to the end; 2.5 s: the wait
-    is cut short when its chunks pass 2.5 s. All three give what the whole series weighted
+    is cut short when its chunks pass 2.5 s (PENDING_STEPS). All three give what the whole series weighted
     from rest gives (analytic.weight_signal, then analytic.vdv over the window) and
     scipy.signal.welch of the window."""
     import threading
@@ -194,8 +194,8 @@ def test_chunks_that_wait_for_the_weighting_filters_give_the_same_vdv(monkeypatc
     x = rng.standard_normal((n, 5))              # z, seat x, seat y (phys); theta, phi (qacc)
     if pending_s is not None:
         monkeypatch.setattr(_window, "_LOADED", threading.Event())     # never loaded ...
-        monkeypatch.setattr(_window, "_start_loading", lambda: None)   # ... by a thread
-        monkeypatch.setattr(_window, "PENDING_S", pending_s)
+        monkeypatch.setattr(_window, "start_loading", lambda: None)    # ... by a thread
+        monkeypatch.setattr(_window, "PENDING_STEPS", pending_s * fs)
     win = _window._Window(1 / fs, {"cols": [0, 1, 2], "g_rows": [], "g_src": []}, 9.81, (0, 1))
     waited = []
     for a, b in _chunks(rng, n, 700):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import sys
+import threading
 from collections.abc import Sequence
 
 import mujoco
@@ -36,7 +37,7 @@ from ._monitor import _Monitor
 from ._result import Findings, RolloutResult, Rollover, RunRecord, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
-from ._window import _Window
+from ._window import _Window, start_loading
 
 __all__ = ["simulate", "initial_state", "POSE_STRIDE_S"]
 
@@ -285,6 +286,26 @@ class _Run:
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
 
+class _Finisher(threading.Thread):
+    """fn(i) on a thread of its own; `join` raises what it raised."""
+
+    def __init__(self, fn, i: int):
+        super().__init__(name=f"skidder-finish-run-{i}", daemon=True)
+        self.fn, self.i, self.exc = fn, i, None
+        self.start()
+
+    def run(self) -> None:
+        try:
+            self.fn(self.i)
+        except BaseException as exc:       # raised in the calling thread by join
+            self.exc = exc
+
+    def join(self, timeout=None) -> None:
+        super().join(timeout)
+        if self.exc is not None:
+            raise self.exc
+
+
 @functools.cache
 def _blas() -> ThreadpoolController:
     """The process's thread pools, found once (~10 ms; a limit through it then costs µs)."""
@@ -328,8 +349,10 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         tensile fractions and the findings cover the whole window regardless; the
         memory past the record does not grow with duration_s.
     on_result : callable, optional
-        on_result(i, result): called from the calling thread as soon as run i (its index
-        in ``runs``) has finished, while the others may still be stepping, so that its
+        on_result(i, result): called as soon as run i (its index in ``runs``) has
+        finished, while the others may still be stepping (from the calling thread; from
+        a thread of simulate's own when the run's window still waits for scipy.signal,
+        which then loads on the core the run has freed), so that its
         analysis can overlap theirs (`studies.run_twin` compares a finished tire mode on a
         core the engine no longer needs); the same RolloutResult is returned at the end.
     on_record : callable, optional
@@ -383,6 +406,9 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         streams = [_Stream(r, chunk_s) for r in objs]
         finished: dict[int, RolloutResult] = {}
         recorded: set[int] = set()
+        finishers: list = []
+        if min(nthr, len(objs)) < cpu:     # a core the native threads leave free from the start
+            start_loading()
 
         def chunk(stream) -> None:
             i = streams.index(stream)
@@ -390,12 +416,23 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
                 recorded.add(i)
                 on_record(i, objs[i].record())
 
-        def done(stream) -> None:
-            i = streams.index(stream)
+        def finish(i: int) -> None:
             finished[i] = objs[i].result()
             if on_result is not None:
                 on_result(i, finished[i])
+
+        def done(stream) -> None:
+            i = streams.index(stream)
+            start_loading()        # this run's core is free: the window's library loads on it
+            if objs[i].window.ready:
+                finish(i)
+            else:
+                # its window waits for that import: finished on a thread of its own, so that
+                # the main thread keeps feeding the runs still stepping
+                finishers.append(_Finisher(finish, i))
         _advance(streams, nthr, bar, on_done=done, on_chunk=chunk)
+        for f in finishers:
+            f.join()
     finally:
         if blas is not None:
             blas.restore_original_limits()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import sys
 import threading
 
 import numpy as np
@@ -25,10 +26,15 @@ signal = analytic.LazyModule("scipy.signal")
 STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
 
 
-# the Hann window's and the weighting filters' library (~0.6 s to import) loads on a thread
-# of its own while the first chunks step; until it has, a run's chunks wait in order, at
-# most PENDING_S of simulated time (~2.4 MB at 1 kHz; then the main thread imports it)
-PENDING_S = 60.0
+# the Hann window's and the weighting filters' library, scipy.signal (~0.6 s of CPU and of
+# the GIL to import), loads on a thread of its own when a core is spare (`start_loading`:
+# `simulate` calls it when a run has finished, or at once when the runs leave a core
+# free); until then a run's chunks wait in order: from PENDING_STEPS / 2 of them (300 s at
+# 1 kHz, past a default run) it starts loading regardless, at PENDING_STEPS (24 MB of the
+# five channels) the main thread imports it itself. Loaded while two runs stepped on two
+# cores it took that CPU from them and, through the GIL, held up the main thread's chunks:
+# 0.3-0.8 s of gaps in the stepping (docs/viewer.md)
+PENDING_STEPS = 600_000
 _LOADED = threading.Event()
 _LOADER_LOCK = threading.Lock()
 _LOADER: list = []
@@ -41,14 +47,19 @@ def _load_signal() -> None:
         _LOADED.set()
 
 
-def _start_loading() -> None:
-    """scipy.signal imported on a daemon thread, once a process (nothing if loaded)."""
+def start_loading() -> None:
+    """scipy.signal imported on a daemon thread, once a process (at once if loaded)."""
     with _LOADER_LOCK:
         if _LOADER or _LOADED.is_set():
             return
         t = threading.Thread(target=_load_signal, name="skidder-load-scipy-signal", daemon=True)
         _LOADER.append(t)
         t.start()
+
+
+def signal_loaded() -> bool:
+    """Whether scipy.signal is there for the windows (`start_loading` has finished)."""
+    return _LOADED.is_set()
 
 
 @functools.lru_cache(maxsize=16)
@@ -82,6 +93,13 @@ class _Window:
         self.pending_steps = 0
         self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
         self.tensile = np.zeros(4)
+        if "scipy.signal" in sys.modules:    # loaded (or loading) already: no wait
+            start_loading()
+
+    @property
+    def ready(self) -> bool:
+        """Whether `result` can be made without importing scipy.signal first."""
+        return self.stream is None or self.welch is not None or _LOADED.is_set()
 
     def _ready(self) -> None:
         """The Welch sums and the weighting filters made (their library imported, if not
@@ -121,12 +139,10 @@ class _Window:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
                 if seat["g_rows"]:
                     ride[seat["g_rows"]] -= self.g_up * sens[:, seat["g_src"]].T
-            if self.welch is None and not self.pending:
-                # the first chunk: the native calls are under way, so the import no longer
-                # delays their start (it did, by ~0.3 s, started with the window)
-                _start_loading()
+            if self.welch is None and 2 * (self.pending_steps + nstep) > PENDING_STEPS:
+                start_loading()
             if self.welch is None and (_LOADED.is_set()
-                                       or (self.pending_steps + nstep) * self.dt > PENDING_S):
+                                       or self.pending_steps + nstep > PENDING_STEPS):
                 self._ready()
             if self.welch is None:
                 self.pending.append((a, ride))      # a new array each chunk: no copy

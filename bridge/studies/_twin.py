@@ -8,6 +8,7 @@ comparison -> `TwinRun`, whose `summary` is the JSON every output records.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,26 +225,29 @@ def run_twin(scenario: Scenario, *, progress=None,
     side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="twin-side")
     jobs: dict = {}
     waiting: list = []       # records complete before a core was spare
+    lock = threading.Lock()  # simulate may call finished from a thread of its own
 
     def record_job(i: int, record) -> None:
         jobs[("record", i)] = side.submit(on_record, s.tires[i], record, specs[i].engine, hf)
 
     def recorded(i: int, record) -> None:
-        if "ref" in jobs:          # a mode has finished: the side thread has a core
-            record_job(i, record)
-        else:                      # both cores still step: it waits for one
-            waiting.append((i, record))
+        with lock:
+            if "ref" in jobs:          # a mode has finished: the side thread has a core
+                record_job(i, record)
+            else:                      # both cores still step: it waits for one
+                waiting.append((i, record))
 
     def finished(i: int, result) -> None:
-        if "ref" not in jobs:     # one reference for every mode
-            jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s,
-                                      **ref_kw)
-        ref = jobs["ref"]
-        jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
-        if meanwhile is not None and "meanwhile" not in jobs:
-            jobs["meanwhile"] = side.submit(meanwhile)
-        while waiting:
-            record_job(*waiting.pop(0))
+        with lock:
+            if "ref" not in jobs:     # one reference for every mode
+                jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s,
+                                          **ref_kw)
+            ref = jobs["ref"]
+            jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
+            if meanwhile is not None and "meanwhile" not in jobs:
+                jobs["meanwhile"] = side.submit(meanwhile)
+            while waiting:
+                record_job(*waiting.pop(0))
 
     try:
         results = simulate(specs, duration_s=s.duration_s, progress=progress,
