@@ -54,3 +54,7 @@ __all__ += _measured.__all__
 from . import _seatrun        # noqa: E402  a seat's time run with stops and friction: SeatStats
 from ._seatrun import *       # noqa: F401,F403,E402
 __all__ += _seatrun.__all__
+
+from . import _segwelch       # noqa: E402  Welch and detrend of a long profile in bounded memory
+from ._segwelch import *      # noqa: F401,F403,E402
+__all__ += _segwelch.__all__

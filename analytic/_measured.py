@@ -91,12 +91,13 @@ def track_spectra(z_m, dx_m: float, *, segment_m: float, overlap: float = 0.75,
         raise TerrainError(f"segment_m: {segment_m!r} m is {nper} samples; expected 8 .. the "
                            f"profile's {z.shape[0]}")
     nover = min(int(round(overlap * nper)), nper - 1)
-    zd = signal.detrend(z, axis=0, type="linear")
+    from ._segwelch import detrend_linear, grouped_csd, grouped_welch   # a long profile: in blocks
+    zd = detrend_linear(z)
     kw = dict(fs=1.0 / dx_m, window="hann", nperseg=nper, noverlap=nover, detrend="constant")
-    n, g00 = signal.welch(zd[:, 0], **kw)
-    _, g11 = signal.welch(zd[:, 1], **kw)
+    n, g00 = grouped_welch(zd[:, 0], **kw)
+    _, g11 = grouped_welch(zd[:, 1], **kw)
     # scipy's csd(x, y) averages conj(X) Y: csd(left, right) = E[Z_R Z_L^*] = G[0, 1]
-    _, g01 = signal.csd(zd[:, 1], zd[:, 0], **kw)
+    _, g01 = grouped_csd(zd[:, 1], zd[:, 0], **kw)
     G = np.empty((n.size, 2, 2), dtype=complex)
     G[:, 0, 0], G[:, 1, 1] = g00, g11
     G[:, 0, 1], G[:, 1, 0] = g01, np.conj(g01)

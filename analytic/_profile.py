@@ -160,7 +160,8 @@ class ProfileSpectrum:
 
 
 def _detrend(z: np.ndarray) -> np.ndarray:
-    return signal.detrend(z, axis=0, type="linear")
+    from ._segwelch import detrend_linear      # a long profile: in blocks, not whole
+    return detrend_linear(z)
 
 
 def profile_psd(z_m, dx_m: float, *, segment_m: float, overlap: float = PROFILE_OVERLAP,
@@ -179,10 +180,11 @@ def profile_psd(z_m, dx_m: float, *, segment_m: float, overlap: float = PROFILE_
     line (least squares over the whole profile: the reference line's grade, a sensor's
     drift) is removed first, then each segment's mean (`welch_psd`).
     """
+    from ._segwelch import welch_psd_grouped     # a long profile: segments a group at a time
     z = np.asarray(z_m, float)
     z = z[:, None] if z.ndim == 1 else z
-    w = welch_psd(_detrend(z), 1.0 / dx_m, resolution_hz=1.0 / segment_m, overlap=overlap,
-                  where=where)
+    w = welch_psd_grouped(_detrend(z), 1.0 / dx_m, resolution_hz=1.0 / segment_m,
+                          overlap=overlap, where=where)
     rho = welch_bin_correlation(w.nperseg, w.noverlap, w.n_segments)
     return ProfileSpectrum(w.freq_hz, w.psd, w.dof, welch_band(w.dof, confidence=confidence),
                            w.nperseg * dx_m, overlap, w.n_segments,
@@ -387,11 +389,12 @@ def track_coherence(z_m, dx_m: float, *, segment_m: float, half_track_m: float, 
     """Coherence of two track profiles z_m (n, 2) [right, left] against the paper's
     Eq. 10 relation (paper-mean: gamma = sinc(2 n T)) and the isotropic model (tracks
     2T apart, `isotropic_coherence` with the fitted beta)."""
+    from ._segwelch import grouped_coherence     # a long profile: segments a group at a time
     z = _detrend(np.asarray(z_m, float))
     nper = int(round(segment_m / dx_m))
     nover = min(int(round(overlap * nper)), nper - 1)
-    n, msc = signal.coherence(z[:, 0], z[:, 1], fs=1.0 / dx_m, window="hann", nperseg=nper,
-                              noverlap=nover, detrend="constant")
+    n, msc = grouped_coherence(z[:, 0], z[:, 1], fs=1.0 / dx_m, window="hann", nperseg=nper,
+                               noverlap=nover, detrend="constant")
     sel = _in_band(n, band_cpm, n[1] - n[0], where)
     nd = max(dof / 2.0, 2.0)                      # independent segments equivalent
     s = 1.0 / math.sqrt(2 * nd - 2)

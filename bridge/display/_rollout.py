@@ -49,7 +49,7 @@ def write_record_outputs(record, engine_model, heightfield, stage) -> None:
     rollout` writes them on `studies.run_twin`'s side thread (``on_record``) while the
     last tire mode still steps."""
     stage = Path(stage)
-    heightfield.save(stage / "terrain.npz")
+    heightfield.save(stage / "terrain.npz", blocks=True)    # a long file's: block by block
     scene = rollout_scene(record, engine_model, heightfield)
     write_playback(scene, None, None, stage)
     save_rollout_scene(scene, None, None, stage)

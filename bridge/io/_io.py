@@ -21,7 +21,7 @@ import numpy as np
 from skidder.analytic import SkidderError, strict_json
 
 __all__ = ["OutputError", "write_atomic", "staged_folder", "json_default", "to_json", "save_npz",
-           "load_npz"]
+           "load_npz", "save_npz_columns"]
 
 
 class OutputError(SkidderError):
@@ -82,6 +82,46 @@ def save_npz(path: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) 
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays, meta=np.array(to_json(dict(meta))))
     return write_atomic(path, buf.getvalue())
+
+
+def save_npz_columns(path: str | Path, name: str, shape: tuple[int, int], columns,
+                     arrays: Mapping[str, np.ndarray], meta: Mapping, *,
+                     block: int = 1 << 17) -> Path:
+    """`save_npz` of ``arrays``, ``meta`` and one more array ``name`` (ny, nx) float64 that
+    is never held whole: ``columns(c0, c1)`` gives its columns c0 .. c1 - 1 (ny, c1 - c0),
+    written ``block`` columns at a time in Fortran order (np.load reads it as the same
+    array). Compressed, atomic as `write_atomic` (a temporary file beside the target, then
+    ``os.replace``)."""
+    import zipfile
+    if "meta" in arrays or name in arrays or name == "meta":
+        raise ValueError(f"save_npz_columns: {name!r} / 'meta' are reserved")
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputError(f"{path}: its folder {str(path.parent)!r} is not a directory") from None
+    ny, nx = (int(n) for n in shape)
+    fd, tmp = tempfile.mkstemp(prefix=".~", suffix=path.suffix[-8:], dir=path.parent)
+    tmp = Path(tmp)
+    try:
+        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED,
+                                                       allowZip64=True) as zf:
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as m:
+                np.lib.format.write_array_header_2_0(
+                    m, {"descr": np.lib.format.dtype_to_descr(np.dtype(float)),
+                        "fortran_order": True, "shape": (ny, nx)})
+                for c0 in range(0, nx, int(block)):
+                    z = np.asarray(columns(c0, min(c0 + int(block), nx)), dtype=float)
+                    m.write(np.ascontiguousarray(z.T).tobytes())
+            for k, v in {**arrays, "meta": np.array(to_json(dict(meta)))}.items():
+                with zf.open(f"{k}.npy", "w", force_zip64=True) as m:
+                    np.lib.format.write_array(m, np.asanyarray(v), allow_pickle=False)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
 def load_npz(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:

@@ -211,10 +211,11 @@ def run_twin(scenario: Scenario, *, progress=None,
     s = scenario
     params = s.params
     lin = s.linear_model()
-    hf = scenario_heightfield(s)
     ref_kw = {}
-    if s.terrain_file:         # the linear model takes the file's measured spectra
+    if s.terrain_file:         # the linear model takes the file's measured spectra (read
+        # before the ground is made: a long file's tracks are not held twice)
         ref_kw["inputs"] = file_wheel_input(scenario_terrain_profile(s), params, s.speed_mps)
+    hf = scenario_heightfield(s)
     # geometric elements are a contact-model option: a bonded ground point is prescribed
     # in world z and keeps the linear tire tendon
     specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
@@ -282,9 +283,13 @@ def scenario_heightfield(s: Scenario):
     dx = None
     if s.obstacles:
         dx = min(default_dx(s.speed_mps), min_feature_m(s.obstacles) / CELLS_PER_FEATURE)
-    if s.terrain_file:         # the file's own tracks behind the lead-in, held whole
+    if s.terrain_file:         # the file's own tracks behind the lead-in; a long file's grid
+        # made block by block, the engine's hfield a window moving with the vehicle
+        # (docs/engine.md, 'The moving heightfield window')
         hf = file_heightfield(scenario_terrain_profile(s), params, speed_mps=s.speed_mps,
-                              duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256)
+                              duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256,
+                              window=False if s.obstacles or s.tire_shape == "disc" else None,
+                              window_min_m=WINDOW_MIN_M)
     else:
         # obstacles are laid once along the whole run: its terrain is held whole, not
         # repeated (terrain.PERIOD_MAX_S)
@@ -292,11 +297,6 @@ def scenario_heightfield(s: Scenario):
                         seed=s.seed, track_model=s.track_model, dx_m=dx,
                         period_max_s=None if s.obstacles else PERIOD_MAX_S,
                         window=False if s.obstacles or s.tire_shape == "disc" else None)
-    if (s.terrain_file and not s.obstacles and s.tire_shape != "disc"
-            and hf.x_end_m - hf.x0_m > WINDOW_MIN_M):
-        # a long file's grid: held once, the engine's hfield a window moving with the
-        # vehicle (docs/engine.md, 'The moving heightfield window')
-        hf = windowed(hf, window_cols=window_columns(hf.dx_m, s.speed_mps, params))
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":

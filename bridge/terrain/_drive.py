@@ -25,16 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
-from skidder.analytic import LazyModule
+from skidder import analytic
 
 from ..scenario import file_sha256
 from ._files import TerrainFileError, TerrainProfile
-from ._heightfield import (END_MARGIN_M, FLAT_MARGIN_M, LEAD_RAMP_S, LEAD_SETTLE_S, Heightfield,
-                           default_dx)
+from ._heightfield import (END_MARGIN_M, FLAT_MARGIN_M, LEAD_RAMP_S, LEAD_SETTLE_S, WINDOW_MIN_M,
+                           Heightfield, default_dx, window_columns, windowed)
+from . import _stream
+from ._stream import _Blocks
 
-signal = LazyModule("scipy.signal")   # at first use: not before a rollout's first step
-
-__all__ = ["file_heightfield", "check_file_length", "file_length_needed_m", "detrended_tracks"]
+__all__ = ["file_heightfield", "check_file_length", "file_length_needed_m", "detrended_tracks",
+           "FileTrackSource"]
 
 
 def file_length_needed_m(params, *, speed_mps: float, duration_s: float) -> float:
@@ -66,12 +67,62 @@ def detrended_tracks(profile: TerrainProfile) -> np.ndarray:
     if tuple(profile.tracks) != ("right", "left"):
         raise TerrainFileError(f"{profile.path}: has the tracks {', '.join(profile.tracks)}; "
                                "driving it needs both (right and left)")
-    return signal.detrend(np.asarray(profile.z_m, float), axis=0, type="linear")
+    return analytic.detrend_linear(profile.z_m)
+
+
+class FileTrackSource(_Blocks):
+    """A file's grid (`file_heightfield`'s, rows right, right, left, left) made block by
+    block from its detrended tracks: a long file's heightfield without the grid whole.
+
+    z_f (n, 2) [right, left] detrended tracks, m, at distances d (n,) from the file's
+    first sample, m; nx columns from x0_m every dx_m, m; the file's first sample at column
+    i_r (the ramp's end, world x ramp_end_m), the raised-cosine ramp from flat_end_m. The
+    columns are those `file_heightfield` lays whole, to the bit: the same np.interp of the
+    same points, the same ramp (tested).
+    """
+
+    def __init__(self, z_f: np.ndarray, d: np.ndarray, nx: int, i_r: int, x0_m: float,
+                 dx_m: float, flat_end_m: float, ramp_end_m: float):
+        super().__init__(4, nx)
+        self.z_f, self.d = z_f, d
+        self.i_r, self.x0, self.dx = int(i_r), float(x0_m), float(dx_m)
+        self.flat_end, self.ramp_end = float(flat_end_m), float(ramp_end_m)
+
+    def rows_equal(self, r0: int, r1: int) -> bool:
+        """Rows (right, right, left, left): equal within a track's pair, by construction."""
+        return r0 == r1 or {r0, r1} in ({0, 1}, {2, 3})
+
+    def _block(self, b: int) -> np.ndarray:
+        c0 = b * _stream.BLOCK_COLS
+        c1 = min(c0 + _stream.BLOCK_COLS, self.nx)
+        return _file_tracks(self.z_f, self.d, c0, c1, self.i_r, self.x0, self.dx,
+                            self.flat_end, self.ramp_end)
+
+
+def _file_tracks(z_f, d, c0: int, c1: int, i_r: int, x0: float, dx: float, flat_end: float,
+                 ramp_end: float) -> np.ndarray:
+    """Columns c0 .. c1 - 1 of a file's grid (4, c1 - c0), m: the ramp before column i_r,
+    the file's tracks (linear between its samples) from it."""
+    tracks = np.empty((2, c1 - c0))
+    r1 = min(max(i_r, c0), c1)                       # the ramp's columns: c0 .. r1 - 1
+    if r1 > c0:
+        x = x0 + dx * np.arange(c0, r1)
+        w = np.clip((x - flat_end) / (ramp_end - flat_end), 0.0, 1.0)
+        w = 0.5 - 0.5 * np.cos(np.pi * w)
+    if c1 > r1:
+        u = np.arange(r1 - i_r, c1 - i_r) * dx      # distance along the file, m
+    for k in range(2):
+        if r1 > c0:
+            tracks[k, :r1 - c0] = w * z_f[0, k]
+        if c1 > r1:
+            tracks[k, r1 - c0:] = np.interp(u, d, z_f[:, k])
+    return np.stack([tracks[0], tracks[0], tracks[1], tracks[1]])
 
 
 def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, duration_s: float,
                      dx_m: float | None = None, sha256: str | None = None,
-                     x_start_m: float = 0.0) -> Heightfield:
+                     x_start_m: float = 0.0, window: bool | None = False,
+                     window_min_m: float = WINDOW_MIN_M) -> Heightfield:
     """The heightfield of a measured file's tracks behind the engine's lead-in.
 
     Parameters
@@ -83,6 +134,10 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
         is the file's step / m with m the smallest whole number that meets it
     sha256 : the file's content hash, recorded in the meta (computed when None)
     x_start_m : cg x of the vehicle at t = 0, m
+    window : a windowed terrain (`Heightfield.source`, a `FileTrackSource`: the grid made
+        block by block, the engine's hfield a window moving with the vehicle, docs/engine.md
+        'The moving heightfield window'): True, False (the grid whole), or None: when the
+        grid is longer than window_min_m, m
 
     Returns
     -------
@@ -113,21 +168,18 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
     n_file = int(math.floor(need / dx + 1e-9)) + 1   # nodes from ramp_end on, within the file
     n_file = min(n_file, (profile.distance_m.size - 1) * m + 1)
     nx = i_r + n_file
-    x = x0 + dx * np.arange(nx)
     d = (profile.distance_m - profile.distance_m[0])
-    tracks = np.empty((2, nx))
-    w = np.clip((x[:i_r] - flat_end) / (ramp_end - flat_end), 0.0, 1.0)
-    w = 0.5 - 0.5 * np.cos(np.pi * w)
-    u = np.arange(n_file) * dx                       # distance along the file, m
-    for k in range(2):
-        tracks[k, i_r:] = np.interp(u, d, z_f[:, k])
-        tracks[k, :i_r] = w * z_f[0, k]
-    z = np.stack([tracks[0], tracks[0], tracks[1], tracks[1]])
+    if window is None:
+        window = (x0 + dx * (nx - 1)) - x0 > window_min_m      # as Heightfield.x_end_m - x0_m
+    cols = min(window_columns(dx, V, params), nx) if window else nx
+    # the whole grid, or its first window (the rest made block by block, `FileTrackSource`)
+    z = _file_tracks(z_f, d, 0, cols, i_r, x0, dx, flat_end, ramp_end)
+    used_m = float((n_file - 1) * dx)                # as np.arange(n_file) * dx's last
     meta = {
         "kind": "file", "terrain": "file", "path": profile.path, "file_kind": profile.kind,
         "sha256": sha256 or file_sha256(profile.path), "half_track_m": T,
         "speed_mps": V, "duration_s": float(duration_s), "dx_m": dx,
-        "file_dx_m": float(profile.dx_m), "file_length_m": have, "file_used_m": float(u[-1]),
+        "file_dx_m": float(profile.dx_m), "file_length_m": have, "file_used_m": used_m,
         "file_length_needed_m": need, "detrend": "each track's least-squares line over the "
         "whole file (grade and banking removed)", "x_start_m": float(x_start_m),
         "wb1_m": params.WB1, "wb2_m": params.WB2, "flat_end_m": flat_end, "ramp_end_m": ramp_end,
@@ -138,7 +190,12 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
     hf = Heightfield(float(x0), dx, -1.5 * T, T, z, meta, half_track_m=T, track_rows=(0, 3),
                      speed_mps=V, duration_s=float(duration_s), flat_end_m=flat_end,
                      ramp_end_m=ramp_end, lead_settle_s=LEAD_SETTLE_S)
-    return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(hf, z_f, d, m)})
+    if not window:
+        return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(hf, z_f, d, m)})
+    src = FileTrackSource(z_f, d, nx, i_r, x0, dx, flat_end, ramp_end)
+    hf = windowed(hf, src, window_cols=cols)
+    return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(hf, z_f, d, m),
+                                         "window": hf.meta["window"]})
 
 
 def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) -> dict:
@@ -150,14 +207,26 @@ def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) ->
     # up to the last whole file step short of the grid's end (its last node's x, recomputed,
     # may round past the grid)
     n = int(math.floor((hf.x_end_m - ramp_end) / du + 1e-9)) - 1
-    u = np.arange(2 * n + 1) * (du / 2)
-    errs = []
-    for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
-        want = np.interp(u, d, z_f[:, k])
-        errs.append(hf.elevation(ramp_end + u, np.full(u.shape, y)) - want)
-    e = np.concatenate(errs)
+    if hf.source is None:
+        u = np.arange(2 * n + 1) * (du / 2)
+        errs = []
+        for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
+            want = np.interp(u, d, z_f[:, k])
+            errs.append(hf.elevation(ramp_end + u, np.full(u.shape, y)) - want)
+        e = np.concatenate(errs)
+        max_abs, rms = float(np.max(np.abs(e))), float(np.sqrt(np.mean(e * e)))
+    else:
+        # a windowed terrain: the same points a block at a time (the sum of squares in
+        # blocks: the whole-array value to rounding, tested)
+        max_abs, sq = 0.0, 0.0
+        for a in range(0, 2 * n + 1, _stream.BLOCK_COLS):
+            u = np.arange(a, min(a + _stream.BLOCK_COLS, 2 * n + 1)) * (du / 2)
+            for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
+                e = hf.elevation(ramp_end + u, np.full(u.shape, y)) - np.interp(u, d, z_f[:, k])
+                max_abs, sq = max(max_abs, float(np.max(np.abs(e)))), sq + float(np.sum(e * e))
+        rms = math.sqrt(sq / (2 * (2 * n + 1)))
     return {"factor": int(m), "file_dx_m": float(du), "grid_dx_m": float(hf.dx_m),
-            "max_abs_m": float(np.max(np.abs(e))), "rms_m": float(np.sqrt(np.mean(e * e))),
+            "max_abs_m": max_abs, "rms_m": rms,
             "track_rms_m": float(np.sqrt(np.mean(z_f ** 2))),
             "method": "the file's step divided by a whole number: every grid node on the line "
             "between two samples; error = MuJoCo's stored surface (float32) - the file's "

@@ -35,6 +35,9 @@ CRG_FORMATS = ("KRBI", "KDBI", "LRFI", "LDFI")
 HEIGHT_MAX_M = 1e4
 CSV_UNITS = {"m": 1.0, "mm": 1e-3}
 READER = "pycrg (bindings to ASAM's OpenCRG C API)"
+#: points of a wheel track the C API evaluates a call (its float64 inputs and output:
+#: 6 MB a block, whatever the file's length)
+EVAL_BLOCK = 1 << 18
 
 
 class TerrainFileError(SkidderError):
@@ -159,6 +162,37 @@ def _provenance(ds, messages) -> dict:
             "road": {k: v for k, v in h.road.items()}, "messages": messages[-20:]}
 
 
+class _Stored:
+    """The stored grid of a data set before its modifiers, as the gap check reads it:
+    v (nv,) its long sections, m; z (nu, nv) float64 the stored heights (NaN where missing),
+    m; u (nu,) the cross sections, m.
+
+    pycrg's `DataSet.grid` fills nine float64 arrays (z and eight of the reference line:
+    337 MB for 40 km at 1 cm, 4 long sections); the check needs z alone, which pycrg's
+    native layer fills by itself (`dataset_grid_fill`, what `grid` calls per array): a
+    third of that. A pycrg without it gives `grid`'s z, the same values."""
+
+    def __init__(self, ds):
+        import pycrg
+        fill = getattr(getattr(pycrg, "_native", None), "dataset_grid_fill", None)
+        if fill is None:
+            g = ds.grid()
+            self.v, self.z, self._u = g.v, g.z, g.u
+            return
+        nu, nv = (int(n) for n in pycrg._native.dataset_grid_shape(ds.dataset_id))
+        self.v, self.z = np.empty(nv), np.empty((nu, nv))
+        fill(ds.dataset_id, "v", self.v)
+        fill(ds.dataset_id, "z", self.z)
+        self._u = (float(ds.u_range()[0]), float(ds.increments()[0]))
+
+    @property
+    def u(self) -> np.ndarray:
+        if isinstance(self._u, tuple):          # made when a message needs it
+            u0, du = self._u
+            return u0 + du * np.arange(self.z.shape[0], dtype=np.float64)   # as CrgGrid.u
+        return self._u
+
+
 def _gap_check(p: Path, raw, T: float, v) -> None:
     """Missing values in the stored long sections a wheel track is interpolated from
     (v (nv,): where the modifiers put them, m)."""
@@ -168,7 +202,9 @@ def _gap_check(p: Path, raw, T: float, v) -> None:
             cols = [j]                  # on a long section: the track is that section
         else:
             cols = [max(j - 1, 0), min(j, v.size - 1)]
-        bad = np.isnan(raw.z[:, cols]).any(axis=1)
+        bad = np.isnan(raw.z[:, cols[0]])         # column by column: no copy of the grid
+        for c in cols[1:]:
+            bad |= np.isnan(raw.z[:, c])
         if bad.any():
             u = raw.u[bad]
             raise TerrainFileError(
@@ -184,7 +220,7 @@ def _crg_dataset(p: Path, T: float | None):
     import pycrg
     ds = _open_crg(p)
     try:
-        raw = ds.grid() if T is not None else None
+        raw = _Stored(ds) if T is not None else None
         try:
             ds.modifiers_apply()
         except pycrg.OpenCRGError as exc:
@@ -199,6 +235,7 @@ def _crg_dataset(p: Path, T: float | None):
             span = float(raw.v[-1] - raw.v[0])
             scale = (vhi - vlo) / span if span > 0 else 1.0      # scale_width, if any
             _gap_check(p, raw, T, vlo + (raw.v - raw.v[0]) * scale)
+            del raw                 # before the tracks are evaluated
     except BaseException:
         ds.close()
         raise
@@ -214,12 +251,14 @@ def _read_crg(p: Path, T: float) -> TerrainProfile:
             nu = int(round((ds.u_range()[1] - u0) / du)) + 1
             u = u0 + du * np.arange(nu)          # the cross sections, as CrgGrid.u
             cp = ds.create_contact_point()
-            zr = cp.uv_to_z_many(u, np.full(u.shape, -T))
-            zl = cp.uv_to_z_many(u, np.full(u.shape, T))
+            z = np.empty((nu, 2))
+            for a in range(0, nu, EVAL_BLOCK):   # the C API's inputs and outputs a block at a time
+                ub = u[a:a + EVAL_BLOCK]
+                for k, v in enumerate((-T, T)):
+                    z[a:a + ub.size, k] = cp.uv_to_z_many(ub, np.full(ub.shape, v))
             prov = _provenance(ds, msgs.lines)
         finally:
             ds.close()
-    z = np.column_stack([zr, zl])
     bad = ~np.isfinite(z).all(axis=1)
     if bad.any():
         raise TerrainFileError(f"{p}: the C API gives no height at {int(bad.sum())} points of the "
@@ -251,17 +290,78 @@ def read_surface(path) -> MeasuredSurface:
 _COL = re.compile(r"^(distance|left|right)_(m|mm)$")
 
 
+class _CsvLines:
+    """A CSV profile's lines read one at a time (a 40 km profile at 1 cm is 160 MB of text:
+    held whole, with its lines and their numbers, it took 1.3 GB): ``body()`` yields the
+    lines that are neither blank nor comments, the comments collected on the way."""
+
+    def __init__(self, p: Path):
+        self.p = p
+        self.comments: list[str] = []
+
+    def body(self):
+        """(line number, line) of the body lines, the header first; a pass read to the end
+        sets ``comments``."""
+        comments = []
+        with open(self.p, encoding="utf-8") as f:
+            for i, ln in enumerate(f):
+                ln = ln.rstrip("\r\n")
+                if ln.lstrip().startswith("#"):
+                    comments.append(ln[1:].strip())
+                elif ln.strip():
+                    yield i + 1, ln
+        self.comments = comments
+
+    def line_of_row(self, r: int) -> int:
+        """The line number of data row r (0 the first after the header), for a message."""
+        for k, (lineno, _) in enumerate(self.body()):
+            if k == r + 1:
+                return lineno
+        raise IndexError(r)
+
+
 def _read_csv(p: Path) -> TerrainProfile:
+    src = _CsvLines(p)
     try:
-        text = p.read_text(encoding="utf-8")
+        return _parse_csv(p, src)
     except UnicodeDecodeError:
         raise TerrainFileError(f"{p}: is not UTF-8 text; expected a CSV profile") from None
-    lines = text.splitlines()
-    comments = [ln[1:].strip() for ln in lines if ln.lstrip().startswith("#")]
-    body = [(i + 1, ln) for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")]
-    if not body:
+
+
+def _csv_rows_slow(p: Path, src: _CsvLines, names, header) -> np.ndarray:
+    """The data rows one by one, for the message of the first bad one (or NaN where a
+    field is empty: a gap, reported after): what np.loadtxt refused."""
+    n = sum(1 for _ in src.body()) - 1
+    if n < 3:
+        raise TerrainFileError(f"{p}: {n} data rows; expected evenly spaced distances, "
+                               "at least 3 rows")
+    data = np.full((n, len(names)), np.nan)
+    body = src.body()
+    next(body)                                   # the header
+    for r, (lineno, ln) in enumerate(body):     # find the bad field, for the message
+        fields = ln.split(",")
+        if len(fields) != len(names):
+            raise TerrainFileError(f"{p}: line {lineno}: {len(fields)} fields; expected "
+                                   f"{len(names)} ({header.strip()})") from None
+        for c, fv in enumerate(fields):
+            fv = fv.strip()
+            if fv == "":
+                continue              # a missing value
+            try:
+                data[r, c] = float(fv)
+            except ValueError:
+                raise TerrainFileError(f"{p}: line {lineno}: {names[c]} = {quoted(fv, 40)} is "
+                                       "not a number") from None
+    return data
+
+
+def _parse_csv(p: Path, src: _CsvLines) -> TerrainProfile:
+    import warnings
+    body = src.body()
+    first = next(body, None)
+    if first is None:
         raise TerrainFileError(f"{p}: no header line; expected e.g. 'distance_m,left_m,right_m'")
-    hline, header = body[0]
+    hline, header = first
     names = [c.strip().lower() for c in header.split(",")]
     parsed = [_COL.match(n) for n in names]
     expect = "expected 'distance_m' (or _mm) then one or two of left_m, right_m (or _mm)"
@@ -271,30 +371,21 @@ def _read_csv(p: Path) -> TerrainProfile:
     if len(set(tracks)) != len(tracks) or "distance" in tracks:
         raise TerrainFileError(f"{p}: line {hline}: header {quoted(header, 60)} repeats a column; {expect}")
     scale = np.array([CSV_UNITS[m.group(2)] for m in parsed])
-    rows = body[1:]
-    if len(rows) < 3:
-        raise TerrainFileError(f"{p}: {len(rows)} data rows; expected evenly spaced distances, "
-                               "at least 3 rows")
-    data = np.full((len(rows), len(names)), np.nan)
     try:
-        data[:] = np.loadtxt([ln for _, ln in rows], delimiter=",", ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)      # "input contained no data"
+            data = np.loadtxt((ln for _, ln in body), delimiter=",", ndmin=2)
+        if data.shape[0] >= 3 and data.shape[1] != len(names):
+            raise ValueError("fields")
+    except UnicodeDecodeError:
+        raise
     except ValueError:
-        for r, (lineno, ln) in enumerate(rows):     # find the bad field, for the message
-            fields = ln.split(",")
-            if len(fields) != len(names):
-                raise TerrainFileError(f"{p}: line {lineno}: {len(fields)} fields; expected "
-                                       f"{len(names)} ({header.strip()})") from None
-            for c, fv in enumerate(fields):
-                fv = fv.strip()
-                if fv == "":
-                    continue              # a missing value
-                try:
-                    data[r, c] = float(fv)
-                except ValueError:
-                    raise TerrainFileError(f"{p}: line {lineno}: {names[c]} = {quoted(fv, 40)} is "
-                                           "not a number") from None
+        data = _csv_rows_slow(p, src, names, header)
+    if data.shape[0] < 3:
+        raise TerrainFileError(f"{p}: {data.shape[0]} data rows; expected evenly spaced "
+                               "distances, at least 3 rows")
     data *= scale
-    d = data[:, 0]
+    d = data[:, 0].copy()           # not a view: the rows are let go once the tracks are taken
     if data.shape[0] < 3 or not np.all(np.isfinite(d)):
         bad = "fewer than 3 rows" if data.shape[0] < 3 else "a missing distance"
         raise TerrainFileError(f"{p}: {bad}; expected evenly spaced distances")
@@ -303,12 +394,12 @@ def _read_csv(p: Path) -> TerrainProfile:
     tol = 1e-6 * abs(dx) + 1e-9
     if not dx > 0 or np.any(np.abs(step - dx) > max(tol, 1e-4 * dx)):
         i = int(np.argmax(np.abs(step - dx)))
-        raise TerrainFileError(f"{p}: line {rows[i + 1][0]}: distance step {step[i]:.6g} m differs "
+        raise TerrainFileError(f"{p}: line {src.line_of_row(i + 1)}: distance step {step[i]:.6g} m differs "
                                f"from the spacing {dx:.6g} m; expected evenly increasing distances")
     z = data[:, 1:]
     if np.isinf(z).any():
         r, c = (int(i) for i in np.argwhere(np.isinf(z))[0])
-        raise TerrainFileError(f"{p}: line {rows[r][0]}: {names[c + 1]} = {z[r, c]:g}; expected a "
+        raise TerrainFileError(f"{p}: line {src.line_of_row(r)}: {names[c + 1]} = {z[r, c]:g}; expected a "
                                "finite height")
     for c, t in enumerate(tracks):
         bad = ~np.isfinite(z[:, c])
@@ -316,9 +407,9 @@ def _read_csv(p: Path) -> TerrainProfile:
             raise TerrainFileError(f"{p}: gaps under the {t} wheel track: {int(bad.sum())} "
                                    f"missing values in {names[c + 1]} from distance "
                                    f"{d[bad][0]:.6g} m to {d[bad][-1]:.6g} m (first at line "
-                                   f"{rows[int(np.argmax(bad))][0]}); expected none")
+                                   f"{src.line_of_row(int(np.argmax(bad)))}); expected none")
     prov = {"reader": "skidder CSV profile (docs/terrain-files.md)", "columns": names,
-            "comment": comments}
+            "comment": src.comments}
     order = [tracks.index(t) for t in ("right", "left") if t in tracks]   # right first, always
     return TerrainProfile(d, dx, z[:, order], tuple(tracks[i] for i in order), None, str(p),
                           "csv", prov)

@@ -49,7 +49,7 @@ import numpy as np
 from skidder import analytic
 from skidder.analytic import SkidderError
 
-from ..io import load_npz, save_npz
+from ..io import load_npz, save_npz, save_npz_columns
 from ..scenario import TERRAIN_PERIOD_MAX_S, Obstacle, parse_obstacle
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
@@ -447,17 +447,27 @@ class Heightfield:
         return rows[0] if track == "right" else rows[1]
 
     # --------------------------------------------------------------------- I/O
-    def save(self, path: str | Path) -> Path:
-        """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
+    def save(self, path: str | Path, *, blocks: bool = False) -> Path:
+        """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically.
+
+        blocks : a windowed terrain (`source`) is written from its source a block of columns
+            at a time, its whole grid in the file (`load` gives it back whole) in the memory
+            of a block; without it a windowed terrain is refused (it is not held whole)
+        """
         path = Path(path)
-        if self.source is not None:
-            raise HeightfieldError("heightfield: a windowed terrain (source) is not held whole "
-                                   "and cannot be saved; synthesize it with window=False")
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
-        return save_npz(path, {"z_m": self.z_m,
-                               "grid": np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])},
-                        _meta_with_fields(self))
+        grid = np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])
+        if self.source is not None:
+            if not blocks:
+                raise HeightfieldError("heightfield: a windowed terrain (source) is not held "
+                                       "whole and cannot be saved; synthesize it with "
+                                       "window=False, or save it with blocks=True")
+            # its every column, from its source a block at a time (the grid is never held
+            # whole); `load` gives it back whole
+            return save_npz_columns(path, "z_m", (self.z_m.shape[0], self.n_columns), self.columns,
+                                    {"grid": grid}, _meta_with_fields(self))
+        return save_npz(path, {"z_m": self.z_m, "grid": grid}, _meta_with_fields(self))
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightfield":
