@@ -227,3 +227,23 @@ def test_a_windowed_file_grid_saves_whole_block_by_block(tmp_path, monkeypatch):
               "duration_s", "flat_end_m", "ramp_end_m", "lead_settle_s")
     assert [getattr(back, k) for k in fields] == [getattr(whole, k) for k in fields]
     assert back.meta["window"] == win.meta["window"]
+
+
+@pytest.mark.engine
+def test_a_rollout_over_a_long_file_writes_its_whole_ground(tmp_path, monkeypatch, capsys):
+    """`skidder rollout --terrain FILE` over a file driven on a moving window (WINDOW_MIN_M
+    lowered to 50 m for a 300 m file) writes its outputs: terrain.npz holds the whole grid
+    the wheels ran on, the grid `file_heightfield` lays whole."""
+    from skidder.bridge.cli import main
+    from skidder.bridge.studies import _twin
+
+    f = write_csv(tmp_path / "a.csv", tracks(6001), 0.05)
+    monkeypatch.setattr(_twin, "WINDOW_MIN_M", 50.0)
+    out = tmp_path / "out"
+    assert main(["rollout", "--terrain", str(f), "--duration-s", "120", "--tires", "bonded",
+                 "--out", str(out)]) == 0
+    capsys.readouterr()
+    back = Heightfield.load(out / "terrain.npz")
+    assert back.meta["window"]["columns"] < back.z_m.shape[1]       # it ran on a window
+    whole = file_heightfield(read_profile(f, half_track_m=T), P, speed_mps=V, duration_s=120.0)
+    np.testing.assert_array_equal(back.z_m, whole.z_m)
