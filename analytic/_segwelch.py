@@ -1,4 +1,5 @@
-"""Welch estimates of a long record in groups of segments, in memory bounded by a group.
+"""A long record's Welch estimates in groups of segments and its linear detrend in blocks,
+in memory bounded by a group or a block.
 
 scipy.signal's welch, csd and coherence lay every segment of a record out at once (the
 segments, their windowed copies and their FFTs: about 4 x 3 copies of the record at 75 %
@@ -8,7 +9,8 @@ mean: sum_g K_g P_g / K, P_g scipy's estimate over the K_g segments of group g (
 of the record they cover, the same segments in the same order as the whole record's).
 A record of one group is handed to scipy whole (the numbers of before, to the bit);
 several groups differ from the whole record's estimate only in the order of the
-additions (relative ~1e-15, tested). docs/terrain-files.md, 'A long file'.
+additions (relative ~1e-15, tested). The detrend: `detrend_linear`. docs/terrain-files.md,
+'A long file'.
 """
 
 from __future__ import annotations
@@ -18,9 +20,8 @@ import numpy as np
 __all__ = ["GROUP_SAMPLES", "segment_groups", "grouped_welch", "grouped_csd",
            "grouped_coherence", "welch_psd_grouped", "detrend_linear", "DETREND_WHOLE_MAX"]
 
-#: segment samples a group holds (x nperseg of each channel's segments laid out at once):
-#: 2^21 float64 samples are 16 MB a copy, about 100 MB of scipy's temporaries for a
-#: two-track estimate
+#: segment samples a group lays out at once (its segments x nperseg, per channel): 2^21
+#: float64 are 16 MB a copy, about 100 MB of scipy's temporaries for a two-track estimate
 GROUP_SAMPLES = 1 << 21
 #: samples (all columns together) up to which `detrend_linear` is scipy's detrend itself;
 #: beyond, its least-squares solve's temporaries (about 5 copies of the record: 330 MB

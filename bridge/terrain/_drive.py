@@ -74,17 +74,17 @@ class FileTrackSource(_Blocks):
     """A file's grid (`file_heightfield`'s, rows right, right, left, left) made block by
     block from its detrended tracks: a long file's heightfield without the grid whole.
 
-    z_f (n, 2) [right, left] detrended tracks, m, at distances d (n,) from the file's
-    first sample, m; nx columns from x0_m every dx_m, m; the file's first sample at column
+    z_t (2, n) [right, left] detrended tracks (each contiguous: np.interp reads it whole),
+    m, at distances d (n,) from the file's first sample, m; nx columns from x0_m every dx_m, m; the file's first sample at column
     i_r (the ramp's end, world x ramp_end_m), the raised-cosine ramp from flat_end_m. The
     columns are those `file_heightfield` lays whole, to the bit: the same np.interp of the
     same points, the same ramp (tested).
     """
 
-    def __init__(self, z_f: np.ndarray, d: np.ndarray, nx: int, i_r: int, x0_m: float,
+    def __init__(self, z_t: np.ndarray, d: np.ndarray, nx: int, i_r: int, x0_m: float,
                  dx_m: float, flat_end_m: float, ramp_end_m: float):
         super().__init__(4, nx)
-        self.z_f, self.d = z_f, d
+        self.z_t, self.d = z_t, d
         self.i_r, self.x0, self.dx = int(i_r), float(x0_m), float(dx_m)
         self.flat_end, self.ramp_end = float(flat_end_m), float(ramp_end_m)
 
@@ -95,11 +95,11 @@ class FileTrackSource(_Blocks):
     def _block(self, b: int) -> np.ndarray:
         c0 = b * _stream.BLOCK_COLS
         c1 = min(c0 + _stream.BLOCK_COLS, self.nx)
-        return _file_tracks(self.z_f, self.d, c0, c1, self.i_r, self.x0, self.dx,
+        return _file_tracks(self.z_t, self.d, c0, c1, self.i_r, self.x0, self.dx,
                             self.flat_end, self.ramp_end)
 
 
-def _file_tracks(z_f, d, c0: int, c1: int, i_r: int, x0: float, dx: float, flat_end: float,
+def _file_tracks(z_t, d, c0: int, c1: int, i_r: int, x0: float, dx: float, flat_end: float,
                  ramp_end: float) -> np.ndarray:
     """Columns c0 .. c1 - 1 of a file's grid (4, c1 - c0), m: the ramp before column i_r,
     the file's tracks (linear between its samples) from it."""
@@ -113,9 +113,9 @@ def _file_tracks(z_f, d, c0: int, c1: int, i_r: int, x0: float, dx: float, flat_
         u = np.arange(r1 - i_r, c1 - i_r) * dx      # distance along the file, m
     for k in range(2):
         if r1 > c0:
-            tracks[k, :r1 - c0] = w * z_f[0, k]
+            tracks[k, :r1 - c0] = w * z_t[k, 0]
         if c1 > r1:
-            tracks[k, r1 - c0:] = np.interp(u, d, z_f[:, k])
+            tracks[k, r1 - c0:] = np.interp(u, d, z_t[k])
     return np.stack([tracks[0], tracks[0], tracks[1], tracks[1]])
 
 
@@ -151,6 +151,10 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
         (`file_length_needed_m`).
     """
     z_f = detrended_tracks(profile)
+    track_rms = float(np.sqrt(np.mean(z_f ** 2)))
+    # the tracks one after the other (np.interp copies a strided column at every call)
+    z_t = np.ascontiguousarray(z_f.T)
+    del z_f
     V = float(speed_mps)
     T = float(params.T)
     need = check_file_length(profile, params, speed_mps=V, duration_s=duration_s)
@@ -173,7 +177,7 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
         window = (x0 + dx * (nx - 1)) - x0 > window_min_m      # as Heightfield.x_end_m - x0_m
     cols = min(window_columns(dx, V, params), nx) if window else nx
     # the whole grid, or its first window (the rest made block by block, `FileTrackSource`)
-    z = _file_tracks(z_f, d, 0, cols, i_r, x0, dx, flat_end, ramp_end)
+    z = _file_tracks(z_t, d, 0, cols, i_r, x0, dx, flat_end, ramp_end)
     used_m = float((n_file - 1) * dx)                # as np.arange(n_file) * dx's last
     meta = {
         "kind": "file", "terrain": "file", "path": profile.path, "file_kind": profile.kind,
@@ -191,14 +195,16 @@ def file_heightfield(profile: TerrainProfile, params, *, speed_mps: float, durat
                      speed_mps=V, duration_s=float(duration_s), flat_end_m=flat_end,
                      ramp_end_m=ramp_end, lead_settle_s=LEAD_SETTLE_S)
     if not window:
-        return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(hf, z_f, d, m)})
-    src = FileTrackSource(z_f, d, nx, i_r, x0, dx, flat_end, ramp_end)
+        return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(
+            hf, z_t, d, m, track_rms)})
+    src = FileTrackSource(z_t, d, nx, i_r, x0, dx, flat_end, ramp_end)
     hf = windowed(hf, src, window_cols=cols)
-    return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(hf, z_f, d, m),
-                                         "window": hf.meta["window"]})
+    return dataclasses.replace(hf, meta={**meta, "resampling": resampling_error(
+        hf, z_t, d, m, track_rms), "window": hf.meta["window"]})
 
 
-def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) -> dict:
+def resampling_error(hf: Heightfield, z_t: np.ndarray, d: np.ndarray, m: int,
+                     track_rms_m: float) -> dict:
     """The surface the engine stores against the file's own (linear between its samples),
     along both tracks at the file's samples and half-way between them, over the grid's
     span of the file, m."""
@@ -211,7 +217,7 @@ def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) ->
         u = np.arange(2 * n + 1) * (du / 2)
         errs = []
         for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
-            want = np.interp(u, d, z_f[:, k])
+            want = np.interp(u, d, z_t[k])
             errs.append(hf.elevation(ramp_end + u, np.full(u.shape, y)) - want)
         e = np.concatenate(errs)
         max_abs, rms = float(np.max(np.abs(e))), float(np.sqrt(np.mean(e * e)))
@@ -222,12 +228,12 @@ def resampling_error(hf: Heightfield, z_f: np.ndarray, d: np.ndarray, m: int) ->
         for a in range(0, 2 * n + 1, _stream.BLOCK_COLS):
             u = np.arange(a, min(a + _stream.BLOCK_COLS, 2 * n + 1)) * (du / 2)
             for k, y in enumerate((-hf.half_track_m, hf.half_track_m)):
-                e = hf.elevation(ramp_end + u, np.full(u.shape, y)) - np.interp(u, d, z_f[:, k])
+                e = hf.elevation(ramp_end + u, np.full(u.shape, y)) - np.interp(u, d, z_t[k])
                 max_abs, sq = max(max_abs, float(np.max(np.abs(e)))), sq + float(np.sum(e * e))
         rms = math.sqrt(sq / (2 * (2 * n + 1)))
     return {"factor": int(m), "file_dx_m": float(du), "grid_dx_m": float(hf.dx_m),
             "max_abs_m": max_abs, "rms_m": rms,
-            "track_rms_m": float(np.sqrt(np.mean(z_f ** 2))),
+            "track_rms_m": track_rms_m,
             "method": "the file's step divided by a whole number: every grid node on the line "
             "between two samples; error = MuJoCo's stored surface (float32) - the file's "
             "linear interpolant, at the samples and half-way between them"}
