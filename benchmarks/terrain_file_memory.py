@@ -16,12 +16,12 @@ stage at which the peak is reached says where the memory goes.
   the measured 4 x 4 input, both engine models, the rollouts, the reference and the
   comparisons) and the summary. The rollouts run --run-s s of D (the engine's memory
   does not grow with the distance run: the record stops at 30 s, the statistics are
-  accumulated, the window is fixed; benchmarks/terrain_window.py measures that with
-  --full), the rest sees the whole file. --outputs also writes the CLI's files.
+  accumulated, the window is fixed; --full runs the whole file, --tires one mode), the rest
+  sees the whole file. --outputs also writes the CLI's files.
 
 Usage: python benchmarks/terrain_file_memory.py [--lengths 1000 10000 40000]
        [--kinds crg csv] [--what analysis rollout] [--run-s 20] [--dir DIR] [--outputs]
-       [--python OTHER_ENV/bin/python] [--json FILE]
+       [--python OTHER_ENV/bin/python] [--json FILE] [--full] [--tires both|bonded|contact]
 """
 
 from __future__ import annotations
@@ -52,9 +52,10 @@ print(json.dumps({"rc": rc, "stages": stages,
 """
 
 CHILD_ROLLOUT = r"""
-import json, resource, sys, tempfile
+import json, resource, sys, tempfile, time
 rss = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 path, dur, run_s, outputs = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4] == "1"
+tires = sys.argv[5]
 from skidder import analytic
 from skidder.bridge.scenario import Scenario
 from skidder.bridge.studies import _twin, run_twin
@@ -65,7 +66,7 @@ V = 5 / 3.6
 _, psd, _ = file_terrain(path, p, speed_mps=V, duration_s=dur)   # the CLI's check
 stages["cli_check"] = rss()
 s = Scenario.create(p, vehicle="13dof", speed_mps=V, duration_s=dur, seed=0,
-                    terrain=psd, terrain_file=path, record_s=30.0)
+                    terrain=psd, terrain_file=path, record_s=30.0, tires=tires)
 stages["scenario"] = rss()
 hf = _twin.scenario_heightfield(s)
 stages["heightfield"] = rss()
@@ -75,7 +76,9 @@ sim = _twin.simulate
 def short(specs, *, duration_s, **kw):      # the rollouts run run_s of the whole file
     return sim(specs, duration_s=min(run_s, duration_s), **kw)
 _twin.simulate = short
+t0 = time.perf_counter()
 run = run_twin(s, progress=False)
+wall = time.perf_counter() - t0
 stages["run_twin"] = rss()
 summ = run.summary()
 stages["summary"] = rss()
@@ -85,7 +88,8 @@ if outputs:
         write_rollout_outputs(run, tmp, summary=summ)
     stages["outputs"] = rss()
 print(json.dumps({"stages": stages, "windowed": windowed,
-                  "columns": int(run.hfield.n_columns),
+                  "columns": int(run.hfield.n_columns), "wall_s": wall,
+                  "ran_s": float(next(iter(run.results.values())).total_steps * s.dt_s),
                   "rms_z": summ["channels"]["z"]["rms_analytic"],
                   "ratio_z": summ["channels"]["z"].get("ratio")}))
 """
@@ -127,6 +131,8 @@ def main(argv=None) -> int:
     ap.add_argument("--what", nargs="+", default=["analysis", "rollout"],
                     choices=["analysis", "rollout"])
     ap.add_argument("--run-s", type=float, default=20.0)
+    ap.add_argument("--full", action="store_true", help="run the rollouts over the whole file")
+    ap.add_argument("--tires", default="both", choices=["both", "bonded", "contact"])
     ap.add_argument("--dir", default=None, help="keep the files here (default a temporary folder)")
     ap.add_argument("--outputs", action="store_true", help="also write the rollout's files")
     ap.add_argument("--json", default=None, help="write every case's numbers to this file")
@@ -144,8 +150,9 @@ def main(argv=None) -> int:
                 path, dur = files[kind]
                 for what in a.what:
                     args = ([CHILD_ANALYSIS, str(path)] if what == "analysis" else
-                            [CHILD_ROLLOUT, str(path), repr(dur), repr(a.run_s),
-                             "1" if a.outputs else "0"])
+                            [CHILD_ROLLOUT, str(path), repr(dur),
+                             repr(float("inf") if a.full else a.run_s),
+                             "1" if a.outputs else "0", a.tires])
                     r = subprocess.run([a.python, "-c", *args], capture_output=True,
                                        text=True)
                     if r.returncode != 0:
@@ -158,7 +165,8 @@ def main(argv=None) -> int:
                     peak = max(st.values())
                     where = max(st, key=st.get)
                     steps = ", ".join(f"{k} {v:.0f}" for k, v in st.items())
-                    extra = (f"; windowed {res['windowed']}, {res['columns']} columns"
+                    extra = (f"; windowed {res['windowed']}, {res['columns']} columns, "
+                             f"ran {res['ran_s']:.0f} s (with the lead-in) in {res['wall_s']:.0f} s of wall"
                              if what == "rollout" else "")
                     print(f"{L / 1000:6.1f} km {kind:3} {what:8}: peak {peak:6.0f} MB at "
                           f"'{where}' (after each stage: {steps}){extra}", flush=True)
