@@ -82,12 +82,16 @@ wall = time.perf_counter() - t0
 stages["run_twin"] = rss()
 summ = run.summary()
 stages["summary"] = rss()
+outputs_error = None
 if outputs:
     from skidder.bridge.display import write_rollout_outputs
     with tempfile.TemporaryDirectory() as tmp:
-        write_rollout_outputs(run, tmp, summary=summ)
-    stages["outputs"] = rss()
-print(json.dumps({"stages": stages, "windowed": windowed,
+        try:
+            write_rollout_outputs(run, tmp, summary=summ)
+            stages["outputs"] = rss()
+        except Exception as exc:         # an install that cannot write them (before)
+            outputs_error = f"{type(exc).__name__}: {exc}"
+print(json.dumps({"stages": stages, "windowed": windowed, "outputs_error": outputs_error,
                   "columns": int(run.hfield.n_columns), "wall_s": wall,
                   "ran_s": float(next(iter(run.results.values())).total_steps * s.dt_s),
                   "rms_z": summ["channels"]["z"]["rms_analytic"],
@@ -167,6 +171,8 @@ def main(argv=None) -> int:
                     steps = ", ".join(f"{k} {v:.0f}" for k, v in st.items())
                     extra = (f"; windowed {res['windowed']}, {res['columns']} columns, "
                              f"ran {res['ran_s']:.0f} s (with the lead-in) in {res['wall_s']:.0f} s of wall"
+                             + (f"; outputs failed: {res['outputs_error'][:120]}"
+                                if res.get("outputs_error") else "")
                              if what == "rollout" else "")
                     print(f"{L / 1000:6.1f} km {kind:3} {what:8}: peak {peak:6.0f} MB at "
                           f"'{where}' (after each stage: {steps}){extra}", flush=True)
