@@ -169,8 +169,9 @@ class _Stored:
 
     pycrg's `DataSet.grid` fills nine float64 arrays (z and eight of the reference line:
     337 MB for 40 km at 1 cm, 4 long sections); the check needs z alone, which pycrg's
-    native layer fills by itself (`dataset_grid_fill`, what `grid` calls per array): a
-    third of that. A pycrg without it gives `grid`'s z, the same values."""
+    native layer fills by itself (`dataset_grid_fill` of its private `_native` module, what
+    `grid` calls per array): 128 MB there. A pycrg without it gives `grid`'s z, the same
+    values (tested both ways)."""
 
     def __init__(self, ds):
         import pycrg
