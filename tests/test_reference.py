@@ -172,6 +172,101 @@ def test_comparisons_made_beside_the_stepping_equal_those_made_after_it():
 
 
 @pytest.mark.engine
+def test_the_playback_written_beside_the_stepping_is_the_one_written_after_it(tmp_path):
+    # skidder rollout writes the playback's files from each run's record as soon as it is
+    # complete (engine.simulate's on_record), on run_twin's side thread: the record is the
+    # result's own arrays, so the files are the bytes written from the finished result; a
+    # record handed over before its last step was processed would hold unwritten poses
+    from skidder.bridge.display import write_record_outputs
+    from skidder.bridge.engine import RunSpec, build, simulate
+    from skidder.bridge.studies import run_twin, scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=24.0, seed=5, record_s=8.0)
+    got = {}
+
+    def record_files(mode, record, engine_model, hfield):
+        got[mode] = record
+        write_record_outputs(record, engine_model, hfield, tmp_path / mode)
+
+    run = run_twin(s, progress=False, budget=False, on_record=record_files)
+    assert sorted(got) == sorted(s.tires)
+    for mode, record in got.items():
+        res = run.results[mode]
+        assert record.body_pos is res.body_pos and record.body_quat is res.body_quat
+        np.testing.assert_array_equal(record.pose_time_s, res.pose_time_s)
+        assert (record.analysis_start_s, record.meta["hfield"]) == (res.analysis_start_s,
+                                                                   res.meta["hfield"])
+        write_record_outputs(res, run.engines[mode], run.hfield, tmp_path / f"{mode}-after")
+        for f in ("terrain.npz", "playback.html", "scene.npz"):
+            assert ((tmp_path / mode / f).read_bytes()
+                    == (tmp_path / f"{mode}-after" / f).read_bytes()), (mode, f)
+    # and the record is handed over while its run still steps, before its result
+    hf = scenario_heightfield(s)
+    specs = [RunSpec(build(s.params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    done, events = [0], []
+    simulate(specs, duration_s=s.duration_s, record_s=s.record_kept_s,
+             progress=lambda n, total: done.__setitem__(0, n),
+             on_record=lambda i, r: events.append(("record", i, done[0])),
+             on_result=lambda i, r: events.append(("result", i, done[0])))
+    for i in range(len(specs)):
+        (rec,) = [e for e in events if e[:2] == ("record", i)]
+        (fin,) = [e for e in events if e[:2] == ("result", i)]
+        assert events.index(rec) < events.index(fin) and rec[2] < fin[2]
+
+
+@pytest.mark.engine
+def test_a_run_ended_before_scipy_signal_has_loaded_is_finished_beside_the_others(monkeypatch):
+    # two runs on two cores: scipy.signal loads when the first one ends (on the core it
+    # frees) and that run, whose window waits for it, is finished on a thread of
+    # simulate's own while the other keeps stepping; its statistics are those of the
+    # same runs with the library there from the start (the same sums, in order)
+    import threading
+    import time
+
+    from skidder.bridge.engine import RunSpec, _window, build, simulate
+    from skidder.bridge.studies import scenario_heightfield
+
+    s = Scenario.create(vehicle="3dof", duration_s=16.0, seed=5)
+    hf = scenario_heightfield(s)
+    specs = [RunSpec(build(s.params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
+                           timestep_s=s.dt_s), hf, s.speed_mps, label=t) for t in s.tires]
+    before = simulate(specs, duration_s=s.duration_s, progress=False, nthread=2)
+    loaded = threading.Event()
+
+    def slow_load():               # a load still under way when the first run ends
+        time.sleep(0.5)
+        loaded.set()
+    monkeypatch.setattr(_window, "_LOADED", loaded)
+    monkeypatch.setattr(_window, "_LOADER", [])
+    monkeypatch.setattr(_window, "_load_signal", slow_load)
+    import types
+    monkeypatch.setattr(_window, "sys", types.SimpleNamespace(modules={}))   # "not imported"
+    import os
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)     # two runs leave no core free
+    where = {}
+    after = simulate(specs, duration_s=s.duration_s, progress=False, nthread=2,
+                     on_result=lambda i, r: where.setdefault(i, threading.current_thread().name))
+    assert any(name.startswith("skidder-finish-run-") for name in where.values()), where
+    for a, b in zip(before, after):
+        assert a.window_stats.ride_vdv == b.window_stats.ride_vdv
+        np.testing.assert_array_equal(a.window_stats.ride_welch.psd, b.window_stats.ride_welch.psd)
+        np.testing.assert_array_equal(a.q, b.q)
+
+
+@pytest.mark.engine
+def test_a_failing_record_callback_raises_through_run_twin():
+    from skidder.bridge.studies import run_twin
+
+    def fails(mode, record, engine_model, hfield):
+        raise RuntimeError(f"playback of {mode} failed")
+
+    with pytest.raises(RuntimeError, match="playback of .* failed"):
+        run_twin(Scenario.create(vehicle="3dof", duration_s=16.0, seed=5), progress=False,
+                 budget=False, on_record=fails)
+
+
+@pytest.mark.engine
 def test_the_callers_work_beside_the_stepping_raises_through_run_twin():
     from skidder.bridge.studies import run_twin
 

@@ -8,8 +8,8 @@ import numpy as np
 
 from skidder.bridge.terrain import Heightfield
 
-__all__ = ["RolloutResult", "RunSpec", "Findings", "Rollover", "WindowStats", "PER_TIRE_FINDINGS",
-           "RecordWindow", "WINDOW_SENSORS", "WINDOW_COORDS"]
+__all__ = ["RolloutResult", "RunRecord", "RunSpec", "Findings", "Rollover", "WindowStats",
+           "PER_TIRE_FINDINGS", "RecordWindow", "WINDOW_SENSORS", "WINDOW_COORDS"]
 
 # the sensors a kept window holds (what the passage analysis reads: the seat's vertical
 # accelerometer, gravity removed; the step accelerations come from qacc)
@@ -121,6 +121,32 @@ class RecordWindow:
     wheel_path_m: np.ndarray
     tire_force_n: np.ndarray
     contact_lost: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class RunRecord:
+    """A run's record as soon as it is complete, while the run goes on (`simulate`'s
+    ``on_record``): the kinematics of its first part, the same arrays its `RolloutResult`
+    will hold (not copies: the engine writes them no more), which is what the playback
+    shows (skidder.bridge.display `rollout_scene` takes either).
+
+    time_s (n,), dt_s, analysis_start_s : s; pose_time_s (n_p,) s, body_names, body_pos
+    (n_p, n_b, 3) m, body_quat (n_p, n_b, 4) (w, x, y, z); vehicle, tires, speed_mps, label,
+    meta (``"hfield"``: the heightfield's meta) as the result's.
+    """
+
+    time_s: np.ndarray
+    dt_s: float
+    analysis_start_s: float
+    pose_time_s: np.ndarray
+    body_names: list
+    body_pos: np.ndarray
+    body_quat: np.ndarray
+    vehicle: str
+    tires: str
+    speed_mps: float
+    label: str
+    meta: dict
 
 
 @dataclass(frozen=True)

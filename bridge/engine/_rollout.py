@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import sys
+import threading
 from collections.abc import Sequence
 
 import mujoco
@@ -33,10 +34,11 @@ from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import WINDOW_COORDS, WINDOW_SENSORS, Findings, RecordWindow, RolloutResult, Rollover, RunSpec, WindowStats
+from ._result import (WINDOW_COORDS, WINDOW_SENSORS, Findings, RecordWindow, RolloutResult,
+                      Rollover, RunRecord, RunSpec, WindowStats)
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
-from ._window import _Window
+from ._window import _Window, start_loading
 
 __all__ = ["simulate", "initial_state", "POSE_STRIDE_S"]
 
@@ -315,6 +317,19 @@ class _Run:
         mon.last_q = q[-1].copy()
         self.done = i1
 
+    def record_complete(self) -> bool:
+        """Whether every step of the record has been processed."""
+        return self.done >= self.n_rec
+
+    def record(self) -> RunRecord:
+        """The record once complete (`RunRecord`: the result's own arrays)."""
+        n = self.n_rec
+        return RunRecord(time_s=np.arange(n) * self.dt, dt_s=self.dt, analysis_start_s=self.t_start,
+                         pose_time_s=self.pose_idx * self.dt, body_names=self.names,
+                         body_pos=self.bpos, body_quat=self.bquat, vehicle=self.em.vehicle,
+                         tires=self.em.tires, speed_mps=self.V, label=self.spec.label,
+                         meta={"hfield": dict(self.spec.hfield.meta)})
+
     def result(self) -> RolloutResult:
         em, hf = self.em, self.spec.hfield
         self.fl.finish(self.lost)
@@ -354,6 +369,26 @@ class _Run:
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
 
+class _Finisher(threading.Thread):
+    """fn(i) on a thread of its own; `join` raises what it raised."""
+
+    def __init__(self, fn, i: int):
+        super().__init__(name=f"skidder-finish-run-{i}", daemon=True)
+        self.fn, self.i, self.exc = fn, i, None
+        self.start()
+
+    def run(self) -> None:
+        try:
+            self.fn(self.i)
+        except BaseException as exc:       # raised in the calling thread by join
+            self.exc = exc
+
+    def join(self, timeout=None) -> None:
+        super().join(timeout)
+        if self.exc is not None:
+            raise self.exc
+
+
 @functools.cache
 def _blas() -> ThreadpoolController:
     """The process's thread pools, found once (~10 ms; a limit through it then costs µs)."""
@@ -377,7 +412,8 @@ class _Callback:
 def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_DURATION_S,
              nthread: int | None = None, chunk_s: float = CHUNK_S,
              progress=None, record_s: float | None = None,
-             on_result=None, windows_x_m=()) -> RolloutResult | list[RolloutResult]:
+             on_result=None, on_record=None,
+             windows_x_m=()) -> RolloutResult | list[RolloutResult]:
     """Roll out one or several runs natively, in parallel threads.
 
     Parameters
@@ -397,10 +433,17 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         tensile fractions and the findings cover the whole window regardless; the
         memory past the record does not grow with duration_s.
     on_result : callable, optional
-        on_result(i, result): called from the calling thread as soon as run i (its index
-        in ``runs``) has finished, while the others may still be stepping, so that its
+        on_result(i, result): called as soon as run i (its index in ``runs``) has
+        finished, while the others may still be stepping (from the calling thread; from
+        a thread of simulate's own when the run's window still waits for scipy.signal,
+        which then loads on the core the run has freed), so that its
         analysis can overlap theirs (`studies.run_twin` compares a finished tire mode on a
         core the engine no longer needs); the same RolloutResult is returned at the end.
+    on_record : callable, optional
+        on_record(i, record): called from the calling thread as soon as run i's record
+        (the first record_s, `RunRecord`) is complete, before its on_result, while it
+        may still be stepping: what depends on the record alone (the playback) can be
+        made meanwhile.
     windows_x_m : sequence of (x_lo, x_hi), m: stretches of the way whose passage columns
         each result also keeps at full rate (`RecordWindow`, ``RolloutResult.windows``),
         inside or past the record: from the step the front sphere centre reaches x_lo to
@@ -451,13 +494,34 @@ def simulate(runs: RunSpec | Sequence[RunSpec], *, duration_s: float = DEFAULT_D
         blas = _blas().limit(limits=1, user_api="blas")
         streams = [_Stream(r, chunk_s) for r in objs]
         finished: dict[int, RolloutResult] = {}
+        recorded: set[int] = set()
+        finishers: list = []
+        if min(nthr, len(objs)) < cpu:     # a core the native threads leave free from the start
+            start_loading()
 
-        def done(stream) -> None:
+        def chunk(stream) -> None:
             i = streams.index(stream)
+            if on_record is not None and i not in recorded and objs[i].record_complete():
+                recorded.add(i)
+                on_record(i, objs[i].record())
+
+        def finish(i: int) -> None:
             finished[i] = objs[i].result()
             if on_result is not None:
                 on_result(i, finished[i])
-        _advance(streams, nthr, bar, on_done=done)
+
+        def done(stream) -> None:
+            i = streams.index(stream)
+            start_loading()        # this run's core is free: the window's library loads on it
+            if objs[i].window.ready:
+                finish(i)
+            else:
+                # its window waits for that import: finished on a thread of its own, so that
+                # the main thread keeps feeding the runs still stepping
+                finishers.append(_Finisher(finish, i))
+        _advance(streams, nthr, bar, on_done=done, on_chunk=chunk)
+        for f in finishers:
+            f.join()
     finally:
         if blas is not None:
             blas.restore_original_limits()

@@ -8,18 +8,58 @@ measures over its whole window, in memory of one chunk.
 from __future__ import annotations
 
 import functools
+import importlib
+import sys
+import threading
 
 import numpy as np
-from scipy import signal
 
 from skidder import analytic
 
 __all__ = ["STREAM_CHANNELS"]
 
+signal = analytic.LazyModule("scipy.signal")
+
 # the channels a rollout accumulates Welch sums of over its whole window: the ride
 # channels (analytic.RIDE_CHANNELS, z theta phi), then the seat's fore-aft and lateral
 # accelerations (Wd-weighted for the daily exposure A(8))
 STREAM_CHANNELS = ("z", "theta", "phi", "seat_x", "seat_y")
+
+
+# the Hann window's and the weighting filters' library, scipy.signal (~0.6 s of CPU and of
+# the GIL to import), loads on a thread of its own when a core is spare (`start_loading`:
+# `simulate` calls it when a run has finished, or at once when the runs leave a core
+# free); until then a run's chunks wait in order: from PENDING_STEPS / 2 of them (300 s at
+# 1 kHz, past a default run) it starts loading regardless, at PENDING_STEPS (24 MB of the
+# five channels) the main thread imports it itself. Loaded while two runs stepped on two
+# cores it took that CPU from them and, through the GIL, held up the main thread's chunks:
+# 0.3-0.8 s of gaps in the stepping (docs/viewer.md)
+PENDING_STEPS = 600_000
+_LOADED = threading.Event()
+_LOADER_LOCK = threading.Lock()
+_LOADER: list = []
+
+
+def _load_signal() -> None:
+    try:
+        importlib.import_module("scipy.signal")
+    finally:           # a failed import is raised where the filter is first used
+        _LOADED.set()
+
+
+def start_loading() -> None:
+    """scipy.signal imported on a daemon thread, once a process (at once if loaded)."""
+    with _LOADER_LOCK:
+        if _LOADER or _LOADED.is_set():
+            return
+        t = threading.Thread(target=_load_signal, name="skidder-load-scipy-signal", daemon=True)
+        _LOADER.append(t)
+        t.start()
+
+
+def signal_loaded() -> bool:
+    """Whether scipy.signal is there for the windows (`start_loading` has finished)."""
+    return _LOADED.is_set()
 
 
 @functools.lru_cache(maxsize=16)
@@ -40,18 +80,46 @@ class _Window:
 
     def __init__(self, dt: float, stream: dict | None, g_up: float, i_angle: tuple[int, int]):
         self.dt, self.stream, self.g_up, self.i_angle = dt, stream, g_up, i_angle
-        # the whole analysed window, accumulated: ride channels z, theta, phi (Welch)
-        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
-        # VDV (ISO 2631-1 §6.3.2) of z, theta, phi: weighted causally from rest at t = 0 (as
-        # analytic.weight_signal on the whole record), fourth powers summed over the window
-        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt)
-                        for w in dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())}
+        # the whole analysed window, accumulated: the ride channels' Welch sums and VDV
+        # (ISO 2631-1 §6.3.2) of z, theta, phi, weighted causally from rest at t = 0 (as
+        # analytic.weight_signal on the whole record), fourth powers summed over the window;
+        # both need scipy.signal (the Hann window, the weighting filters): they are made
+        # once it has loaded (`_ready`), the chunks before then kept in order
+        weights = dict.fromkeys(w for _, w in analytic.RIDE_CHANNELS.values())
         self.vdv_rows = {w: [j for j, (_, wj) in enumerate(analytic.RIDE_CHANNELS.values()) if wj == w]
-                         for w in self.vdv_sos}
-        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
-                       for w, sos in self.vdv_sos.items()}
+                         for w in weights}
+        self.welch = self.vdv_sos = self.vdv_zi = None
+        self.pending: list = []             # (a, ride rows) of the chunks that waited
+        self.pending_steps = 0
         self.vdv4 = np.zeros(len(analytic.RIDE_CHANNELS))
         self.tensile = np.zeros(4)
+        if "scipy.signal" in sys.modules:    # loaded (or loading) already: no wait
+            start_loading()
+
+    @property
+    def ready(self) -> bool:
+        """Whether `result` can be made without importing scipy.signal first."""
+        return self.stream is None or self.welch is not None or _LOADED.is_set()
+
+    def _ready(self) -> None:
+        """The Welch sums and the weighting filters made (their library imported, if not
+        yet), and the chunks that waited for them taken in, in order."""
+        self.welch = analytic.WelchStream(1.0 / self.dt, len(STREAM_CHANNELS), where="engine rollout")
+        self.vdv_sos = {w: _weighting_sos(w, 1.0 / self.dt) for w in self.vdv_rows}
+        self.vdv_zi = {w: np.zeros((sos.shape[0], len(self.vdv_rows[w]), 2))
+                       for w, sos in self.vdv_sos.items()}
+        for a, ride in self.pending:
+            self._take(a, ride)
+        self.pending.clear()
+
+    def _take(self, a: int, ride: np.ndarray) -> None:
+        for w, sos in self.vdv_sos.items():
+            rows = self.vdv_rows[w]
+            y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
+            y2 = np.square(y[:, a:])
+            self.vdv4[rows] += np.sum(y2 * y2, axis=1)
+        if a < ride.shape[1]:
+            self.welch.push(ride[:, a:].T)
 
     def push(self, a: int, qacc: np.ndarray, phys: np.ndarray | None, sens: np.ndarray,
              F: np.ndarray) -> None:
@@ -71,20 +139,25 @@ class _Window:
                 ride[[0, 3, 4]] = sens[:, seat["cols"]].T
                 if seat["g_rows"]:
                     ride[seat["g_rows"]] -= self.g_up * sens[:, seat["g_src"]].T
-            for w, sos in self.vdv_sos.items():
-                rows = self.vdv_rows[w]
-                y, self.vdv_zi[w] = signal.sosfilt(sos, ride[rows], axis=-1, zi=self.vdv_zi[w])
-                y2 = np.square(y[:, a:])
-                self.vdv4[rows] += np.sum(y2 * y2, axis=1)
-            if a < nstep:
-                self.welch.push(ride[:, a:].T)
+            if self.welch is None and 2 * (self.pending_steps + nstep) > PENDING_STEPS:
+                start_loading()
+            if self.welch is None and (_LOADED.is_set()
+                                       or self.pending_steps + nstep > PENDING_STEPS):
+                self._ready()
+            if self.welch is None:
+                self.pending.append((a, ride))      # a new array each chunk: no copy
+                self.pending_steps += nstep
+            else:
+                self._take(a, ride)
         if a < nstep:
             self.tensile += np.count_nonzero(F[a:] < 0.0, axis=0)
 
     def result(self) -> tuple:
         """The window's Welch estimate (None under one segment) and VDV (None without the
         seat's channels), m/s^1.75 and rad/s^1.75."""
-        welch = self.welch.result() if self.welch.n_segments else None
+        if self.stream is not None and self.welch is None:
+            self._ready()
+        welch = self.welch.result() if self.welch is not None and self.welch.n_segments else None
         vdv = (dict(zip(analytic.RIDE_CHANNELS, (self.vdv4 * self.dt) ** 0.25))
                if self.stream is not None and self.welch.n_samples else None)
         return welch, vdv

@@ -8,6 +8,7 @@ comparison -> `TwinRun`, whose `summary` is the JSON every output records.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,7 +177,8 @@ def _seat_summary(seat, results) -> dict | None:
 
 
 def run_twin(scenario: Scenario, *, progress=None,
-             nthread: int | None = None, budget: bool = True, meanwhile=None) -> TwinRun:
+             nthread: int | None = None, budget: bool = True, meanwhile=None,
+             on_record=None) -> TwinRun:
     """Roll the scenario's tire modes out over one heightfield, in parallel, and compare.
 
     The record kept at full rate is the scenario's (`Scenario.record_kept_s`). The
@@ -193,6 +195,12 @@ def run_twin(scenario: Scenario, *, progress=None,
         The caller's own work to overlap with the last mode's stepping (e.g. loading the
         display's libraries), run on the side thread after the first mode's comparison;
         its exception is raised here
+    on_record : callable, optional
+        on_record(mode, record, engine_model, hfield) for each tire mode, on the side thread,
+        as soon as that mode's record (`engine.RunRecord`, complete long before its run
+        ends) is and a core is spare (after the first mode's comparison and ``meanwhile``):
+        the files that depend on the record alone, written while the last mode steps
+        (`skidder rollout`'s playback); its exception is raised here
 
     Raises
     ------
@@ -204,10 +212,11 @@ def run_twin(scenario: Scenario, *, progress=None,
     s = scenario
     params = s.params
     lin = s.linear_model()
-    hf = scenario_heightfield(s)
     ref_kw = {}
-    if s.terrain_file:         # the linear model takes the file's measured spectra
+    if s.terrain_file:         # the linear model takes the file's measured spectra (read
+        # before the ground is made: a long file's tracks are not held twice)
         ref_kw["inputs"] = file_wheel_input(scenario_terrain_profile(s), params, s.speed_mps)
+    hf = scenario_heightfield(s)
     # geometric elements are a contact-model option: a bonded ground point is prescribed
     # in world z and keeps the linear tire tendon
     specs = [RunSpec(build(params, vehicle=s.vehicle, tires=t, hfield=hf, speed_mps=s.speed_mps,
@@ -216,15 +225,30 @@ def run_twin(scenario: Scenario, *, progress=None,
                      hf, s.speed_mps, label=t, linear=lin) for t in s.tires]
     side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="twin-side")
     jobs: dict = {}
+    waiting: list = []       # records complete before a core was spare
+    lock = threading.Lock()  # simulate may call finished from a thread of its own
+
+    def record_job(i: int, record) -> None:
+        jobs[("record", i)] = side.submit(on_record, s.tires[i], record, specs[i].engine, hf)
+
+    def recorded(i: int, record) -> None:
+        with lock:
+            if "ref" in jobs:          # a mode has finished: the side thread has a core
+                record_job(i, record)
+            else:                      # both cores still step: it waits for one
+                waiting.append((i, record))
 
     def finished(i: int, result) -> None:
-        if "ref" not in jobs:     # one reference for every mode
-            jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s,
-                                      **ref_kw)
-        ref = jobs["ref"]
-        jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
-        if meanwhile is not None and "meanwhile" not in jobs:
-            jobs["meanwhile"] = side.submit(meanwhile)
+        with lock:
+            if "ref" not in jobs:     # one reference for every mode
+                jobs["ref"] = side.submit(analytic_reference, lin, hf, s.speed_mps, result.dt_s,
+                                          **ref_kw)
+            ref = jobs["ref"]
+            jobs[i] = side.submit(lambda: compare(result, ref.result(), budget=budget))
+            if meanwhile is not None and "meanwhile" not in jobs:
+                jobs["meanwhile"] = side.submit(meanwhile)
+            while waiting:
+                record_job(*waiting.pop(0))
 
     # a long obstacle run keeps its record's first part and a window about each passage
     # (Scenario.passage_windows; docs/obstacles.md, 'Long runs: the passages' windows')
@@ -234,11 +258,13 @@ def run_twin(scenario: Scenario, *, progress=None,
     try:
         results = simulate(specs, duration_s=s.duration_s, progress=progress,
                            record_s=s.record_kept_s, nthread=nthread, on_result=finished,
+                           on_record=recorded if on_record is not None else None,
                            windows_x_m=keep)
         ref = jobs["ref"].result()
         comps = {t: jobs[i].result() for i, t in enumerate(s.tires)}
-        if "meanwhile" in jobs:
-            jobs["meanwhile"].result()
+        for key in ("meanwhile",) + tuple(("record", i) for i in range(len(s.tires))):
+            if key in jobs:
+                jobs[key].result()
     finally:
         side.shutdown(wait=True, cancel_futures=True)
     res = dict(zip(s.tires, results))
@@ -267,9 +293,13 @@ def scenario_heightfield(s: Scenario):
     dx = None
     if s.obstacles:
         dx = min(default_dx(s.speed_mps), min_feature_m(s.obstacles) / CELLS_PER_FEATURE)
-    if s.terrain_file:         # the file's own tracks behind the lead-in, held whole
+    if s.terrain_file:         # the file's own tracks behind the lead-in; a long file's grid
+        # made block by block, the engine's hfield a window moving with the vehicle
+        # (docs/engine.md, 'The moving heightfield window'), obstacles and a disc profile
+        # made in its blocks as on a synthesised one
         hf = file_heightfield(scenario_terrain_profile(s), params, speed_mps=s.speed_mps,
-                              duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256)
+                              duration_s=s.duration_s, dx_m=dx, sha256=s.terrain_sha256,
+                              window=None, window_min_m=WINDOW_MIN_M)
     else:
         # obstacles are laid once along the whole run: its terrain is not repeated
         # (terrain.PERIOD_MAX_S); past WINDOW_MIN_M it is windowed, the obstacles and a disc
@@ -277,10 +307,6 @@ def scenario_heightfield(s: Scenario):
         hf = synthesize(s.terrain_psd, params, speed_mps=s.speed_mps, duration_s=s.duration_s,
                         seed=s.seed, track_model=s.track_model, dx_m=dx,
                         period_max_s=None if s.obstacles else PERIOD_MAX_S)
-    if s.terrain_file and hf.x_end_m - hf.x0_m > WINDOW_MIN_M:
-        # a long file's grid: held once, the engine's hfield a window moving with the
-        # vehicle (docs/engine.md, 'The moving heightfield window')
-        hf = windowed(hf, window_cols=window_columns(hf.dx_m, s.speed_mps, params))
     if s.obstacles:
         hf = lay_obstacles(hf, s.obstacles, x_origin_m=obstacle_origin_m(params, s.speed_mps, hf))
     if s.tire_shape == "disc":

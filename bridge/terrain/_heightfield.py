@@ -45,12 +45,11 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy import fft as sfft
 
 from skidder import analytic
 from skidder.analytic import SkidderError
 
-from ..io import load_npz, save_npz
+from ..io import load_npz, save_npz, save_npz_columns
 from ..scenario import TERRAIN_PERIOD_MAX_S, Obstacle, parse_obstacle
 
 __all__ = ["Heightfield", "HeightfieldError", "TrackComponents", "HFieldArgs",
@@ -448,17 +447,27 @@ class Heightfield:
         return rows[0] if track == "right" else rows[1]
 
     # --------------------------------------------------------------------- I/O
-    def save(self, path: str | Path) -> Path:
-        """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically."""
+    def save(self, path: str | Path, *, blocks: bool = False) -> Path:
+        """Write ``.npz`` (grid + JSON meta with every generation parameter), atomically.
+
+        blocks : a windowed terrain (`source`) is written from its source a block of columns
+            at a time, its whole grid in the file (`load` gives it back whole) in the memory
+            of a block; without it a windowed terrain is refused (it is not held whole)
+        """
         path = Path(path)
-        if self.source is not None:
-            raise HeightfieldError("heightfield: a windowed terrain (source) is not held whole "
-                                   "and cannot be saved; synthesize it with window=False")
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
-        return save_npz(path, {"z_m": self.z_m,
-                               "grid": np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])},
-                        _meta_with_fields(self))
+        grid = np.array([self.x0_m, self.dx_m, self.y0_m, self.dy_m])
+        if self.source is not None:
+            if not blocks:
+                raise HeightfieldError("heightfield: a windowed terrain (source) is not held "
+                                       "whole and cannot be saved; synthesize it with "
+                                       "window=False, or save it with blocks=True")
+            # its every column, from its source a block at a time (the grid is never held
+            # whole); `load` gives it back whole
+            return save_npz_columns(path, "z_m", (self.z_m.shape[0], self.n_columns), self.columns,
+                                    {"grid": grid}, _meta_with_fields(self))
+        return save_npz(path, {"z_m": self.z_m, "grid": grid}, _meta_with_fields(self))
 
     @classmethod
     def load(cls, path: str | Path) -> "Heightfield":
@@ -584,11 +593,14 @@ def track_components(hf: Heightfield) -> TrackComponents:
 
 
 def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
-                  front_x_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                  front_x_m: float = 0.0, components: slice = slice(None)
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Complex amplitudes of each wheel's elevation cosine, wheels 1-4.
 
     A wheel at x_w(t) = x_w0 + V t sees ``Re[U_kw exp(j 2 pi f_k t)]`` of the terrain's
-    component k (after interpolation, before enveloping).
+    component k (after interpolation, before enveloping). components: the cosines k to
+    give (a slice of the terrain's, ascending; default all): a long terrain's reference
+    is made in blocks of them (`compare.analytic_reference`).
 
     Returns
     -------
@@ -596,13 +608,42 @@ def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
     rear right, rear left; front axle at front_x_m at t = 0, rear WB behind it.
     """
     c = track_components(hf)
-    f = c.freq_hz(speed_mps)
-    base = c.amp_m * np.exp(1j * (c.phase_rad + 2 * np.pi * c.n_cpm * front_x_m))
-    base2 = c.amp_m * np.exp(1j * (c.psi2_rad + 2 * np.pi * c.n_cpm * front_x_m))
+    n, amp = c.n_cpm[components], c.amp_m[components]
+    base = amp * np.exp(1j * (c.phase_rad[components] + 2 * np.pi * n * front_x_m))
+    base2 = amp * np.exp(1j * (c.psi2_rad[components] + 2 * np.pi * n * front_x_m))
     right = base
-    left = c.left[:, 0] * base + c.left[:, 1] * base2
-    rear = np.exp(-2j * np.pi * c.n_cpm * wheelbase_m)
-    return f, np.stack([right, left, right * rear, left * rear], axis=-1)
+    cl = c.left[components]
+    left = cl[:, 0] * base + cl[:, 1] * base2
+    rear = np.exp(-2j * np.pi * n * wheelbase_m)
+    return n * speed_mps, np.stack([right, left, right * rear, left * rear], axis=-1)
+
+
+def next_fast_len(target: int) -> int:
+    """The least n >= target whose prime factors are all <= 11: scipy.fft.next_fast_len's
+    answer for a complex transform (pocketfft's radices; tested equal to it). Written
+    out because importing scipy.fft (its array-API layer loads numpy.testing and f2py,
+    ~0.15 s) stood before a rollout's first step, for this and one inverse FFT, which
+    numpy.fft (the same pocketfft) gives to the bit."""
+    target = int(target)
+    if target <= 1:
+        return 1
+    best = 1 << (target - 1).bit_length()          # a power of two always qualifies
+    p11 = 1
+    while p11 < best:
+        p7 = p11
+        while p7 < best:
+            p5 = p7
+            while p5 < best:
+                p3 = p5
+                while p3 < best:
+                    # the least power of two taking p3 to target or past it
+                    n = p3 << max(0, (-(-target // p3) - 1).bit_length())
+                    best = min(best, n)
+                    p3 *= 3
+                p5 *= 5
+            p7 *= 7
+        p11 *= 11
+    return best
 
 
 def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: float,
@@ -685,7 +726,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
                                f"{duration_s / n_per:g} s, shorter than 1 / the band's {lo:g} Hz; "
                                f"give period_max_s >= {1.0 / lo:g} s or None")
     P = speed_mps * duration_s / n_per
-    N = sfft.next_fast_len(int(np.ceil(P / dx)))
+    N = next_fast_len(int(np.ceil(P / dx)))
     dx = P / N
     wrap = None
     if n_per > 1:
@@ -723,7 +764,7 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         # inverse FFT, repeated over the grid (i = 0..M)
         spec = np.zeros(N, dtype=complex)
         spec[k_lo:k_hi + 1] = coef * np.exp(2j * np.pi * comp.n_cpm * x0)
-        z = np.real(sfft.ifft(spec)) * N
+        z = np.real(np.fft.ifft(spec)) * N
         return z[np.arange(M + 1) % N]
 
     amp = comp.amp_m / gain
