@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
@@ -163,6 +162,8 @@ def passage_pads_s(model, dt_s: float) -> tuple[float, float]:
     ln(1 / PASSAGE_WINDOW_TOL). After: the band-pass's backward pass only (the rest is
     causal), its 0.86 s times the same log.
     """
+    from scipy import signal      # at first use: a rollout steps before scipy.signal loads
+
     fs = 1.0 / float(dt_s)
     lam = [m.freq_hz * 2 * np.pi * m.damping_ratio for m in analytic.modes(model)]
     tau_model = 1.0 / min(lam)
