@@ -33,8 +33,18 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
 
     The parent folder is created if missing. The file gets mode 0644.
     """
-    path = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    with _atomic(path) as f:
+        f.write(payload)
+    return Path(path)
+
+
+@contextlib.contextmanager
+def _atomic(path: str | Path):
+    """A binary file to write ``path`` through: a temporary file beside it (its folder
+    made if missing), moved onto it by ``os.replace`` when the block ends, removed if it
+    raises; mode 0644."""
+    path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
@@ -44,13 +54,12 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     tmp = Path(tmp)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(payload)
+            yield f
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    return path
 
 
 def json_default(o):
@@ -95,33 +104,19 @@ def save_npz_columns(path: str | Path, name: str, shape: tuple[int, int], column
     import zipfile
     if "meta" in arrays or name in arrays or name == "meta":
         raise ValueError(f"save_npz_columns: {name!r} / 'meta' are reserved")
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise OutputError(f"{path}: its folder {str(path.parent)!r} is not a directory") from None
     ny, nx = (int(n) for n in shape)
-    fd, tmp = tempfile.mkstemp(prefix=".~", suffix=path.suffix[-8:], dir=path.parent)
-    tmp = Path(tmp)
-    try:
-        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED,
-                                                       allowZip64=True) as zf:
-            with zf.open(f"{name}.npy", "w", force_zip64=True) as m:
-                np.lib.format.write_array_header_2_0(
-                    m, {"descr": np.lib.format.dtype_to_descr(np.dtype(float)),
-                        "fortran_order": True, "shape": (ny, nx)})
-                for c0 in range(0, nx, int(block)):
-                    z = np.asarray(columns(c0, min(c0 + int(block), nx)), dtype=float)
-                    m.write(np.ascontiguousarray(z.T).tobytes())
-            for k, v in {**arrays, "meta": np.array(to_json(dict(meta)))}.items():
-                with zf.open(f"{k}.npy", "w", force_zip64=True) as m:
-                    np.lib.format.write_array(m, np.asanyarray(v), allow_pickle=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    with _atomic(path) as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        with zf.open(f"{name}.npy", "w", force_zip64=True) as m:
+            np.lib.format.write_array_header_2_0(
+                m, {"descr": np.lib.format.dtype_to_descr(np.dtype(float)),
+                    "fortran_order": True, "shape": (ny, nx)})
+            for c0 in range(0, nx, int(block)):
+                z = np.asarray(columns(c0, min(c0 + int(block), nx)), dtype=float)
+                m.write(np.ascontiguousarray(z.T).tobytes())
+        for k, v in {**arrays, "meta": np.array(to_json(dict(meta)))}.items():
+            with zf.open(f"{k}.npy", "w", force_zip64=True) as m:
+                np.lib.format.write_array(m, np.asanyarray(v), allow_pickle=False)
+    return Path(path)
 
 
 def load_npz(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
