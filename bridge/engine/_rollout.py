@@ -31,11 +31,11 @@ from skidder.bridge.terrain import analysis_start_s
 
 from ._flights import _FlightCounter
 from ._ground import _Ground, _Slide, _Wrap, check_length, check_start
+from ._kept import _KeptWindows
 from ._layout import _carriage_dof, _Columns, _sphere_geoms, _tire_force_sensors
 from ._model import EngineError
 from ._monitor import _Monitor
-from ._result import (WINDOW_COORDS, WINDOW_SENSORS, Findings, RecordWindow, RolloutResult,
-                      Rollover, RunRecord, RunSpec, WindowStats)
+from ._result import Findings, RolloutResult, Rollover, RunRecord, RunSpec, WindowStats
 from ._scheduler import CHUNK_S, _advance, _Stream
 from ._seatseries import _SeatSeries
 from ._window import _Window, start_loading
@@ -152,7 +152,8 @@ class _Run:
         self.bpos = np.empty((self.pose_idx.size, len(self.names), 3))
         self.bquat = np.empty((self.pose_idx.size, len(self.names), 4))
         self.window = _Window(self.dt, cols.stream, cols.g_up, self.monitor.i_angle)
-        self.kept = self._kept_windows(windows_x_m)
+        self.kept = _KeptWindows(windows_x_m, em.sensors, cols, self.monitor.i_angle,
+                                 self.ground.path, self.V, self.dt, em.tires == "bonded")
         self.fl = _FlightCounter(self.n0, self.n_rec)
         self.seat = _SeatSeries(em, kin, cols.g_up, self.nstep)     # inactive without a seat
         self.done = 0
@@ -160,83 +161,6 @@ class _Run:
         self.q_prev = (self.state0[1:self.iq] - self.qpos_design) @ self.qmap.T
         self.qdot_prev = self.state0[self.iq:self.iv] @ self.vmap.T
         self.wall = 0.0
-
-    def _kept_windows(self, windows_x) -> list[dict]:
-        """The windows kept at full rate (`RecordWindow`), each (x_lo, x_hi), m: the steps
-        from the first whose front sphere centre is at x_lo or past it, while the rear
-        one is not past x_hi (contiguous: the wheels move forward). Their buffers are
-        made when a window starts, for its way at the speed (5 % spare), grown if the
-        vehicle is slower."""
-        out = []
-        for k, w in enumerate(windows_x):
-            lo, hi = (float(v) for v in w)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-                raise EngineError(f"windows_x_m[{k}]: {w!r}; expected (x_lo, x_hi) m with x_lo < x_hi")
-            out.append({"lo": lo, "hi": hi, "s0": None, "n": 0, "closed": False, "buf": None})
-        missing = [name for name in WINDOW_SENSORS if out and name not in self.em.sensors]
-        if missing:
-            raise EngineError(f"windows_x_m: the model has no {missing[0]!r} sensor to keep")
-        return out
-
-    def _window_buffers(self, n: int, nq: int) -> dict:
-        return {"qacc": np.empty((n, len(WINDOW_COORDS))), "x": np.empty((n, 4)), "path": np.empty((n, 4)),
-                "F": np.empty((n, 4)), **{name: np.empty(n) for name in WINDOW_SENSORS}}
-
-    def _keep(self, i0: int, qacc, sens, centre, F) -> None:
-        """A chunk's steps from i0 into the kept windows it meets (the record's gravity
-        removal and traversed path, for the window's rows only)."""
-        x = centre[:, :, 0]
-        front, rear = x.max(axis=1), x.min(axis=1)
-        nq = qacc.shape[1]
-        for w in self.kept:
-            if w["closed"]:
-                continue
-            a = 0
-            if w["s0"] is None:
-                past = np.flatnonzero(front >= w["lo"])
-                if not past.size:
-                    continue
-                a = int(past[0])
-                w["s0"] = i0 + a
-                way = w["hi"] - w["lo"] + float(front[a] - rear[a])
-                w["buf"] = self._window_buffers(int(1.05 * way / (self.V * self.dt)) + 16, nq)
-            out = np.flatnonzero(rear[a:] > w["hi"])
-            b = a + int(out[0]) if out.size else qacc.shape[0]
-            w["closed"] = bool(out.size)
-            if a >= b:
-                continue
-            n0, n1 = w["n"], w["n"] + b - a
-            buf = w["buf"]
-            if n1 > buf["F"].shape[0]:          # slower than the speed: room for as much again
-                buf = w["buf"] = {k: np.concatenate([v[:n0], np.empty((max(n1, 2 * n0) - n0,)
-                                                                     + v.shape[1:])])
-                                  for k, v in buf.items()}
-            phys = sens[a:b, :self.cols.nphys].copy()
-            self.cols.remove_gravity(phys, sens[a:b])
-            for name in WINDOW_SENSORS:
-                buf[name][n0:n1] = phys[:, self.em.sensors[name][0]]
-            buf["qacc"][n0:n1] = qacc[a:b][:, list(self.monitor.i_angle)]     # WINDOW_COORDS
-            buf["x"][n0:n1] = x[a:b]
-            buf["path"][n0:n1] = self.ground.path(x[a:b], centre[a:b, :, 1])
-            buf["F"][n0:n1] = F[a:b]
-            w["n"] = n1
-
-    def _window_result(self, w: dict, nq: int) -> RecordWindow:
-        from ._flights import FLIGHT_MIN_STEPS, _flights
-        n = w["n"]
-        buf = w["buf"] or self._window_buffers(0, nq)
-        F = buf["F"][:n]
-        s0 = 0 if w["s0"] is None else w["s0"]
-        # contact lost as the record's (flights of >= FLIGHT_MIN_STEPS): decided on the
-        # window's own steps, the same as the whole run's but where a flight meets the
-        # window's ends (inside its pad)
-        lost = (_flights(F <= 0.0, FLIGHT_MIN_STEPS) if not self.bonded and n
-                else np.zeros(F.shape, dtype=bool))
-        return RecordWindow(first_step=s0, time_s=(s0 + np.arange(n)) * self.dt,
-                            dt_s=self.dt, qacc=buf["qacc"][:n],
-                            sensors={name: buf[name][:n] for name in WINDOW_SENSORS},
-                            wheel_x_m=buf["x"][:n], wheel_path_m=buf["path"][:n],
-                            tire_force_n=F, contact_lost=lost)
 
     def _setup_wrap(self, hf, wx: np.ndarray, duration_s: float) -> None:
         """A repeating terrain: the run's own model copy, its hfield moved between chunks (`_Wrap`)."""
@@ -299,7 +223,7 @@ class _Run:
             self.fl.push(i0, F <= 0.0, self.lost)
         self.seat.push(i0, sens)
         if self.kept:
-            self._keep(i0, qacc, sens, centre, F)
+            self.kept.push(i0, qacc, sens, centre, F)
         # the record
         if r > 0:
             if not inside:
@@ -364,7 +288,7 @@ class _Run:
                                      tensile_fraction=self.window.tensile / n_win,
                                      ride_welch=welch, ride_vdv=vdv),
             findings=findings, seat_stats=self.seat.stats(self.n0, 1.0 / self.dt),
-            windows=tuple(self._window_result(w, self.qmap.shape[0]) for w in self.kept),
+            windows=self.kept.results(self.qmap.shape[0]),
             meta={"nstep": self.nstep, "record_steps": n,
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 
