@@ -298,9 +298,15 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
         # passage comes later; its samples are laid on the drive's passage times (the
         # whole record's analysis, kept as it was, cuts every source at the drive's times)
         drive = results[drive_src].windows[k]
-        lf = reference.linear_filter(drive.time_s.size)
-        lin = {"linear": lf.outputs(drive.wheel_path_m)}
-        tensile = lf.tire_forces(drive.wheel_path_m) > analytic.static_tire_loads(model)[None]
+        # the linear model over the window's path held at its last value out to the
+        # record's length: the filter level 3 made of the record (kept, `LinearFilter`s of
+        # ~25 MB at 1e5 bins) serves every window, and a causal response before the
+        # window's end does not see what follows it (there the after-pad is cut anyway)
+        m = drive.time_s.size
+        lf = reference.linear_filter(max(m, first.time_s.size))
+        z = np.concatenate([drive.wheel_path_m, np.repeat(drive.wheel_path_m[-1:], lf.n - m, axis=0)])
+        lin = {"linear": lf.outputs(z)[:m]}
+        tensile = lf.tire_forces(z)[:m] > analytic.static_tire_loads(model)[None]
         t_first, t_last, sel = _times(ob, drive.wheel_x_m, drive.time_s, reach, T, origin)
         n = sel.stop - sel.start
         own = {src: (r.windows[k], r.total_steps) for src, r in results.items()}
