@@ -255,21 +255,3 @@ def test_a_long_files_scenario_runs_on_a_window_as_on_its_whole_grid(tmp_path, m
         # sums of squares of q-linear signals, to 1e-8 with room for the Welch sums' rounding
         assert cb.channels[ch].nrms_error == pytest.approx(ca.channels[ch].nrms_error, abs=1e-8)
         assert cb.channels[ch].ratio == pytest.approx(ca.channels[ch].ratio, rel=1e-8)
-
-
-def test_a_released_source_reads_the_same_heights_again():
-    """run_twin lets a long terrain's cached blocks and Bluestein filters go before the
-    passages (`release`): a later read makes them again, value for value, through an
-    obstacle source as on its base."""
-    from skidder.bridge.terrain import lay_obstacles
-    from skidder.bridge.scenario import parse_obstacle
-
-    p = analytic.load_params("table3")
-    hf = synthesize(analytic.terrain("forestry"), p, speed_mps=5 / 3.6, duration_s=60.0,
-                    seed=3, period_max_s=None, window=True)
-    ob = lay_obstacles(hf, [parse_obstacle("rock:x=20,h=0.05,l=0.6,side=left")], x_origin_m=5.0)
-    n = ob.source.nx
-    before = ob.source.columns(0, n)
-    ob.source.release()
-    assert not hf.source._cache and not hf.source._filters
-    np.testing.assert_array_equal(ob.source.columns(0, n), before)

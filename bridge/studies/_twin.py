@@ -268,9 +268,6 @@ def run_twin(scenario: Scenario, *, progress=None,
     finally:
         side.shutdown(wait=True, cancel_futures=True)
     res = dict(zip(s.tires, results))
-    release = getattr(hf.source, "release", None)
-    if release is not None:    # a long terrain's cached blocks (~44 MB at 8 h): no passage reads them
-        release()
     passages = tuple(passage_analysis(res, ref)) if s.obstacles else ()
     return TwinRun(scenario=s, model=lin, hfield=hf,
                    engines={sp.label: sp.engine for sp in specs},

@@ -194,12 +194,6 @@ class ObstacleSource:
             z.flags.writeable = False
             self.patches.append((c0, c1, z))
 
-    def release(self) -> None:
-        """The base source's cached blocks let go (`_stream._Blocks.release`)."""
-        release = getattr(self.base, "release", None)
-        if release is not None:
-            release()
-
     def columns(self, c0: int, c1: int) -> np.ndarray:
         """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""
         out = self.base.columns(c0, c1)
@@ -316,12 +310,6 @@ class DiscSource:
         self.ny, self.nx = int(self.base.ny), int(self.base.nx)
         self.m = int(math.floor(rho / self.dx))
         self._range = None
-
-    def release(self) -> None:
-        """The base source's cached blocks let go (`_stream._Blocks.release`)."""
-        release = getattr(self.base, "release", None)
-        if release is not None:
-            release()
 
     def columns(self, c0: int, c1: int) -> np.ndarray:
         """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""

@@ -97,13 +97,6 @@ class _Blocks:
                     self._cache.popitem(last=False)
         return z
 
-    def release(self) -> None:
-        """Let the cached blocks go (they are made again if read): a run's analysis, after
-        the engine, needs none of them (docs/obstacles.md, 'Long runs')."""
-        with self._lock:
-            self._cache.clear()
-        _release_freed()
-
     def columns(self, c0: int, c1: int) -> np.ndarray:
         """Heights of columns c0 .. c1 - 1 (ny, c1 - c0), m (a new array)."""
         c0, c1 = int(c0), int(c1)
@@ -226,12 +219,6 @@ class CosineSource(_Blocks):
         self.k = int(k_lo) + np.arange(K, dtype=np.int64)
         self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
         self._filters: dict[int, np.ndarray] = {}    # Bluestein's filter per block length
-
-    def release(self) -> None:
-        """The cached blocks and Bluestein's filters let go (made again if needed)."""
-        with self._making:
-            self._filters.clear()
-        super().release()
 
     def rows_equal(self, r0: int, r1: int) -> bool:
         """Rows (right, right, left, left): equal within a track's pair, by construction."""
