@@ -6,15 +6,16 @@ import hashlib
 import json
 
 
-def key_of_before(s) -> str:
+def key_of_before(s, *, repeating: bool = True) -> str:
     """The key the code of before gives the Scenario ``s`` (default record_s, no seat, no
-    terrain file: their fields are then absent from ``to_dict``)."""
+    terrain file: their fields are then absent from ``to_dict``); repeating False: the
+    code from before terrains repeated past 600 s (no ``terrain_period_max_s``)."""
     d = s.to_dict()
     d.pop("params_source")
     d.pop("record_s")                          # to_dict had no record_s then
     for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
         if d[k] == default:
             d.pop(k)
-    if s.duration_s > 600.0 and not s.obstacles:
+    if repeating and s.duration_s > 600.0 and not s.obstacles:
         d["terrain_period_max_s"] = 600.0
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

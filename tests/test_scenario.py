@@ -120,17 +120,8 @@ def test_a_scenario_whose_terrain_repeats_hashes_its_period(scenario):
     """Past TERRAIN_PERIOD_MAX_S the terrain repeats one period (docs/twin.md 'Long runs'):
     such a scenario's key is not the formula of before (a campaign resumed across that
     change must not take its old rows), and any other keeps its key of before."""
-    import hashlib
-    import json
-
-    def old_key(s):      # Scenario.key before terrains repeated, typed out
-        d = s.to_dict()
-        d.pop("params_source")
-        d.pop("record_s")      # to_dict had no record_s then
-        for k, default in (("obstacles", []), ("tire_shape", "point"), ("elements", "linear")):
-            if d[k] == default:
-                d.pop(k)
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+    def old_key(s):      # Scenario.key before terrains repeated
+        return key_of_before(s, repeating=False)
 
     from skidder.bridge.scenario import TERRAIN_PERIOD_MAX_S
     from skidder.bridge.terrain import PERIOD_MAX_S

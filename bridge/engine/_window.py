@@ -57,11 +57,6 @@ def start_loading() -> None:
         t.start()
 
 
-def signal_loaded() -> bool:
-    """Whether scipy.signal is there for the windows (`start_loading` has finished)."""
-    return _LOADED.is_set()
-
-
 @functools.lru_cache(maxsize=16)
 def _weighting_sos(name: str, fs_hz: float) -> np.ndarray:
     """analytic.weighting_sos, designed once per process (~8 ms each; a campaign worker
