@@ -209,6 +209,7 @@ def test_chunks_that_wait_for_the_weighting_filters_give_the_same_vdv(monkeypatc
     # the same filter sections chunk by chunk instead of at once: rounding only
     np.testing.assert_allclose(list(vdv.values()), ref, rtol=1e-12)
     psd = analytic.welch_psd(ride[n0:], fs).psd          # scipy.signal.welch on the window
+    # rounding only: the segment sums run in another order (as the WelchStream test above)
     np.testing.assert_allclose(welch.psd, psd, rtol=1e-11, atol=1e-12 * psd.max())
     if pending_s == 2.5:       # the cut: it waited, then filtered before the end
         assert waited[0] and not waited[-1]
