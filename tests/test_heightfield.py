@@ -124,6 +124,28 @@ def test_coherence_models_have_the_terrain_psd_on_both_tracks(params, track_mode
     assert np.isclose(np.sum(np.abs(U[:, 0]) ** 2), np.sum(c.amp_m**2))
 
 
+@pytest.mark.parametrize("track_model", ["paper", "paper-mean", "isotropic"])
+def test_wheel_phasors_in_blocks_are_the_whole_ones(params, track_model):
+    # A long terrain's reference takes the cosines in blocks, their left-track factor
+    # made for the block (TrackComponents.left_factor): element by element, so the
+    # blocks' phasors are the whole call's bit for bit; a block given the whole
+    # array's draws (chi not sliced) or another's would differ at once.
+    hf = synthesize(PSD, params, speed_mps=V, duration_s=20.0, seed=3, track_model=track_model,
+                    lead_in=False)
+    f, U = wheel_phasors(hf, V, wheelbase_m=params.WB)
+    n = f.size
+    edges = [0, 7, n // 3, n // 3 + 1, n]
+    parts = [wheel_phasors(hf, V, wheelbase_m=params.WB, components=slice(a, b))
+             for a, b in zip(edges[:-1], edges[1:])]
+    np.testing.assert_array_equal(np.concatenate([p[0] for p in parts]), f)
+    np.testing.assert_array_equal(np.concatenate([p[1] for p in parts]), U)
+    # the whole factor is analytic.left_track_factor's of the whole grid, same draws
+    c = track_components(hf)
+    whole, _ = analytic.left_track_factor(c.n_cpm, track_model, half_track_m=params.T,
+                                          beta=PSD.beta, seed=3)
+    np.testing.assert_array_equal(c.left, whole)
+
+
 def test_interpolation_gain_and_default_step():
     assert interpolation_gain([0.0], 0.01)[0] == 1.0
     np.testing.assert_allclose(interpolation_gain([25.0], 0.01), np.sinc(0.25) ** 2)

@@ -31,11 +31,14 @@ def _f32_step(hf) -> float:
     return (hi - lo) * 2.0 ** -24
 
 
-def test_block_synthesis_is_the_whole_grids_inverse_fft(monkeypatch):
+@pytest.mark.parametrize("line_chunk", [1 << 16, 400])
+def test_block_synthesis_is_the_whole_grids_inverse_fft(monkeypatch, line_chunk):
     """The block-wise chirp-z evaluation against the whole grid's one inverse FFT (a
-    second method) and, at a few columns, the cosine sum typed out (a third).
+    second method) and, at a few columns, the cosine sum typed out (a third). The lines
+    in one chirp-z transform a block, and in chunks of 400 (three of the 996, the last
+    shorter and zero-padded: a chunk's offset or padding mishandled moves every height).
 
-    Both are sums of ~1,800 cosines in float64: rounding ~ eps * sum |A_k| ~ 1e-16 m
+    Both are sums of ~1,000 cosines in float64: rounding ~ eps * sum |A_k| ~ 1e-16 m
     (sum |A_k| ~ 0.4 m). Asserted 1e-3 of the float32 step MuJoCo stores the grid in
     (span 2^-24 ~ 1.2e-8 m), so the stored grids differ only where a height lies within
     that of a rounding boundary: at most one step, at a fraction of the values < 1 %
@@ -43,8 +46,11 @@ def test_block_synthesis_is_the_whole_grids_inverse_fft(monkeypatch):
     ~20 block seams and cache evictions in the grid, and the grid runs past one period
     (the lead-in makes it longer than the period: columns past N wrap)."""
     monkeypatch.setattr(_stream, "BLOCK_COLS", 500)
+    monkeypatch.setattr(_stream, "LINE_CHUNK", line_chunk)
     whole, win = _pair()
     src = win.source
+    n_chunks = -(-src.K // min(line_chunk, src.K))
+    assert n_chunks == (1 if line_chunk > src.K else 3) and src.K % line_chunk != 0
     assert src.nx == whole.z_m.shape[1] > src.N                 # past one period
     step = _f32_step(whole)
     z = win.columns(0, src.nx)
@@ -66,6 +72,42 @@ def test_block_synthesis_is_the_whole_grids_inverse_fft(monkeypatch):
     diff = d_win[:, :n - 1].astype(float) - d_whole[:, :n - 1]
     assert np.count_nonzero(diff) <= 0.01 * diff.size
     assert np.abs(diff).max() <= 2.0 ** -23
+
+
+def test_a_blocks_memory_is_a_chunks_not_the_lines():
+    """A block of a terrain with 10^6 lines (more than 8 h's 716,423) made in bounded
+    memory: tracemalloc's peak over one block (numpy reports its buffers to it) below
+    32 MB. Chunked, the arrays alive at once are the chirp filter and a transform's
+    buffers (next_fast_len(2^16 + 2^17 - 1) = 196,608 points x 16 B = 3.1 MB, ~4 of
+    them), a chunk's lines and phasors (~8 arrays of 2^16 complex, 1 MB each) and the
+    block (4 x 2^17 float64, 4.2 MB, with its two tracks): at most ~26 MB (measured 15).
+    One transform of every line needs >= 4 arrays of 10^6 complex (64 MB) and a
+    1.1e6-point filter (18 MB), and holding the lines 32 MB: any of those fails (one
+    transform, LINE_CHUNK raised past K: 89 MB). The block's heights at three columns
+    against the cosine sum typed out (the chunks' offsets: 1e-9 of heights ~1)."""
+    import tracemalloc
+    K, N, k_lo = 1_000_000, 1 << 22, 17
+    rng = np.random.default_rng(5)
+    phase = rng.uniform(0, 2 * np.pi, (2, K))
+
+    def coefs(sl):             # unit lines of random phase: made for the slice asked
+        return (np.exp(1j * phase[0, sl]) / K, np.exp(1j * phase[1, sl]) / K)
+
+    src = _stream.CosineSource(coefs, K, k_lo, N, 3 * _stream.BLOCK_COLS, 0.0, 0.01, None)
+    src.block(0)               # the chirp filter and the FFT plans, made once
+    tracemalloc.start()
+    try:
+        z = src.block(1)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 32e6, f"{peak / 1e6:.1f} MB"
+    k = k_lo + np.arange(K)
+    for b in (0, 12_345, _stream.BLOCK_COLS - 1):
+        i = _stream.BLOCK_COLS + b
+        for t, row in ((0, 0), (1, 2)):
+            direct = np.sum(np.cos(2 * np.pi * ((k * i) % N) / N + phase[t])) / K
+            assert z[row, b] == pytest.approx(direct, abs=1e-9)
 
 
 def test_a_windowed_terrain_reads_as_its_whole_grid():

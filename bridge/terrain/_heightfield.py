@@ -40,6 +40,7 @@ from __future__ import annotations
 import zipfile
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -536,23 +537,42 @@ class TrackComponents:
     """The cosines of a two-track terrain, as the wheels see them after interpolation.
 
     n_cpm (n_k,) spatial frequencies, cycles/m; amp_m (n_k,) cosine amplitudes A_k on
-    the right track, m; phase_rad (n_k,) psi_k; left: (n_k, 2) complex coefficients
-    (c1, c2) with z_L component = Re[A_k (c1 e^{j psi_k} + c2 e^{j psi2_k}) e^{j 2 pi n x}];
-    psi2_rad the second (independent) phases of the coherence models; chi_m (n_k,) the
-    cross-slope draws (paper model) or None; dn_cpm the grid step 1/P.
+    the right track, m; phase_rad (n_k,) psi_k; psi2_rad the second (independent) phases
+    of the coherence models; chi_m (n_k,) the cross-slope draws (paper model) or None;
+    dn_cpm the grid step 1/P; track_model, half_track_m, beta: what the left track's
+    coefficients are made from (`left_factor`).
     """
 
     n_cpm: np.ndarray
     amp_m: np.ndarray
     phase_rad: np.ndarray
     psi2_rad: np.ndarray
-    left: np.ndarray
     chi_m: np.ndarray | None
     dn_cpm: float
+    track_model: str
+    half_track_m: float
+    beta: float
 
     def freq_hz(self, speed_mps: float) -> np.ndarray:
         """Temporal frequencies f_k = n_k V, Hz."""
         return self.n_cpm * speed_mps
+
+    def left_factor(self, components: slice = slice(None)) -> np.ndarray:
+        """(n, 2) complex coefficients (c1, c2) of the cosines ``components``: the left
+        track's component is Re[A_k (c1 e^{j psi_k} + c2 e^{j psi2_k}) e^{j 2 pi n x}]
+        (`analytic.left_track_factor`, element by element). Made for the slice asked, not
+        held: at an 8 h terrain's 7e5 cosines the whole array is 23 MB, and its users go
+        through it in blocks (docs/engine.md, 'The moving heightfield window')."""
+        chi = None if self.chi_m is None else self.chi_m[components]
+        left, _ = analytic.left_track_factor(self.n_cpm[components], self.track_model,
+                                             half_track_m=self.half_track_m, beta=self.beta,
+                                             chi_m=chi)
+        return left
+
+    @property
+    def left(self) -> np.ndarray:
+        """`left_factor` of every cosine (n_k, 2)."""
+        return self.left_factor()
 
 
 def interpolation_gain(n_cpm, dx_m: float) -> np.ndarray:
@@ -579,9 +599,13 @@ def _components(meta: dict) -> TrackComponents:
     rng = np.random.default_rng([int(meta["seed"]), 1])
     psi = rng.uniform(0.0, 2 * np.pi, n.size)
     psi2 = rng.uniform(0.0, 2 * np.pi, n.size)
-    left, chi = analytic.left_track_factor(n, meta["track_model"], half_track_m=meta["half_track_m"],
-                                           beta=meta["beta"], seed=int(meta["seed"]))
-    return TrackComponents(n, amp, psi, psi2, left, chi, dn)
+    if meta["track_model"] not in analytic.TRACK_MODELS:
+        raise HeightfieldError(f"track_model: {meta['track_model']!r}; expected one of "
+                               f"{', '.join(analytic.TRACK_MODELS)}")
+    chi = (analytic.cross_slope(n.size, meta["half_track_m"], int(meta["seed"]))
+           if meta["track_model"] == "paper" else None)      # as left_track_factor draws them
+    return TrackComponents(n, amp, psi, psi2, chi, dn, meta["track_model"],
+                           float(meta["half_track_m"]), float(meta["beta"]))
 
 
 def track_components(hf: Heightfield) -> TrackComponents:
@@ -612,10 +636,29 @@ def wheel_phasors(hf: Heightfield, speed_mps: float, *, wheelbase_m: float,
     base = amp * np.exp(1j * (c.phase_rad[components] + 2 * np.pi * n * front_x_m))
     base2 = amp * np.exp(1j * (c.psi2_rad[components] + 2 * np.pi * n * front_x_m))
     right = base
-    cl = c.left[components]
+    cl = c.left_factor(components)
     left = cl[:, 0] * base + cl[:, 1] * base2
     rear = np.exp(-2j * np.pi * n * wheelbase_m)
     return n * speed_mps, np.stack([right, left, right * rear, left * rear], axis=-1)
+
+
+def _line_coefs(comp: TrackComponents, x0_m: float, dx_m: float | None,
+                components: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse FFT's lines of the right and left tracks for the cosines ``components``
+    (z(x0 + i dx) = Re sum_k coef_k exp(j 2 pi k i / N)), m: the amplitudes divided by
+    the interpolation gain at dx_m (None: not compensated), the phases, the left track's
+    factor and the shift to the grid's first x. Element by element, so a slice's lines
+    are those of the whole, bit for bit (`CosineSource` makes them a slice at a time)."""
+    n = comp.n_cpm[components]
+    amp = comp.amp_m[components]
+    if dx_m is not None:
+        amp = amp / interpolation_gain(n, dx_m)
+    left = comp.left_factor(components)
+    e1 = np.exp(1j * comp.phase_rad[components])
+    shift = np.exp(2j * np.pi * n * x0_m)
+    coef_r = amp * e1 * shift
+    coef_l = amp * (left[:, 0] * e1 + left[:, 1] * np.exp(1j * comp.psi2_rad[components])) * shift
+    return coef_r, coef_l
 
 
 def next_fast_len(target: int) -> int:
@@ -757,17 +800,16 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
         "periods": n_per, "wrap": wrap,
     }
     comp = _components(meta)
-    gain = interpolation_gain(comp.n_cpm, dx) if compensate else np.ones_like(comp.n_cpm)
+    coefs = functools.partial(_line_coefs, comp, x0, dx if compensate else None)
 
     def track(coef):
         # z(x_i) = Re sum_k coef_k exp(j 2 pi k (x0 + i dx) / P): one period by an
         # inverse FFT, repeated over the grid (i = 0..M)
         spec = np.zeros(N, dtype=complex)
-        spec[k_lo:k_hi + 1] = coef * np.exp(2j * np.pi * comp.n_cpm * x0)
+        spec[k_lo:k_hi + 1] = coef
         z = np.real(np.fft.ifft(spec)) * N
         return z[np.arange(M + 1) % N]
 
-    amp = comp.amp_m / gain
     fields = dict(half_track_m=T, track_rows=(0, 3), components=comp,
                   wrap=None if wrap is None else (wrap["from_m"], N),
                   speed_mps=float(speed_mps), duration_s=float(duration_s),
@@ -779,20 +821,17 @@ def synthesize(psd: analytic.TerrainPSD, params: analytic.Params, *, speed_mps: 
             raise HeightfieldError("window: a windowed terrain needs the lead-in and a grid "
                                    "that does not repeat (period_max_s=None or a short run)")
         from ._stream import CosineSource
-        # the lines' coefficients exactly as track() puts them into the inverse FFT
-        shift = np.exp(2j * np.pi * comp.n_cpm * x0)
-        coef_r = amp * np.exp(1j * comp.phase_rad) * shift
-        coef_l = amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
-                        + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)) * shift
-        src = CosineSource(coef_r, coef_l, k_lo, N, M + 1, x0, dx, (flat_end, ramp_end))
+        # the lines' coefficients exactly as track() puts them into the inverse FFT, made
+        # by the source a slice at a time (not held: 23 MB at an 8 h terrain's cosines)
+        src = CosineSource(coefs, comp.n_cpm.size, k_lo, N, M + 1, x0, dx, (flat_end, ramp_end))
         cols = min(M + 1, window_columns(dx, speed_mps, params))
         meta["window"] = {"columns": cols, "source": "CosineSource (block-wise chirp-z)"}
         return windowed(Heightfield(float(x0), dx, -1.5 * T, T, src.columns(0, cols), meta,
                                     **fields), src)
     x = x0 + dx * np.arange(M + 1)
-    z_r = track(amp * np.exp(1j * comp.phase_rad))
-    z_l = track(amp * (comp.left[:, 0] * np.exp(1j * comp.phase_rad)
-                       + comp.left[:, 1] * np.exp(1j * comp.psi2_rad)))
+    coef_r, coef_l = coefs(slice(None))
+    z_r, z_l = track(coef_r), track(coef_l)
+    del coef_r, coef_l
     if lead_in:
         w = np.clip((x - flat_end) / (ramp_end - flat_end), 0.0, 1.0)
         w = 0.5 - 0.5 * np.cos(np.pi * w)

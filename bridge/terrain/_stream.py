@@ -35,6 +35,7 @@ __all__ = ["ArraySource", "CosineSource", "BLOCK_COLS"]
 
 BLOCK_COLS = 1 << 17     # columns a block (1.3 km at 1 cm): the last few are kept (LRU)
 CACHE_BLOCKS = 4
+LINE_CHUNK = 1 << 16     # spectrum lines a chirp-z transform of a block sums (CosineSource)
 
 
 @functools.cache
@@ -176,11 +177,12 @@ def _chirp_filter(K: int, n_out: int, N: int) -> np.ndarray:
 
 
 def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None, *,
-              chirped: bool = False) -> np.ndarray:
+              chirped: bool = False, post: np.ndarray | None = None) -> np.ndarray:
     """X[b] = sum_n d[n] exp(2 pi j n b / N), b = 0 .. n_out - 1, d (K,) complex (Bluestein:
     nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT; H: `_chirp_filter`'s, if made;
     chirped: d already carries exp(j pi n^2 / N)). Returns the convolution's first n_out
-    points times their chirp (a new array).
+    points times their chirp (a new array), or times ``post`` (n_out,) if given: the
+    chirp with the caller's own factor folded in.
 
     scipy.signal.czt forms its chirps as w ** (k^2 / 2) in floating point, whose phase
     error grows with k^2 / N (~1e-7 of the amplitude at 700 000 lines): here the
@@ -196,29 +198,30 @@ def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None, *,
     a = sfft.fft(a, overwrite_x=True)
     a *= H
     a = sfft.ifft(a, overwrite_x=True)[:n_out]
-    return a * _chirp(np.arange(n_out), N)
+    return a * (_chirp(np.arange(n_out), N) if post is None else post)
 
 
 class CosineSource(_Blocks):
     """`synthesize`'s two-track grid, rows (right, right, left, left), block by block.
 
-    coef_r, coef_l (K,) complex: the spectrum lines k_lo .. k_lo + K - 1 of the period's
-    inverse FFT (z_i = Re sum_k coef_k exp(2 pi j k i / N)), m; n_period: N columns a
-    period; nx: the grid's columns; x0_m, dx_m: its first x and step; ramp: (flat_end_m,
-    ramp_end_m) of the raised-cosine lead-in, or None.
+    coefs(sl) -> (coef_r, coef_l): the spectrum lines k_lo + sl of the period's inverse
+    FFT (z_i = Re sum_k coef_k exp(2 pi j k i / N)), m, made a slice at a time (the
+    terrain's components hold what they are made of); n_lines: K lines; n_period: N
+    columns a period; nx: the grid's columns; x0_m, dx_m: its first x and step; ramp:
+    (flat_end_m, ramp_end_m) of the raised-cosine lead-in, or None.
+
+    A block sums the lines LINE_CHUNK at a time, each chunk by its own chirp-z transform
+    of the block's columns (one chirp filter serves them all): the memory a block needs
+    is that of a chunk, not of the K lines (measured at 8 h's 716,000 lines: 47 MB of
+    temporaries and a 14 MB filter with one transform of them all).
     """
 
-    def __init__(self, coef_r: np.ndarray, coef_l: np.ndarray, k_lo: int, n_period: int,
+    def __init__(self, coefs, n_lines: int, k_lo: int, n_period: int,
                  nx: int, x0_m: float, dx_m: float, ramp: tuple[float, float] | None):
         super().__init__(4, nx)
-        # the lines' coefficients with Bluestein's input chirp exp(j pi n^2 / N) folded in
-        # once (it does not depend on the block), n = k - k_lo
-        K = np.asarray(coef_r).size
-        self.coef = np.stack([np.asarray(coef_r, complex), np.asarray(coef_l, complex)])
-        self.coef *= _chirp(np.arange(K), int(n_period))
-        self.k = int(k_lo) + np.arange(K, dtype=np.int64)
+        self.coefs, self.K, self.k_lo = coefs, int(n_lines), int(k_lo)
         self.N, self.x0, self.dx, self.ramp = int(n_period), float(x0_m), float(dx_m), ramp
-        self._filters: dict[int, np.ndarray] = {}    # Bluestein's filter per block length
+        self._filters: dict[tuple[int, int], np.ndarray] = {}   # by (chunk, block length)
 
     def rows_equal(self, r0: int, r1: int) -> bool:
         """Rows (right, right, left, left): equal within a track's pair, by construction."""
@@ -229,28 +232,29 @@ class CosineSource(_Blocks):
         n = min(BLOCK_COLS, self.nx - c0)
         N = self.N
         nb = min(BLOCK_COLS, self.nx)   # the last block too (then cut): one chirp filter
-        H = self._filters.get(nb)
+        kc = min(LINE_CHUNK, self.K)    # the last chunk, shorter, zero-padded into it
+        H = self._filters.get((kc, nb))
         if H is None:
-            H = self._filters[nb] = _chirp_filter(self.coef.shape[1], nb, N)
-        # the block's phasors exp(2 pi j k c0 / N) (k c0 mod N exactly in integers), made
-        # in place: a block's temporaries are a few arrays of K, not a dozen
-        ph = self.k * (c0 % N)
-        ph %= N
-        ph = ph.astype(float)
-        ph *= 2 * np.pi / N
-        rot = np.empty(ph.size, complex)
-        np.cos(ph, out=rot.real)
-        np.sin(ph, out=rot.imag)
-        del ph
+            H = self._filters[(kc, nb)] = _chirp_filter(kc, nb, N)
+        chirp_in = _chirp(np.arange(kc), N)
         bb = np.arange(nb, dtype=np.int64)
-        out = np.exp(2j * np.pi * ((int(self.k[0]) * bb) % N) / N)
-        z = np.empty((2, nb))
-        for t in range(2):       # track by track: one FFT length of memory at a time
-            # sum_k d_k w^{(k - k_lo) b}, w = exp(2 pi j / N), at b = 0..n-1: the chirp-z
-            # transform (Bluestein), its chirps reduced mod 2N in integers
-            d = np.multiply(self.coef[t], rot)
-            z[t] = np.real(_czt_unit(d, nb, N, H, chirped=True) * out)
-            del d
+        z = np.zeros((2, nb))
+        for s0 in range(0, self.K, kc):
+            sl = slice(s0, min(s0 + kc, self.K))
+            k0 = self.k_lo + s0
+            # the block's phasors exp(2 pi j k c0 / N), k c0 mod N exactly in integers
+            ph = (k0 + np.arange(sl.stop - s0, dtype=np.int64)) * (c0 % N)
+            ph %= N
+            rot = np.exp(2j * np.pi / N * ph)
+            del ph
+            rot *= chirp_in[:rot.size]
+            # sum_m d_m w^{(k0 + m) b}, w = exp(2 pi j / N), at b = 0..nb-1: w^{k0 b} times
+            # the chirp-z transform (Bluestein) of d, its chirps reduced mod 2N in integers:
+            # the output's chirp and w^{k0 b} together, exp(j pi (b^2 + 2 k0 b) / N)
+            post = np.exp(1j * np.pi / N * ((bb * (bb + 2 * k0)) % (2 * N)))
+            for t, coef in enumerate(self.coefs(sl)):      # right, left
+                coef *= rot
+                z[t] += np.real(_czt_unit(coef, nb, N, H, chirped=True, post=post))
         z = z[:, :n]
         if self.ramp is not None:
             flat_end, ramp_end = self.ramp
