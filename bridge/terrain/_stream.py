@@ -8,9 +8,10 @@ A source gives the grid's columns c0 .. c1 - 1 on demand, (ny, c1 - c0) float64,
   whole-grid synthesis is one inverse FFT over the period's N columns,
   z_i = Re sum_k c_k exp(2 pi j k i / N); a block of B columns from c0 is the same sum
   at i = c0 + b, b = 0 .. B - 1: the phasors d_k = c_k exp(2 pi j k c0 / N) (O(components),
-  k c0 reduced mod N in integers), then a chirp-z transform (Bluestein, by scipy.fft) for the B
-  points, O((K + B) log(K + B)) time and memory a block. The heights equal the FFT's to
-  ~1e-13 m (tested), far below the float32 storage step of the grid (span / 2^24 ~ 1e-8 m).
+  k c0 reduced mod N in integers), then chirp-z transforms (Bluestein, by scipy.fft) for the B
+  points, LINE_CHUNK lines at a time: O(K log(LINE_CHUNK + B)) time a block, and the memory
+  of one chunk, not of the K lines. The heights equal the FFT's to ~1e-13 m (tested), far
+  below the float32 storage step of the grid (span / 2^24 ~ 1e-8 m).
 
 A windowed `Heightfield` (its ``source``) holds only its first window in ``z_m`` and reads
 everything else through `Heightfield.view`; the engine writes the window ahead into
