@@ -8,6 +8,7 @@ any layer) become one line on stderr and exit code 2. Nothing imports this packa
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import signal
 import sys
@@ -100,6 +101,19 @@ def main(argv=None) -> int:
                 raise
             print(f"skidder{' ' + words[0] if words else ''}: interrupted", file=sys.stderr)
             return 130
+
+
+def run() -> None:
+    """The ``skidder`` command (and ``python -m skidder.bridge.cli``): `main` on the
+    process's own arguments, then the process ends. Its objects are frozen out of the
+    garbage collector first: interpreter shutdown's collections over what a rollout
+    imported and made (scipy, matplotlib, trimesh, meshcat, the runs) took 0.5-0.8 s,
+    measured, between the last line and the prompt, and after a Ctrl-C more than the
+    second it is allowed (tests/test_bad_input.py); frozen, ~0.07 s. atexit handlers run
+    as before."""
+    rc = main()
+    gc.freeze()
+    sys.exit(rc)
 
 
 def _main(argv, ctrl_c) -> int:
