@@ -200,7 +200,9 @@ def test_pads_from_the_slowest_poles():
     tau_bp = 1.0 / np.min(-p.real * 2 * np.pi)
     before, after = passage_pads_s(lin, 1e-3)
     k = math.log(1 / PASSAGE_WINDOW_TOL)
-    # the digital filter's poles at 1 kHz map the analog ones to within (w dt)^2 ~ 1e-4
+    # before: the model's zeta omega from analytic.modes against the state matrix's
+    # eigenvalues here, one eigenproblem solved twice (rounding ~1e-12; 1e-6 is generous);
+    # after: the digital filter's poles at 1 kHz map the analog ones to within (w dt)^2 ~ 1e-4
     assert before == pytest.approx(tau * k, rel=1e-6)
     assert after == pytest.approx(tau_bp * k, rel=1e-3)
     assert 4.0 < tau < 4.5
@@ -276,6 +278,7 @@ def test_a_passage_from_its_window_is_the_whole_records(both_ways):
     dt = r.dt_s
     for ia, ib in zip(a.tensile_linear, b.tensile_linear):
         assert len(ia) == len(ib)
+        # 2 samples, and half a sample for the interval edges' float time arithmetic
         np.testing.assert_allclose(np.array(ib).reshape(-1), np.array(ia).reshape(-1),
                                    rtol=0, atol=2.5 * dt)
 

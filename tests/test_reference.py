@@ -221,8 +221,10 @@ def test_a_run_ended_before_scipy_signal_has_loaded_is_finished_beside_the_other
     # frees) and that run, whose window waits for it, is finished on a thread of
     # simulate's own while the other keeps stepping; its statistics are those of the
     # same runs with the library there from the start (the same sums, in order)
+    import os
     import threading
     import time
+    import types
 
     from skidder.bridge.engine import RunSpec, _window, build, simulate
     from skidder.bridge.studies import scenario_heightfield
@@ -240,9 +242,7 @@ def test_a_run_ended_before_scipy_signal_has_loaded_is_finished_beside_the_other
     monkeypatch.setattr(_window, "_LOADED", loaded)
     monkeypatch.setattr(_window, "_LOADER", [])
     monkeypatch.setattr(_window, "_load_signal", slow_load)
-    import types
     monkeypatch.setattr(_window, "sys", types.SimpleNamespace(modules={}))   # "not imported"
-    import os
     monkeypatch.setattr(os, "cpu_count", lambda: 2)     # two runs leave no core free
     where = {}
     after = simulate(specs, duration_s=s.duration_s, progress=False, nthread=2,

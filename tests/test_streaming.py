@@ -182,9 +182,9 @@ def test_chunks_that_wait_for_the_weighting_filters_give_the_same_vdv(monkeypatc
     the first chunks step), and so do its Welch sums (scipy's Hann window): chunks pushed
     before it has loaded are taken in later, in order.
     pending_s None: the filters at once; 1e9: every chunk waits to the end; 2.5 s: the wait
-    is cut short when its chunks pass 2.5 s (PENDING_STEPS). All three give what the whole series weighted
-    from rest gives (analytic.weight_signal, then analytic.vdv over the window) and
-    scipy.signal.welch of the window."""
+    is cut short when its chunks pass 2.5 s (PENDING_STEPS). All three give what the whole
+    series weighted from rest gives (analytic.weight_signal, then analytic.vdv over the
+    window) and scipy.signal.welch of the window."""
     import threading
 
     from skidder.bridge.engine import _window

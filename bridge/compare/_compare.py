@@ -28,7 +28,7 @@ if TYPE_CHECKING:   # the comparison takes an engine result but needs no mujoco
 
 __all__ = ["CompareError", "WELCH_SEG_S", "WELCH_OVERLAP", "BAND_HZ",
            "AnalyticReference", "analytic_reference",
-           "channel_rows", "LinearFilter", "bandpass", "nrms_error",
+           "channel_rows", "LinearFilter", "bandpass", "bandpass_sos", "nrms_error",
            "ChannelComparison", "Comparison", "compare", "engine_channels",
            "band_rms_interval"]
 
@@ -105,10 +105,14 @@ class LinearFilter:
         return np.fft.irfft(Y, n=self.npad, axis=0)[:self.n]
 
 
+def bandpass_sos(dt_s: float, band_hz=BAND_HZ) -> np.ndarray:
+    """The band-pass's Butterworth sections (order BANDPASS_ORDER), for a step of dt_s."""
+    return signal.butter(BANDPASS_ORDER, band_hz, btype="bandpass", fs=1.0 / dt_s, output="sos")
+
+
 def bandpass(x, dt_s: float, band_hz=BAND_HZ) -> np.ndarray:
-    """Zero-phase Butterworth band-pass (order BANDPASS_ORDER each way) along axis 0."""
-    sos = signal.butter(BANDPASS_ORDER, band_hz, btype="bandpass", fs=1.0 / dt_s, output="sos")
-    return signal.sosfiltfilt(sos, np.asarray(x, float), axis=0)
+    """Zero-phase Butterworth band-pass (`bandpass_sos`, forward and backward) along axis 0."""
+    return signal.sosfiltfilt(bandpass_sos(dt_s, band_hz), np.asarray(x, float), axis=0)
 
 
 def nrms_error(y_engine, y_ref) -> np.ndarray:

@@ -48,7 +48,7 @@ class _KeptWindows:
             raise EngineError(f"windows_x_m: the model has no {missing[0]!r} sensor to keep")
         return out
 
-    def _window_buffers(self, n: int, nq: int) -> dict:
+    def _window_buffers(self, n: int) -> dict:
         return {"qacc": np.empty((n, len(WINDOW_COORDS))), "x": np.empty((n, 4)), "path": np.empty((n, 4)),
                 "F": np.empty((n, 4)), **{name: np.empty(n) for name in WINDOW_SENSORS}}
 
@@ -57,7 +57,6 @@ class _KeptWindows:
         removal and traversed path, for the window's rows only)."""
         x = centre[:, :, 0]
         front, rear = x.max(axis=1), x.min(axis=1)
-        nq = qacc.shape[1]
         for w in self.windows:
             if w["closed"]:
                 continue
@@ -69,7 +68,7 @@ class _KeptWindows:
                 a = int(past[0])
                 w["s0"] = i0 + a
                 way = w["hi"] - w["lo"] + float(front[a] - rear[a])
-                w["buf"] = self._window_buffers(int(1.05 * way / (self.V * self.dt)) + 16, nq)
+                w["buf"] = self._window_buffers(int(1.05 * way / (self.V * self.dt)) + 16)
             out = np.flatnonzero(rear[a:] > w["hi"])
             b = a + int(out[0]) if out.size else qacc.shape[0]
             w["closed"] = bool(out.size)
@@ -91,9 +90,9 @@ class _KeptWindows:
             buf["F"][n0:n1] = F[a:b]
             w["n"] = n1
 
-    def _result(self, w: dict, nq: int) -> RecordWindow:
+    def _result(self, w: dict) -> RecordWindow:
         n = w["n"]
-        buf = w["buf"] or self._window_buffers(0, nq)
+        buf = w["buf"] or self._window_buffers(0)
         F = buf["F"][:n]
         s0 = 0 if w["s0"] is None else w["s0"]
         # contact lost as the record's (flights of >= FLIGHT_MIN_STEPS): decided on the
@@ -107,6 +106,6 @@ class _KeptWindows:
                             wheel_x_m=buf["x"][:n], wheel_path_m=buf["path"][:n],
                             tire_force_n=F, contact_lost=lost)
 
-    def results(self, nq: int) -> tuple:
+    def results(self) -> tuple:
         """The `RecordWindow` of each window, in the order given."""
-        return tuple(self._result(w, nq) for w in self.windows)
+        return tuple(self._result(w) for w in self.windows)

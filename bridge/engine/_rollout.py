@@ -288,7 +288,7 @@ class _Run:
                                      tensile_fraction=self.window.tensile / n_win,
                                      ride_welch=welch, ride_vdv=vdv),
             findings=findings, seat_stats=self.seat.stats(self.n0, 1.0 / self.dt),
-            windows=self.kept.results(self.qmap.shape[0]),
+            windows=self.kept.results(),
             meta={"nstep": self.nstep, "record_steps": n,
                   "tire_force_sensors": self.force_names, "hfield": dict(hf.meta)})
 

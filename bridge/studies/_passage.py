@@ -29,8 +29,7 @@ import numpy as np
 
 from skidder import analytic
 from skidder.analytic import RIDE_CHANNELS
-from skidder.bridge.compare import BAND_HZ, CompareError, bandpass, engine_channels
-from skidder.bridge.compare._compare import BANDPASS_ORDER
+from skidder.bridge.compare import BAND_HZ, CompareError, bandpass, bandpass_sos, engine_channels
 from skidder.bridge.scenario import Obstacle
 from skidder.bridge.terrain import obstacle_extent
 
@@ -162,14 +161,11 @@ def passage_pads_s(model, dt_s: float) -> tuple[float, float]:
     ln(1 / PASSAGE_WINDOW_TOL). After: the band-pass's backward pass only (the rest is
     causal), its 0.86 s times the same log.
     """
-    from scipy import signal      # at first use: a rollout steps before scipy.signal loads
-
     fs = 1.0 / float(dt_s)
     lam = [m.freq_hz * 2 * np.pi * m.damping_ratio for m in analytic.modes(model)]
     tau_model = 1.0 / min(lam)
     tau_w = max(_decay_s(analytic.weighting_sos(w, fs), fs) for w in set(WEIGHTING.values()))
-    tau_bp = _decay_s(signal.butter(BANDPASS_ORDER, BAND_HZ, btype="bandpass", fs=fs,
-                                    output="sos"), fs)
+    tau_bp = _decay_s(bandpass_sos(dt_s), fs)
     k = np.log(1.0 / PASSAGE_WINDOW_TOL)
     return max(tau_model, tau_w, tau_bp) * k, tau_bp * k
 
@@ -305,7 +301,7 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
         m = drive.time_s.size
         lf = reference.linear_filter(max(m, first.time_s.size))
         z = np.concatenate([drive.wheel_path_m, np.repeat(drive.wheel_path_m[-1:], lf.n - m, axis=0)])
-        lin = {"linear": lf.outputs(z)[:m]}
+        y_lin = lf.outputs(z)[:m]
         tensile = lf.tire_forces(z)[:m] > analytic.static_tire_loads(model)[None]
         t_first, t_last, sel = _times(ob, drive.wheel_x_m, drive.time_s, reach, T, origin)
         n = sel.stop - sel.start
@@ -326,7 +322,7 @@ def passage_analysis(results: dict, reference, *, windows: bool | None = None) -
                                    f"with {before:.1f} s before and {after:.1f} s after; expected "
                                    f"a speed within {SPEED_MARGIN:g} x the scenario's")
             # the engine's z, theta, phi as engine_channels makes them of a record
-            y = lin["linear"] if src == "linear" else np.column_stack(
+            y = y_lin if src == "linear" else np.column_stack(
                 [w.sensors["seat_z"], w.qacc[:, 0], w.qacc[:, 1]])
             cut = slice(sl.start, sl.start + n)
             raw_c[src] = y[cut]

@@ -68,7 +68,7 @@ class _Blocks:
         self._lock = threading.Lock()
         # one block synthesised at a time: two runs' native threads (and the main thread's
         # views) that need the same new block would otherwise each make it, their
-        # temporaries (~50 MB at 716,000 cosines) side by side
+        # temporaries side by side (17 MB each at 716,000 cosines, CosineSource)
         self._making = threading.Lock()
         self._ranges: dict[int, tuple[float, float]] = {}    # (min, max) a block, m
 
@@ -177,29 +177,22 @@ def _chirp_filter(K: int, n_out: int, N: int) -> np.ndarray:
     return sfft.fft(h, overwrite_x=True)
 
 
-def _czt_unit(d: np.ndarray, n_out: int, N: int, H: np.ndarray | None = None, *,
-              chirped: bool = False, post: np.ndarray | None = None) -> np.ndarray:
-    """X[b] = sum_n d[n] exp(2 pi j n b / N), b = 0 .. n_out - 1, d (K,) complex (Bluestein:
-    nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT; H: `_chirp_filter`'s, if made;
-    chirped: d already carries exp(j pi n^2 / N)). Returns the convolution's first n_out
-    points times their chirp (a new array), or times ``post`` (n_out,) if given: the
-    chirp with the caller's own factor folded in.
+def _czt_unit(d: np.ndarray, H: np.ndarray, post: np.ndarray) -> np.ndarray:
+    """X[b] = sum_n d[n] exp(2 pi j n b / N), b = 0 .. n_out - 1, by Bluestein
+    (nb = (n^2 + b^2 - (b - n)^2) / 2, a convolution by FFT): d (K,) complex already
+    times its chirp exp(j pi n^2 / N); H `_chirp_filter(K', n_out, N)` for some K' >= K
+    (a shorter d is zero-padded into it); post (n_out,) the output's chirp
+    exp(j pi b^2 / N), with any factor of the caller's folded in. A new array.
 
     scipy.signal.czt forms its chirps as w ** (k^2 / 2) in floating point, whose phase
     error grows with k^2 / N (~1e-7 of the amplitude at 700 000 lines): here the
     exponents are reduced mod 2N in integers first, so the error is the FFTs' own.
     """
-    K = d.shape[-1]
-    if H is None:
-        H = _chirp_filter(K, n_out, N)
     a = np.zeros(H.size, complex)
-    a[:K] = d
-    if not chirped:
-        a[:K] *= _chirp(np.arange(K), N)
+    a[:d.shape[-1]] = d
     a = sfft.fft(a, overwrite_x=True)
     a *= H
-    a = sfft.ifft(a, overwrite_x=True)[:n_out]
-    return a * (_chirp(np.arange(n_out), N) if post is None else post)
+    return sfft.ifft(a, overwrite_x=True)[:post.size] * post
 
 
 class CosineSource(_Blocks):
@@ -255,7 +248,7 @@ class CosineSource(_Blocks):
             post = np.exp(1j * np.pi / N * ((bb * (bb + 2 * k0)) % (2 * N)))
             for t, coef in enumerate(self.coefs(sl)):      # right, left
                 coef *= rot
-                z[t] += np.real(_czt_unit(coef, nb, N, H, chirped=True, post=post))
+                z[t] += np.real(_czt_unit(coef, H, post))
         z = z[:, :n]
         if self.ramp is not None:
             flat_end, ramp_end = self.ramp
